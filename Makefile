@@ -1,0 +1,49 @@
+# interaction_segmenter — every entry point a newcomer or CI needs.
+#   make setup   build .venv (ROS 2 Jazzy wheels, interface package, this package)
+#   make test    lint + the whole pytest suite (sets up first when needed)
+#   make demo    the main job on the shipped data
+#   make bench   benchmarks (print their figures; not part of make test)
+
+VENV    := .venv
+PY      := $(VENV)/bin/python
+STAMP   := $(VENV)/.setup-complete
+SOURCES := requirements.txt constraints.txt setup.py setup.cfg package.xml \
+           tools/setup_venv.sh tools/fix_wheel_cmake_paths.py \
+           msg_defs/CMakeLists.txt msg_defs/package.xml $(wildcard msg_defs/msg/*.msg)
+LINTED  := interaction_segmenter test benchmarks tools launch setup.py
+
+.PHONY: setup test lint pytest demo bench bags constraints clean distclean
+
+setup: $(STAMP)
+
+$(STAMP): $(SOURCES)
+	@bash tools/setup_venv.sh
+
+lint: $(STAMP)
+	$(VENV)/bin/ruff check $(LINTED)
+	$(VENV)/bin/ruff format --check $(LINTED)
+	$(VENV)/bin/mypy interaction_segmenter/core interaction_segmenter/io
+
+pytest: $(STAMP)
+	$(PY) -m pytest
+
+test: lint pytest
+
+demo: $(STAMP)
+	$(PY) -m interaction_segmenter.demo
+
+bench: $(STAMP)
+	$(PY) -m pytest test/bench -s -p no:cacheprovider -o addopts=""
+
+bags: $(STAMP)
+	$(VENV)/bin/interaction-segmenter simulate --shipped-set --out bags
+
+constraints: $(STAMP)
+	@echo "# Full set of transitive versions CI tested (pip -c). Regenerate with: make constraints" > constraints.txt
+	$(PY) -m pip freeze --exclude-editable | grep -E '^[A-Za-z0-9_.-]+==' >> constraints.txt
+
+clean:
+	rm -rf build .pytest_cache .mypy_cache .ruff_cache
+
+distclean: clean
+	rm -rf $(VENV) $(VENV).broken

@@ -1,0 +1,71 @@
+"""The `interaction-segmenter` command.
+
+Each subcommand lives in `interaction_segmenter.commands.<module>` and provides
+`configure(parser)` and `run(args) -> int`. Modules are imported only when their
+subcommand runs, so `--help` stays fast and does not load rclpy.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+from collections.abc import Sequence
+
+class UserFacingError(Exception):
+    """An error whose message is meant for the user (bad file, bad option): no traceback."""
+
+
+# name -> (module under interaction_segmenter.commands, one-line help)
+SUBCOMMANDS: dict[str, tuple[str, str]] = {}
+
+
+def register(name: str, module: str, summary: str) -> None:
+    SUBCOMMANDS[name] = (module, summary)
+
+
+register("simulate", "simulate", "synthetic demonstrations with ground truth (MCAP bags)")
+register("train", "train", "train the interaction-phase CRF on labelled bags")
+register("evaluate", "evaluate", "score a model's phases and constraints against labels")
+register("analyze", "analyze", "offline analysis of a bag: results.json, results.mcap, plots")
+register("replay", "replay", "publish a bag on the live ROS graph (with /clock)")
+register("run", "run", "start the node suite (and a replay when --bag is given)")
+register("info", "info", "show versions, paths and the ROS middleware this install uses")
+
+
+def build_parser(argv: Sequence[str]) -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="interaction-segmenter",
+        description="Interaction phases, constraints, action segments and stiffness "
+        "from manipulation demonstrations (ROS 2 Jazzy).",
+    )
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    chosen = next((a for a in argv if not a.startswith("-")), None)
+    for name, (module, summary) in SUBCOMMANDS.items():
+        sub_parser = sub.add_parser(name, help=summary, description=summary)
+        if name == chosen:
+            commands = importlib.import_module(f"interaction_segmenter.commands.{module}")
+            commands.configure(sub_parser)
+            sub_parser.set_defaults(_run=commands.run)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    parser = build_parser(argv)
+    args = parser.parse_args(argv)
+    if args.command is None:
+        parser.print_help()
+        return 0
+    try:
+        return int(args._run(args) or 0)
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130
+    except UserFacingError as error:
+        print(f"interaction-segmenter {args.command}: error: {error}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,1 @@
+"""Subcommands of the `interaction-segmenter` command (see cli.py)."""

@@ -1,0 +1,27 @@
+"""`interaction-segmenter info`: what this install is made of."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from interaction_segmenter import __version__, paths
+
+
+def configure(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--no-ros", action="store_true", help="do not import rclpy")
+
+
+def run(args: argparse.Namespace) -> int:
+    print(f"interaction_segmenter {__version__}")
+    print(f"python      {sys.version.split()[0]} ({sys.prefix})")
+    print(f"share dir   {paths.share_dir()}")
+    if not args.no_ros:
+        import rclpy
+
+        print(f"rmw         {rclpy.get_rmw_implementation_identifier()}")
+        import interaction_segmenter_msgs.msg as msgs
+
+        names = sorted(n for n in dir(msgs) if n[0].isupper())
+        print(f"messages    {', '.join(names)}")
+    return 0

@@ -1,0 +1,1 @@
+"""Bags (rosbags), scene / label / result files, message conversion. Depends on core/ only."""

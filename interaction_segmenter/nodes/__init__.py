@@ -1,0 +1,1 @@
+"""Thin rclpy nodes: parameters, subscriptions, publishing; the work is done in core/."""

@@ -10,7 +10,7 @@ STAMP   := $(VENV)/.setup-complete
 SOURCES := requirements.txt constraints.txt setup.py setup.cfg package.xml \
            tools/setup_venv.sh tools/fix_wheel_cmake_paths.py \
            msg_defs/CMakeLists.txt msg_defs/package.xml $(wildcard msg_defs/msg/*.msg)
-LINTED  := interaction_segmenter test benchmarks tools launch setup.py
+LINTED  := interaction_segmenter test tools setup.py $(wildcard launch/*.py)
 
 .PHONY: setup test lint pytest demo bench bags constraints clean distclean
 

@@ -37,7 +37,7 @@ setup(
     zip_safe=True,
     maintainer="interaction_segmenter developers",
     maintainer_email="interaction-segmenter@example.com",
-    description="Interaction phases, constraints, action segments and stiffness from demonstrations.",
+    description="Interaction phases, constraints, action segments and stiffness from demos.",
     license="Apache-2.0",
     tests_require=["pytest"],
     entry_points={

@@ -12,6 +12,7 @@ import importlib
 import sys
 from collections.abc import Sequence
 
+
 class UserFacingError(Exception):
     """An error whose message is meant for the user (bad file, bad option): no traceback."""
 

@@ -1,0 +1,1 @@
+"""Helpers shared by tests, imported as `support.<module>` (conftest puts test/ on sys.path)."""

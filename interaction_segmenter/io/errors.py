@@ -1,0 +1,28 @@
+"""Errors and warnings of the file readers (scene YAML, labels / results JSON, bags).
+
+`FileFormatError` is raised for any input file we cannot use; its message always starts with the
+file and, where it applies, the field path (``scene.yaml: hands.right_hand: expected a list of
+body names``). It derives from the CLI's `UserFacingError`, so a subcommand that lets it
+propagate prints the message without a traceback, and from `ValueError` for library callers.
+
+`FileFormatWarning` is issued (python `warnings`) for things we tolerate but the user should
+know about, e.g. unknown keys in a scene file shared with other tools.
+"""
+
+from __future__ import annotations
+
+from interaction_segmenter.cli import UserFacingError
+
+
+class FileFormatError(UserFacingError, ValueError):
+    """An input file is malformed; the message names the file and the field."""
+
+
+class FileFormatWarning(UserWarning):
+    """An input file holds something we ignore (unknown key, dropped sample, ...)."""
+
+
+def field_error(source: str, field_path: str, message: str) -> FileFormatError:
+    """`source: field_path: message` (the field path is left out when empty)."""
+    where = f"{source}: {field_path}: " if field_path else f"{source}: "
+    return FileFormatError(where + message)

@@ -1,0 +1,244 @@
+"""Scene files (YAML): which bodies a recording tracks and on which topics.
+
+API
+---
+``load_scene(path) -> Scene``
+    Read and validate a scene file. Every error is a `FileFormatError` whose message names the
+    file and the field (``scene.yaml: hands.right_hand: expected a list of body names``);
+    malformed YAML names the line and column. Unknown keys are tolerated, because scene files
+    are shared with other tools: each one issues a `FileFormatWarning`.
+``read_scene(path) -> (Scene, list[str])``
+    The same, but returns the warnings (one string per unknown key) instead of issuing them.
+``parse_scene(data, source) -> (Scene, list[str])``
+    Validate an already parsed mapping; `source` is the name used in messages.
+``save_scene(scene, path)``
+    Write a scene file that `load_scene` reads back to an equal `Scene`.
+
+Format
+------
+.. code-block:: yaml
+
+    rate_hz: 120                          # nominal frame rate of the frame clock, > 0
+    pose_topic: "/mocap/{body}/pose"      # geometry_msgs/msg/PoseStamped per body
+    hands:                                # optional; hand name -> its finger bodies
+      right_hand: [right_thumb, right_index, right_middle]
+    objects: [long_side_1, handle]        # optional; at least one body overall
+    tf_topic: /tf                         # optional: poses as tf2_msgs/TFMessage instead
+    wrench_topic: /ft/wrench              # optional streams (geometry_msgs/WrenchStamped,
+    tactile_topic: /tactile               #   std_msgs/Float32MultiArray,
+    joint_state_topic: /glove/joints      #   sensor_msgs/JointState)
+
+A name may appear only once among hands, fingers and objects: phases and constraints refer to
+bodies and hands by name, so a duplicate would be ambiguous.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from collections.abc import Hashable, Mapping
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from interaction_segmenter.core.types import Scene
+from interaction_segmenter.io.errors import FileFormatError, FileFormatWarning, field_error
+
+KNOWN_KEYS = (
+    "rate_hz",
+    "pose_topic",
+    "hands",
+    "objects",
+    "wrench_topic",
+    "tactile_topic",
+    "joint_state_topic",
+    "tf_topic",
+)
+OPTIONAL_TOPIC_KEYS = ("wrench_topic", "tactile_topic", "joint_state_topic", "tf_topic")
+
+
+class _StrictLoader(yaml.SafeLoader):
+    """SafeLoader that rejects a key given twice in one mapping.
+
+    PyYAML silently keeps the last value of a duplicated key; in a scene file that would hide
+    a hand defined twice, so we treat it as an error (with its line).
+    """
+
+
+def _construct_mapping_without_duplicates(
+    loader: _StrictLoader, node: yaml.MappingNode, deep: bool = False
+) -> dict[Hashable, Any]:
+    seen: set[Hashable] = set()
+    for key_node, _ in node.value:
+        key = loader.construct_object(key_node, deep=deep)
+        if key in seen:
+            raise yaml.constructor.ConstructorError(
+                None, None, f"key {key!r} appears twice", key_node.start_mark
+            )
+        seen.add(key)
+    return loader.construct_mapping(node, deep=deep)
+
+
+_StrictLoader.add_constructor(
+    yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _construct_mapping_without_duplicates
+)
+
+
+def load_yaml_mapping(path: str | Path) -> dict[str, Any]:
+    """Parse a YAML file whose top level must be a mapping; errors name file, line, column."""
+    source = str(path)
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except OSError as error:
+        raise FileFormatError(f"{source}: cannot read: {error.strerror or error}") from error
+    except UnicodeDecodeError as error:
+        raise FileFormatError(f"{source}: not UTF-8 text ({error.reason})") from error
+    try:
+        data = yaml.load(text, Loader=_StrictLoader)  # a SafeLoader: builds plain data only
+    except yaml.MarkedYAMLError as error:
+        mark = error.problem_mark or error.context_mark
+        where = f"line {mark.line + 1}, column {mark.column + 1}: " if mark else ""
+        raise FileFormatError(
+            f"{source}: malformed YAML: {where}{error.problem or error.context}"
+        ) from error
+    except yaml.YAMLError as error:
+        raise FileFormatError(f"{source}: malformed YAML: {error}") from error
+    if data is None:
+        raise FileFormatError(f"{source}: empty file (expected a mapping of scene keys)")
+    if not isinstance(data, dict):
+        raise FileFormatError(
+            f"{source}: expected a mapping of scene keys at the top level, "
+            f"got {type(data).__name__}"
+        )
+    return data
+
+
+def _body_name(value: object, source: str, field_path: str) -> str:
+    if not isinstance(value, str) or not value.strip():
+        raise field_error(source, field_path, f"expected a non-empty body name, got {value!r}")
+    if value != value.strip() or any(c.isspace() for c in value):
+        raise field_error(source, field_path, f"body name {value!r} contains white space")
+    return value
+
+
+def _body_list(value: object, source: str, field_path: str) -> tuple[str, ...]:
+    if not isinstance(value, list):
+        raise field_error(source, field_path, "expected a list of body names")
+    return tuple(_body_name(v, source, f"{field_path}[{i}]") for i, v in enumerate(value))
+
+
+def _topic(value: object, source: str, field_path: str) -> str:
+    if not isinstance(value, str) or not value.strip():
+        raise field_error(source, field_path, f"expected a topic name, got {value!r}")
+    return value
+
+
+def parse_scene(data: Mapping[str, Any], source: str) -> tuple[Scene, list[str]]:
+    """Validate a parsed scene mapping; returns the scene and one warning per unknown key."""
+    notes = [f"{source}: {key}: unknown key ignored" for key in data if key not in KNOWN_KEYS]
+
+    if "rate_hz" not in data:
+        raise field_error(source, "rate_hz", "missing (the nominal frame rate in Hz)")
+    rate = data["rate_hz"]
+    if isinstance(rate, bool) or not isinstance(rate, int | float):
+        raise field_error(source, "rate_hz", f"expected a number, got {rate!r}")
+    if not math.isfinite(rate) or rate <= 0:
+        raise field_error(source, "rate_hz", f"must be a positive finite number, got {rate!r}")
+
+    if "pose_topic" not in data:
+        raise field_error(source, "pose_topic", 'missing (e.g. "/mocap/{body}/pose")')
+    pose_topic = _topic(data["pose_topic"], source, "pose_topic")
+    if "{body}" not in pose_topic:
+        raise field_error(source, "pose_topic", f'{pose_topic!r} must contain "{{body}}"')
+    try:
+        pose_topic.format(body="x")
+    except (KeyError, IndexError, ValueError) as error:
+        raise field_error(
+            source, "pose_topic", f'{pose_topic!r}: only the placeholder "{{body}}" is allowed'
+        ) from error
+
+    hands_data = data.get("hands") or {}
+    if not isinstance(hands_data, dict):
+        raise field_error(source, "hands", "expected a mapping hand name -> list of finger bodies")
+    hands: dict[str, tuple[str, ...]] = {}
+    for hand, fingers in hands_data.items():
+        hand_name = _body_name(hand, source, f"hands.{hand}")
+        hands[hand_name] = _body_list(fingers, source, f"hands.{hand_name}")
+        if not hands[hand_name]:
+            raise field_error(source, f"hands.{hand_name}", "a hand needs at least one finger")
+
+    objects_data = data.get("objects")
+    objects = () if objects_data is None else _body_list(objects_data, source, "objects")
+
+    # Hands, fingers and objects share one name space (phases name hands and bodies alike).
+    first_use: dict[str, str] = {}
+    uses = [(hand, f"hands.{hand}") for hand in hands]
+    uses += [
+        (finger, f"hands.{hand}[{i}]")
+        for hand, fingers in hands.items()
+        for i, finger in enumerate(fingers)
+    ]
+    uses += [(name, f"objects[{i}]") for i, name in enumerate(objects)]
+    for name, field_path in uses:
+        if name in first_use:
+            raise field_error(
+                source, field_path, f"{name!r} is named twice (first at {first_use[name]})"
+            )
+        first_use[name] = field_path
+    if not hands and not objects:
+        raise field_error(source, "objects", "the scene names no body (no hands, no objects)")
+
+    topics: dict[str, str | None] = {}
+    for key in OPTIONAL_TOPIC_KEYS:
+        value = data.get(key)
+        topics[key] = None if value is None else _topic(value, source, key)
+
+    scene = Scene(
+        rate_hz=float(rate),
+        pose_topic=pose_topic,
+        hands=hands,
+        objects=objects,
+        wrench_topic=topics["wrench_topic"],
+        tactile_topic=topics["tactile_topic"],
+        joint_state_topic=topics["joint_state_topic"],
+        tf_topic=topics["tf_topic"],
+    )
+    return scene, notes
+
+
+def read_scene(path: str | Path) -> tuple[Scene, list[str]]:
+    """Load a scene file; return it with the warnings instead of issuing them."""
+    return parse_scene(load_yaml_mapping(path), str(path))
+
+
+def load_scene(path: str | Path) -> Scene:
+    """Load and validate a scene file; unknown keys issue a `FileFormatWarning` each."""
+    scene, notes = read_scene(path)
+    for note in notes:
+        warnings.warn(note, FileFormatWarning, stacklevel=2)
+    return scene
+
+
+def scene_to_dict(scene: Scene) -> dict[str, Any]:
+    """The scene as the mapping written to a file (optional topics only when set)."""
+    rate: float | int = int(scene.rate_hz) if scene.rate_hz.is_integer() else scene.rate_hz
+    data: dict[str, Any] = {
+        "rate_hz": rate,
+        "pose_topic": scene.pose_topic,
+        "hands": {hand: list(fingers) for hand, fingers in scene.hands.items()},
+        "objects": list(scene.objects),
+    }
+    for key in OPTIONAL_TOPIC_KEYS:
+        value = getattr(scene, key)
+        if value is not None:
+            data[key] = value
+    return data
+
+
+def save_scene(scene: Scene, path: str | Path) -> None:
+    """Write `scene` as YAML (validated first, so we never write a file we cannot read)."""
+    data = scene_to_dict(scene)
+    parse_scene(data, str(path))
+    text = yaml.safe_dump(data, sort_keys=False, default_flow_style=None, allow_unicode=True)
+    Path(path).write_text(text, encoding="utf-8")

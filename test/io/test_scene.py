@@ -1,0 +1,135 @@
+"""Scene files: round trip, and one malformed file per validation error class."""
+
+from __future__ import annotations
+
+import warnings
+from pathlib import Path
+
+import pytest
+
+from interaction_segmenter.core.types import Scene
+from interaction_segmenter.io.errors import FileFormatError, FileFormatWarning
+from interaction_segmenter.io.scene import load_scene, read_scene, save_scene
+
+GOOD = """\
+rate_hz: 120
+pose_topic: "/mocap/{body}/pose"
+hands:
+  right_hand: [right_thumb, right_index, right_middle]
+  left_hand:  [left_thumb, left_index, left_middle]
+objects: [long_side_1, short_side_1, handle]
+"""
+
+
+def write(tmp_path: Path, text: str, name: str = "scene.yaml") -> Path:
+    path = tmp_path / name
+    path.write_text(text, encoding="utf-8")
+    return path
+
+
+def test_design_example_loads(tmp_path: Path) -> None:
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # a clean file must not warn
+        scene = load_scene(write(tmp_path, GOOD))
+    assert scene.rate_hz == 120.0
+    assert scene.hands["left_hand"] == ("left_thumb", "left_index", "left_middle")
+    assert scene.objects == ("long_side_1", "short_side_1", "handle")
+    assert scene.bodies[:3] == ("right_thumb", "right_index", "right_middle")
+    assert scene.topic_of("handle") == "/mocap/handle/pose"
+    assert scene.tf_topic is None and scene.wrench_topic is None
+
+
+def test_save_then_load_gives_equal_scene(tmp_path: Path) -> None:
+    scene = Scene(
+        rate_hz=29.97,
+        pose_topic="/vrpn/{body}/pose",
+        hands={"glove": ("glove_palm",)},
+        objects=("grater", "bowl"),
+        wrench_topic="/ft/wrench",
+        tactile_topic="/tactile",
+        joint_state_topic="/glove/joint_states",
+        tf_topic="/tf",
+    )
+    path = tmp_path / "out.yaml"
+    save_scene(scene, path)
+    assert load_scene(path) == scene
+
+
+def test_unknown_keys_warn_once_each_and_are_counted(tmp_path: Path) -> None:
+    path = write(tmp_path, GOOD + "colour: red\nvendor_calibration: {a: 1}\n")
+    with pytest.warns(FileFormatWarning) as record:
+        scene = load_scene(path)
+    messages = sorted(str(w.message) for w in record)
+    assert len(messages) == 2
+    assert "colour: unknown key" in messages[0] and str(path) in messages[0]
+    assert "vendor_calibration" in messages[1]
+    assert scene.objects == ("long_side_1", "short_side_1", "handle")
+    _, notes = read_scene(path)
+    assert len(notes) == 2
+
+
+@pytest.mark.parametrize(
+    ("text", "expected"),
+    [
+        # malformed YAML: file, line and column
+        ("rate_hz: 120\nobjects: [a, b\n", r"malformed YAML: line 3"),
+        ("rate_hz: 120\nrate_hz: 60\npose_topic: x{body}\nobjects: [a]\n", r"line 2.*twice"),
+        ("- just\n- a list\n", r"expected a mapping"),
+        ("", r"empty file"),
+        # rate_hz
+        ("pose_topic: '/{body}'\nobjects: [a]\n", r"rate_hz: missing"),
+        ("rate_hz: fast\npose_topic: '/{body}'\nobjects: [a]\n", r"rate_hz: expected a number"),
+        ("rate_hz: true\npose_topic: '/{body}'\nobjects: [a]\n", r"rate_hz: expected a number"),
+        ("rate_hz: -5\npose_topic: '/{body}'\nobjects: [a]\n", r"rate_hz: must be a positive"),
+        ("rate_hz: .nan\npose_topic: '/{body}'\nobjects: [a]\n", r"rate_hz: must be a positive"),
+        # pose_topic
+        ("rate_hz: 1\nobjects: [a]\n", r"pose_topic: missing"),
+        ("rate_hz: 1\npose_topic: /mocap/pose\nobjects: [a]\n", r"pose_topic: .*\{body\}"),
+        ("rate_hz: 1\npose_topic: '/{body}/{x}'\nobjects: [a]\n", r"pose_topic: .*only"),
+        ("rate_hz: 1\npose_topic: 7\nobjects: [a]\n", r"pose_topic: expected a topic"),
+        # hands / objects
+        (
+            "rate_hz: 1\npose_topic: '/{body}'\nhands:\n  right_hand: right_thumb\n",
+            r"scene.yaml: hands.right_hand: expected a list of body names",
+        ),
+        ("rate_hz: 1\npose_topic: '/{body}'\nhands: [a, b]\n", r"hands: expected a mapping"),
+        ("rate_hz: 1\npose_topic: '/{body}'\nhands:\n  h: []\n", r"hands.h: .*at least one"),
+        ("rate_hz: 1\npose_topic: '/{body}'\nobjects: [a, 3]\n", r"objects\[1\]: expected"),
+        ("rate_hz: 1\npose_topic: '/{body}'\nobjects: ['a b']\n", r"objects\[0\]: .*white"),
+        ("rate_hz: 1\npose_topic: '/{body}'\nobjects: a\n", r"objects: expected a list"),
+        ("rate_hz: 1\npose_topic: '/{body}'\n", r"names no body"),
+        # a body named twice (object/object, finger/object, hand/object)
+        (
+            "rate_hz: 1\npose_topic: '/{body}'\nobjects: [a, b, a]\n",
+            r"objects\[2\]: 'a' is named twice",
+        ),
+        (
+            "rate_hz: 1\npose_topic: '/{body}'\nhands: {h: [f1, f2]}\nobjects: [f2]\n",
+            r"objects\[0\]: 'f2' is named twice \(first at hands.h\[1\]\)",
+        ),
+        (
+            "rate_hz: 1\npose_topic: '/{body}'\nhands: {h: [f1], g: [f1]}\n",
+            r"hands.g\[0\]: 'f1' is named twice",
+        ),
+        ("rate_hz: 1\npose_topic: '/{body}'\nhands: {h: [f1]}\nobjects: [h]\n", r"objects\[0\]"),
+        # optional topics
+        ("rate_hz: 1\npose_topic: '/{body}'\nobjects: [a]\ntf_topic: [x]\n", r"tf_topic: expected"),
+    ],
+)
+def test_malformed_scene_names_file_and_field(tmp_path: Path, text: str, expected: str) -> None:
+    path = write(tmp_path, text)
+    with pytest.raises(FileFormatError, match=expected) as error:
+        load_scene(path)
+    assert str(error.value).startswith(str(path))
+
+
+def test_missing_file_is_a_clear_error(tmp_path: Path) -> None:
+    with pytest.raises(FileFormatError, match=r"nothing.yaml: cannot read"):
+        load_scene(tmp_path / "nothing.yaml")
+
+
+def test_save_refuses_an_invalid_scene(tmp_path: Path) -> None:
+    bad = Scene(rate_hz=0.0, pose_topic="/{body}", hands={}, objects=("a",))
+    with pytest.raises(FileFormatError, match="rate_hz"):
+        save_scene(bad, tmp_path / "bad.yaml")
+    assert not (tmp_path / "bad.yaml").exists()

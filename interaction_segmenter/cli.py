@@ -12,9 +12,9 @@ import importlib
 import sys
 from collections.abc import Sequence
 
+from interaction_segmenter.errors import UserFacingError
 
-class UserFacingError(Exception):
-    """An error whose message is meant for the user (bad file, bad option): no traceback."""
+__all__ = ["SUBCOMMANDS", "UserFacingError", "main", "register"]
 
 
 # name -> (module under interaction_segmenter.commands, one-line help)

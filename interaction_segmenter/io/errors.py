@@ -2,7 +2,7 @@
 
 `FileFormatError` is raised for any input file we cannot use; its message always starts with the
 file and, where it applies, the field path (``scene.yaml: hands.right_hand: expected a list of
-body names``). It derives from the CLI's `UserFacingError`, so a subcommand that lets it
+body names``). It derives from `interaction_segmenter.errors.UserFacingError`, so a subcommand that lets it
 propagate prints the message without a traceback, and from `ValueError` for library callers.
 
 `FileFormatWarning` is issued (python `warnings`) for things we tolerate but the user should
@@ -11,7 +11,7 @@ know about, e.g. unknown keys in a scene file shared with other tools.
 
 from __future__ import annotations
 
-from interaction_segmenter.cli import UserFacingError
+from interaction_segmenter.errors import UserFacingError
 
 
 class FileFormatError(UserFacingError, ValueError):

@@ -2,8 +2,9 @@
 
 `FileFormatError` is raised for any input file we cannot use; its message always starts with the
 file and, where it applies, the field path (``scene.yaml: hands.right_hand: expected a list of
-body names``). It derives from `interaction_segmenter.errors.UserFacingError`, so a subcommand that lets it
-propagate prints the message without a traceback, and from `ValueError` for library callers.
+body names``). It derives from `interaction_segmenter.errors.UserFacingError`, so a subcommand
+that lets it propagate prints the message without a traceback, and from `ValueError` for
+library callers.
 
 `FileFormatWarning` is issued (python `warnings`) for things we tolerate but the user should
 know about, e.g. unknown keys in a scene file shared with other tools.

@@ -46,16 +46,24 @@ Parameters (`FrameClock`)
 API
 ---
 ``tracks_from_samples(bodies, samples, clock) -> PoseTracks``
-    Batch (offline), vectorised per body.
+    Batch (offline), vectorised per body. Takes clean samples as the bag reader delivers them
+    (`clean_pose_samples` applied: finite, unit quaternions, strictly increasing stamps).
 ``FrameAssembler(bodies, clock)``
     Streaming (live): ``push(body_index, stamp, position, quaternion) -> list[Frame]`` returns
     the frames that became complete, ``flush() -> list[Frame]`` the rest at the end of the data.
-    Fed the same samples in stamp order, it yields exactly (bit for bit) the frames of
-    `tracks_from_samples`. O(1) amortised work per sample (plus O(bodies) per frame).
-    Samples with a non-finite value or a zero-norm quaternion, and samples not newer than the
-    body's previous one, are dropped and counted in ``assembler.stats``.
+    `push` takes the raw message values and cleans each sample exactly as the reader does
+    (drops a non-finite value or zero-norm quaternion, normalises with `normalise_quaternions`;
+    drops a sample not newer than the body's previous one), counting drops in ``stats``.
+    Fed a bag's samples in stamp order, it yields exactly (bit for bit) the frames of
+    `tracks_from_samples` on the reader's output. O(1) amortised work per sample (plus
+    O(bodies) per frame).
 ``tracks_from_frames(bodies, frames) -> PoseTracks``
     Stack emitted frames into tracks.
+``stamp_seconds(sec, nanosec)``, ``clean_pose_samples(stamps, positions, quaternions)``,
+``normalise_quaternions(q)``
+    The one definition of message stamp -> seconds and of sample cleaning, shared by the bag
+    reader and the live node: live == offline needs the same floating-point operations
+    (normalising twice is not idempotent in floating point, so it happens exactly once).
 """
 
 from __future__ import annotations
@@ -66,11 +74,13 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
+from numpy.typing import ArrayLike
 from scipy.spatial.transform import Rotation, Slerp
 
 from interaction_segmenter.core.types import BodySamples, BoolArray, FloatArray, PoseTracks
 
 DEFAULT_MAX_GAP = 0.05
+UNIT_TOLERANCE = 1e-6  # |norm - 1| accepted as "unit" by the batch clock
 DEFAULT_MIN_SKEW = 0.1
 
 
@@ -165,6 +175,35 @@ def _quaternion_norm(q: FloatArray) -> FloatArray:
     return np.sqrt(x * x + y * y + z * z + w * w)
 
 
+def normalise_quaternions(quaternions: FloatArray) -> FloatArray:
+    """Unit quaternions (..., 4); rows must have a positive finite norm."""
+    return quaternions / _quaternion_norm(quaternions)[..., None]
+
+
+def stamp_seconds(sec: ArrayLike, nanosec: ArrayLike) -> FloatArray:
+    """builtin_interfaces/Time (sec, nanosec) -> float64 seconds, the same way everywhere."""
+    return np.asarray(sec, dtype=np.float64) + np.asarray(nanosec, dtype=np.float64) * 1e-9
+
+
+def clean_pose_samples(
+    stamps: FloatArray, positions: FloatArray, quaternions: FloatArray
+) -> tuple[BoolArray, FloatArray]:
+    """Which samples are usable (finite, non-zero quaternion) and their unit quaternions.
+
+    Returns `(keep, unit)`: `unit[keep]` are the normalised quaternions of the kept samples
+    (rows not kept hold unspecified values).
+    """
+    norms = _quaternion_norm(quaternions)
+    keep = (
+        np.isfinite(stamps)
+        & np.isfinite(positions).all(axis=-1)
+        & np.isfinite(norms)
+        & (norms > 0.0)
+    )
+    safe = np.where(keep, norms, 1.0)
+    return keep, quaternions / safe[..., None]
+
+
 def _quaternion_dot(a: FloatArray, b: FloatArray) -> FloatArray:
     return (
         a[..., 0] * b[..., 0]
@@ -211,8 +250,10 @@ def _check_samples(name: str, samples: BodySamples) -> None:
         raise ValueError(f"body {name!r}: non-finite stamp, position or quaternion")
     if n > 1 and not (np.diff(samples.stamps) > 0).all():
         raise ValueError(f"body {name!r}: stamps must be strictly increasing")
-    if n and not (_quaternion_norm(samples.quaternions) > 0).all():
-        raise ValueError(f"body {name!r}: zero-norm quaternion")
+    if n and not (np.abs(_quaternion_norm(samples.quaternions) - 1.0) < UNIT_TOLERANCE).all():
+        raise ValueError(
+            f"body {name!r}: quaternions must be unit (clean them with clean_pose_samples)"
+        )
 
 
 def tracks_from_samples(
@@ -221,8 +262,8 @@ def tracks_from_samples(
     """Batch frame clock: every body of `bodies` on the common clock (see module docstring).
 
     `samples` must be clean (as the bag reader delivers them): finite, strictly increasing
-    stamps, non-zero quaternions (any sign, any norm: they are normalised here). A body that is
-    absent from `samples` or has no sample is missing in every frame.
+    stamps, unit quaternions of either sign. A body that is absent from `samples` or has no
+    sample is missing in every frame.
     """
     names = tuple(bodies)
     for name in names:
@@ -253,7 +294,7 @@ def tracks_from_samples(
         if body is None or body.stamps.size == 0:
             continue
         stamps = body.stamps
-        unit = body.quaternions / _quaternion_norm(body.quaternions)[:, None]
+        unit = body.quaternions
         n = stamps.size
         after = np.searchsorted(stamps, times, side="left")  # first sample with stamp >= t
         before = after - 1  # last sample with stamp < t
@@ -323,8 +364,8 @@ class FrameAssembler:
         state = self._states[body_index]
         p = np.array(position, dtype=np.float64).reshape(3)
         q = np.array(quaternion, dtype=np.float64).reshape(4)
-        norm = float(_quaternion_norm(q))
-        if not (math.isfinite(stamp) and np.isfinite(p).all() and math.isfinite(norm) and norm > 0):
+        keep, unit = clean_pose_samples(np.array(stamp, dtype=np.float64), p, q)
+        if not keep:
             self.stats.dropped_invalid[body_index] += 1
             return []
         if stamp <= state.newest:
@@ -333,7 +374,7 @@ class FrameAssembler:
         if stamp < self._last_emitted_time:
             self.stats.late[body_index] += 1
         self.stats.accepted[body_index] += 1
-        state.samples.append(_Sample(float(stamp), p, q / norm))
+        state.samples.append(_Sample(float(stamp), p, unit))
         state.newest = float(stamp)
         self._newest = max(self._newest, float(stamp))
         if self._next_index is None:

@@ -11,6 +11,9 @@ from scipy.spatial.transform import Rotation
 from interaction_segmenter.core.frames import (
     FrameAssembler,
     FrameClock,
+    clean_pose_samples,
+    normalise_quaternions,
+    stamp_seconds,
     tracks_from_frames,
     tracks_from_samples,
 )
@@ -38,8 +41,7 @@ def brute_force_frame(
     distances = np.abs(body.stamps - t)
     best = min(range(len(distances)), key=lambda i: (distances[i], body.stamps[i]))
     if distances[best] <= tolerance:
-        q = body.quaternions[best]
-        return body.positions[best], q / np.linalg.norm(q)
+        return body.positions[best], body.quaternions[best]
     earlier = [i for i, s in enumerate(body.stamps) if s < t]
     later = [i for i, s in enumerate(body.stamps) if s >= t]
     if not earlier or not later:
@@ -52,8 +54,11 @@ def brute_force_frame(
     return position, classic_slerp(body.quaternions[i], body.quaternions[j], w)
 
 
-def random_bodies(seed: int, n_bodies: int = 3, duration: float = 1.5) -> dict[str, BodySamples]:
-    """Irregular asynchronous samples: jittered rates below nominal, short and long gaps."""
+def random_raw_bodies(
+    seed: int, n_bodies: int = 3, duration: float = 1.5
+) -> dict[str, BodySamples]:
+    """Irregular asynchronous samples as messages carry them: jittered rates below nominal,
+    short and long gaps, sign flips, quaternions not quite normalised."""
     rng = np.random.default_rng(seed)
     bodies = {}
     for b in range(n_bodies):
@@ -66,11 +71,23 @@ def random_bodies(seed: int, n_bodies: int = 3, duration: float = 1.5) -> dict[s
         # A smooth rotation so that interpolation is meaningful, then random sign flips.
         quaternions = Rotation.from_rotvec(np.outer(stamps, [0.3, -1.1, 0.7])).as_quat()
         quaternions *= rng.choice([-1.0, 1.0], size=(stamps.size, 1))
-        quaternions *= rng.uniform(0.5, 2.0, size=(stamps.size, 1))  # not normalised
+        quaternions *= rng.uniform(0.999, 1.001, size=(stamps.size, 1))  # not normalised
         positions = np.column_stack([np.sin(stamps), stamps**2, np.cos(3 * stamps)])
         bodies[f"body{b}"] = BodySamples(stamps, positions, quaternions)
     bodies["never_seen"] = BodySamples(np.zeros(0), np.zeros((0, 3)), np.zeros((0, 4)))
     return bodies
+
+
+def cleaned(raw: dict[str, BodySamples]) -> dict[str, BodySamples]:
+    """What the bag reader delivers for these messages (quaternions normalised once)."""
+    return {
+        name: BodySamples(s.stamps, s.positions, normalise_quaternions(s.quaternions))
+        for name, s in raw.items()
+    }
+
+
+def random_bodies(seed: int) -> dict[str, BodySamples]:
+    return cleaned(random_raw_bodies(seed))
 
 
 def assert_same_up_to_sign(got: np.ndarray, want: np.ndarray) -> None:
@@ -216,8 +233,9 @@ def assert_tracks_identical(a: PoseTracks, b: PoseTracks) -> None:
     ],
 )
 def test_streaming_equals_batch_exactly(seed: int, clock: FrameClock) -> None:
-    samples = random_bodies(seed)
-    assembler, frames = stream(samples, clock)
+    raw = random_raw_bodies(seed)
+    samples = cleaned(raw)
+    assembler, frames = stream(raw, clock)
     assert_tracks_identical(
         tracks_from_frames(tuple(samples), frames),
         tracks_from_samples(tuple(samples), samples, clock),
@@ -269,9 +287,9 @@ def test_batch_rejects_unclean_samples() -> None:
         tracks_from_samples(
             ("a",), {"a": BodySamples(np.array([1.0, 1.0]), np.zeros((2, 3)), q)}, clock
         )
-    with pytest.raises(ValueError, match="zero-norm"):
+    with pytest.raises(ValueError, match="must be unit"):
         tracks_from_samples(
-            ("a",), {"a": BodySamples(np.array([1.0, 2.0]), np.zeros((2, 3)), 0 * q)}, clock
+            ("a",), {"a": BodySamples(np.array([1.0, 2.0]), np.zeros((2, 3)), 2 * q)}, clock
         )
 
 
@@ -297,3 +315,26 @@ def test_clock_grid_bounds_are_exact_for_awkward_rates() -> None:
             first, last = clock.first_index(stamp), clock.last_index(stamp)
             assert first / rate >= stamp > (first - 1) / rate
             assert last / rate <= stamp < (last + 1) / rate
+
+
+def test_sample_cleaning_and_stamps_agree_between_scalar_and_array_use() -> None:
+    stamps = np.array([0.0, 1.0, 2.0, np.nan, 4.0, 5.0])
+    positions = np.array([[0, 0, 0], [np.inf, 0, 0], [0, 0, 0], [0, 0, 0], [0, 0, 0], [1, 2, 3.0]])
+    quaternions = np.array(
+        [[0, 0, 0, 2.0], [0, 0, 0, 1], [0, 0, 0, 0], [0, 0, 0, 1], [np.nan, 0, 0, 1], [1, 1, 1, 1]]
+    )
+    keep, unit = clean_pose_samples(stamps, positions, quaternions)
+    np.testing.assert_array_equal(keep, [True, False, False, False, False, True])
+    np.testing.assert_array_equal(unit[keep], [[0, 0, 0, 1.0], [0.5, 0.5, 0.5, 0.5]])
+    for i in range(len(stamps)):  # one sample at a time, as the live node cleans them
+        keep_one, unit_one = clean_pose_samples(stamps[i], positions[i], quaternions[i])
+        assert bool(keep_one) == keep[i]
+        if keep[i]:
+            np.testing.assert_array_equal(unit_one, unit[i])
+    sec = np.array([0, 1_700_000_000, 12])
+    nanosec = np.array([999_999_999, 123_456_789, 0])
+    seconds = stamp_seconds(sec, nanosec)
+    assert seconds[2] == 12.0 and seconds[0] == pytest.approx(1.0, abs=1e-9)
+    assert seconds[1] == pytest.approx(1_700_000_000.123456789, abs=3e-7)
+    for i in range(3):
+        assert float(stamp_seconds(int(sec[i]), int(nanosec[i]))) == seconds[i]

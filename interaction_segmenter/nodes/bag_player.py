@@ -1,0 +1,482 @@
+"""Bag player: publishes a rosbag2 (MCAP or sqlite3) on the live graph with its recorded timing.
+
+Messages go out as the CDR bytes stored in the bag (``Publisher.publish(bytes)`` is rclpy's
+raw publish), so nothing is deserialized and a replayed message is byte-identical to the
+recorded one. Timing follows the bag's receive (log) time scaled by ``rate``; every message is
+scheduled against a monotonic clock anchored at the first one, so a player that falls behind
+catches up by publishing without sleeping instead of drifting.
+
+``/clock`` (rosgraph_msgs/Clock) carries the playback time, so nodes can run with
+``use_sim_time``. It is published at ``clock_hz`` per wall second and is never ahead of the
+data: while waiting for the next message it advances with the wall clock, and when a message
+is due it equals that message's bag time.
+
+Looping: the clock stays monotonic. Each repetition is shifted on the clock by the bag's
+span plus one mean message interval; the message bytes (and so their header stamps) are
+replayed unchanged, so after the first pass header stamps lag the clock by a whole number of
+such periods.
+
+API: `open_bag`, `describe_bag`, `select_topics`, `message_class`, `BagPlayer`, `play_bag`.
+"""
+
+from __future__ import annotations
+
+import importlib
+import signal
+import sys
+import threading
+import time
+import warnings
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from types import FrameType
+from typing import Any, TextIO
+
+from rosbags.highlevel import AnyReader
+from rosbags.interfaces import Connection, QosDurability
+
+from interaction_segmenter.cli import UserFacingError
+from interaction_segmenter.io.typestore import project_typestore
+
+CLOCK_TOPIC = "/clock"
+# Deep enough to absorb a burst of a 32-body 120 Hz stream while a reliable reader catches up.
+DEFAULT_QUEUE_DEPTH = 1000
+NS_PER_S = 1_000_000_000
+
+
+class ReplayWarning(UserWarning):
+    """Something in the bag is left out of the replay (e.g. a type without Python classes)."""
+
+
+@dataclass(frozen=True)
+class TopicInfo:
+    name: str
+    msgtype: str
+    message_count: int
+    transient_local: bool  # recorded with a transient-local (latched) publisher
+
+
+@dataclass(frozen=True)
+class BagInfo:
+    path: Path
+    start_ns: int
+    end_ns: int
+    topics: tuple[TopicInfo, ...]
+
+    @property
+    def duration_s(self) -> float:
+        return max(0, self.end_ns - self.start_ns) / NS_PER_S
+
+    @property
+    def message_count(self) -> int:
+        return sum(topic.message_count for topic in self.topics)
+
+
+@dataclass(frozen=True)
+class PlaybackOptions:
+    rate: float = 1.0
+    loop: bool = False
+    clock_hz: float = 200.0  # 0: no /clock
+    wait_for_subscribers_s: float = 0.0
+    wait_topics: tuple[str, ...] | None = None  # None: every replayed topic
+    progress_period_s: float = 1.0  # 0: no progress lines
+
+    def __post_init__(self) -> None:
+        if not self.rate > 0:
+            raise UserFacingError(f"--rate must be > 0, got {self.rate}")
+        if self.clock_hz < 0:
+            raise UserFacingError(f"--clock-hz must be >= 0, got {self.clock_hz}")
+        if self.wait_for_subscribers_s < 0:
+            raise UserFacingError(
+                f"--wait-for-subscribers must be >= 0, got {self.wait_for_subscribers_s}"
+            )
+
+
+@dataclass
+class PlaybackStats:
+    published: int = 0
+    clock_ticks: int = 0
+    passes: int = 0
+    wall_s: float = 0.0
+    max_lag_s: float = 0.0  # latest a message went out after its scheduled time
+    late_messages: int = 0  # messages sent more than LATE_S after their scheduled time
+    interrupted: bool = False
+
+    LATE_S = 0.010
+
+
+def open_bag(path: str | Path) -> AnyReader:
+    """An opened reader on a ROS 2 bag; any problem is a `UserFacingError` naming the bag."""
+    bag = Path(path)
+    if not bag.exists():
+        raise UserFacingError(f"{bag}: no such bag (expected a rosbag2 folder or an .mcap file)")
+    reader = AnyReader([bag], default_typestore=project_typestore())
+    try:
+        reader.open()
+    except Exception as error:
+        # rosbags signals bad bags with several exception types (missing metadata, bad
+        # magic, malformed database, unknown storage): they all mean "cannot read this bag".
+        raise UserFacingError(f"{bag}: cannot read the bag: {error}") from error
+    if not reader.is2:
+        reader.close()
+        raise UserFacingError(
+            f"{bag}: is a ROS 1 bag; its messages are not CDR. Convert it first: "
+            f"rosbags-convert --src {bag} --dst <folder>"
+        )
+    return reader
+
+
+def _transient_local(connection: Connection) -> bool:
+    profiles = getattr(connection.ext, "offered_qos_profiles", None) or []
+    return any(
+        getattr(qos, "durability", None) == QosDurability.TRANSIENT_LOCAL for qos in profiles
+    )
+
+
+def describe_bag(reader: AnyReader, path: str | Path) -> BagInfo:
+    """Topics (merged over connections), message counts and time span of an opened bag."""
+    topics: dict[str, TopicInfo] = {}
+    for connection in reader.connections:
+        known = topics.get(connection.topic)
+        if known is not None and known.msgtype != connection.msgtype:
+            raise UserFacingError(
+                f"{path}: topic {connection.topic} is recorded with two types "
+                f"({known.msgtype}, {connection.msgtype}); cannot publish both on one topic"
+            )
+        topics[connection.topic] = TopicInfo(
+            name=connection.topic,
+            msgtype=connection.msgtype,
+            message_count=connection.msgcount + (known.message_count if known else 0),
+            transient_local=_transient_local(connection) or bool(known and known.transient_local),
+        )
+    start, end = (reader.start_time, reader.end_time) if topics else (0, 0)
+    return BagInfo(Path(path), start, end, tuple(topics[name] for name in sorted(topics)))
+
+
+def select_topics(info: BagInfo, wanted: Sequence[str] | None) -> tuple[TopicInfo, ...]:
+    """The bag's topics named in `wanted` (all when None); unknown names are a user error."""
+    if wanted is None:
+        return info.topics
+    by_name = {topic.name: topic for topic in info.topics}
+    unknown = [name for name in wanted if name not in by_name]
+    if unknown:
+        listing = "\n  ".join(f"{t.name}  [{t.msgtype}]" for t in info.topics) or "(none)"
+        raise UserFacingError(
+            f"{info.path}: no topic {', '.join(unknown)} in this bag; its topics are:\n  {listing}"
+        )
+    return tuple(by_name[name] for name in dict.fromkeys(wanted))
+
+
+def message_class(msgtype: str) -> type | None:
+    """The generated rclpy class of `pkg/msg/Name`, or None when it is not installed."""
+    parts = msgtype.split("/")
+    if len(parts) != 3 or not all(parts):
+        return None
+    package, kind, name = parts
+    try:
+        module = importlib.import_module(f"{package}.{kind}")
+    except ImportError:
+        return None
+    candidate = getattr(module, name, None)
+    return candidate if isinstance(candidate, type) else None
+
+
+class _Progress:
+    """A progress line every `period_s` wall seconds (overwritten in place on a terminal)."""
+
+    def __init__(self, stream: TextIO, period_s: float, total_s: float) -> None:
+        self.stream = stream
+        self.period_s = period_s
+        self.total_s = total_s
+        self.in_place = stream.isatty()
+        self.next_at = time.monotonic() + period_s
+        self.last_count = 0
+        self.last_at = time.monotonic()
+
+    def maybe_print(self, now: float, bag_elapsed_s: float, stats: PlaybackStats) -> None:
+        if self.period_s <= 0 or now < self.next_at:
+            return
+        rate = (stats.published - self.last_count) / max(now - self.last_at, 1e-9)
+        line = (
+            f"replay: {bag_elapsed_s:7.1f} / {self.total_s:.1f} s bag time, "
+            f"{stats.published} messages, {rate:.0f} msg/s, max lag {stats.max_lag_s * 1e3:.1f} ms"
+        )
+        self.stream.write(("\r" + line) if self.in_place else (line + "\n"))
+        self.stream.flush()
+        self.last_count, self.last_at = stats.published, now
+        self.next_at = now + self.period_s
+
+    def finish(self) -> None:
+        if self.in_place and self.period_s > 0:
+            self.stream.write("\n")
+
+
+class BagPlayer:
+    """Publishes the selected topics of an opened bag through `node` (an rclpy Node)."""
+
+    def __init__(
+        self,
+        node: Any,
+        reader: AnyReader,
+        info: BagInfo,
+        topics: Sequence[TopicInfo],
+        options: PlaybackOptions,
+        stop: threading.Event,
+        out: TextIO = sys.stderr,
+    ) -> None:
+        from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+        from rosgraph_msgs.msg import Clock
+
+        self.node = node
+        self.reader = reader
+        self.info = info
+        self.options = options
+        self.stop = stop
+        self.out = out
+        self.skipped: dict[str, str] = {}  # topic -> msgtype without Python classes
+        self.publishers: dict[str, Any] = {}
+        for topic in topics:
+            cls = message_class(topic.msgtype)
+            if cls is None:
+                self.skipped[topic.name] = topic.msgtype
+                continue
+            # Reliable publishers serve both reliable and best-effort subscribers.
+            qos = QoSProfile(
+                history=HistoryPolicy.KEEP_LAST,
+                depth=DEFAULT_QUEUE_DEPTH,
+                reliability=ReliabilityPolicy.RELIABLE,
+                durability=(
+                    DurabilityPolicy.TRANSIENT_LOCAL
+                    if topic.transient_local
+                    else DurabilityPolicy.VOLATILE
+                ),
+            )
+            self.publishers[topic.name] = node.create_publisher(cls, topic.name, qos)
+        if self.skipped:
+            names = ", ".join(f"{t} [{m}]" for t, m in sorted(self.skipped.items()))
+            warnings.warn(
+                f"skipping {len(self.skipped)} topic(s) whose message types have no Python "
+                f"classes installed here: {names}",
+                ReplayWarning,
+                stacklevel=2,
+            )
+        self._clock_type = Clock
+        self.clock_publisher = (
+            node.create_publisher(Clock, CLOCK_TOPIC, QoSProfile(depth=10))
+            if options.clock_hz > 0
+            else None
+        )
+        self.played_topics = tuple(t for t in topics if t.name in self.publishers)
+        self._last_clock_ns = -1
+
+    # -- clock -------------------------------------------------------------------------------
+
+    def _publish_clock(self, bag_ns: int) -> None:
+        if self.clock_publisher is None or bag_ns <= self._last_clock_ns:
+            return
+        msg = self._clock_type()
+        msg.clock.sec, msg.clock.nanosec = divmod(bag_ns, NS_PER_S)
+        self.clock_publisher.publish(msg)
+        self._last_clock_ns = bag_ns
+
+    # -- waiting -----------------------------------------------------------------------------
+
+    def wait_for_subscribers(self) -> None:
+        """Hold playback until the watched topics have a subscriber (or the wait times out)."""
+        limit = self.options.wait_for_subscribers_s
+        if limit <= 0:
+            return
+        watched = self.options.wait_topics
+        names = [n for n in (watched or self.publishers) if n in self.publishers]
+        self.out.write(
+            f"replay: waiting up to {limit:g} s for subscribers on {len(names)} topics\n"
+        )
+        deadline = time.monotonic() + limit
+        missing = names
+        while not self.stop.is_set():
+            missing = [n for n in names if self.publishers[n].get_subscription_count() == 0]
+            if not missing or time.monotonic() >= deadline:
+                break
+            self.stop.wait(0.05)
+        if missing and not self.stop.is_set():
+            self.out.write(f"replay: still no subscriber on {', '.join(missing)}; playing anyway\n")
+        elif not self.stop.is_set():
+            # The subscriber side matches our writers a moment after we match them.
+            self.stop.wait(0.3)
+
+    # -- playback ----------------------------------------------------------------------------
+
+    def _messages(self) -> Iterator[tuple[str, int, bytes]]:
+        connections = [c for c in self.reader.connections if c.topic in self.publishers]
+        iterator = self.reader.messages(connections=connections)
+        while True:
+            try:
+                connection, stamp_ns, raw = next(iterator)
+            except StopIteration:
+                return
+            except Exception as error:
+                # A bag whose index opened fine can still hold a damaged chunk or page.
+                raise UserFacingError(
+                    f"{self.info.path}: the bag is damaged, reading stopped: {error}"
+                ) from error
+            yield connection.topic, stamp_ns, raw
+
+    def play(self) -> PlaybackStats:
+        stats = PlaybackStats()
+        if not self.publishers:
+            return stats
+        rate = self.options.rate
+        clock_period_s = 1.0 / self.options.clock_hz if self.options.clock_hz > 0 else None
+        monotonic = time.monotonic
+        publishers = self.publishers
+        progress = _Progress(self.out, self.options.progress_period_s, self.info.duration_s)
+        offset_ns = 0  # added to bag time on /clock, grows by one period per loop pass
+        anchor_bag_ns: int | None = None
+        anchor_wall = 0.0
+        next_clock_wall = 0.0
+        started = monotonic()
+        while not self.stop.is_set():
+            first_ns = last_ns = None
+            count = 0
+            for topic, stamp_ns, raw in self._messages():
+                playback_ns = stamp_ns + offset_ns
+                if anchor_bag_ns is None:
+                    anchor_bag_ns, anchor_wall = playback_ns, monotonic()
+                    self._publish_clock(playback_ns)
+                    next_clock_wall = anchor_wall + (clock_period_s or 0.0)
+                due = anchor_wall + (playback_ns - anchor_bag_ns) / NS_PER_S / rate
+                now = monotonic()
+                # Sleep only while ahead of schedule; waking for clock ticks on the way.
+                while now < due:
+                    wake = due if clock_period_s is None else min(due, next_clock_wall)
+                    if self.stop.wait(wake - now):
+                        break
+                    now = monotonic()
+                    if clock_period_s is not None and now >= next_clock_wall:
+                        elapsed_ns = int((now - anchor_wall) * rate * NS_PER_S)
+                        self._publish_clock(min(anchor_bag_ns + elapsed_ns, playback_ns))
+                        stats.clock_ticks += 1
+                        next_clock_wall = now + clock_period_s
+                if self.stop.is_set():
+                    break
+                if clock_period_s is not None and now >= next_clock_wall:
+                    self._publish_clock(playback_ns)
+                    stats.clock_ticks += 1
+                    next_clock_wall = now + clock_period_s
+                publishers[topic].publish(raw)
+                stats.published += 1
+                lag = now - due
+                if lag > stats.max_lag_s:
+                    stats.max_lag_s = lag
+                if lag > PlaybackStats.LATE_S:
+                    stats.late_messages += 1
+                if first_ns is None:
+                    first_ns = stamp_ns
+                last_ns = stamp_ns
+                count += 1
+                progress.maybe_print(now, (playback_ns - anchor_bag_ns) / NS_PER_S, stats)
+            if self.stop.is_set():
+                break
+            stats.passes += 1
+            if not self.options.loop or first_ns is None or last_ns is None:
+                break
+            span_ns = last_ns - first_ns
+            gap_ns = span_ns // (count - 1) if count > 1 else NS_PER_S
+            offset_ns += span_ns + max(gap_ns, 1)
+        stats.wall_s = monotonic() - started
+        stats.interrupted = self.stop.is_set()
+        progress.finish()
+        self._flush()
+        return stats
+
+    def _flush(self, timeout_s: float = 2.0) -> None:
+        """Give reliable subscribers a moment to acknowledge the last messages before we exit."""
+        from rclpy.duration import Duration
+
+        deadline = time.monotonic() + timeout_s
+        for publisher in self.publishers.values():
+            remaining = max(0.0, deadline - time.monotonic())
+            publisher.wait_for_all_acked(Duration(nanoseconds=int(remaining * NS_PER_S)))
+
+
+def _print_summary(info: BagInfo, player: BagPlayer, options: PlaybackOptions, out: TextIO) -> None:
+    out.write(
+        f"replay: {info.path}: {len(info.topics)} topics, {info.message_count} messages, "
+        f"{info.duration_s:.2f} s; playing {len(player.played_topics)} topics at rate "
+        f"{options.rate:g}{' in a loop' if options.loop else ''}"
+        f"{'' if player.clock_publisher is None else f', /clock at {options.clock_hz:g} Hz'}\n"
+    )
+    for topic in player.played_topics:
+        out.write(f"  {topic.name}  [{topic.msgtype}]  {topic.message_count} messages\n")
+    for name, msgtype in sorted(player.skipped.items()):
+        out.write(f"  {name}  [{msgtype}]  skipped: no Python message classes\n")
+    out.flush()
+
+
+def play_bag(
+    bag: str | Path,
+    options: PlaybackOptions,
+    topics: Sequence[str] | None = None,
+    out: TextIO = sys.stderr,
+) -> PlaybackStats:
+    """Replay `bag` until it ends (or forever with `loop`) or SIGINT / SIGTERM arrives.
+
+    Bag and option errors are raised as `UserFacingError` before anything joins the graph.
+    """
+    reader = open_bag(bag)
+    try:
+        info = describe_bag(reader, bag)
+        selected = select_topics(info, topics)
+        return _play_opened(reader, info, selected, options, out)
+    finally:
+        reader.close()
+
+
+def _play_opened(
+    reader: AnyReader,
+    info: BagInfo,
+    selected: Sequence[TopicInfo],
+    options: PlaybackOptions,
+    out: TextIO,
+) -> PlaybackStats:
+    import rclpy
+    from rclpy.signals import SignalHandlerOptions
+
+    stop = threading.Event()
+
+    def request_stop(signum: int, _frame: FrameType | None) -> None:
+        stop.set()
+
+    # Our own handlers: a signal ends playback at the next wake-up, with a summary, exit 0.
+    previous = {sig: signal.signal(sig, request_stop) for sig in (signal.SIGINT, signal.SIGTERM)}
+    context = rclpy.Context()
+    rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
+    try:
+        node = rclpy.create_node("bag_player", context=context)
+        try:
+            with warnings.catch_warnings(record=True) as caught:
+                warnings.simplefilter("always", ReplayWarning)
+                player = BagPlayer(node, reader, info, selected, options, stop, out)
+            for warning in caught:
+                out.write(f"replay: warning: {warning.message}\n")
+            _print_summary(info, player, options, out)
+            if not player.publishers:
+                raise UserFacingError(f"{info.path}: nothing to play (no topic can be published)")
+            player.wait_for_subscribers()
+            stats = player.play()
+            out.write(
+                f"replay: {'stopped' if stats.interrupted else 'done'}: {stats.published} "
+                f"messages in {stats.wall_s:.2f} s "
+                f"({stats.published / max(stats.wall_s, 1e-9):.0f} msg/s), "
+                f"{stats.passes} full pass(es), max lag {stats.max_lag_s * 1e3:.1f} ms, "
+                f"{stats.late_messages} messages > {PlaybackStats.LATE_S * 1e3:.0f} ms late\n"
+            )
+            out.flush()
+            return stats
+        finally:
+            node.destroy_node()
+    finally:
+        context.try_shutdown()
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)

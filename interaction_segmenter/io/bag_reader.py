@@ -1,0 +1,513 @@
+"""Read a rosbag2 (MCAP or sqlite3) into a `Recording` for a scene, and onto the frame clock.
+
+API
+---
+``read_recording(bag_path, scene, *, stamps="header", warn=True) -> (Recording, ReadReport)``
+    Every scene body's raw samples (`BodySamples`: sorted, de-duplicated, unit quaternions of
+    the sign the tracker sent) and the scene's optional streams (`StreamSamples`, keyed by
+    topic). ``bag_path`` is a rosbag2 directory or a single ``.mcap`` / ``.db3`` file.
+``read_tracks(bag_path, scene, *, stamps="header", clock=None, warn=True)
+-> (PoseTracks, ReadReport)``
+    `read_recording` + the frame clock (`core.frames.tracks_from_samples`; default clock:
+    ``FrameClock(scene.rate_hz)``).
+``ReadReport``
+    What was read and what was dropped, per body and per stream (`TopicCounts`), topics the
+    scene names that the bag lacks, topics the bag has that the scene does not name (ignored),
+    TF frames not in the scene (ignored), and the warnings; ``summary()`` renders it.
+
+Sources
+-------
+* poses: one ``geometry_msgs/msg/PoseStamped`` topic per body (``scene.pose_topic`` with
+  ``{body}``), or, when ``scene.tf_topic`` is set, ``tf2_msgs/msg/TFMessage`` on that topic
+  with ``child_frame_id`` = body name (a leading ``/`` is ignored);
+* ``scene.wrench_topic``: ``geometry_msgs/msg/WrenchStamped`` -> values (N, 6)
+  ``force.x force.y force.z torque.x torque.y torque.z``;
+* ``scene.tactile_topic``: ``std_msgs/msg/Float32MultiArray`` -> values (N, D). It has no
+  header, so its stamps are always the bag receive time;
+* ``scene.joint_state_topic``: ``sensor_msgs/msg/JointState`` -> positions (N, D), names from
+  the first message.
+
+``stamps="header"`` uses the messages' header stamps, ``"receive"`` the bag's receive (log)
+time. Both become float64 seconds through `core.frames.stamp_seconds`, as the live node does.
+
+Robustness
+----------
+* messages out of order are sorted (counted as ``reordered``); a second message with the same
+  stamp on one topic is dropped (``dropped_duplicate``);
+* a NaN / infinite value, a zero-norm quaternion, a header ``nanosec`` >= 1e9, or a stream
+  message whose width differs from the first is dropped (``dropped_invalid``); quaternions are
+  normalised once (`core.frames.clean_pose_samples`), their sign is left to the frame clock;
+* bytes that do not decode as the topic's type are dropped (``undecodable``);
+* a topic the scene does not name is ignored and listed in ``ignored_topics``;
+* a bag lacking some of the scene's topics gives a warning naming them; those bodies have no
+  sample (N = 0, all-invalid on the frame clock). Lacking every pose topic is an error;
+* a scene topic with another message type, a missing, truncated or corrupt bag is a
+  `FileFormatError` naming the bag.
+
+Warnings are collected in ``report.warnings`` and, with ``warn=True``, also issued as
+`FileFormatWarning`.
+
+PoseStamped and WrenchStamped are decoded in bulk with numpy (`io.cdr`); rosbags reads the raw
+bytes and decodes the variable-layout types and anything the bulk decoder declines.
+"""
+
+from __future__ import annotations
+
+import warnings
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from functools import cache
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+from rosbags.rosbag2 import Reader
+from rosbags.typesys import Stores, get_typestore
+from rosbags.typesys.store import Typestore
+
+from interaction_segmenter.core.frames import (
+    FrameClock,
+    clean_pose_samples,
+    stamp_seconds,
+    tracks_from_samples,
+)
+from interaction_segmenter.core.types import (
+    BodySamples,
+    BoolArray,
+    FloatArray,
+    PoseTracks,
+    Recording,
+    Scene,
+    StreamSamples,
+)
+from interaction_segmenter.io.cdr import (
+    POSE_STAMPED_DOUBLES,
+    WRENCH_STAMPED_DOUBLES,
+    decode_stamped_doubles,
+)
+from interaction_segmenter.io.errors import FileFormatError, FileFormatWarning
+
+StampSource = Literal["header", "receive"]
+NDArrayInt = np.ndarray[Any, np.dtype[np.intp]]
+
+POSE_STAMPED = "geometry_msgs/msg/PoseStamped"
+TF_MESSAGE = "tf2_msgs/msg/TFMessage"
+WRENCH_STAMPED = "geometry_msgs/msg/WrenchStamped"
+FLOAT32_MULTI_ARRAY = "std_msgs/msg/Float32MultiArray"
+JOINT_STATE = "sensor_msgs/msg/JointState"
+WRENCH_NAMES = ("force.x", "force.y", "force.z", "torque.x", "torque.y", "torque.z")
+NANOSECONDS_PER_SECOND = 1_000_000_000
+
+
+@dataclass
+class TopicCounts:
+    """What happened to the messages of one body or stream."""
+
+    messages: int = 0  # read from the bag (for TF: transforms of this body)
+    kept: int = 0
+    reordered: int = 0  # arrived with a stamp older than an earlier one; sorted into place
+    dropped_duplicate: int = 0  # same stamp as an earlier message
+    dropped_invalid: int = 0  # non-finite value, zero-norm quaternion, bad stamp or width
+    undecodable: int = 0  # bytes that are not a message of the topic's type
+
+    @property
+    def dropped(self) -> int:
+        return self.dropped_duplicate + self.dropped_invalid + self.undecodable
+
+
+@dataclass
+class ReadReport:
+    """What `read_recording` read, dropped and ignored (see the module docstring)."""
+
+    bag: str
+    stamps: StampSource
+    bodies: dict[str, TopicCounts] = field(default_factory=dict)  # every scene body
+    streams: dict[str, TopicCounts] = field(default_factory=dict)  # stream topic -> counts
+    missing_topics: list[str] = field(default_factory=list)  # named by the scene, not in bag
+    never_seen: list[str] = field(default_factory=list)  # scene bodies without any sample
+    ignored_topics: dict[str, int] = field(default_factory=dict)  # topic -> message count
+    ignored_frames: dict[str, int] = field(default_factory=dict)  # TF child frame -> count
+    warnings: list[str] = field(default_factory=list)
+
+    @property
+    def messages_dropped(self) -> int:
+        return sum(c.dropped for c in [*self.bodies.values(), *self.streams.values()])
+
+    def summary(self) -> str:
+        kept = sum(c.kept for c in self.bodies.values())
+        lines = [
+            f"{self.bag}: {kept} pose samples of {len(self.bodies)} bodies "
+            f"({self.stamps} stamps), {self.messages_dropped} messages dropped"
+        ]
+        for name, counts in [*self.bodies.items(), *self.streams.items()]:
+            if counts.dropped or counts.reordered:
+                lines.append(
+                    f"  {name}: kept {counts.kept} of {counts.messages}, reordered "
+                    f"{counts.reordered}, duplicates {counts.dropped_duplicate}, invalid "
+                    f"{counts.dropped_invalid}, undecodable {counts.undecodable}"
+                )
+        if self.never_seen:
+            lines.append(f"  never seen: {', '.join(self.never_seen)}")
+        if self.missing_topics:
+            lines.append(f"  missing topics: {', '.join(self.missing_topics)}")
+        if self.ignored_topics:
+            ignored = ", ".join(f"{t} ({n})" for t, n in self.ignored_topics.items())
+            lines.append(f"  ignored topics (not in the scene): {ignored}")
+        if self.ignored_frames:
+            frames = ", ".join(f"{f} ({n})" for f, n in self.ignored_frames.items())
+            lines.append(f"  ignored TF frames (not in the scene): {frames}")
+        return "\n".join(lines)
+
+
+@cache
+def _default_typestore() -> Typestore:
+    return get_typestore(Stores.ROS2_JAZZY)
+
+
+@dataclass
+class _Raw:
+    """Raw messages of one topic in bag order."""
+
+    msgtype: str
+    data: list[bytes] = field(default_factory=list)
+    receive_ns: list[int] = field(default_factory=list)
+
+
+def _receive_seconds(receive_ns: Sequence[int]) -> FloatArray:
+    ns = np.asarray(receive_ns, dtype=np.int64)
+    return stamp_seconds(ns // NANOSECONDS_PER_SECOND, ns % NANOSECONDS_PER_SECOND)
+
+
+def _order(stamps: FloatArray, usable: BoolArray, counts: TopicCounts) -> NDArrayInt:
+    """Indices of the usable messages sorted by stamp, first arrival kept on equal stamps."""
+    candidates = np.flatnonzero(usable)
+    arrived = stamps[candidates]
+    if arrived.size > 1:
+        counts.reordered += int(np.count_nonzero(arrived[1:] < np.maximum.accumulate(arrived)[:-1]))
+    order = candidates[np.argsort(arrived, kind="stable")]
+    sorted_stamps = stamps[order]
+    unique = np.ones(order.size, dtype=bool)
+    unique[1:] = sorted_stamps[1:] != sorted_stamps[:-1]
+    counts.dropped_duplicate += int(order.size - np.count_nonzero(unique))
+    counts.kept += int(np.count_nonzero(unique))
+    return order[unique]
+
+
+def _stamped_doubles(
+    raw: _Raw,
+    n_doubles: int,
+    to_doubles: Callable[[Any], list[float]],
+    typestore: Typestore,
+    stamps: StampSource,
+    counts: TopicCounts,
+) -> tuple[FloatArray, FloatArray, BoolArray]:
+    """Stamps (N,), values (N, n_doubles) and a usable mask of fixed-layout stamped messages.
+
+    The bulk decoder handles the common case; anything it declines (big-endian CDR, odd
+    sizes) goes through rosbags, and what rosbags cannot decode either is undecodable.
+    """
+    counts.messages += len(raw.data)
+    decoded = decode_stamped_doubles(raw.data, n_doubles)
+    usable = decoded.decoded.copy()
+    for i in np.flatnonzero(~decoded.decoded):
+        try:
+            message: Any = typestore.deserialize_cdr(raw.data[i], raw.msgtype)
+        except Exception:  # rosbags raises assorted errors on garbage bytes
+            counts.undecodable += 1
+            continue
+        decoded.sec[i] = message.header.stamp.sec
+        decoded.nanosec[i] = message.header.stamp.nanosec
+        decoded.values[i] = to_doubles(message)
+        usable[i] = True
+    if stamps == "header":
+        bad_stamp = usable & ((decoded.nanosec < 0) | (decoded.nanosec >= NANOSECONDS_PER_SECOND))
+        counts.dropped_invalid += int(np.count_nonzero(bad_stamp))
+        usable &= ~bad_stamp
+        times = stamp_seconds(decoded.sec, decoded.nanosec)
+    else:
+        times = _receive_seconds(raw.receive_ns)
+    return times, decoded.values, usable
+
+
+def _pose_doubles(message: Any) -> list[float]:
+    p, q = message.pose.position, message.pose.orientation
+    return [p.x, p.y, p.z, q.x, q.y, q.z, q.w]
+
+
+def _wrench_doubles(message: Any) -> list[float]:
+    f, t = message.wrench.force, message.wrench.torque
+    return [f.x, f.y, f.z, t.x, t.y, t.z]
+
+
+def _body_samples(
+    times: FloatArray, poses: FloatArray, usable: BoolArray, counts: TopicCounts
+) -> BodySamples:
+    keep, unit = clean_pose_samples(times, poses[:, :3], poses[:, 3:7])
+    counts.dropped_invalid += int(np.count_nonzero(usable & ~keep))
+    order = _order(times, usable & keep, counts)
+    return BodySamples(times[order], poses[order, :3], unit[order])
+
+
+def _stream_samples(
+    times: FloatArray,
+    values: FloatArray,
+    usable: BoolArray,
+    counts: TopicCounts,
+    names: tuple[str, ...],
+) -> StreamSamples:
+    finite = np.isfinite(times) & np.isfinite(values).all(axis=1)
+    counts.dropped_invalid += int(np.count_nonzero(usable & ~finite))
+    order = _order(times, usable & finite, counts)
+    return StreamSamples(times[order], values[order], names)
+
+
+def _variable_stream(
+    raw: _Raw,
+    typestore: Typestore,
+    stamps: StampSource,
+    counts: TopicCounts,
+    extract: Callable[[Any], tuple[tuple[str, ...], FloatArray, float | None]],
+) -> StreamSamples:
+    """Streams whose messages vary in layout: rosbags decodes each message.
+
+    `extract(message)` returns (channel names, values, header stamp or None). Every message
+    must have the names and width of the first decodable one.
+    """
+    counts.messages += len(raw.data)
+    n = len(raw.data)
+    header_times = np.full(n, np.nan)
+    rows: list[FloatArray | None] = [None] * n
+    names: tuple[str, ...] | None = None
+    width = -1
+    for i, data in enumerate(raw.data):
+        try:
+            message: Any = typestore.deserialize_cdr(data, raw.msgtype)
+            message_names, values, stamp = extract(message)
+        except Exception:  # rosbags raises assorted errors on garbage bytes
+            counts.undecodable += 1
+            continue
+        if names is None:
+            names, width = message_names, int(values.size)
+        if message_names != names or values.size != width:
+            counts.dropped_invalid += 1
+            continue
+        rows[i] = values
+        if stamp is not None:
+            header_times[i] = stamp
+    usable = np.array([r is not None for r in rows], dtype=bool)
+    values_2d = np.zeros((n, max(width, 0)))
+    for row_index, row in enumerate(rows):
+        if row is not None:
+            values_2d[row_index] = row
+    has_header = bool(np.isfinite(header_times[usable]).any())
+    times = header_times if stamps == "header" and has_header else _receive_seconds(raw.receive_ns)
+    return _stream_samples(times, values_2d, usable, counts, names or ())
+
+
+def _tactile(message: Any) -> tuple[tuple[str, ...], FloatArray, float | None]:
+    return (), np.asarray(message.data, dtype=np.float64), None
+
+
+def _joint_state(message: Any) -> tuple[tuple[str, ...], FloatArray, float | None]:
+    stamp = message.header.stamp
+    seconds = float(stamp_seconds(stamp.sec, stamp.nanosec))
+    if not 0 <= stamp.nanosec < NANOSECONDS_PER_SECOND:
+        seconds = np.nan  # dropped as invalid
+    return tuple(message.name), np.asarray(message.position, dtype=np.float64), seconds
+
+
+def _tf_bodies(
+    raw: _Raw,
+    scene: Scene,
+    typestore: Typestore,
+    stamps: StampSource,
+    report: ReadReport,
+) -> dict[str, BodySamples]:
+    """Per-body samples from TFMessage (one message may carry many bodies' transforms)."""
+    body_names = set(scene.bodies)
+    columns: dict[str, list[list[float]]] = {b: [] for b in scene.bodies}
+    receive = _receive_seconds(raw.receive_ns)
+    undecodable = 0
+    for i, data in enumerate(raw.data):
+        try:
+            message: Any = typestore.deserialize_cdr(data, raw.msgtype)
+        except Exception:  # rosbags raises assorted errors on garbage bytes
+            undecodable += 1
+            continue
+        for transform in message.transforms:
+            frame = transform.child_frame_id.lstrip("/")
+            if frame not in body_names:
+                report.ignored_frames[frame] = report.ignored_frames.get(frame, 0) + 1
+                continue
+            stamp = transform.header.stamp
+            if stamps == "receive":
+                seconds = float(receive[i])
+            elif 0 <= stamp.nanosec < NANOSECONDS_PER_SECOND:
+                seconds = float(stamp_seconds(stamp.sec, stamp.nanosec))
+            else:
+                seconds = np.nan  # dropped as invalid below
+            t, r = transform.transform.translation, transform.transform.rotation
+            columns[frame].append([seconds, t.x, t.y, t.z, r.x, r.y, r.z, r.w])
+    if undecodable:
+        report.warnings.append(
+            f"{report.bag}: {scene.tf_topic}: {undecodable} undecodable messages dropped"
+        )
+    bodies = {}
+    for name, rows in columns.items():
+        counts = report.bodies[name]
+        table = np.array(rows, dtype=np.float64).reshape(-1, 8)
+        counts.messages += len(rows)
+        usable = np.ones(len(rows), dtype=bool)
+        bodies[name] = _body_samples(table[:, 0].copy(), table[:, 1:], usable, counts)
+    return bodies
+
+
+def _open_error(source: str, error: Exception) -> FileFormatError:
+    detail = str(error) or type(error).__name__
+    return FileFormatError(f"{source}: cannot read the bag (truncated or corrupt?): {detail}")
+
+
+def _read_raw(
+    bag_path: Path, source: str, wanted: dict[str, str]
+) -> tuple[dict[str, _Raw], dict[str, str], dict[str, int]]:
+    """Raw messages of the `wanted` topics (topic -> expected type), the bag's topic types,
+    and the message counts of the topics we do not read."""
+    if not bag_path.exists():
+        raise FileFormatError(f"{source}: no such bag (file or directory)")
+    try:
+        with Reader(bag_path) as reader:
+            bag_types: dict[str, str] = {}
+            other_counts: dict[str, int] = {}
+            connections = []
+            for connection in reader.connections:
+                bag_types.setdefault(connection.topic, connection.msgtype)
+                if connection.topic in wanted:
+                    expected = wanted[connection.topic]
+                    if connection.msgtype != expected:
+                        raise FileFormatError(
+                            f"{source}: topic {connection.topic}: message type "
+                            f"{connection.msgtype}, the scene expects {expected}"
+                        )
+                    connections.append(connection)
+                else:
+                    other_counts[connection.topic] = (
+                        other_counts.get(connection.topic, 0) + connection.msgcount
+                    )
+            raw = {topic: _Raw(msgtype) for topic, msgtype in wanted.items()}
+            # Bound list appends per connection: this loop runs once per message.
+            append_data = {c.id: raw[c.topic].data.append for c in connections}
+            append_stamp = {c.id: raw[c.topic].receive_ns.append for c in connections}
+            if connections:
+                for connection, receive_ns, data in reader.messages(connections=connections):
+                    append_data[connection.id](data)
+                    append_stamp[connection.id](receive_ns)
+    except FileFormatError:
+        raise
+    except Exception as error:  # rosbags / sqlite / struct raise assorted errors on bad bags
+        raise _open_error(source, error) from error
+    return raw, bag_types, other_counts
+
+
+def read_recording(
+    bag_path: str | Path, scene: Scene, *, stamps: StampSource = "header", warn: bool = True
+) -> tuple[Recording, ReadReport]:
+    """Read `bag_path` for `scene` (see the module docstring)."""
+    if stamps not in ("header", "receive"):
+        raise ValueError(f"stamps must be 'header' or 'receive', got {stamps!r}")
+    source = str(bag_path)
+    report = ReadReport(bag=source, stamps=stamps)
+    report.bodies = {name: TopicCounts() for name in scene.bodies}
+
+    pose_topics: dict[str, str] = (
+        {scene.tf_topic: TF_MESSAGE}
+        if scene.tf_topic
+        else {scene.topic_of(b): POSE_STAMPED for b in scene.bodies}
+    )
+    stream_topics = {
+        topic: msgtype
+        for topic, msgtype in (
+            (scene.wrench_topic, WRENCH_STAMPED),
+            (scene.tactile_topic, FLOAT32_MULTI_ARRAY),
+            (scene.joint_state_topic, JOINT_STATE),
+        )
+        if topic
+    }
+    wanted = {**pose_topics, **stream_topics}
+    raw, bag_types, other_counts = _read_raw(Path(bag_path), source, wanted)
+    report.ignored_topics = other_counts
+
+    present_pose_topics = [t for t in pose_topics if t in bag_types]
+    if not present_pose_topics:
+        found = ", ".join(sorted(bag_types)) or "none"
+        raise FileFormatError(
+            f"{source}: the bag has none of the scene's pose topics "
+            f"({', '.join(pose_topics)}); topics in the bag: {found}"
+        )
+    report.missing_topics = [t for t in wanted if t not in bag_types]
+    if report.missing_topics:
+        report.warnings.append(
+            f"{source}: lacks the scene topics {', '.join(report.missing_topics)}"
+        )
+
+    typestore = _default_typestore()
+    if scene.tf_topic:
+        bodies = _tf_bodies(raw[scene.tf_topic], scene, typestore, stamps, report)
+    else:
+        bodies = {}
+        for name in scene.bodies:
+            counts = report.bodies[name]
+            times, poses, usable = _stamped_doubles(
+                raw[scene.topic_of(name)],
+                POSE_STAMPED_DOUBLES,
+                _pose_doubles,
+                typestore,
+                stamps,
+                counts,
+            )
+            bodies[name] = _body_samples(times, poses, usable, counts)
+
+    streams: dict[str, StreamSamples] = {}
+    for topic, msgtype in stream_topics.items():
+        if topic not in bag_types:
+            continue
+        counts = report.streams.setdefault(topic, TopicCounts())
+        if msgtype == WRENCH_STAMPED:
+            times, values, usable = _stamped_doubles(
+                raw[topic], WRENCH_STAMPED_DOUBLES, _wrench_doubles, typestore, stamps, counts
+            )
+            streams[topic] = _stream_samples(times, values, usable, counts, WRENCH_NAMES)
+        elif msgtype == FLOAT32_MULTI_ARRAY:
+            streams[topic] = _variable_stream(raw[topic], typestore, stamps, counts, _tactile)
+        else:
+            streams[topic] = _variable_stream(raw[topic], typestore, stamps, counts, _joint_state)
+
+    report.never_seen = [name for name in scene.bodies if bodies[name].stamps.size == 0]
+    if report.never_seen:
+        report.warnings.append(
+            f"{source}: no sample of {', '.join(report.never_seen)} (missing in every frame)"
+        )
+    for name, counts in [*report.bodies.items(), *report.streams.items()]:
+        if counts.dropped:
+            report.warnings.append(
+                f"{source}: {name}: dropped {counts.dropped} of {counts.messages} messages "
+                f"({counts.dropped_invalid} invalid, {counts.dropped_duplicate} duplicate "
+                f"stamps, {counts.undecodable} undecodable)"
+            )
+    if warn:
+        for message in report.warnings:
+            warnings.warn(message, FileFormatWarning, stacklevel=2)
+    return Recording(scene=scene, bodies=bodies, streams=streams), report
+
+
+def read_tracks(
+    bag_path: str | Path,
+    scene: Scene,
+    *,
+    stamps: StampSource = "header",
+    clock: FrameClock | None = None,
+    warn: bool = True,
+) -> tuple[PoseTracks, ReadReport]:
+    """`read_recording` followed by the frame clock (default `FrameClock(scene.rate_hz)`)."""
+    recording, report = read_recording(bag_path, scene, stamps=stamps, warn=warn)
+    frame_clock = clock if clock is not None else FrameClock(rate_hz=scene.rate_hz)
+    return tracks_from_samples(scene.bodies, recording.bodies, frame_clock), report

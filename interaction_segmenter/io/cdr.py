@@ -1,0 +1,93 @@
+"""Bulk decoding of fixed-layout stamped CDR messages with numpy.
+
+``geometry_msgs/msg/PoseStamped`` and ``geometry_msgs/msg/WrenchStamped`` are a
+``std_msgs/Header`` followed by a fixed number of float64 (7 and 6). Deserialising them one by
+one with rosbags costs several microseconds per message; a 16-body, 2-minute, 120 Hz recording
+has 230 000 of them. Their layout is simple enough to decode all at once (why this is
+hand-written: rosbags has no vectorised decoder).
+
+Layout (XCDR1 / plain CDR as ROS 2 writes it; offsets in bytes from the message start; CDR
+alignment counts from the end of the 4-byte encapsulation header)::
+
+    0   encapsulation: 00 01 = CDR little endian, options 00 00
+    4   header.stamp.sec      int32
+    8   header.stamp.nanosec  uint32
+    12  header.frame_id       uint32 length L (including the trailing NUL), then L bytes
+    4 + align8(12 + L)        n float64 (position x y z, orientation x y z w / force, torque)
+
+so a well-formed message is exactly ``4 + align8(12 + L) + 8 n`` bytes and the doubles are its
+last ``8 n`` bytes. `frame_id` varies in length between messages: messages are grouped by total
+length and each group is decoded as one 2-D byte array. A message that is not little-endian
+CDR or whose size disagrees with its string length is reported as not decoded; the caller
+decodes it with rosbags instead (or counts it as undecodable), so correctness never rests on
+this fast path alone.
+
+API
+---
+``decode_stamped_doubles(messages, n_doubles) -> StampedDoubles``
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from interaction_segmenter.core.types import BoolArray, FloatArray
+
+POSE_STAMPED_DOUBLES = 7  # position xyz, orientation xyzw
+WRENCH_STAMPED_DOUBLES = 6  # force xyz, torque xyz
+_CDR_LITTLE_ENDIAN = (0x00, 0x01)
+_HEADER_END = 16  # encapsulation (4) + sec (4) + nanosec (4) + frame_id length (4)
+
+
+@dataclass
+class StampedDoubles:
+    """Decoded messages; rows where `decoded` is False hold zeros and must be decoded otherwise."""
+
+    sec: NDArray[np.int64]  # (N,)
+    nanosec: NDArray[np.int64]  # (N,)
+    values: FloatArray  # (N, n_doubles)
+    decoded: BoolArray  # (N,)
+
+
+def decode_stamped_doubles(
+    messages: Sequence[bytes | memoryview], n_doubles: int
+) -> StampedDoubles:
+    """Decode `Header` + `n_doubles` float64 messages in bulk (see the module docstring)."""
+    count = len(messages)
+    result = StampedDoubles(
+        sec=np.zeros(count, dtype=np.int64),
+        nanosec=np.zeros(count, dtype=np.int64),
+        values=np.zeros((count, n_doubles)),
+        decoded=np.zeros(count, dtype=bool),
+    )
+    if count == 0:
+        return result
+    lengths = np.fromiter((len(m) for m in messages), dtype=np.int64, count=count)
+    tail = 8 * n_doubles
+    for length in np.unique(lengths):
+        if length < _HEADER_END + tail:
+            continue  # too short to be this message type: left for the fallback
+        rows = np.flatnonzero(lengths == length)
+        block = np.frombuffer(b"".join([messages[int(i)] for i in rows]), dtype=np.uint8)
+        block = block.reshape(rows.size, int(length))
+        string_length = np.ascontiguousarray(block[:, 12:16]).view("<u4")[:, 0].astype(np.int64)
+        expected = 4 + ((12 + string_length + 7) // 8) * 8 + tail
+        good = (
+            (block[:, 0] == _CDR_LITTLE_ENDIAN[0])
+            & (block[:, 1] == _CDR_LITTLE_ENDIAN[1])
+            & (string_length >= 1)
+            & (expected == length)
+        )
+        if not good.any():
+            continue
+        good_rows = rows[good]
+        block = block[good]
+        result.sec[good_rows] = np.ascontiguousarray(block[:, 4:8]).view("<i4")[:, 0]
+        result.nanosec[good_rows] = np.ascontiguousarray(block[:, 8:12]).view("<u4")[:, 0]
+        result.values[good_rows] = np.ascontiguousarray(block[:, int(length) - tail :]).view("<f8")
+        result.decoded[good_rows] = True
+    return result

@@ -1,0 +1,550 @@
+"""Bag reader: exact round trips through rosbags-written bags, and every robustness case."""
+
+from __future__ import annotations
+
+import shutil
+import warnings
+from collections.abc import Iterable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+from rosbags.rosbag2 import StoragePlugin, Writer
+from rosbags.typesys import Stores, get_typestore
+from scipy.spatial.transform import Rotation
+
+from interaction_segmenter.core.frames import (
+    FrameAssembler,
+    FrameClock,
+    stamp_seconds,
+    tracks_from_frames,
+)
+from interaction_segmenter.core.types import Scene
+from interaction_segmenter.io.bag_reader import read_recording, read_tracks
+from interaction_segmenter.io.cdr import decode_stamped_doubles
+from interaction_segmenter.io.errors import FileFormatError, FileFormatWarning
+
+TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
+T = TYPESTORE.types
+POSE = "geometry_msgs/msg/PoseStamped"
+BASE_SEC = 1_700_000_000
+
+
+@dataclass
+class Out:
+    """One message to write: topic, type, receive time (ns), message object or raw bytes."""
+
+    topic: str
+    msgtype: str
+    receive_ns: int
+    message: Any
+
+
+def header(seconds: float, frame_id: str = "world") -> Any:
+    sec = int(np.floor(seconds))
+    nanosec = round((seconds - sec) * 1e9)
+    if nanosec == 1_000_000_000:
+        sec, nanosec = sec + 1, 0
+    return T["std_msgs/msg/Header"](
+        stamp=T["builtin_interfaces/msg/Time"](sec=BASE_SEC + sec, nanosec=nanosec),
+        frame_id=frame_id,
+    )
+
+
+def pose_message(
+    seconds: float, position: Iterable[float], quaternion: Iterable[float], frame_id: str = "world"
+) -> Any:
+    x, y, z = (float(v) for v in position)
+    qx, qy, qz, qw = (float(v) for v in quaternion)
+    return T[POSE](
+        header=header(seconds, frame_id),
+        pose=T["geometry_msgs/msg/Pose"](
+            position=T["geometry_msgs/msg/Point"](x=x, y=y, z=z),
+            orientation=T["geometry_msgs/msg/Quaternion"](x=qx, y=qy, z=qz, w=qw),
+        ),
+    )
+
+
+def receive_ns(seconds: float) -> int:
+    return (BASE_SEC * 1_000_000_000) + round(seconds * 1e9)
+
+
+def write_bag(path: Path, messages: list[Out], storage: StoragePlugin = StoragePlugin.MCAP) -> Path:
+    with Writer(path, version=9, storage_plugin=storage) as writer:
+        connections: dict[str, Any] = {}
+        for out in messages:
+            if out.topic not in connections:
+                connections[out.topic] = writer.add_connection(
+                    out.topic, out.msgtype, typestore=TYPESTORE
+                )
+            data = (
+                out.message
+                if isinstance(out.message, bytes | memoryview)
+                else TYPESTORE.serialize_cdr(out.message, out.msgtype)
+            )
+            writer.write(connections[out.topic], out.receive_ns, bytes(data))
+    return path
+
+
+SCENE = Scene(
+    rate_hz=100.0,
+    pose_topic="/mocap/{body}/pose",
+    hands={"right_hand": ("thumb", "index")},
+    objects=("handle",),
+)
+
+
+@dataclass
+class Truth:
+    stamps: dict[str, np.ndarray]  # seconds since BASE_SEC
+    positions: dict[str, np.ndarray]
+    quaternions: dict[str, np.ndarray]  # as written (any sign, maybe not unit)
+
+
+def make_truth(seed: int, n: int = 60, scene: Scene = SCENE) -> Truth:
+    """Asynchronous bodies at ~100 Hz with jitter; smooth motion; random quaternion signs."""
+    rng = np.random.default_rng(seed)
+    stamps, positions, quaternions = {}, {}, {}
+    for b, body in enumerate(scene.bodies):
+        t = 0.5 + np.arange(n) / 100 + b * 0.0013 + rng.uniform(-0.002, 0.002, n)
+        t = np.round(t, 9)
+        stamps[body] = t
+        positions[body] = np.column_stack([np.sin(t + b), 0.1 * t, np.cos(2 * t)])
+        q = Rotation.from_rotvec(np.outer(t, [0.2, 0.5, -0.4 + b])).as_quat()
+        quaternions[body] = q * rng.choice([-1.0, 1.0], size=(n, 1))
+    return Truth(stamps, positions, quaternions)
+
+
+def pose_messages(
+    truth: Truth, scene: Scene = SCENE, frame_ids: Iterable[str] = ("world",)
+) -> list[Out]:
+    frame_id_cycle = list(frame_ids)
+    out = []
+    for body, stamps in truth.stamps.items():
+        for i, t in enumerate(stamps):
+            message = pose_message(
+                t,
+                truth.positions[body][i],
+                truth.quaternions[body][i],
+                frame_id_cycle[i % len(frame_id_cycle)],
+            )
+            out.append(Out(scene.topic_of(body), POSE, receive_ns(t + 0.003), message))
+    out.sort(key=lambda o: o.receive_ns)
+    return out
+
+
+def expected_seconds(t: np.ndarray) -> np.ndarray:
+    """The float64 stamps the reader must produce for the header stamps written by `header`."""
+    sec = np.floor(t).astype(np.int64)
+    nanosec = np.round((t - sec) * 1e9).astype(np.int64)
+    return stamp_seconds(BASE_SEC + sec, nanosec)
+
+
+@pytest.mark.parametrize("storage", [StoragePlugin.MCAP, StoragePlugin.SQLITE3])
+def test_pose_stamped_round_trip_is_exact(tmp_path: Path, storage: StoragePlugin) -> None:
+    truth = make_truth(seed=1)
+    # frame_id lengths 0..9 cross the 8-byte alignment of the pose: several layouts in one bag
+    frame_ids = ["", "w", "ab", "abc", "world", "camera", "mocap_w", "mocap_wo", "mocap_wor"]
+    bag = write_bag(tmp_path / "bag", pose_messages(truth, frame_ids=frame_ids), storage)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # a clean bag must not warn
+        recording, report = read_recording(bag, SCENE)
+    assert report.warnings == [] and report.messages_dropped == 0
+    for body in SCENE.bodies:
+        samples = recording.bodies[body]
+        np.testing.assert_array_equal(samples.stamps, expected_seconds(truth.stamps[body]))
+        np.testing.assert_array_equal(samples.positions, truth.positions[body])
+        # unit quaternions of the sign that was sent
+        np.testing.assert_allclose(samples.quaternions, truth.quaternions[body], rtol=0, atol=1e-15)
+        assert report.bodies[body].kept == report.bodies[body].messages == 60
+
+
+def test_receive_stamps_are_selectable(tmp_path: Path) -> None:
+    truth = make_truth(seed=2)
+    bag = write_bag(tmp_path / "bag", pose_messages(truth))
+    recording, _ = read_recording(bag, SCENE, stamps="receive")
+    for body in SCENE.bodies:
+        ns = np.array([receive_ns(t + 0.003) for t in truth.stamps[body]])
+        want = stamp_seconds(ns // 1_000_000_000, ns % 1_000_000_000)
+        np.testing.assert_array_equal(recording.bodies[body].stamps, want)
+    with pytest.raises(ValueError, match="stamps"):
+        read_recording(bag, SCENE, stamps="bag")  # type: ignore[arg-type]
+
+
+def test_big_endian_messages_go_through_rosbags(tmp_path: Path) -> None:
+    truth = make_truth(seed=3, n=10)
+    out = pose_messages(truth)
+    for o in out[::2]:
+        o.message = TYPESTORE.serialize_cdr(o.message, POSE, little_endian=False)
+    recording, report = read_recording(write_bag(tmp_path / "bag", out), SCENE)
+    assert report.messages_dropped == 0
+    for body in SCENE.bodies:
+        np.testing.assert_array_equal(recording.bodies[body].positions, truth.positions[body])
+
+
+def test_bulk_decoder_agrees_with_rosbags_deserialiser() -> None:
+    rng = np.random.default_rng(4)
+    raws, messages = [], []
+    for _ in range(200):
+        message = pose_message(
+            rng.uniform(0, 100),
+            rng.normal(size=3),
+            rng.normal(size=4),
+            "f" * int(rng.integers(0, 20)),
+        )
+        messages.append(message)
+        raws.append(TYPESTORE.serialize_cdr(message, POSE))
+    raws.append(b"\x00\x01\x00\x00garbage")  # too short
+    raws.append(bytes(raws[0])[:-1])  # one byte short: size disagrees with the string length
+    decoded = decode_stamped_doubles(raws, 7)
+    np.testing.assert_array_equal(decoded.decoded, [True] * 200 + [False, False])
+    for i, message in enumerate(messages):
+        p, q = message.pose.position, message.pose.orientation
+        np.testing.assert_array_equal(decoded.values[i], [p.x, p.y, p.z, q.x, q.y, q.z, q.w])
+        assert (decoded.sec[i], decoded.nanosec[i]) == (
+            message.header.stamp.sec,
+            message.header.stamp.nanosec,
+        )
+
+
+def test_missing_samples_and_sign_flips_on_the_frame_clock(tmp_path: Path) -> None:
+    truth = make_truth(seed=5, n=100)
+    body = "index"
+    t = truth.stamps[body]
+    occluded = (t > 0.8) & (t < 1.0)  # 200 ms occlusion: must not be bridged
+    dropped = np.zeros(t.size, dtype=bool)
+    dropped[[10, 11, 40]] = True  # short dropouts: bridged (gaps <= 30 ms)
+    keep = ~(occluded | dropped)
+    for field in ("stamps", "positions", "quaternions"):
+        getattr(truth, field)[body] = getattr(truth, field)[body][keep]
+    bag = write_bag(tmp_path / "bag", pose_messages(truth))
+    clock = FrameClock(rate_hz=100, max_gap=0.035)
+    tracks, report = read_tracks(bag, SCENE, clock=clock)
+    assert report.bodies[body].kept == keep.sum()
+    b = tracks.index(body)
+    times = tracks.times - BASE_SEC
+    inside = (times > 0.8 + 0.01) & (times < 1.0 - 0.01)
+    assert not tracks.valid[b, inside].any()
+    span = (times > t[0] + 0.01) & (times < t[-1] - 0.01) & ~((times > 0.79) & (times < 1.01))
+    assert tracks.valid[b, span].all()
+    # sign flips are gone: consecutive valid quaternions point the same way
+    q = tracks.quaternions[b, tracks.valid[b]]
+    assert (np.einsum("ij,ij->i", q[1:], q[:-1]) > 0).all()
+    # ...and the rotation is the true one
+    true_rotation = Rotation.from_rotvec(np.outer(times[tracks.valid[b]], [0.2, 0.5, -0.4 + 1]))
+    angle = (true_rotation.inv() * Rotation.from_quat(q)).magnitude()
+    assert angle.max() < 0.01  # within the stamp jitter x angular speed
+
+
+def test_out_of_order_and_duplicate_messages(tmp_path: Path) -> None:
+    truth = make_truth(seed=6, n=30)
+    out = pose_messages(truth)
+    topic = SCENE.topic_of("handle")
+    handle = [o for o in out if o.topic == topic]
+    others = [o for o in out if o.topic != topic]
+    # receive order scrambled against the header stamps; two messages sent twice
+    receive = sorted(o.receive_ns for o in handle)
+    rng = np.random.default_rng(0)
+    order = rng.permutation(len(handle))
+    scrambled = [Out(topic, POSE, receive[i], handle[j].message) for i, j in enumerate(order)]
+    scrambled.append(Out(topic, POSE, receive[-1] + 1, handle[3].message))
+    scrambled.append(Out(topic, POSE, receive[-1] + 2, handle[7].message))
+    bag = write_bag(tmp_path / "bag", sorted(others + scrambled, key=lambda o: o.receive_ns))
+    with pytest.warns(FileFormatWarning, match="handle: dropped 2 of 32"):
+        recording, report = read_recording(bag, SCENE)
+    counts = report.bodies["handle"]
+    assert (counts.messages, counts.kept, counts.dropped_duplicate) == (32, 30, 2)
+    assert counts.reordered > 10
+    samples = recording.bodies["handle"]
+    np.testing.assert_array_equal(samples.stamps, expected_seconds(truth.stamps["handle"]))
+    np.testing.assert_array_equal(samples.positions, truth.positions["handle"])
+
+
+def test_invalid_samples_are_dropped_counted_and_quaternions_normalised(tmp_path: Path) -> None:
+    truth = make_truth(seed=7, n=20)
+    truth.quaternions["thumb"][2] = [0, 0, 0, 0]
+    truth.quaternions["thumb"][5] = [np.nan, 0, 0, 1]
+    truth.positions["thumb"][9] = [0, np.inf, 0]
+    truth.quaternions["thumb"][12] *= 3.0  # not unit: normalised, kept
+    bag = write_bag(tmp_path / "bag", pose_messages(truth))
+    with pytest.warns(FileFormatWarning, match="thumb: dropped 3 of 20 messages \\(3 invalid"):
+        recording, report = read_recording(bag, SCENE)
+    assert report.bodies["thumb"].dropped_invalid == 3
+    samples = recording.bodies["thumb"]
+    keep = np.ones(20, dtype=bool)
+    keep[[2, 5, 9]] = False
+    np.testing.assert_array_equal(samples.stamps, expected_seconds(truth.stamps["thumb"][keep]))
+    np.testing.assert_allclose(np.linalg.norm(samples.quaternions, axis=1), 1.0, atol=1e-15)
+    np.testing.assert_allclose(
+        samples.quaternions[9], truth.quaternions["thumb"][12] / 3.0, atol=1e-15
+    )
+
+
+def test_unknown_topic_is_ignored_and_reported(tmp_path: Path) -> None:
+    out = pose_messages(make_truth(seed=8, n=10))
+    out += [
+        Out(
+            "/camera/pose",
+            POSE,
+            receive_ns(0.6 + i / 10),
+            pose_message(0.6, [0, 0, 0], [0, 0, 0, 1]),
+        )
+        for i in range(4)
+    ]
+    recording, report = read_recording(write_bag(tmp_path / "bag", out), SCENE)
+    assert report.ignored_topics == {"/camera/pose": 4}
+    assert "/camera/pose (4)" in report.summary()
+    assert set(recording.bodies) == set(SCENE.bodies) and report.warnings == []
+
+
+def test_truncated_bag_is_a_clear_error(tmp_path: Path) -> None:
+    bag = write_bag(tmp_path / "bag", pose_messages(make_truth(seed=9, n=30)))
+    (mcap,) = bag.glob("*.mcap")
+    mcap.write_bytes(mcap.read_bytes()[: mcap.stat().st_size // 2])
+    with pytest.raises(
+        FileFormatError, match=r"bag: cannot read the bag \(truncated or corrupt\?\)"
+    ) as error:
+        read_recording(bag, SCENE)
+    assert str(error.value).startswith(str(bag))
+
+
+def test_truncated_sqlite_bag_is_a_clear_error(tmp_path: Path) -> None:
+    bag = write_bag(
+        tmp_path / "bag", pose_messages(make_truth(seed=9, n=200)), StoragePlugin.SQLITE3
+    )
+    (db,) = bag.glob("*.db3")
+    db.write_bytes(db.read_bytes()[:5000])
+    with pytest.raises(FileFormatError, match=r"cannot read the bag") as error:
+        read_recording(bag, SCENE)
+    assert str(error.value).startswith(str(bag))
+
+
+def test_missing_bag_is_a_clear_error(tmp_path: Path) -> None:
+    with pytest.raises(FileFormatError, match=r"nothing: no such bag"):
+        read_recording(tmp_path / "nothing", SCENE)
+
+
+def test_bag_lacking_some_scene_topics(tmp_path: Path) -> None:
+    out = [o for o in pose_messages(make_truth(seed=10)) if "thumb" not in o.topic]
+    bag = write_bag(tmp_path / "bag", out)
+    with pytest.warns(FileFormatWarning) as record:
+        tracks, report = read_tracks(bag, SCENE)
+    messages = [str(w.message) for w in record]
+    assert any("lacks the scene topics /mocap/thumb/pose" in m for m in messages)
+    assert report.missing_topics == ["/mocap/thumb/pose"] and report.never_seen == ["thumb"]
+    b = tracks.index("thumb")
+    assert not tracks.valid[b].any()
+    assert tracks.valid[tracks.index("index")].mean() > 0.9
+
+
+def test_bag_lacking_all_scene_topics_is_an_error(tmp_path: Path) -> None:
+    out = [Out("/other", POSE, receive_ns(1.0), pose_message(1.0, [0, 0, 0], [0, 0, 0, 1]))]
+    bag = write_bag(tmp_path / "bag", out)
+    with pytest.raises(
+        FileFormatError, match=r"none of the scene's pose topics.*topics in the bag: /other"
+    ):
+        read_recording(bag, SCENE)
+
+
+def test_scene_topic_with_another_type_is_an_error(tmp_path: Path) -> None:
+    point = T["geometry_msgs/msg/PointStamped"](
+        header=header(1.0), point=T["geometry_msgs/msg/Point"](x=0.0, y=0.0, z=0.0)
+    )
+    out = pose_messages(make_truth(seed=11, n=5))
+    out.append(Out("/mocap/handle2/pose", "geometry_msgs/msg/PointStamped", receive_ns(2.0), point))
+    scene = Scene(
+        rate_hz=100, pose_topic="/mocap/{body}/pose", hands={}, objects=("handle", "handle2")
+    )
+    with pytest.raises(
+        FileFormatError, match=r"/mocap/handle2/pose: message type geometry_msgs/msg/PointStamped"
+    ):
+        read_recording(write_bag(tmp_path / "bag", out), scene)
+
+
+def test_undecodable_messages_are_dropped_and_counted(tmp_path: Path) -> None:
+    out = pose_messages(make_truth(seed=12, n=10))
+    out.append(Out(SCENE.topic_of("handle"), POSE, receive_ns(5.0), b"\x00\x01\x00\x00\x01\x02"))
+    with pytest.warns(FileFormatWarning, match="1 undecodable"):
+        recording, report = read_recording(write_bag(tmp_path / "bag", out), SCENE)
+    assert report.bodies["handle"].undecodable == 1 and recording.bodies["handle"].stamps.size == 10
+
+
+def test_tf_bag(tmp_path: Path) -> None:
+    scene = Scene(
+        rate_hz=100,
+        pose_topic="/mocap/{body}/pose",
+        hands={},
+        objects=("cup", "lid"),
+        tf_topic="/tf",
+    )
+    rng = np.random.default_rng(13)
+    truth = {
+        name: (
+            np.sort(rng.uniform(0, 1, 20)),
+            rng.normal(size=(20, 3)),
+            Rotation.random(20, random_state=i).as_quat(),
+        )
+        for i, name in enumerate(scene.objects)
+    }
+    out = []
+    for name, (stamps, positions, quaternions) in truth.items():
+        for i, t in enumerate(stamps):
+            frames = [
+                (("/" if i % 2 else "") + name, positions[i], quaternions[i]),
+                ("camera_link", [0, 0, 0], [0, 0, 0, 1]),
+            ]
+            transforms = [
+                T["geometry_msgs/msg/TransformStamped"](
+                    header=header(t),
+                    child_frame_id=child,
+                    transform=T["geometry_msgs/msg/Transform"](
+                        translation=T["geometry_msgs/msg/Vector3"](
+                            x=float(p[0]), y=float(p[1]), z=float(p[2])
+                        ),
+                        rotation=T["geometry_msgs/msg/Quaternion"](
+                            x=float(q[0]), y=float(q[1]), z=float(q[2]), w=float(q[3])
+                        ),
+                    ),
+                )
+                for child, p, q in frames
+            ]
+            out.append(
+                Out(
+                    "/tf",
+                    "tf2_msgs/msg/TFMessage",
+                    receive_ns(t),
+                    T["tf2_msgs/msg/TFMessage"](transforms=transforms),
+                )
+            )
+    out.sort(key=lambda o: o.receive_ns)
+    recording, report = read_recording(write_bag(tmp_path / "bag", out), scene)
+    assert report.ignored_frames == {"camera_link": 40}
+    for name, (stamps, positions, quaternions) in truth.items():
+        np.testing.assert_array_equal(recording.bodies[name].stamps, expected_seconds(stamps))
+        np.testing.assert_array_equal(recording.bodies[name].positions, positions)
+        np.testing.assert_allclose(recording.bodies[name].quaternions, quaternions, atol=1e-15)
+
+
+def test_wrench_tactile_and_joint_state_streams(tmp_path: Path) -> None:
+    scene = Scene(
+        rate_hz=30,
+        pose_topic="/mocap/{body}/pose",
+        hands={},
+        objects=("ee",),
+        wrench_topic="/ft",
+        tactile_topic="/tactile",
+        joint_state_topic="/glove",
+    )
+    rng = np.random.default_rng(14)
+    n = 12
+    stamps = 0.1 + np.arange(n) / 30
+    wrench = rng.normal(size=(n, 6))
+    tactile = rng.uniform(0, 1, size=(n, 4)).astype(np.float32)
+    joints = rng.normal(size=(n, 22))
+    names = [f"joint_{i}" for i in range(22)]
+    out = [
+        Out("/mocap/ee/pose", POSE, receive_ns(t), pose_message(t, [0, 0, 0], [0, 0, 0, 1]))
+        for t in stamps
+    ]
+    for i, t in enumerate(stamps):
+        f, tq = wrench[i, :3], wrench[i, 3:]
+        vec = T["geometry_msgs/msg/Vector3"]
+        out.append(
+            Out(
+                "/ft",
+                "geometry_msgs/msg/WrenchStamped",
+                receive_ns(t + 0.001),
+                T["geometry_msgs/msg/WrenchStamped"](
+                    header=header(t),
+                    wrench=T["geometry_msgs/msg/Wrench"](
+                        force=vec(x=f[0], y=f[1], z=f[2]), torque=vec(x=tq[0], y=tq[1], z=tq[2])
+                    ),
+                ),
+            )
+        )
+        data = tactile[i] if i != 5 else tactile[i, :3]  # one message with the wrong width
+        layout = T["std_msgs/msg/MultiArrayLayout"](dim=[], data_offset=0)
+        out.append(
+            Out(
+                "/tactile",
+                "std_msgs/msg/Float32MultiArray",
+                receive_ns(t + 0.002),
+                T["std_msgs/msg/Float32MultiArray"](layout=layout, data=data),
+            )
+        )
+        out.append(
+            Out(
+                "/glove",
+                "sensor_msgs/msg/JointState",
+                receive_ns(t + 0.003),
+                T["sensor_msgs/msg/JointState"](
+                    header=header(t),
+                    name=names,
+                    position=joints[i],
+                    velocity=np.zeros(0),
+                    effort=np.zeros(0),
+                ),
+            )
+        )
+    out.sort(key=lambda o: o.receive_ns)
+    with pytest.warns(FileFormatWarning, match="/tactile: dropped 1 of 12"):
+        recording, report = read_recording(write_bag(tmp_path / "bag", out), scene)
+    ft = recording.streams["/ft"]
+    np.testing.assert_array_equal(ft.values, wrench)
+    np.testing.assert_array_equal(ft.stamps, expected_seconds(stamps))
+    assert ft.names[0] == "force.x" and len(ft.names) == 6
+    touch = recording.streams["/tactile"]
+    keep = np.arange(n) != 5
+    np.testing.assert_array_equal(touch.values, tactile[keep].astype(np.float64))
+    ns = np.array([receive_ns(t + 0.002) for t in stamps[keep]])
+    np.testing.assert_array_equal(touch.stamps, stamp_seconds(ns // 10**9, ns % 10**9))  # no header
+    glove = recording.streams["/glove"]
+    np.testing.assert_array_equal(glove.values, joints)
+    assert glove.names == tuple(names)
+    assert report.streams["/tactile"].dropped_invalid == 1
+
+
+def test_live_assembly_of_the_bag_messages_equals_read_tracks(tmp_path: Path) -> None:
+    """What the live node does (deserialise each message, push in stamp order) == offline."""
+    truth = make_truth(seed=15, n=80)
+    body = "index"
+    keep = np.ones(80, dtype=bool)
+    keep[30:50] = False  # a long occlusion so that frames are released by max_skew
+    for field in ("stamps", "positions", "quaternions"):
+        getattr(truth, field)[body] = getattr(truth, field)[body][keep]
+    out = pose_messages(truth)
+    for o in out[::7]:  # tracker quaternions are seldom exactly unit
+        o.message.pose.orientation.w *= 1.0000001
+    bag = write_bag(tmp_path / "bag", out)
+    clock = FrameClock(rate_hz=SCENE.rate_hz)
+    offline, _ = read_tracks(bag, SCENE, clock=clock)
+
+    assembler = FrameAssembler(SCENE.bodies, clock)
+    index_of = {SCENE.topic_of(b): i for i, b in enumerate(SCENE.bodies)}
+    events = []
+    for o in out:
+        m = TYPESTORE.deserialize_cdr(TYPESTORE.serialize_cdr(o.message, POSE), POSE)
+        stamp = float(stamp_seconds(m.header.stamp.sec, m.header.stamp.nanosec))
+        p, q = m.pose.position, m.pose.orientation
+        events.append((stamp, index_of[o.topic], (p.x, p.y, p.z), (q.x, q.y, q.z, q.w)))
+    frames = []
+    for stamp, b, position, quaternion in sorted(events):
+        frames += assembler.push(b, stamp, position, quaternion)
+    frames += assembler.flush()
+    live = tracks_from_frames(SCENE.bodies, frames)
+    assert assembler.stats.frames_by_skew > 0
+    np.testing.assert_array_equal(live.times, offline.times)
+    np.testing.assert_array_equal(live.valid, offline.valid)
+    np.testing.assert_array_equal(live.positions, offline.positions)
+    np.testing.assert_array_equal(live.quaternions, offline.quaternions)
+
+
+def test_single_mcap_file_path_is_accepted(tmp_path: Path) -> None:
+    bag = write_bag(tmp_path / "bag", pose_messages(make_truth(seed=16, n=5)))
+    (mcap,) = bag.glob("*.mcap")
+    alone = tmp_path / "alone.mcap"
+    shutil.copy(mcap, alone)
+    recording, _ = read_recording(alone, SCENE)
+    assert recording.bodies["handle"].stamps.size == 5

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial.transform import Rotation, Slerp
 
+from interaction_segmenter.core.frames import stamp_seconds
 from interaction_segmenter.core.sim.motion import FloatArray, smooth_noise
 from interaction_segmenter.core.types import BodySamples
 
@@ -53,9 +54,14 @@ def _tracked_stamps(
     for _ in range(n_occlusions):
         begin = rng.uniform(start, end)
         keep &= ~((stamps >= begin) & (stamps < begin + rng.uniform(*style.occlusion_s)))
-    # Whole microseconds: header stamps are integer nanoseconds, so these survive a bag
-    # round trip exactly.
-    return np.asarray(np.round(stamps[keep] * 1e6) / 1e6, dtype=np.float64)
+    return quantized_stamps(stamps[keep])
+
+
+def quantized_stamps(seconds: FloatArray) -> FloatArray:
+    """Stamps on whole microseconds, converted the way every reader converts a header stamp
+    (`stamp_seconds(sec, nanosec)`), so they survive a bag round trip bit for bit."""
+    nanoseconds = np.round(np.asarray(seconds) * 1e6).astype(np.int64) * 1000
+    return stamp_seconds(nanoseconds // 1_000_000_000, nanoseconds % 1_000_000_000)
 
 
 def track_body(

@@ -1,0 +1,62 @@
+"""simulate -> bag (bag_writer) -> reader (bag_reader) reproduces the simulator's arrays."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from interaction_segmenter.core.sim import STYLES, SimulatedAssembly, simulate_assembly
+from interaction_segmenter.core.types import BodySamples
+from interaction_segmenter.io.bag_reader import read_recording
+from interaction_segmenter.io.bag_writer import write_assembly, write_bag
+from interaction_segmenter.io.results import load_results
+from interaction_segmenter.io.scene import load_scene
+
+
+def assert_same_samples(read: BodySamples, written: BodySamples) -> None:
+    np.testing.assert_array_equal(read.stamps, written.stamps)  # exact
+    np.testing.assert_array_equal(read.positions, written.positions)  # float64 in CDR
+    # Quaternions up to sign (the reader may normalise; the simulator's are unit already).
+    dots = np.abs(np.sum(read.quaternions * written.quaternions, axis=1))
+    np.testing.assert_allclose(dots, 1.0, atol=1e-12)
+
+
+@pytest.fixture(scope="module")
+def assembly() -> SimulatedAssembly:
+    return simulate_assembly(3, STYLES["brisk"], n_parts=3)
+
+
+def test_assembly_round_trip(assembly: SimulatedAssembly, tmp_path: Path) -> None:
+    sim = assembly
+    files = write_assembly(sim, tmp_path, "assembly_s3")
+    assert files.bag == tmp_path / "assembly_s3"
+    assert any(files.bag.glob("*.mcap"))
+    scene = load_scene(files.scene)
+    assert scene == sim.scene
+    recording, report = read_recording(files.bag, scene, warn=False)
+    assert report.warnings == []
+    for body, written in sim.samples.items():
+        assert_same_samples(recording.bodies[body], written)
+    labels = load_results(files.truth)
+    assert labels.phases == sim.labels.phases
+    assert labels.assembly_order == sim.labels.assembly_order
+    assert len(labels.constraints) == len(sim.labels.constraints)
+    for read, written in zip(labels.constraints, sim.labels.constraints, strict=True):
+        np.testing.assert_array_equal(read.translation, written.translation)
+        assert abs(abs(float(read.rotation @ written.rotation)) - 1.0) < 1e-12
+
+
+def test_receive_time_is_stamp_plus_a_small_delay(
+    assembly: SimulatedAssembly, tmp_path: Path
+) -> None:
+    sim = assembly
+    body = sim.scene.objects[0]
+    bag = write_bag(tmp_path / "bag", sim.scene, {body: sim.samples[body]})
+    recording, _ = read_recording(bag, sim.scene, stamps="receive", warn=False)
+    delay = recording.bodies[body].stamps - sim.samples[body].stamps
+    assert delay.min() >= 0.0005 - 1e-9
+    assert delay.max() < 0.01
+    with pytest.raises(FileExistsError, match="exists"):
+        write_bag(bag, sim.scene, {body: sim.samples[body]})

@@ -50,7 +50,8 @@ API
     (`clean_pose_samples` applied: finite, unit quaternions, strictly increasing stamps).
 ``FrameAssembler(bodies, clock)``
     Streaming (live): ``push(body_index, stamp, position, quaternion) -> list[Frame]`` returns
-    the frames that became complete, ``flush() -> list[Frame]`` the rest at the end of the data.
+    the frames that became complete, ``flush() -> list[Frame]`` the rest at the end of the data,
+    ``reset()`` starts over after a time jump backwards (e.g. a looped replay).
     `push` takes the raw message values and cleans each sample exactly as the reader does
     (drops a non-finite value or zero-norm quaternion, normalises with `normalise_quaternions`;
     drops a sample not newer than the body's previous one), counting drops in ``stats``.
@@ -347,6 +348,15 @@ class FrameAssembler:
         self.bodies = tuple(bodies)
         self.clock = clock
         self.stats = AssemblerStats.for_bodies(len(self.bodies))
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget every sample and start a new clock (keeps `stats`).
+
+        For a time jump backwards (a looped replay, a restarted recording): without it every
+        later sample would be older than the ones seen and be dropped as out of order.
+        Frames not yet emitted are discarded; call `flush` first to keep them.
+        """
         self._states = [_BodyState() for _ in self.bodies]
         self._next_index: int | None = None  # next frame to emit; None until the first sample
         self._newest = -math.inf  # newest accepted stamp of any body

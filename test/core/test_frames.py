@@ -338,3 +338,28 @@ def test_sample_cleaning_and_stamps_agree_between_scalar_and_array_use() -> None
     assert seconds[1] == pytest.approx(1_700_000_000.123456789, abs=3e-7)
     for i in range(3):
         assert float(stamp_seconds(int(sec[i]), int(nanosec[i]))) == seconds[i]
+
+
+def test_reset_starts_a_new_clock_after_a_time_jump_backwards() -> None:
+    raw = random_raw_bodies(seed=4)
+    clock = FrameClock(rate_hz=120)
+    _, first_pass = stream(raw, clock)
+    assembler, _ = stream(raw, clock)
+    # a looped replay: the same stamps again are all out of order without a reset ...
+    body = raw["body1"]
+    assert assembler.push(1, float(body.stamps[0]), body.positions[0], body.quaternions[0]) == []
+    assert assembler.stats.dropped_out_of_order[1] == 1
+    # ... and after one, the second pass gives the first pass's frames again
+    assembler.reset()
+    names = tuple(raw)
+    events = sorted(
+        (float(s.stamps[i]), b, i) for b, s in enumerate(raw.values()) for i in range(s.stamps.size)
+    )
+    second_pass = []
+    for stamp, b, i in events:
+        samples = raw[names[b]]
+        second_pass += assembler.push(b, stamp, samples.positions[i], samples.quaternions[i])
+    second_pass += assembler.flush()
+    assert_tracks_identical(
+        tracks_from_frames(names, second_pass), tracks_from_frames(names, first_pass)
+    )

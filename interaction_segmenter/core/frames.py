@@ -16,7 +16,8 @@ For each body and frame:
    is no further than ``tolerance`` from ``t_k``;
 2. otherwise **interpolation** between the last sample before ``t_k`` and the first at or after
    it, if both exist and are no more than ``max_gap`` apart: position linearly, rotation by
-   scipy's `Slerp` (the shortest arc, so the input's quaternion sign does not matter);
+   spherical linear interpolation along the shortest arc (so the input's quaternion sign does
+   not matter);
 3. otherwise the body is **missing** in that frame (``valid`` False, pose zeros): we never
    bridge a gap longer than ``max_gap`` (a long occlusion stays an occlusion).
 
@@ -76,7 +77,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy.spatial.transform import Rotation, Slerp
 
 from interaction_segmenter.core.types import BodySamples, BoolArray, FloatArray, PoseTracks
 
@@ -214,9 +214,31 @@ def _quaternion_dot(a: FloatArray, b: FloatArray) -> FloatArray:
     )
 
 
-def _slerp(stamps: FloatArray, quaternions: FloatArray, times: FloatArray) -> FloatArray:
-    """Rotations at `times` by scipy's Slerp over the key samples (stamps increasing)."""
-    return Slerp(stamps, Rotation.from_quat(quaternions))(times).as_quat()
+Quaternion = tuple[float, float, float, float]
+
+
+def slerp_one(start: Quaternion, end: Quaternion, weight: float) -> Quaternion:
+    """Spherical linear interpolation of two unit quaternions along the shortest arc.
+
+    Hand-written rather than scipy's `Slerp` (which it matches to ~1e-15, see the tests) for
+    two reasons: the live path interpolates one body-frame at a time and `Slerp` costs
+    ~150-250 us per call against ~3 us here; and live == offline needs bit-identical results,
+    which one scalar implementation used by both paths guarantees by construction.
+    """
+    x0, y0, z0, w0 = start
+    x1, y1, z1, w1 = end
+    if x0 * x1 + y0 * y1 + z0 * z1 + w0 * w1 < 0.0:  # the other sign is the shorter arc
+        x1, y1, z1, w1 = -x1, -y1, -z1, -w1
+    # Angle between the quaternions on the unit 3-sphere, accurate also near 0 (acos is not).
+    chord = math.sqrt((x0 - x1) ** 2 + (y0 - y1) ** 2 + (z0 - z1) ** 2 + (w0 - w1) ** 2)
+    across = math.sqrt((x0 + x1) ** 2 + (y0 + y1) ** 2 + (z0 + z1) ** 2 + (w0 + w1) ** 2)
+    angle = 2.0 * math.atan2(chord, across)
+    if angle < 1e-9:  # (numerically) the same rotation: slerp == lerp to rounding
+        a, b = 1.0 - weight, weight
+    else:
+        sine = math.sin(angle)
+        a, b = math.sin((1.0 - weight) * angle) / sine, math.sin(weight * angle) / sine
+    return (a * x0 + b * x1, a * y0 + b * y1, a * z0 + b * z1, a * w0 + b * w1)
 
 
 def _align_signs(quaternions: FloatArray, valid: BoolArray) -> None:
@@ -316,7 +338,12 @@ def tracks_from_samples(
             weight = distance_before[bridge] / gap[bridge]
             start = body.positions[lo]
             positions[b, bridge] = start + weight[:, None] * (body.positions[hi] - start)
-            quaternions[b, bridge] = _slerp(stamps, unit, times[bridge])
+            quaternions[b, bridge] = [
+                slerp_one(q0, q1, w)
+                for q0, q1, w in zip(
+                    unit[lo].tolist(), unit[hi].tolist(), weight.tolist(), strict=True
+                )
+            ]
         valid[b] = matched | bridge
         _align_signs(quaternions[b], valid[b])
     return PoseTracks(names, times, positions, quaternions, valid)
@@ -324,9 +351,11 @@ def tracks_from_samples(
 
 @dataclass
 class _Sample:
+    # Plain floats: numpy scalars and tiny arrays cost microseconds per operation here, and
+    # IEEE float arithmetic gives the same results as the batch path's numpy element-wise.
     stamp: float
-    position: FloatArray
-    quaternion: FloatArray  # unit
+    position: tuple[float, float, float]
+    quaternion: Quaternion  # unit
 
 
 @dataclass
@@ -334,7 +363,7 @@ class _BodyState:
     samples: deque[_Sample] = field(default_factory=deque)
     newest: float = -math.inf
     # Sign continuity: the previous valid frame's quaternion before alignment, and its sign.
-    last_raw: FloatArray | None = None
+    last_raw: Quaternion | None = None
     last_sign: float = 1.0
 
 
@@ -372,23 +401,27 @@ class FrameAssembler:
     ) -> list[Frame]:
         """Add one sample of body `body_index`; return the frames that became complete."""
         state = self._states[body_index]
-        p = np.array(position, dtype=np.float64).reshape(3)
-        q = np.array(quaternion, dtype=np.float64).reshape(4)
-        keep, unit = clean_pose_samples(np.array(stamp, dtype=np.float64), p, q)
-        if not keep:
+        stamp = float(stamp)
+        x, y, z = (float(v) for v in position)
+        qx, qy, qz, qw = (float(v) for v in quaternion)
+        # `clean_pose_samples` for one sample, in the same IEEE operations and order.
+        norm = math.sqrt(qx * qx + qy * qy + qz * qz + qw * qw)
+        finite = all(math.isfinite(v) for v in (stamp, x, y, z, norm))
+        if not (finite and norm > 0.0):
             self.stats.dropped_invalid[body_index] += 1
             return []
+        unit = (qx / norm, qy / norm, qz / norm, qw / norm)
         if stamp <= state.newest:
             self.stats.dropped_out_of_order[body_index] += 1
             return []
         if stamp < self._last_emitted_time:
             self.stats.late[body_index] += 1
         self.stats.accepted[body_index] += 1
-        state.samples.append(_Sample(float(stamp), p, unit))
-        state.newest = float(stamp)
-        self._newest = max(self._newest, float(stamp))
+        state.samples.append(_Sample(stamp, (x, y, z), unit))
+        state.newest = stamp
+        self._newest = max(self._newest, stamp)
         if self._next_index is None:
-            self._next_index = self.clock.first_index(float(stamp))
+            self._next_index = self.clock.first_index(stamp)
         return self._emit_ready(final=False)
 
     def flush(self) -> list[Frame]:
@@ -448,34 +481,40 @@ class FrameAssembler:
                 after = queue[1] if len(queue) >= 2 else None
             distance_before = time - before.stamp if before is not None else math.inf
             distance_after = after.stamp - time if after is not None else math.inf
+            raw: Quaternion
             if distance_before <= distance_after and distance_before <= tolerance:
                 assert before is not None
-                positions[b], quaternions[b] = before.position, before.quaternion
+                positions[b], raw = before.position, before.quaternion
             elif distance_after < distance_before and distance_after <= tolerance:
                 assert after is not None
-                positions[b], quaternions[b] = after.position, after.quaternion
+                positions[b], raw = after.position, after.quaternion
             elif (
                 before is not None
                 and after is not None
                 and after.stamp - before.stamp <= self.clock.max_gap
             ):
-                gap = after.stamp - before.stamp
-                weight = distance_before / gap
-                positions[b] = before.position + weight * (after.position - before.position)
-                keys = np.array([before.stamp, after.stamp])
-                pair = np.stack([before.quaternion, after.quaternion])
-                quaternions[b] = _slerp(keys, pair, np.array([time]))[0]
+                weight = distance_before / (after.stamp - before.stamp)
+                positions[b] = [
+                    p0 + weight * (p1 - p0)
+                    for p0, p1 in zip(before.position, after.position, strict=True)
+                ]
+                raw = slerp_one(before.quaternion, after.quaternion, weight)
             else:
                 continue
             valid[b] = True
             # The batch rule of `_align_signs`, step by step on the unaligned quaternions.
-            raw = quaternions[b].copy()
             if state.last_raw is None:
                 sign = 1.0 if raw[3] >= 0.0 else -1.0
             else:
-                keep = float(_quaternion_dot(raw, state.last_raw)) >= 0.0
-                sign = state.last_sign if keep else -state.last_sign
-            quaternions[b] = raw * sign
+                previous = state.last_raw
+                dot = (
+                    raw[0] * previous[0]
+                    + raw[1] * previous[1]
+                    + raw[2] * previous[2]
+                    + raw[3] * previous[3]
+                )
+                sign = state.last_sign if dot >= 0.0 else -state.last_sign
+            quaternions[b] = [sign * v for v in raw]
             state.last_raw, state.last_sign = raw, sign
         return Frame(index, time, positions, quaternions, valid)
 

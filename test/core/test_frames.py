@@ -6,13 +6,14 @@ import math
 
 import numpy as np
 import pytest
-from scipy.spatial.transform import Rotation
+from scipy.spatial.transform import Rotation, Slerp
 
 from interaction_segmenter.core.frames import (
     FrameAssembler,
     FrameClock,
     clean_pose_samples,
     normalise_quaternions,
+    slerp_one,
     stamp_seconds,
     tracks_from_frames,
     tracks_from_samples,
@@ -20,16 +21,9 @@ from interaction_segmenter.core.frames import (
 from interaction_segmenter.core.types import BodySamples, PoseTracks
 
 
-def classic_slerp(q0: np.ndarray, q1: np.ndarray, w: float) -> np.ndarray:
-    """Textbook quaternion slerp (Shoemake), written independently of scipy."""
-    q0, q1 = q0 / np.linalg.norm(q0), q1 / np.linalg.norm(q1)
-    cos = float(np.dot(q0, q1))
-    if cos < 0:
-        q1, cos = -q1, -cos
-    angle = math.acos(min(cos, 1.0))
-    if angle < 1e-12:
-        return q0
-    return (math.sin((1 - w) * angle) * q0 + math.sin(w * angle) * q1) / math.sin(angle)
+def scipy_slerp(q0: np.ndarray, q1: np.ndarray, w: float) -> np.ndarray:
+    """The reference: scipy's Slerp between two keys."""
+    return Slerp([0.0, 1.0], Rotation.from_quat([q0, q1]))([w]).as_quat()[0]
 
 
 def brute_force_frame(
@@ -51,7 +45,7 @@ def brute_force_frame(
         return None
     w = (t - body.stamps[i]) / (body.stamps[j] - body.stamps[i])
     position = body.positions[i] + w * (body.positions[j] - body.positions[i])
-    return position, classic_slerp(body.quaternions[i], body.quaternions[j], w)
+    return position, scipy_slerp(body.quaternions[i], body.quaternions[j], w)
 
 
 def random_raw_bodies(
@@ -363,3 +357,28 @@ def test_reset_starts_a_new_clock_after_a_time_jump_backwards() -> None:
     assert_tracks_identical(
         tracks_from_frames(names, second_pass), tracks_from_frames(names, first_pass)
     )
+
+
+def test_slerp_one_matches_scipy_slerp() -> None:
+    rng = np.random.default_rng(7)
+    starts = Rotation.random(300, random_state=8)
+    # far apart, near-identical, and near-opposite (180 degree) rotation pairs
+    steps = Rotation.from_rotvec(
+        np.concatenate(
+            [
+                Rotation.random(100, random_state=9).as_rotvec(),
+                rng.normal(size=(100, 3)) * 1e-7,
+                rng.normal(size=(100, 3)) / np.sqrt(3) * (np.pi - 1e-3),
+            ]
+        )
+    )
+    ends = steps * starts
+    flips = rng.choice([-1.0, 1.0], size=(300, 1))
+    for q0, q1, w in zip(
+        starts.as_quat(), ends.as_quat() * flips, rng.uniform(0, 1, 300), strict=True
+    ):
+        got = np.array(slerp_one(tuple(q0), tuple(q1), float(w)))
+        assert_same_up_to_sign(got, scipy_slerp(q0, q1, float(w)))
+        assert abs(np.linalg.norm(got) - 1.0) < 1e-14
+    q = (0.0, 0.0, 0.0, 1.0)
+    assert slerp_one(q, q, 0.3) == q

@@ -54,13 +54,15 @@ API
     the frames that became complete, ``flush() -> list[Frame]`` the rest at the end of the data,
     ``reset()`` starts over after a time jump backwards (e.g. a looped replay).
     `push` takes the raw message values and cleans each sample exactly as the reader does
-    (drops a non-finite value or zero-norm quaternion, normalises with `normalise_quaternions`;
-    drops a sample not newer than the body's previous one), counting drops in ``stats``.
-    Fed a bag's samples in stamp order, it yields exactly (bit for bit) the frames of
-    `tracks_from_samples` on the reader's output. O(1) amortised work per sample (plus
-    O(bodies) per frame).
+    (drops a non-finite value or zero-norm quaternion, normalises with the arithmetic of
+    `clean_pose_samples`; drops a sample not newer than the body's previous one), counting
+    drops in ``stats``. Fed a bag's samples in stamp order, it yields exactly (bit for bit) the
+    frames of `tracks_from_samples` on the reader's output. O(1) amortised work per sample
+    (plus O(bodies) per frame; ~7 us per sample, see test/bench/test_bench_frames.py).
 ``tracks_from_frames(bodies, frames) -> PoseTracks``
     Stack emitted frames into tracks.
+``slerp_one(q0, q1, weight)``
+    The rotation interpolation of step 2, one pair at a time (used by both paths).
 ``stamp_seconds(sec, nanosec)``, ``clean_pose_samples(stamps, positions, quaternions)``,
 ``normalise_quaternions(q)``
     The one definition of message stamp -> seconds and of sample cleaning, shared by the bag

@@ -11,6 +11,12 @@ API
     The same, returning the warnings instead of issuing them.
 ``parse_results(data, source) -> (Results, list[str])``
     Validate an already parsed JSON value.
+``check_against_scene(results, scene, source)``
+    Every name must exist in the scene: a phase's ``a`` is a hand, finger or object and its
+    ``b`` an object; constraint parents / children and the assembly order are objects. Raises
+    `FileFormatError` naming the file and the field (``labels.json: phases[0].b: 'handel' is
+    not an object of the scene``); the loaders cannot check this alone (files do not name
+    their scene).
 ``save_results(results, path)`` / ``results_to_dict(results)``
     Write (or build) the JSON; `load_results` reads it back to equal values (floats round-trip
     exactly because `json` writes the shortest repr).
@@ -41,7 +47,7 @@ from typing import Any
 
 import numpy as np
 
-from interaction_segmenter.core.types import ConstraintEstimate, PairPhases, Results
+from interaction_segmenter.core.types import ConstraintEstimate, PairPhases, Results, Scene
 from interaction_segmenter.io.errors import FileFormatError, FileFormatWarning, field_error
 
 TOP_LEVEL_KEYS = ("phases", "constraints", "assembly_order")
@@ -215,6 +221,25 @@ def parse_results(data: object, source: str) -> tuple[Results, list[str]]:
             raise field_error(source, f"assembly_order[{i}]", f"{name!r} is listed twice")
         results.assembly_order.append(name)
     return results, notes
+
+
+def check_against_scene(results: Results, scene: Scene, source: str) -> None:
+    """Raise `FileFormatError` if `results` names a body or hand `scene` does not have."""
+    objects = set(scene.objects)
+    actors = objects | set(scene.hands) | set(scene.fingers)
+
+    def require(name: str, allowed: set[str], field_path: str, kind: str) -> None:
+        if name not in allowed:
+            raise field_error(source, field_path, f"{name!r} is not {kind} of the scene")
+
+    for i, phase in enumerate(results.phases):
+        require(phase.a, actors, f"phases[{i}].a", "a hand, finger or object")
+        require(phase.b, objects, f"phases[{i}].b", "an object")
+    for i, constraint in enumerate(results.constraints):
+        require(constraint.parent, objects, f"constraints[{i}].parent", "an object")
+        require(constraint.child, objects, f"constraints[{i}].child", "an object")
+    for i, name in enumerate(results.assembly_order):
+        require(name, objects, f"assembly_order[{i}]", "an object")
 
 
 def read_results(path: str | Path) -> tuple[Results, list[str]]:

@@ -10,9 +10,14 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from interaction_segmenter.core.types import ConstraintEstimate, PairPhases, Results
+from interaction_segmenter.core.types import ConstraintEstimate, PairPhases, Results, Scene
 from interaction_segmenter.io.errors import FileFormatError, FileFormatWarning
-from interaction_segmenter.io.results import load_results, read_results, save_results
+from interaction_segmenter.io.results import (
+    check_against_scene,
+    load_results,
+    read_results,
+    save_results,
+)
 
 
 def sample_results() -> Results:
@@ -168,3 +173,44 @@ def test_save_refuses_invalid_results(tmp_path: Path) -> None:
     with pytest.raises(FileFormatError, match=r"phases\[0\].intervals\[0\]: t0 > t1"):
         save_results(bad, tmp_path / "bad.json")
     assert not (tmp_path / "bad.json").exists()
+
+
+SCENE = Scene(
+    rate_hz=120,
+    pose_topic="/mocap/{body}/pose",
+    hands={"right_hand": ("right_thumb", "right_index"), "left_hand": ("left_thumb",)},
+    objects=("long_side_1", "short_side_1", "handle"),
+)
+
+
+def test_results_that_match_the_scene_pass() -> None:
+    check_against_scene(sample_results(), SCENE, "results.json")
+    finger_phase = Results(phases=[PairPhases("right_index", "handle", [(0.0, 1.0)])])
+    check_against_scene(finger_phase, SCENE, "labels.json")
+
+
+@pytest.mark.parametrize(
+    ("results", "expected"),
+    [
+        (
+            Results(phases=[PairPhases("right_hand", "handel")]),
+            r"labels.json: phases\[0\].b: 'handel' is not an object of the scene",
+        ),
+        (
+            Results(phases=[PairPhases("handle", "right_hand")]),
+            r"phases\[0\].b: 'right_hand' is not an object",
+        ),
+        (
+            Results(phases=[PairPhases("third_hand", "handle")]),
+            r"phases\[0\].a: 'third_hand' is not a hand, finger or object",
+        ),
+        (
+            Results(constraints=[ConstraintEstimate("handle", "lid", np.zeros(3), np.eye(4)[3])]),
+            r"constraints\[0\].child: 'lid'",
+        ),
+        (Results(assembly_order=["handle", "right_thumb"]), r"assembly_order\[1\]: 'right_thumb'"),
+    ],
+)
+def test_names_missing_from_the_scene_are_errors(results: Results, expected: str) -> None:
+    with pytest.raises(FileFormatError, match=expected):
+        check_against_scene(results, SCENE, "labels.json")

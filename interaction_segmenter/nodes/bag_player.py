@@ -22,6 +22,7 @@ API: `open_bag`, `describe_bag`, `select_topics`, `message_class`, `BagPlayer`, 
 from __future__ import annotations
 
 import importlib
+import queue
 import signal
 import sys
 import threading
@@ -43,6 +44,12 @@ CLOCK_TOPIC = "/clock"
 # Deep enough to absorb a burst of a 32-body 120 Hz stream while a reliable reader catches up.
 DEFAULT_QUEUE_DEPTH = 1000
 NS_PER_S = 1_000_000_000
+
+
+Message = tuple[str, int, bytes]  # topic, bag receive time (ns), CDR bytes
+# Read ahead in batches: a queue operation per message would cost more than the publish.
+PREFETCH_BATCH = 256
+PREFETCH_BATCHES = 64
 
 
 class ReplayWarning(UserWarning):
@@ -212,6 +219,61 @@ class _Progress:
             self.stream.write("\n")
 
 
+class _Prefetcher:
+    """Reads messages in a background thread.
+
+    Loading one MCAP chunk takes tens of milliseconds; read in line it would hold back every
+    message due meanwhile. The queue keeps up to PREFETCH_BATCH * PREFETCH_BATCHES messages
+    ready, and errors raised while reading are re-raised to the consumer.
+    """
+
+    def __init__(self, source: Iterator[Message]) -> None:
+        self._queue: queue.Queue[list[Message] | BaseException | None] = queue.Queue(
+            maxsize=PREFETCH_BATCHES
+        )
+        self._cancel = threading.Event()
+        self._thread = threading.Thread(
+            target=self._fill, args=(source,), name="bag-reader", daemon=True
+        )
+        self._thread.start()
+
+    def _put(self, item: list[Message] | BaseException | None) -> bool:
+        while not self._cancel.is_set():
+            try:
+                self._queue.put(item, timeout=0.1)
+                return True
+            except queue.Full:
+                continue
+        return False
+
+    def _fill(self, source: Iterator[Message]) -> None:
+        batch: list[Message] = []
+        try:
+            for message in source:
+                batch.append(message)
+                if len(batch) >= PREFETCH_BATCH:
+                    if not self._put(batch):
+                        return
+                    batch = []
+            if not batch or self._put(batch):
+                self._put(None)
+        except BaseException as error:  # handed over to the consumer, which raises it
+            self._put(error)
+
+    def __iter__(self) -> Iterator[Message]:
+        while True:
+            item = self._queue.get()
+            if item is None:
+                return
+            if isinstance(item, BaseException):
+                raise item
+            yield from item
+
+    def close(self) -> None:
+        self._cancel.set()
+        self._thread.join(timeout=5)
+
+
 class BagPlayer:
     """Publishes the selected topics of an opened bag through `node` (an rclpy Node)."""
 
@@ -269,6 +331,10 @@ class BagPlayer:
         )
         self.played_topics = tuple(t for t in topics if t.name in self.publishers)
         self._last_clock_ns = -1
+        self._clock_period_s = 1.0 / options.clock_hz if options.clock_hz > 0 else None
+        self._next_clock_wall = 0.0
+        self._anchor_bag_ns: int | None = None  # playback time of the first message ...
+        self._anchor_wall = 0.0  # ... and the monotonic time it went out
 
     # -- clock -------------------------------------------------------------------------------
 
@@ -307,7 +373,7 @@ class BagPlayer:
 
     # -- playback ----------------------------------------------------------------------------
 
-    def _messages(self) -> Iterator[tuple[str, int, bytes]]:
+    def _messages(self) -> Iterator[Message]:
         connections = [c for c in self.reader.connections if c.topic in self.publishers]
         iterator = self.reader.messages(connections=connections)
         while True:
@@ -323,72 +389,82 @@ class BagPlayer:
             yield connection.topic, stamp_ns, raw
 
     def play(self) -> PlaybackStats:
+        """Publish until the bag ends (every pass, with `loop`) or `stop` is set."""
         stats = PlaybackStats()
         if not self.publishers:
             return stats
+        progress = _Progress(self.out, self.options.progress_period_s, self.info.duration_s)
+        offset_ns = 0  # added to bag time on /clock: grows by one bag period per loop pass
+        started = time.monotonic()
+        while not self.stop.is_set():
+            period_ns = self._play_pass(offset_ns, stats, progress)
+            if self.stop.is_set() or period_ns is None:
+                break
+            stats.passes += 1
+            if not self.options.loop:
+                break
+            offset_ns += period_ns
+        stats.wall_s = time.monotonic() - started
+        stats.interrupted = self.stop.is_set()
+        progress.finish()
+        self._flush()
+        return stats
+
+    def _tick_clock(self, now: float, bag_ns: int, stats: PlaybackStats) -> None:
+        if self._clock_period_s is not None and now >= self._next_clock_wall:
+            self._publish_clock(bag_ns)
+            stats.clock_ticks += 1
+            self._next_clock_wall = now + self._clock_period_s
+
+    def _play_pass(self, offset_ns: int, stats: PlaybackStats, progress: _Progress) -> int | None:
+        """One pass over the bag; returns its length on the clock (span + one mean interval)."""
         rate = self.options.rate
-        clock_period_s = 1.0 / self.options.clock_hz if self.options.clock_hz > 0 else None
         monotonic = time.monotonic
         publishers = self.publishers
-        progress = _Progress(self.out, self.options.progress_period_s, self.info.duration_s)
-        offset_ns = 0  # added to bag time on /clock, grows by one period per loop pass
-        anchor_bag_ns: int | None = None
-        anchor_wall = 0.0
-        next_clock_wall = 0.0
-        started = monotonic()
-        while not self.stop.is_set():
-            first_ns = last_ns = None
-            count = 0
-            for topic, stamp_ns, raw in self._messages():
+        first_ns: int | None = None
+        last_ns = 0
+        count = 0
+        prefetched = _Prefetcher(self._messages())
+        try:
+            for topic, stamp_ns, raw in prefetched:
                 playback_ns = stamp_ns + offset_ns
-                if anchor_bag_ns is None:
-                    anchor_bag_ns, anchor_wall = playback_ns, monotonic()
+                if self._anchor_bag_ns is None:
+                    # Every message is scheduled relative to the first one: no drift.
+                    self._anchor_bag_ns, self._anchor_wall = playback_ns, monotonic()
                     self._publish_clock(playback_ns)
-                    next_clock_wall = anchor_wall + (clock_period_s or 0.0)
-                due = anchor_wall + (playback_ns - anchor_bag_ns) / NS_PER_S / rate
+                    self._next_clock_wall = self._anchor_wall + (self._clock_period_s or 0.0)
+                due = self._anchor_wall + (playback_ns - self._anchor_bag_ns) / NS_PER_S / rate
                 now = monotonic()
-                # Sleep only while ahead of schedule; waking for clock ticks on the way.
+                # Sleep only while ahead of schedule (never when behind), waking for clock ticks;
+                # the clock follows the wall clock there but never passes the next message.
                 while now < due:
-                    wake = due if clock_period_s is None else min(due, next_clock_wall)
+                    wake = due if self._clock_period_s is None else min(due, self._next_clock_wall)
                     if self.stop.wait(wake - now):
-                        break
+                        return None
                     now = monotonic()
-                    if clock_period_s is not None and now >= next_clock_wall:
-                        elapsed_ns = int((now - anchor_wall) * rate * NS_PER_S)
-                        self._publish_clock(min(anchor_bag_ns + elapsed_ns, playback_ns))
-                        stats.clock_ticks += 1
-                        next_clock_wall = now + clock_period_s
+                    elapsed_ns = int((now - self._anchor_wall) * rate * NS_PER_S)
+                    self._tick_clock(now, min(self._anchor_bag_ns + elapsed_ns, playback_ns), stats)
                 if self.stop.is_set():
-                    break
-                if clock_period_s is not None and now >= next_clock_wall:
-                    self._publish_clock(playback_ns)
-                    stats.clock_ticks += 1
-                    next_clock_wall = now + clock_period_s
+                    return None
+                self._tick_clock(now, playback_ns, stats)
                 publishers[topic].publish(raw)
                 stats.published += 1
                 lag = now - due
-                if lag > stats.max_lag_s:
-                    stats.max_lag_s = lag
+                stats.max_lag_s = max(stats.max_lag_s, lag)
                 if lag > PlaybackStats.LATE_S:
                     stats.late_messages += 1
                 if first_ns is None:
                     first_ns = stamp_ns
                 last_ns = stamp_ns
                 count += 1
-                progress.maybe_print(now, (playback_ns - anchor_bag_ns) / NS_PER_S, stats)
-            if self.stop.is_set():
-                break
-            stats.passes += 1
-            if not self.options.loop or first_ns is None or last_ns is None:
-                break
-            span_ns = last_ns - first_ns
-            gap_ns = span_ns // (count - 1) if count > 1 else NS_PER_S
-            offset_ns += span_ns + max(gap_ns, 1)
-        stats.wall_s = monotonic() - started
-        stats.interrupted = self.stop.is_set()
-        progress.finish()
-        self._flush()
-        return stats
+                progress.maybe_print(now, (playback_ns - self._anchor_bag_ns) / NS_PER_S, stats)
+        finally:
+            prefetched.close()
+        if first_ns is None:
+            return None
+        span_ns = last_ns - first_ns
+        mean_gap_ns = span_ns // (count - 1) if count > 1 else NS_PER_S
+        return span_ns + max(mean_gap_ns, 1)
 
     def _flush(self, timeout_s: float = 2.0) -> None:
         """Give reliable subscribers a moment to acknowledge the last messages before we exit."""
@@ -452,6 +528,10 @@ def _play_opened(
     previous = {sig: signal.signal(sig, request_stop) for sig in (signal.SIGINT, signal.SIGTERM)}
     context = rclpy.Context()
     rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
+    # A due message must not wait the default 5 ms for the bag-reader thread to hand over the
+    # GIL while it parses a chunk.
+    previous_switch_interval = sys.getswitchinterval()
+    sys.setswitchinterval(0.0005)
     try:
         node = rclpy.create_node("bag_player", context=context)
         try:
@@ -478,5 +558,6 @@ def _play_opened(
             node.destroy_node()
     finally:
         context.try_shutdown()
+        sys.setswitchinterval(previous_switch_interval)
         for sig, handler in previous.items():
             signal.signal(sig, handler)

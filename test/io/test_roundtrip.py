@@ -2,15 +2,23 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from interaction_segmenter.core.sim import STYLES, SimulatedAssembly, simulate_assembly
-from interaction_segmenter.core.types import BodySamples
+from interaction_segmenter.core.sim.glove import JOINT_NAMES, JOINT_STATE_TOPIC, simulate_glove
+from interaction_segmenter.core.sim.kinesthetic import KinestheticStyle, simulate_kinesthetic
+from interaction_segmenter.core.types import BodySamples, StreamSamples
 from interaction_segmenter.io.bag_reader import read_recording
-from interaction_segmenter.io.bag_writer import write_assembly, write_bag
+from interaction_segmenter.io.bag_writer import (
+    write_assembly,
+    write_bag,
+    write_glove,
+    write_kinesthetic,
+)
 from interaction_segmenter.io.results import load_results
 from interaction_segmenter.io.scene import load_scene
 
@@ -60,3 +68,43 @@ def test_receive_time_is_stamp_plus_a_small_delay(
     assert delay.max() < 0.01
     with pytest.raises(FileExistsError, match="exists"):
         write_bag(bag, sim.scene, {body: sim.samples[body]})
+
+
+def assert_same_stream(read: StreamSamples, written: StreamSamples) -> None:
+    np.testing.assert_array_equal(read.stamps, written.stamps)
+    np.testing.assert_array_equal(read.values, written.values)
+
+
+def test_kinesthetic_round_trip(tmp_path: Path) -> None:
+    sim = simulate_kinesthetic(2, KinestheticStyle(n_demonstrations=2))
+    files = write_kinesthetic(sim, tmp_path, "kinesthetic_s2")
+    assert [f.bag.name for f in files] == ["kinesthetic_s2_demo0", "kinesthetic_s2_demo1"]
+    for demo, demo_files in zip(sim.demonstrations, files, strict=True):
+        scene = load_scene(demo_files.scene)
+        assert scene == sim.scene
+        recording, report = read_recording(demo_files.bag, scene, warn=False)
+        assert report.warnings == []
+        for body, written in demo.samples.items():
+            assert_same_samples(recording.bodies[body], written)
+        for topic, written in demo.streams.items():
+            assert_same_stream(recording.streams[topic], written)
+        truth = json.loads(demo_files.truth.read_text())
+        assert truth == json.loads(json.dumps(demo.truth_dict()))
+        assert truth["boundaries"] == demo.boundaries
+
+
+def test_glove_round_trip(tmp_path: Path) -> None:
+    sim = simulate_glove(4)
+    files = write_glove(sim, tmp_path, "glove_s4")
+    scene = load_scene(files.scene)
+    assert scene == sim.scene
+    recording, report = read_recording(files.bag, scene, warn=False)
+    assert report.warnings == []
+    for body, written in sim.samples.items():
+        assert_same_samples(recording.bodies[body], written)
+    joints = recording.streams[JOINT_STATE_TOPIC]
+    assert_same_stream(joints, sim.streams[JOINT_STATE_TOPIC])
+    assert joints.names == JOINT_NAMES
+    truth = json.loads(files.truth.read_text())
+    assert truth["frames"]["label"] == sim.frame_labels
+    assert truth["frames"]["times"] == joints.stamps.tolist()

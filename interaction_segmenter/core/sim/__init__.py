@@ -9,8 +9,15 @@ Three families (issue 3):
   fingers (``a`` = finger name) and object pairs, constraints of every attached pair, assembly
   order) and ``actions`` (who did what when). ``STYLES`` holds named ``AssemblyStyle``
   presets ("default", "brisk", "hesitant") for train-on-one-style / test-on-another.
-* kinesthetic: ``simulate_kinesthetic(seed, style=None) -> SimulatedKinesthetic``.
-* glove: ``simulate_glove(seed, style=None) -> SimulatedGlove``.
+* kinesthetic: ``simulate_kinesthetic(seed, style=None) -> SimulatedKinesthetic``: ``scene``
+  and ``demonstrations`` (each: ``truth``, ``samples``, ``streams`` (wrench, tactile),
+  ``segments`` with reference object and per-axis variable of interest, ``truth_dict()``).
+* glove: ``simulate_glove(seed, style=None) -> SimulatedGlove``: ``scene``, ``truth``,
+  ``samples``, ``streams`` (22 joint angles), ``frame_labels`` (per glove frame: "" or the
+  held object), ``phases``, ``truth_dict()``.
+
+Ground-truth JSON formats are documented in each family's module; `io.bag_writer` writes
+bags, scenes and ground truth; `interaction-segmenter simulate` is the command line.
 """
 
 from interaction_segmenter.core.sim.assembly import (
@@ -20,14 +27,26 @@ from interaction_segmenter.core.sim.assembly import (
     SimulatedAssembly,
     simulate_assembly,
 )
+from interaction_segmenter.core.sim.glove import GloveStyle, SimulatedGlove, simulate_glove
+from interaction_segmenter.core.sim.kinesthetic import (
+    KinestheticStyle,
+    SimulatedKinesthetic,
+    simulate_kinesthetic,
+)
 from interaction_segmenter.core.sim.tracker import TrackerStyle, track_body
 
 __all__ = [
     "STYLES",
     "AssemblyStyle",
+    "GloveStyle",
+    "KinestheticStyle",
     "SimulatedAction",
     "SimulatedAssembly",
+    "SimulatedGlove",
+    "SimulatedKinesthetic",
     "TrackerStyle",
     "simulate_assembly",
+    "simulate_glove",
+    "simulate_kinesthetic",
     "track_body",
 ]

@@ -137,6 +137,15 @@ def matrices_to_arrays(poses: FloatArray) -> tuple[FloatArray, FloatArray]:
     return np.asarray(positions, dtype=np.float64), np.asarray(quaternions, dtype=np.float64)
 
 
+def sign_continuous(quaternions: FloatArray) -> FloatArray:
+    """The same rotations (N, 4) with the sign chosen so consecutive rows never jump."""
+    out = np.asarray(quaternions, dtype=np.float64).copy()
+    if len(out) > 1:
+        dots = np.sum(out[1:] * out[:-1], axis=1)
+        out[1:][np.cumsum(dots < 0.0) % 2 == 1] *= -1.0
+    return out
+
+
 def intervals_from_mask(times: FloatArray, mask: NDArray[np.bool_]) -> list[tuple[float, float]]:
     """Runs of True frames as [first time, last time] intervals."""
     if not mask.any():

@@ -548,3 +548,44 @@ def test_single_mcap_file_path_is_accepted(tmp_path: Path) -> None:
     shutil.copy(mcap, alone)
     recording, _ = read_recording(alone, SCENE)
     assert recording.bodies["handle"].stamps.size == 5
+
+
+def test_missing_stream_topic_warns_and_default_clock_runs_at_the_scene_rate(
+    tmp_path: Path,
+) -> None:
+    scene = Scene(
+        rate_hz=50.0,
+        pose_topic="/mocap/{body}/pose",
+        hands={},
+        objects=("handle",),
+        wrench_topic="/ft",
+    )
+    truth = make_truth(seed=17, n=40, scene=scene)
+    bag = write_bag(tmp_path / "bag", pose_messages(truth, scene=scene))
+    with pytest.warns(FileFormatWarning, match="lacks the scene topics /ft"):
+        tracks, report = read_tracks(bag, scene)
+    assert report.missing_topics == ["/ft"] and report.never_seen == []
+    np.testing.assert_allclose(np.diff(tracks.times), 1 / 50.0, atol=1e-6)  # ulp at 1.7e9 s
+    # samples every ~10 ms, frames every 20 ms: every frame has its nearest sample
+    assert tracks.valid.all()
+    recording, _ = read_recording(bag, scene, warn=False)
+    assert recording.streams == {}
+
+
+def test_topic_present_without_messages_counts_as_never_seen(tmp_path: Path) -> None:
+    out = pose_messages(make_truth(seed=18, n=10))
+    bag = tmp_path / "bag"
+    with Writer(bag, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+        connections = {}
+        for o in out:
+            if o.topic not in connections:
+                connections[o.topic] = writer.add_connection(o.topic, POSE, typestore=TYPESTORE)
+            if "thumb" not in o.topic:
+                writer.write(
+                    connections[o.topic], o.receive_ns, TYPESTORE.serialize_cdr(o.message, POSE)
+                )
+    with pytest.warns(FileFormatWarning, match="no sample of thumb"):
+        recording, report = read_recording(bag, SCENE)
+    assert report.missing_topics == [] and report.never_seen == ["thumb"]
+    assert recording.bodies["thumb"].stamps.shape == (0,)
+    assert recording.bodies["thumb"].quaternions.shape == (0, 4)

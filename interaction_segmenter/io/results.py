@@ -296,5 +296,16 @@ def save_results(results: Results, path: str | Path) -> None:
     """Write `results` as JSON (validated first, so we never write a file we cannot read)."""
     data = results_to_dict(results)
     parse_results(data, str(path))
-    text = json.dumps(data, indent=1, allow_nan=False)
-    Path(path).write_text(text + "\n", encoding="utf-8")
+    Path(path).write_text(format_results_json(data), encoding="utf-8")
+
+
+def format_results_json(data: dict[str, Any]) -> str:
+    """JSON with one phase / constraint per line: readable and diff-friendly for labels."""
+    sections = []
+    for key, value in data.items():
+        if isinstance(value, list) and value and isinstance(value[0], dict):
+            items = ",\n".join(f"    {json.dumps(item, allow_nan=False)}" for item in value)
+            sections.append(f"  {json.dumps(key)}: [\n{items}\n  ]")
+        else:
+            sections.append(f"  {json.dumps(key)}: {json.dumps(value, allow_nan=False)}")
+    return "{\n" + ",\n".join(sections) + "\n}\n"

@@ -222,17 +222,18 @@ def load_scene(path: str | Path) -> Scene:
 
 def scene_to_dict(scene: Scene) -> dict[str, Any]:
     """The scene as the mapping written to a file (optional topics only when set)."""
-    rate: float | int = int(scene.rate_hz) if scene.rate_hz.is_integer() else scene.rate_hz
+    # Plain python types only: yaml.safe_dump refuses numpy scalars (e.g. an np.float64 rate).
+    rate_hz = float(scene.rate_hz)
     data: dict[str, Any] = {
-        "rate_hz": rate,
-        "pose_topic": scene.pose_topic,
-        "hands": {hand: list(fingers) for hand, fingers in scene.hands.items()},
-        "objects": list(scene.objects),
+        "rate_hz": int(rate_hz) if rate_hz.is_integer() else rate_hz,
+        "pose_topic": str(scene.pose_topic),
+        "hands": {str(hand): [str(f) for f in fingers] for hand, fingers in scene.hands.items()},
+        "objects": [str(name) for name in scene.objects],
     }
     for key in OPTIONAL_TOPIC_KEYS:
         value = getattr(scene, key)
         if value is not None:
-            data[key] = value
+            data[key] = str(value)
     return data
 
 

@@ -214,3 +214,13 @@ def test_results_that_match_the_scene_pass() -> None:
 def test_names_missing_from_the_scene_are_errors(results: Results, expected: str) -> None:
     with pytest.raises(FileFormatError, match=expected):
         check_against_scene(results, SCENE, "labels.json")
+
+
+def test_saved_file_is_one_item_per_line_and_plain_json(tmp_path: Path) -> None:
+    path = tmp_path / "results.json"
+    save_results(sample_results(), path)
+    text = path.read_text()
+    assert json.loads(text) == json.loads(json.dumps(json.loads(text)))  # valid JSON
+    phase_lines = [line for line in text.splitlines() if line.strip().startswith('{"a"')]
+    assert len(phase_lines) == 3
+    assert '"assembly_order": ["long_side_1", "handle"]' in text

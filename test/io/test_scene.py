@@ -5,6 +5,7 @@ from __future__ import annotations
 import warnings
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from interaction_segmenter.core.types import Scene
@@ -133,3 +134,12 @@ def test_save_refuses_an_invalid_scene(tmp_path: Path) -> None:
     with pytest.raises(FileFormatError, match="rate_hz"):
         save_scene(bad, tmp_path / "bad.yaml")
     assert not (tmp_path / "bad.yaml").exists()
+
+
+def test_save_accepts_int_and_numpy_rates(tmp_path: Path) -> None:
+    path = tmp_path / "s.yaml"
+    for rate, written in ((120, "rate_hz: 120\n"), (np.float64(29.97), "rate_hz: 29.97\n")):
+        scene = Scene(rate_hz=rate, pose_topic="/{body}", hands={}, objects=("a",))  # type: ignore[arg-type]
+        save_scene(scene, path)
+        assert path.read_text().startswith(written)
+        assert load_scene(path).rate_hz == float(rate)

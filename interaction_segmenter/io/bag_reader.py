@@ -364,7 +364,9 @@ def _tf_bodies(
 
 def _open_error(source: str, error: Exception) -> FileFormatError:
     detail = str(error) or type(error).__name__
-    return FileFormatError(f"{source}: cannot read the bag (truncated or corrupt?): {detail}")
+    return FileFormatError(
+        f"{source}: not a readable rosbag2 (not a bag, truncated or corrupt): {detail}"
+    )
 
 
 def _read_raw(

@@ -304,7 +304,7 @@ def test_truncated_bag_is_a_clear_error(tmp_path: Path) -> None:
     (mcap,) = bag.glob("*.mcap")
     mcap.write_bytes(mcap.read_bytes()[: mcap.stat().st_size // 2])
     with pytest.raises(
-        FileFormatError, match=r"bag: cannot read the bag \(truncated or corrupt\?\)"
+        FileFormatError, match=r"bag: not a readable rosbag2 \(not a bag, truncated or corrupt\)"
     ) as error:
         read_recording(bag, SCENE)
     assert str(error.value).startswith(str(bag))
@@ -316,7 +316,7 @@ def test_truncated_sqlite_bag_is_a_clear_error(tmp_path: Path) -> None:
     )
     (db,) = bag.glob("*.db3")
     db.write_bytes(db.read_bytes()[:5000])
-    with pytest.raises(FileFormatError, match=r"cannot read the bag") as error:
+    with pytest.raises(FileFormatError, match=r"not a readable rosbag2") as error:
         read_recording(bag, SCENE)
     assert str(error.value).startswith(str(bag))
 
@@ -589,3 +589,14 @@ def test_topic_present_without_messages_counts_as_never_seen(tmp_path: Path) -> 
     assert report.missing_topics == [] and report.never_seen == ["thumb"]
     assert recording.bodies["thumb"].stamps.shape == (0,)
     assert recording.bodies["thumb"].quaternions.shape == (0, 4)
+
+
+def test_a_file_that_is_not_a_bag_is_a_clear_error(tmp_path: Path) -> None:
+    not_a_bag = tmp_path / "scene.yaml"
+    not_a_bag.write_text("rate_hz: 120\n")
+    with pytest.raises(FileFormatError, match=r"scene.yaml: not a readable rosbag2"):
+        read_recording(not_a_bag, SCENE)
+    empty_dir = tmp_path / "empty"
+    empty_dir.mkdir()
+    with pytest.raises(FileFormatError, match=r"empty: not a readable rosbag2"):
+        read_recording(empty_dir, SCENE)

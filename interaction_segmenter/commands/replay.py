@@ -4,8 +4,14 @@ from __future__ import annotations
 
 import argparse
 import sys
+import threading
 
-from interaction_segmenter.nodes.bag_player import PlaybackOptions, play_bag
+from interaction_segmenter.nodes.bag_player import (
+    PlaybackOptions,
+    opened_selection,
+    play_selection,
+    stop_on_signals,
+)
 
 EPILOG = """\
 Messages are published as the recorded CDR bytes, on their recorded topics, with the recorded
@@ -58,5 +64,9 @@ def run(args: argparse.Namespace) -> int:
         wait_topics=tuple(args.wait_topics) if args.wait_topics else None,
         progress_period_s=0.0 if args.quiet else 1.0,
     )
-    play_bag(args.bag, options, topics=args.topics, out=sys.stderr)
+    with opened_selection(args.bag, args.topics) as selection:
+        # Only now, with the bag and options checked, do signals become "stop the replay".
+        stop = threading.Event()
+        stop_on_signals(stop)
+        play_selection(selection, options, stop, sys.stderr)
     return 0

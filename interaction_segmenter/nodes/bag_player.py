@@ -16,7 +16,8 @@ span plus one mean message interval; the message bytes (and so their header stam
 replayed unchanged, so after the first pass header stamps lag the clock by a whole number of
 such periods.
 
-API: `open_bag`, `describe_bag`, `select_topics`, `message_class`, `BagPlayer`, `play_bag`.
+API: `play_bag` (all in one); its parts `opened_selection` (`open_bag`, `describe_bag`,
+`select_topics`), `play_selection` (`BagPlayer`); `stop_on_signals`; `message_class`.
 """
 
 from __future__ import annotations
@@ -29,6 +30,7 @@ import threading
 import time
 import warnings
 from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from types import FrameType
@@ -356,7 +358,7 @@ class BagPlayer:
         watched = self.options.wait_topics
         names = [n for n in (watched or self.publishers) if n in self.publishers]
         self.out.write(
-            f"replay: waiting up to {limit:g} s for subscribers on {len(names)} topics\n"
+            f"replay: waiting up to {limit:g} s for subscribers on {len(names)} topic(s)\n"
         )
         deadline = time.monotonic() + limit
         missing = names
@@ -490,42 +492,65 @@ def _print_summary(info: BagInfo, player: BagPlayer, options: PlaybackOptions, o
     out.flush()
 
 
-def play_bag(
-    bag: str | Path,
-    options: PlaybackOptions,
-    topics: Sequence[str] | None = None,
-    out: TextIO = sys.stderr,
-) -> PlaybackStats:
-    """Replay `bag` until it ends (or forever with `loop`) or SIGINT / SIGTERM arrives.
+@dataclass(frozen=True)
+class Selection:
+    """An opened bag and the topics chosen from it: everything checked, ready to play."""
 
-    Bag and option errors are raised as `UserFacingError` before anything joins the graph.
-    """
+    reader: AnyReader
+    info: BagInfo
+    topics: tuple[TopicInfo, ...]
+
+
+@contextmanager
+def opened_selection(bag: str | Path, topics: Sequence[str] | None = None) -> Iterator[Selection]:
+    """Open `bag` and pick `topics` (all when None); bad bags and names are `UserFacingError`s."""
     reader = open_bag(bag)
     try:
         info = describe_bag(reader, bag)
-        selected = select_topics(info, topics)
-        return _play_opened(reader, info, selected, options, out)
+        yield Selection(reader, info, select_topics(info, topics))
     finally:
         reader.close()
 
 
-def _play_opened(
-    reader: AnyReader,
-    info: BagInfo,
-    selected: Sequence[TopicInfo],
+def play_bag(
+    bag: str | Path,
     options: PlaybackOptions,
-    out: TextIO,
+    stop: threading.Event,
+    topics: Sequence[str] | None = None,
+    out: TextIO = sys.stderr,
 ) -> PlaybackStats:
+    """Replay `bag` until it ends (or forever with `loop`) or `stop` is set.
+
+    Bag and option errors are raised as `UserFacingError` before anything joins the graph.
+    rclpy's signal handlers are not installed: the caller decides what stops the replay
+    (`stop_on_signals` makes SIGINT and SIGTERM set `stop`).
+    """
+    with opened_selection(bag, topics) as selection:
+        return play_selection(selection, options, stop, out)
+
+
+def stop_on_signals(stop: threading.Event) -> None:
+    """Make SIGINT and SIGTERM set `stop`: playback then ends at its next wake-up, cleanly.
+
+    Installed for the rest of the process, so a signal that arrives while the player shuts
+    down cannot interrupt the shutdown either.
+    """
+
+    def request_stop(_signum: int, _frame: FrameType | None) -> None:
+        stop.set()
+
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, request_stop)
+
+
+def play_selection(
+    selection: Selection, options: PlaybackOptions, stop: threading.Event, out: TextIO
+) -> PlaybackStats:
+    """Join the graph as node `bag_player` and play `selection` (see `play_bag`)."""
     import rclpy
     from rclpy.signals import SignalHandlerOptions
 
-    stop = threading.Event()
-
-    def request_stop(signum: int, _frame: FrameType | None) -> None:
-        stop.set()
-
-    # Our own handlers: a signal ends playback at the next wake-up, with a summary, exit 0.
-    previous = {sig: signal.signal(sig, request_stop) for sig in (signal.SIGINT, signal.SIGTERM)}
+    info = selection.info
     context = rclpy.Context()
     rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
     # A due message must not wait the default 5 ms for the bag-reader thread to hand over the
@@ -537,7 +562,9 @@ def _play_opened(
         try:
             with warnings.catch_warnings(record=True) as caught:
                 warnings.simplefilter("always", ReplayWarning)
-                player = BagPlayer(node, reader, info, selected, options, stop, out)
+                player = BagPlayer(
+                    node, selection.reader, info, selection.topics, options, stop, out
+                )
             for warning in caught:
                 out.write(f"replay: warning: {warning.message}\n")
             _print_summary(info, player, options, out)
@@ -559,5 +586,3 @@ def _play_opened(
     finally:
         context.try_shutdown()
         sys.setswitchinterval(previous_switch_interval)
-        for sig, handler in previous.items():
-            signal.signal(sig, handler)

@@ -1,0 +1,110 @@
+"""Start the interaction_segmenter node suite on a full ROS 2 install (launch_ros).
+
+    ros2 launch interaction_segmenter interaction_segmenter.launch.py \\
+        [scene_file:=S.yaml] [params_file:=P.yaml] [use_sim_time:=true|false] [bag:=BAG] [rate:=R]
+
+The same nodes with the same config as `interaction-segmenter run` (its SUITE; a test checks
+that NODES below matches it): each node gets its shipped config/ file, then `params_file`
+(which overrides only what it sets), then `scene_file` and `use_sim_time` when given. With
+`bag`, the bag is replayed by `interaction-segmenter replay` once the nodes subscribe, the
+scene defaults to scene.yaml next to the bag and use_sim_time to true.
+"""
+
+from __future__ import annotations
+
+import os
+
+from ament_index_python.packages import get_package_share_directory
+from launch.actions import DeclareLaunchArgument, ExecuteProcess, OpaqueFunction
+from launch.substitutions import LaunchConfiguration
+from launch_ros.actions import Node
+
+from launch import LaunchContext, LaunchDescription
+
+PACKAGE = "interaction_segmenter"
+# (node name, console script, shipped parameter file under config/)
+NODES = (("interaction_node", "interaction_node", "interaction_node.yaml"),)
+REPLAY_WAIT_S = "30.0"
+
+
+def scene_next_to(bag: str) -> str:
+    """scene.yaml inside a bag folder, or beside the bag (as `interaction-segmenter run`)."""
+    for folder in (bag, os.path.dirname(bag)):
+        candidate = os.path.join(folder, "scene.yaml")
+        if os.path.isfile(candidate):
+            return candidate
+    return ""
+
+
+def launch_setup(context: LaunchContext) -> list:
+    config_dir = os.path.join(get_package_share_directory(PACKAGE), "config")
+    scene_file = LaunchConfiguration("scene_file").perform(context)
+    params_file = LaunchConfiguration("params_file").perform(context)
+    use_sim_time = LaunchConfiguration("use_sim_time").perform(context)
+    bag = LaunchConfiguration("bag").perform(context)
+    rate = LaunchConfiguration("rate").perform(context)
+    if bag and not scene_file:
+        scene_file = scene_next_to(os.path.abspath(bag))
+    if use_sim_time == "auto":
+        use_sim_time = "true" if bag else "false"
+    overrides: dict[str, object] = {"use_sim_time": use_sim_time == "true"}
+    if scene_file:
+        overrides["scene_file"] = os.path.abspath(scene_file)
+
+    actions: list = []
+    for name, executable, config in NODES:
+        parameters: list = [os.path.join(config_dir, config)]
+        if params_file:
+            parameters.append(os.path.abspath(params_file))
+        parameters.append(overrides)
+        actions.append(
+            Node(
+                package=PACKAGE,
+                executable=executable,
+                name=name,
+                parameters=parameters,
+                output="screen",
+            )
+        )
+    if bag:
+        replay = ["interaction-segmenter", "replay", os.path.abspath(bag), "--rate", rate]
+        replay += ["--wait-for-subscribers", REPLAY_WAIT_S]
+        if scene_file:
+            # Start playing once the nodes subscribe to the scene's topics (as `run` does).
+            from interaction_segmenter.commands.run import scene_topics
+            from interaction_segmenter.io.scene import load_scene
+
+            replay += ["--wait-topics", *scene_topics(load_scene(scene_file))]
+        actions.append(
+            ExecuteProcess(
+                cmd=replay,
+                name="replay",
+                output="screen",
+            )
+        )
+    return actions
+
+
+def generate_launch_description() -> LaunchDescription:
+    return LaunchDescription(
+        [
+            DeclareLaunchArgument(
+                "scene_file", default_value="", description="scene YAML (default: params file)"
+            ),
+            DeclareLaunchArgument(
+                "params_file",
+                default_value="",
+                description="parameter YAML applied after the shipped config/ files",
+            ),
+            DeclareLaunchArgument(
+                "use_sim_time",
+                default_value="auto",
+                description="true / false; auto: true when a bag is replayed",
+            ),
+            DeclareLaunchArgument(
+                "bag", default_value="", description="replay this bag (rosbag2 folder or .mcap)"
+            ),
+            DeclareLaunchArgument("rate", default_value="1.0", description="replay speed"),
+            OpaqueFunction(function=launch_setup),
+        ]
+    )

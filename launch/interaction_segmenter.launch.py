@@ -7,7 +7,7 @@ The same nodes with the same config as `interaction-segmenter run` (its SUITE; a
 that NODES below matches it): each node gets its shipped config/ file, then `params_file`
 (which overrides only what it sets), then `scene_file` and `use_sim_time` when given. With
 `bag`, the bag is replayed by `interaction-segmenter replay` once the nodes subscribe, the
-scene defaults to scene.yaml next to the bag and use_sim_time to true.
+scene defaults to the one next to the bag and use_sim_time to true.
 """
 
 from __future__ import annotations
@@ -28,12 +28,16 @@ REPLAY_WAIT_S = "30.0"
 
 
 def scene_next_to(bag: str) -> str:
-    """scene.yaml inside a bag folder, or beside the bag (as `interaction-segmenter run`)."""
-    for folder in (bag, os.path.dirname(bag)):
-        candidate = os.path.join(folder, "scene.yaml")
-        if os.path.isfile(candidate):
-            return candidate
-    return ""
+    """The scene by the bag, looked up as `interaction-segmenter run` does."""
+    name = (
+        os.path.splitext(os.path.basename(bag))[0] if os.path.isfile(bag) else os.path.basename(bag)
+    )
+    folder = os.path.dirname(bag)
+    candidates = [os.path.join(folder, f"{name}.scene.yaml")]
+    if os.path.isdir(bag):
+        candidates.append(os.path.join(bag, "scene.yaml"))
+    candidates.append(os.path.join(folder, "scene.yaml"))
+    return next((c for c in candidates if os.path.isfile(c)), "")
 
 
 def launch_setup(context: LaunchContext) -> list:

@@ -76,7 +76,8 @@ class ChildSpec:
 EPILOG = f"""\
 Without --bag the nodes listen to the live topics of the scene (e.g. from a mocap driver).
 With --bag the bag is replayed (as `interaction-segmenter replay`) once the nodes subscribe,
-and the nodes run with use_sim_time:=true; the scene defaults to scene.yaml next to the bag.
+and the nodes run with use_sim_time:=true; the scene defaults to the one next to the bag
+(NAME.scene.yaml beside it, or scene.yaml inside its folder or beside it).
 --params-file is given to every node after its shipped config/ file, so it overrides only
 the parameters it sets (sections are keyed by node name: {", ".join(n.name for n in SUITE)}).
 
@@ -89,9 +90,9 @@ its own, and the others were stopped.
 def configure(parser: argparse.ArgumentParser) -> None:
     parser.epilog = EPILOG
     parser.formatter_class = argparse.RawDescriptionHelpFormatter
-    parser.add_argument("--scene", type=Path, help="scene YAML (default: scene.yaml by the bag)")
+    parser.add_argument("--scene", type=Path, help="scene YAML (default: the one by the bag)")
     parser.add_argument("--bag", type=Path, help="replay this bag into the nodes")
-    parser.add_argument("--rate", type=float, default=1.0, help="replay speed factor")
+    parser.add_argument("--rate", type=float, help="replay speed factor (default 1)")
     parser.add_argument("--loop", action="store_true", help="replay the bag until stopped")
     parser.add_argument(
         "--params-file", type=Path, help="ROS parameter YAML overriding the shipped config"
@@ -118,16 +119,19 @@ def scene_topics(scene: Scene) -> list[str]:
 
 
 def default_scene_for(bag: Path) -> Path:
-    """scene.yaml next to the bag: beside a bag folder / .mcap file, or inside the folder."""
-    candidates = [bag.parent / "scene.yaml"]
+    """The scene file next to a bag: NAME.scene.yaml beside it (as `simulate` writes them),
+    scene.yaml inside a bag folder, or scene.yaml beside the bag."""
+    name = bag.stem if bag.is_file() else bag.name
+    candidates = [bag.parent / f"{name}.scene.yaml"]
     if bag.is_dir():
-        candidates.insert(0, bag / "scene.yaml")
+        candidates.append(bag / "scene.yaml")
+    candidates.append(bag.parent / "scene.yaml")
     for candidate in candidates:
         if candidate.is_file():
             return candidate
     raise UserFacingError(
         f"no --scene given and no scene file next to the bag (looked for "
-        f"{' and '.join(str(c) for c in candidates)})"
+        f"{', '.join(str(c) for c in candidates)})"
     )
 
 
@@ -171,11 +175,21 @@ def build_children(args: argparse.Namespace, suite: Sequence[SuiteNode] = SUITE)
     """The processes `run` starts for `args`; every input file is checked first."""
     from interaction_segmenter.io.scene import load_scene
 
-    if not args.rate > 0:
-        raise UserFacingError(f"--rate must be > 0, got {args.rate}")
+    rate = 1.0 if args.rate is None else args.rate
+    if not rate > 0:
+        raise UserFacingError(f"--rate must be > 0, got {rate}")
     if not args.stop_timeout > 0:
         raise UserFacingError(f"--stop-timeout must be > 0, got {args.stop_timeout}")
     bag = args.bag.resolve() if args.bag is not None else None
+    if bag is None:
+        given = {
+            "--rate": args.rate is not None,
+            "--loop": args.loop,
+            "--stop-after-replay": args.stop_after_replay,
+        }
+        replay_only = [option for option, used in given.items() if used]
+        if replay_only:
+            raise UserFacingError(f"{', '.join(replay_only)} only apply with --bag")
     scene_file = args.scene
     if scene_file is None and bag is not None:
         scene_file = default_scene_for(bag)
@@ -206,7 +220,7 @@ def build_children(args: argparse.Namespace, suite: Sequence[SuiteNode] = SUITE)
                 f"its topics: {', '.join(recorded) or '(none)'}"
             )
         children.append(
-            ChildSpec(REPLAY_NAME, replay_command(bag, args.rate, args.loop, listened), True)
+            ChildSpec(REPLAY_NAME, replay_command(bag, rate, args.loop, listened), True)
         )
     return children
 

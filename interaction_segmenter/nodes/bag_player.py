@@ -168,6 +168,8 @@ def select_topics(info: BagInfo, wanted: Sequence[str] | None) -> tuple[TopicInf
     if wanted is None:
         return info.topics
     by_name = {topic.name: topic for topic in info.topics}
+    # Relative names are taken from the root namespace, as the player node has no namespace.
+    wanted = [name if name.startswith("/") else f"/{name}" for name in wanted]
     unknown = [name for name in wanted if name not in by_name]
     if unknown:
         listing = "\n  ".join(f"{t.name}  [{t.msgtype}]" for t in info.topics) or "(none)"
@@ -316,12 +318,15 @@ class BagPlayer:
                     else DurabilityPolicy.VOLATILE
                 ),
             )
-            self.publishers[topic.name] = node.create_publisher(cls, topic.name, qos)
+            try:
+                self.publishers[topic.name] = node.create_publisher(cls, topic.name, qos)
+            except Exception as error:  # e.g. Python classes without their C type support
+                self.skipped[topic.name] = f"{topic.msgtype}: {error}"
         if self.skipped:
             names = ", ".join(f"{t} [{m}]" for t, m in sorted(self.skipped.items()))
             warnings.warn(
-                f"skipping {len(self.skipped)} topic(s) whose message types have no Python "
-                f"classes installed here: {names}",
+                f"skipping {len(self.skipped)} topic(s) that cannot be published here (no "
+                f"Python message classes installed for their types): {names}",
                 ReplayWarning,
                 stacklevel=2,
             )
@@ -388,7 +393,8 @@ class BagPlayer:
                 raise UserFacingError(
                     f"{self.info.path}: the bag is damaged, reading stopped: {error}"
                 ) from error
-            yield connection.topic, stamp_ns, raw
+            # rclpy publishes raw only from `bytes` (a memoryview would be rejected).
+            yield connection.topic, stamp_ns, raw if type(raw) is bytes else bytes(raw)
 
     def play(self) -> PlaybackStats:
         """Publish until the bag ends (every pass, with `loop`) or `stop` is set."""
@@ -409,7 +415,8 @@ class BagPlayer:
         stats.wall_s = time.monotonic() - started
         stats.interrupted = self.stop.is_set()
         progress.finish()
-        self._flush()
+        if not stats.interrupted:
+            self._flush()
         return stats
 
     def _tick_clock(self, now: float, bag_ns: int, stats: PlaybackStats) -> None:
@@ -488,7 +495,7 @@ def _print_summary(info: BagInfo, player: BagPlayer, options: PlaybackOptions, o
     for topic in player.played_topics:
         out.write(f"  {topic.name}  [{topic.msgtype}]  {topic.message_count} messages\n")
     for name, msgtype in sorted(player.skipped.items()):
-        out.write(f"  {name}  [{msgtype}]  skipped: no Python message classes\n")
+        out.write(f"  {name}  [{msgtype}]  skipped: cannot publish this type\n")
     out.flush()
 
 

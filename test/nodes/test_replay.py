@@ -8,18 +8,29 @@ from __future__ import annotations
 
 import signal
 import subprocess
+import threading
 import time
 from itertools import pairwise
 from pathlib import Path
+from typing import Any
 
 import pytest
-from rosbags.rosbag2 import StoragePlugin
-from support.bags import FOREIGN, POSE, STRING, write_bag
+from rosbags.interfaces import (
+    Qos,
+    QosDurability,
+    QosHistory,
+    QosLiveliness,
+    QosReliability,
+    QosTime,
+)
+from rosbags.rosbag2 import StoragePlugin, Writer
+from support.bags import FOREIGN, POSE, STRING, pose_cdr, write_bag
 from support.raw_listener import RawListener
 from support.ros_env import VENV_PYTHON, isolated_ros_env
 
 from interaction_segmenter.cli import main
 from interaction_segmenter.io.typestore import project_typestore
+from interaction_segmenter.nodes.bag_player import BagPlayer, PlaybackOptions, opened_selection
 
 pytestmark = pytest.mark.ros
 
@@ -99,7 +110,8 @@ def test_sqlite3_bag_topic_filter_and_unknown_types_are_skipped_with_a_warning(
     env = isolated_ros_env()
     topics = {"/a": POSE, "/b": POSE, "/text": STRING, "/clock": CLOCK}
     with RawListener(env, topics) as listener:
-        options = ["--topics", "/b", "/marker", "--rate", "5", "--clock-hz", "0"]
+        # "b" is relative: taken from the root namespace, like ros2 bag play does.
+        options = ["--topics", "b", "/marker", "--rate", "5", "--clock-hz", "0"]
         result = subprocess.run(
             replay_command(tmp_path / "bag", *options, "--wait-for-subscribers", "20"),
             env=env,
@@ -226,3 +238,60 @@ def test_bad_options_are_clear_errors(
     write_bag(tmp_path / "bag", ["/a"], [START_NS])
     assert main(["replay", str(tmp_path / "bag"), *option]) == 2
     assert option[0] in capsys.readouterr().err
+
+
+class RecordingNode:
+    """Stands in for an rclpy node: keeps what the player asks to create."""
+
+    def __init__(self) -> None:
+        self.publishers: dict[str, Any] = {}
+
+    def create_publisher(self, msg_type: type, topic: str, qos: Any) -> object:
+        self.publishers[topic] = (msg_type, qos)
+        return object()
+
+
+def test_publishers_are_reliable_and_latched_topics_stay_transient_local(tmp_path: Path) -> None:
+    from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
+
+    store = project_typestore()
+    latched = Qos(
+        QosHistory.KEEP_LAST,
+        1,
+        QosReliability.RELIABLE,
+        QosDurability.TRANSIENT_LOCAL,
+        QosTime(0, 0),
+        QosTime(0, 0),
+        QosLiveliness.AUTOMATIC,
+        QosTime(0, 0),
+        False,
+    )
+    with Writer(tmp_path / "bag", version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+        plain = writer.add_connection("/a", POSE, typestore=store)
+        static = writer.add_connection(
+            "/static", STRING, typestore=store, offered_qos_profiles=[latched]
+        )
+        writer.write(plain, START_NS, pose_cdr(store, START_NS, "world", 1.0))
+        writer.write(static, START_NS, bytes(store.serialize_cdr(store.types[STRING]("x"), STRING)))
+
+    node = RecordingNode()
+    with opened_selection(tmp_path / "bag") as selection:
+        assert [t.transient_local for t in selection.topics] == [False, True]
+        BagPlayer(
+            node,
+            selection.reader,
+            selection.info,
+            selection.topics,
+            PlaybackOptions(),
+            threading.Event(),
+        )
+    durability = {topic: qos.durability for topic, (_cls, qos) in node.publishers.items()}
+    assert durability == {
+        "/a": DurabilityPolicy.VOLATILE,
+        "/static": DurabilityPolicy.TRANSIENT_LOCAL,
+        "/clock": DurabilityPolicy.VOLATILE,
+    }
+    assert all(
+        qos.reliability == ReliabilityPolicy.RELIABLE for _cls, qos in node.publishers.values()
+    )
+    assert node.publishers["/a"][0].__name__ == "PoseStamped"

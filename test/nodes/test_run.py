@@ -314,6 +314,30 @@ def test_bad_run_options_are_clear_errors_before_anything_starts(
         run.build_children(args)
 
 
+@pytest.mark.parametrize(
+    ("present", "found"),
+    [
+        (["demo.scene.yaml", "demo/scene.yaml", "scene.yaml"], "demo.scene.yaml"),
+        (["demo/scene.yaml", "scene.yaml"], "demo/scene.yaml"),
+        (["scene.yaml", "other.scene.yaml"], "scene.yaml"),
+    ],
+)
+def test_the_scene_next_to_the_bag_is_found_in_order(
+    tmp_path: Path, present: list[str], found: str
+) -> None:
+    write_bag(tmp_path / "demo", ["/mocap/cup/pose"], [START_NS])
+    for name in present:
+        (tmp_path / name).write_text(SCENE)
+    assert run.default_scene_for(tmp_path / "demo") == tmp_path / found
+
+
+@pytest.mark.parametrize("option", [["--rate", "2"], ["--loop"], ["--stop-after-replay"]])
+def test_replay_options_without_a_bag_are_an_error(tmp_path: Path, option: list[str]) -> None:
+    (tmp_path / "scene.yaml").write_text(SCENE)
+    with pytest.raises(UserFacingError, match=f"{option[0]} only apply with --bag"):
+        run.build_children(parse_run("--scene", str(tmp_path / "scene.yaml"), *option))
+
+
 # -- the launch file (launch_ros is not installed here: parse it, run it on recording stubs) --
 
 

@@ -136,7 +136,7 @@ def default_scene_for(bag: Path) -> Path:
 
 
 def _bag_topics(bag: Path) -> list[str]:
-    from interaction_segmenter.nodes.bag_player import describe_bag, open_bag
+    from interaction_segmenter.io.bag_source import describe_bag, open_bag
 
     reader = open_bag(bag)
     try:

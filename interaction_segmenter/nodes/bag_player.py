@@ -1,10 +1,13 @@
 """Bag player: publishes a rosbag2 (MCAP or sqlite3) on the live graph with its recorded timing.
 
 Messages go out as the CDR bytes stored in the bag (``Publisher.publish(bytes)`` is rclpy's
-raw publish), so nothing is deserialized and a replayed message is byte-identical to the
-recorded one. Timing follows the bag's receive (log) time scaled by ``rate``; every message is
-scheduled against a monotonic clock anchored at the first one, so a player that falls behind
-catches up by publishing without sleeping instead of drifting.
+raw publish), so nothing is deserialized and a subscriber gets the recorded bytes (DDS pads
+a payload to a multiple of 4 bytes, as for every message). The bag is read by
+`interaction_segmenter.io.bag_source`, ahead of time in a thread.
+
+Timing follows the bag's receive (log) time scaled by ``rate``; every message is scheduled
+against a monotonic clock anchored at the first one, so a player that falls behind catches up
+by publishing without sleeping instead of drifting.
 
 ``/clock`` (rosgraph_msgs/Clock) carries the playback time, so nodes can run with
 ``use_sim_time``. It is published at ``clock_hz`` per wall second and is never ahead of the
@@ -16,70 +19,41 @@ span plus one mean message interval; the message bytes (and so their header stam
 replayed unchanged, so after the first pass header stamps lag the clock by a whole number of
 such periods.
 
-API: `play_bag` (all in one); its parts `opened_selection` (`open_bag`, `describe_bag`,
-`select_topics`), `play_selection` (`BagPlayer`); `stop_on_signals`; `message_class`.
+API: `play_bag` (all in one) = `bag_source.opened_selection` + `play_selection` (which joins
+the graph and runs a `BagPlayer`); `stop_on_signals`; `message_class`.
 """
 
 from __future__ import annotations
 
 import importlib
-import queue
 import signal
 import sys
 import threading
 import time
 import warnings
-from collections.abc import Iterator, Sequence
-from contextlib import contextmanager
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from types import FrameType
-from typing import Any, TextIO
-
-from rosbags.highlevel import AnyReader
-from rosbags.interfaces import Connection, QosDurability
+from typing import Any, ClassVar, TextIO
 
 from interaction_segmenter.cli import UserFacingError
-from interaction_segmenter.io.typestore import project_typestore
+from interaction_segmenter.io.bag_source import (
+    NS_PER_S,
+    BagInfo,
+    Prefetcher,
+    Selection,
+    opened_selection,
+    read_messages,
+)
 
 CLOCK_TOPIC = "/clock"
 # Deep enough to absorb a burst of a 32-body 120 Hz stream while a reliable reader catches up.
 DEFAULT_QUEUE_DEPTH = 1000
-NS_PER_S = 1_000_000_000
-
-
-Message = tuple[str, int, bytes]  # topic, bag receive time (ns), CDR bytes
-# Read ahead in batches: a queue operation per message would cost more than the publish.
-PREFETCH_BATCH = 256
-PREFETCH_BATCHES = 64
 
 
 class ReplayWarning(UserWarning):
     """Something in the bag is left out of the replay (e.g. a type without Python classes)."""
-
-
-@dataclass(frozen=True)
-class TopicInfo:
-    name: str
-    msgtype: str
-    message_count: int
-    transient_local: bool  # recorded with a transient-local (latched) publisher
-
-
-@dataclass(frozen=True)
-class BagInfo:
-    path: Path
-    start_ns: int
-    end_ns: int
-    topics: tuple[TopicInfo, ...]
-
-    @property
-    def duration_s(self) -> float:
-        return max(0, self.end_ns - self.start_ns) / NS_PER_S
-
-    @property
-    def message_count(self) -> int:
-        return sum(topic.message_count for topic in self.topics)
 
 
 @dataclass(frozen=True)
@@ -112,71 +86,7 @@ class PlaybackStats:
     late_messages: int = 0  # messages sent more than LATE_S after their scheduled time
     interrupted: bool = False
 
-    LATE_S = 0.010
-
-
-def open_bag(path: str | Path) -> AnyReader:
-    """An opened reader on a ROS 2 bag; any problem is a `UserFacingError` naming the bag."""
-    bag = Path(path)
-    if not bag.exists():
-        raise UserFacingError(f"{bag}: no such bag (expected a rosbag2 folder or an .mcap file)")
-    reader = AnyReader([bag], default_typestore=project_typestore())
-    try:
-        reader.open()
-    except Exception as error:
-        # rosbags signals bad bags with several exception types (missing metadata, bad
-        # magic, malformed database, unknown storage): they all mean "cannot read this bag".
-        raise UserFacingError(f"{bag}: cannot read the bag: {error}") from error
-    if not reader.is2:
-        reader.close()
-        raise UserFacingError(
-            f"{bag}: is a ROS 1 bag; its messages are not CDR. Convert it first: "
-            f"rosbags-convert --src {bag} --dst <folder>"
-        )
-    return reader
-
-
-def _transient_local(connection: Connection) -> bool:
-    profiles = getattr(connection.ext, "offered_qos_profiles", None) or []
-    return any(
-        getattr(qos, "durability", None) == QosDurability.TRANSIENT_LOCAL for qos in profiles
-    )
-
-
-def describe_bag(reader: AnyReader, path: str | Path) -> BagInfo:
-    """Topics (merged over connections), message counts and time span of an opened bag."""
-    topics: dict[str, TopicInfo] = {}
-    for connection in reader.connections:
-        known = topics.get(connection.topic)
-        if known is not None and known.msgtype != connection.msgtype:
-            raise UserFacingError(
-                f"{path}: topic {connection.topic} is recorded with two types "
-                f"({known.msgtype}, {connection.msgtype}); cannot publish both on one topic"
-            )
-        topics[connection.topic] = TopicInfo(
-            name=connection.topic,
-            msgtype=connection.msgtype,
-            message_count=connection.msgcount + (known.message_count if known else 0),
-            transient_local=_transient_local(connection) or bool(known and known.transient_local),
-        )
-    start, end = (reader.start_time, reader.end_time) if topics else (0, 0)
-    return BagInfo(Path(path), start, end, tuple(topics[name] for name in sorted(topics)))
-
-
-def select_topics(info: BagInfo, wanted: Sequence[str] | None) -> tuple[TopicInfo, ...]:
-    """The bag's topics named in `wanted` (all when None); unknown names are a user error."""
-    if wanted is None:
-        return info.topics
-    by_name = {topic.name: topic for topic in info.topics}
-    # Relative names are taken from the root namespace, as the player node has no namespace.
-    wanted = [name if name.startswith("/") else f"/{name}" for name in wanted]
-    unknown = [name for name in wanted if name not in by_name]
-    if unknown:
-        listing = "\n  ".join(f"{t.name}  [{t.msgtype}]" for t in info.topics) or "(none)"
-        raise UserFacingError(
-            f"{info.path}: no topic {', '.join(unknown)} in this bag; its topics are:\n  {listing}"
-        )
-    return tuple(by_name[name] for name in dict.fromkeys(wanted))
+    LATE_S: ClassVar[float] = 0.010
 
 
 def message_class(msgtype: str) -> type | None:
@@ -223,70 +133,13 @@ class _Progress:
             self.stream.write("\n")
 
 
-class _Prefetcher:
-    """Reads messages in a background thread.
-
-    Loading one MCAP chunk takes tens of milliseconds; read in line it would hold back every
-    message due meanwhile. The queue keeps up to PREFETCH_BATCH * PREFETCH_BATCHES messages
-    ready, and errors raised while reading are re-raised to the consumer.
-    """
-
-    def __init__(self, source: Iterator[Message]) -> None:
-        self._queue: queue.Queue[list[Message] | BaseException | None] = queue.Queue(
-            maxsize=PREFETCH_BATCHES
-        )
-        self._cancel = threading.Event()
-        self._thread = threading.Thread(
-            target=self._fill, args=(source,), name="bag-reader", daemon=True
-        )
-        self._thread.start()
-
-    def _put(self, item: list[Message] | BaseException | None) -> bool:
-        while not self._cancel.is_set():
-            try:
-                self._queue.put(item, timeout=0.1)
-                return True
-            except queue.Full:
-                continue
-        return False
-
-    def _fill(self, source: Iterator[Message]) -> None:
-        batch: list[Message] = []
-        try:
-            for message in source:
-                batch.append(message)
-                if len(batch) >= PREFETCH_BATCH:
-                    if not self._put(batch):
-                        return
-                    batch = []
-            if not batch or self._put(batch):
-                self._put(None)
-        except BaseException as error:  # handed over to the consumer, which raises it
-            self._put(error)
-
-    def __iter__(self) -> Iterator[Message]:
-        while True:
-            item = self._queue.get()
-            if item is None:
-                return
-            if isinstance(item, BaseException):
-                raise item
-            yield from item
-
-    def close(self) -> None:
-        self._cancel.set()
-        self._thread.join(timeout=5)
-
-
 class BagPlayer:
     """Publishes the selected topics of an opened bag through `node` (an rclpy Node)."""
 
     def __init__(
         self,
         node: Any,
-        reader: AnyReader,
-        info: BagInfo,
-        topics: Sequence[TopicInfo],
+        selection: Selection,
         options: PlaybackOptions,
         stop: threading.Event,
         out: TextIO = sys.stderr,
@@ -295,14 +148,14 @@ class BagPlayer:
         from rosgraph_msgs.msg import Clock
 
         self.node = node
-        self.reader = reader
-        self.info = info
+        self.selection = selection
+        self.info = selection.info
         self.options = options
         self.stop = stop
         self.out = out
         self.skipped: dict[str, str] = {}  # topic -> msgtype without Python classes
         self.publishers: dict[str, Any] = {}
-        for topic in topics:
+        for topic in selection.topics:
             cls = message_class(topic.msgtype)
             if cls is None:
                 self.skipped[topic.name] = topic.msgtype
@@ -336,7 +189,7 @@ class BagPlayer:
             if options.clock_hz > 0
             else None
         )
-        self.played_topics = tuple(t for t in topics if t.name in self.publishers)
+        self.played_topics = tuple(t for t in selection.topics if t.name in self.publishers)
         self._last_clock_ns = -1
         self._clock_period_s = 1.0 / options.clock_hz if options.clock_hz > 0 else None
         self._next_clock_wall = 0.0
@@ -380,22 +233,6 @@ class BagPlayer:
 
     # -- playback ----------------------------------------------------------------------------
 
-    def _messages(self) -> Iterator[Message]:
-        connections = [c for c in self.reader.connections if c.topic in self.publishers]
-        iterator = self.reader.messages(connections=connections)
-        while True:
-            try:
-                connection, stamp_ns, raw = next(iterator)
-            except StopIteration:
-                return
-            except Exception as error:
-                # A bag whose index opened fine can still hold a damaged chunk or page.
-                raise UserFacingError(
-                    f"{self.info.path}: the bag is damaged, reading stopped: {error}"
-                ) from error
-            # rclpy publishes raw only from `bytes` (a memoryview would be rejected).
-            yield connection.topic, stamp_ns, raw if type(raw) is bytes else bytes(raw)
-
     def play(self) -> PlaybackStats:
         """Publish until the bag ends (every pass, with `loop`) or `stop` is set."""
         stats = PlaybackStats()
@@ -433,7 +270,7 @@ class BagPlayer:
         first_ns: int | None = None
         last_ns = 0
         count = 0
-        prefetched = _Prefetcher(self._messages())
+        prefetched = Prefetcher(read_messages(self.selection, self.publishers))
         try:
             for topic, stamp_ns, raw in prefetched:
                 playback_ns = stamp_ns + offset_ns
@@ -499,26 +336,6 @@ def _print_summary(info: BagInfo, player: BagPlayer, options: PlaybackOptions, o
     out.flush()
 
 
-@dataclass(frozen=True)
-class Selection:
-    """An opened bag and the topics chosen from it: everything checked, ready to play."""
-
-    reader: AnyReader
-    info: BagInfo
-    topics: tuple[TopicInfo, ...]
-
-
-@contextmanager
-def opened_selection(bag: str | Path, topics: Sequence[str] | None = None) -> Iterator[Selection]:
-    """Open `bag` and pick `topics` (all when None); bad bags and names are `UserFacingError`s."""
-    reader = open_bag(bag)
-    try:
-        info = describe_bag(reader, bag)
-        yield Selection(reader, info, select_topics(info, topics))
-    finally:
-        reader.close()
-
-
 def play_bag(
     bag: str | Path,
     options: PlaybackOptions,
@@ -569,9 +386,7 @@ def play_selection(
         try:
             with warnings.catch_warnings(record=True) as caught:
                 warnings.simplefilter("always", ReplayWarning)
-                player = BagPlayer(
-                    node, selection.reader, info, selection.topics, options, stop, out
-                )
+                player = BagPlayer(node, selection, options, stop, out)
             for warning in caught:
                 out.write(f"replay: warning: {warning.message}\n")
             _print_summary(info, player, options, out)

@@ -29,8 +29,9 @@ from support.raw_listener import RawListener
 from support.ros_env import VENV_PYTHON, isolated_ros_env
 
 from interaction_segmenter.cli import main
+from interaction_segmenter.io.bag_source import opened_selection
 from interaction_segmenter.io.typestore import project_typestore
-from interaction_segmenter.nodes.bag_player import BagPlayer, PlaybackOptions, opened_selection
+from interaction_segmenter.nodes.bag_player import BagPlayer, PlaybackOptions
 
 pytestmark = pytest.mark.ros
 
@@ -277,14 +278,7 @@ def test_publishers_are_reliable_and_latched_topics_stay_transient_local(tmp_pat
     node = RecordingNode()
     with opened_selection(tmp_path / "bag") as selection:
         assert [t.transient_local for t in selection.topics] == [False, True]
-        BagPlayer(
-            node,
-            selection.reader,
-            selection.info,
-            selection.topics,
-            PlaybackOptions(),
-            threading.Event(),
-        )
+        BagPlayer(node, selection, PlaybackOptions(), threading.Event())
     durability = {topic: qos.durability for topic, (_cls, qos) in node.publishers.items()}
     assert durability == {
         "/a": DurabilityPolicy.VOLATILE,

@@ -43,8 +43,8 @@ class TopicInfo:
 @dataclass(frozen=True)
 class BagInfo:
     path: Path
-    start_ns: int
-    end_ns: int
+    start_ns: int  # receive time of the first message
+    end_ns: int  # receive time of the last message
     topics: tuple[TopicInfo, ...]
 
     @property
@@ -109,7 +109,8 @@ def describe_bag(reader: AnyReader, path: str | Path) -> BagInfo:
             message_count=connection.msgcount + (known.message_count if known else 0),
             transient_local=_transient_local(connection) or bool(known and known.transient_local),
         )
-    start, end = (reader.start_time, reader.end_time) if topics else (0, 0)
+    # rosbags' end_time is one past the last message.
+    start, end = (reader.start_time, reader.end_time - 1) if topics else (0, 0)
     return BagInfo(Path(path), start, end, tuple(topics[name] for name in sorted(topics)))
 
 

@@ -304,15 +304,21 @@ class Supervisor:
         # for preexec_fn). Each child leads its own process group: a terminal Ctrl-C reaches
         # only us, and we stop the children in order.
         for index, spec in enumerate(self.specs):
-            process = subprocess.Popen(
-                spec.command,
-                stdin=subprocess.DEVNULL,
-                stdout=subprocess.PIPE,
-                stderr=subprocess.PIPE,
-                env=env,
-                start_new_session=True,
-                preexec_fn=pre_exec,
-            )
+            try:
+                process = subprocess.Popen(
+                    spec.command,
+                    stdin=subprocess.DEVNULL,
+                    stdout=subprocess.PIPE,
+                    stderr=subprocess.PIPE,
+                    env=env,
+                    start_new_session=True,
+                    preexec_fn=pre_exec,
+                )
+            except OSError as error:
+                self._stop_all()  # the ones already started
+                raise UserFacingError(
+                    f"cannot start {spec.name} ({spec.command[0]}): {error}"
+                ) from error
             self.children.append(_Child(spec, index, process))
             self.say(f"started {spec.name} (child {index}, pid {process.pid})")
         for child in self.children:

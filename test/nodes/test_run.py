@@ -239,6 +239,16 @@ def test_a_child_ignoring_sigint_and_sigterm_is_killed_after_the_timeouts(
     assert wait_gone(pids) == []
 
 
+def test_a_child_that_cannot_start_is_an_error_and_the_started_ones_are_stopped() -> None:
+    sleeper = run.ChildSpec("sleeper", (sys.executable, "-c", "import time; time.sleep(60)"))
+    ghost = run.ChildSpec("ghost", ("/nonexistent/interaction_ghost",))
+    supervisor = run.Supervisor([sleeper, ghost], stop_timeout_s=5)
+    with pytest.raises(UserFacingError, match=r"cannot start ghost \(/nonexistent/"):
+        supervisor.run()
+    (started,) = supervisor.children
+    assert started.process.poll() is not None, "the sleeper was stopped"
+
+
 # -- the command lines `run` builds (no processes) ---------------------------------------------
 
 

@@ -18,7 +18,10 @@ Messages are published as the recorded CDR bytes, on their recorded topics, with
 receive-time spacing divided by --rate. /clock carries the bag time, so nodes can run with
 use_sim_time:=true. With --loop the bag repeats and /clock keeps increasing (each pass is
 shifted by the bag's span plus one mean message interval); the messages themselves, and so
-their header stamps, are replayed unchanged. Ctrl-C or SIGTERM stops the replay (exit 0).
+their header stamps, are replayed unchanged. Publishers are reliable (which also serves
+best-effort subscribers) and transient-local for topics recorded that way. Topics whose
+message types have no Python classes here are skipped with a warning. Ctrl-C or SIGTERM stops
+the replay (exit 0).
 """
 
 

@@ -65,8 +65,6 @@ PART_SIZES: dict[str, tuple[float, float, float]] = {
     "cap": (0.07, 0.05, 0.015),
 }
 BASE_PART = "base_plate"
-# Side panels stand upright once attached (a 90 degree roll during the transport).
-UPRIGHT_PARTS = frozenset({"long_side_1", "short_side_1", "long_side_2"})
 SLOTS_ON_BASE = (-0.095, -0.048, 0.0, 0.048, 0.095)
 POSE_TOPIC = "/mocap/{body}/pose"
 
@@ -358,11 +356,7 @@ class _AssemblySimulation:
         loose = list(others)
         sub: list[str] = []
         if n_parts >= 4 and rng.random() < style.sub_assembly_probability:
-            # The sub-assembly's own base is a flat part (an upright panel can't carry one).
-            flat = [p for p in loose if p not in UPRIGHT_PARTS] or loose
-            first = flat[0]
-            second = next(p for p in loose if p != first)
-            sub = [first, second]
+            sub = loose[:2]
             loose = [p for p in loose if p not in sub]
         handed_over = loose.pop() if loose and rng.random() < style.handover_probability else ""
         side_of = {BASE_PART: main_side, **dict.fromkeys(sub, other_side)}
@@ -450,7 +444,9 @@ class _AssemblySimulation:
                     "take",
                     handed_over,
                     lambda: self._take(main, handed_over, parent, constraint, handover),
-                    frozenset({"main"}),
+                    # The main assembly is locked only once the part is in hand (see _take):
+                    # locking it while waiting for the giver could deadlock the giver's queue.
+                    frozenset(),
                     frozenset({"relocate"}),
                 )
             )
@@ -513,16 +509,13 @@ class _AssemblySimulation:
             self.group_of[part] = group
 
     def _constraint_on(self, parent: str, child: str, slot: float) -> FloatArray:
-        """Pose of `child` in `parent`'s frame: seated on its top face at `slot` along x."""
+        """Pose of `child` in `parent`'s frame: lying on its top face at `slot` along x, turned
+        by a multiple of 90 degrees (parts stay flat: the pinch grasp keeps the fingers level,
+        a roll in the hand would put a finger under the part)."""
         yaw = float(self.rng.choice([0.0, np.pi / 2, np.pi, -np.pi / 2]))
         rotation = rotation_about_z(yaw)
-        _, width, height = PART_SIZES[child]
-        seated_height = height
-        if child in UPRIGHT_PARTS:
-            rotation = rotation @ rotvec_matrix(np.array([np.pi / 2, 0.0, 0.0]))
-            seated_height = width
         lateral = float(self.rng.uniform(-0.005, 0.005))
-        z = PART_SIZES[parent][2] / 2 + seated_height / 2
+        z = PART_SIZES[parent][2] / 2 + PART_SIZES[child][2] / 2
         return make_pose(rotation, np.array([slot, lateral, z]))
 
     # ---- queries
@@ -783,9 +776,12 @@ class _AssemblySimulation:
         yield from self._close(hand, part, grasp)
         handover.taken = True
         yield from self._wait_until(lambda: handover.released)
+        yield from self._wait_until(lambda: "main" not in self.locked)
+        self.locked.add("main")
         yield from self._carry(hand, part, lambda: self._root_target_for(part, parent, constraint))
         self._attach(part, parent, constraint)
         yield from self._release_and_retreat(hand)
+        self.locked.discard("main")
 
     # ---- world events
 

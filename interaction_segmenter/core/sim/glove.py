@@ -191,6 +191,7 @@ def simulate_glove(seed: int, style: GloveStyle | None = None) -> SimulatedGlove
     key_positions = [rest_position]
     key_rotations = [palm_down]
     picks: list[_Pick] = []
+    lifts: list[tuple[float, float, float]] = []  # carry start, end, lift height
     postures: list[tuple[float, float, FloatArray, FloatArray]] = []  # t0, t1, from, to
     where = {obj: 0 for obj in (CUP, BOX)}
     t = rng.uniform(*style.idle_s)
@@ -219,7 +220,9 @@ def simulate_glove(seed: int, style: GloveStyle | None = None) -> SimulatedGlove
         target_xy = spots[obj][where[obj]] + rng.normal(0, 0.02, 2)
         new_rotation = Rotation.from_euler("z", rng.uniform(-0.6, 0.6))
         new_position = np.append(target_xy, OBJECT_HEIGHT[obj] / 2)
+        carry_start = t
         t += rng.uniform(*style.carry_s)
+        lifts.append((carry_start, t, rng.uniform(0.08, 0.15)))
         key_times.append(t)
         key_positions.append(new_position + np.array([0.0, 0.0, grasp_height[obj]]))
         key_rotations.append(new_rotation * palm_down)
@@ -258,9 +261,11 @@ def simulate_glove(seed: int, style: GloveStyle | None = None) -> SimulatedGlove
     # Simulate on a fine clock, then decimate to the nominal rate for the ideal tracks.
     fine = np.arange(0.0, duration, 1.0 / style.internal_rate_hz)
     n = len(fine)
-    hand_positions = hand_path.positions_at(fine) + smooth_noise(
-        rng, n, 3, style.internal_rate_hz, 0.4, style.hand_drift_m
-    )
+    hand_positions = hand_path.positions_at(fine)
+    for start, end, height in lifts:  # objects are lifted while carried
+        progress = np.clip((fine - start) / (end - start), 0.0, 1.0)
+        hand_positions[:, 2] += height * 16.0 * progress**2 * (1.0 - progress) ** 2
+    hand_positions += smooth_noise(rng, n, 3, style.internal_rate_hz, 0.4, style.hand_drift_m)
     hand_rotations = hand_path.rotations_at(fine)
     body_positions = {HAND: hand_positions}
     body_quaternions = {HAND: hand_rotations.as_quat()}

@@ -1,0 +1,1 @@
+"""Plots for a quick look at simulated demonstrations and analysis results (matplotlib, Agg)."""

@@ -1,0 +1,6 @@
+rate_hz: 120
+pose_topic: /mocap/{body}/pose
+hands:
+  right_hand: [right_thumb, right_index, right_middle]
+  left_hand: [left_thumb, left_index, left_middle]
+objects: [base_plate, long_side_2, handle]

@@ -1,0 +1,5 @@
+rate_hz: 30
+pose_topic: /mocap/{body}/pose
+hands: {}
+objects: [hand, cup, box]
+joint_state_topic: /glove/joint_states

@@ -1,7 +1,7 @@
 """`interaction-segmenter simulate`: synthetic demonstrations with ground truth (MCAP bags).
 
     interaction-segmenter simulate --family assembly --seed 3 [--style brisk] [--parts 4] \\
-        --out DIR [--name NAME] [--plot]
+        [--third-hand] --out DIR [--name NAME] [--plot]
     interaction-segmenter simulate --family kinesthetic --seed 1 [--demonstrations 5] --out DIR
     interaction-segmenter simulate --family glove --seed 2 --out DIR
     interaction-segmenter simulate --shipped-set --out bags [--plot]
@@ -31,6 +31,7 @@ class ShippedItem:
     name: str
     style: str = "default"
     parts: int | None = None
+    third_hand: bool = False
 
 
 # The shipped set in bags/ (all together < 20 MB). `assembly_demo` is the `make demo` bag:
@@ -56,6 +57,11 @@ def configure(parser: argparse.ArgumentParser) -> None:
         help="assembly demonstrator style (default: %(default)s)",
     )
     parser.add_argument("--parts", type=int, help="assembly: number of parts, 3-6")
+    parser.add_argument(
+        "--third-hand",
+        action="store_true",
+        help="assembly: a helper's hand across the table takes the hand-over",
+    )
     parser.add_argument(
         "--demonstrations", type=int, help="kinesthetic: number of demonstrations (default 5)"
     )
@@ -95,7 +101,8 @@ def _simulate_one(item: ShippedItem, out: Path, plot: bool, demonstrations: int 
         from interaction_segmenter.core.sim import simulate_assembly
 
         try:
-            sim = simulate_assembly(item.seed, _assembly_style(item.style), item.parts)
+            style = replace(_assembly_style(item.style), third_hand=item.third_hand)
+            sim = simulate_assembly(item.seed, style, item.parts)
         except ValueError as error:
             raise UserFacingError(f"--parts: {error}") from error
         files = bag_writer.write_assembly(sim, out, item.name)
@@ -138,10 +145,16 @@ def run(args: argparse.Namespace) -> int:
     else:
         if args.family is None or args.seed is None:
             raise UserFacingError("give --family and --seed (or --shipped-set)")
-        if args.style != "default" and args.family != "assembly":
-            raise UserFacingError(f"--style applies to the assembly family, not {args.family}")
+        if args.family != "assembly":
+            for option, value in (
+                ("--style", args.style != "default"),
+                ("--parts", args.parts is not None),
+                ("--third-hand", args.third_hand),
+            ):
+                if value:
+                    raise UserFacingError(f"{option} applies to the assembly family only")
         name = args.name or f"{args.family}_s{args.seed}"
-        items = [ShippedItem(args.family, args.seed, name, args.style, args.parts)]
+        items = [ShippedItem(args.family, args.seed, name, args.style, args.parts, args.third_hand)]
     out.mkdir(parents=True, exist_ok=True)
     for number, item in enumerate(items, start=1):
         print(

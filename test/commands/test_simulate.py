@@ -54,6 +54,7 @@ def test_simulate_assembly_with_plot_is_deterministic(tmp_path: Path) -> None:
     [
         (["--family", "assembly", "--seed", "1", "--parts", "9"], "--parts"),
         (["--family", "glove", "--seed", "1", "--style", "brisk"], "--style"),
+        (["--family", "glove", "--seed", "1", "--third-hand"], "--third-hand"),
         (["--family", "glove"], "--seed"),
         (["--shipped-set", "--family", "glove"], "--shipped-set"),
         (["--family", "kinesthetic", "--seed", "1", "--demonstrations", "0"], "--demonstrations"),

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
@@ -19,6 +21,13 @@ def small() -> SimulatedAssembly:
     return simulate_assembly(11, STYLES["brisk"], n_parts=3)
 
 
+@pytest.fixture(scope="module")
+def cooperative() -> SimulatedAssembly:
+    """A helper across the table takes the hand-over."""
+    style = replace(STYLES["default"], third_hand=True, handover_probability=1.0)
+    return simulate_assembly(2, style, n_parts=3)
+
+
 def phase_mask(sim: SimulatedAssembly, a: str, b: str) -> np.ndarray:
     times = sim.truth.times
     mask = np.zeros(len(times), dtype=bool)
@@ -34,10 +43,15 @@ def poses(sim: SimulatedAssembly, body: str) -> tuple[np.ndarray, Rotation]:
     return sim.truth.positions[index], Rotation.from_quat(sim.truth.quaternions[index])
 
 
-def relative(sim: SimulatedAssembly, a: str, b: str) -> tuple[np.ndarray, Rotation]:
-    """Pose of b in a's frame at every frame."""
-    pa, ra = poses(sim, a)
-    pb, rb = poses(sim, b)
+def relative(
+    sim: SimulatedAssembly, a: str, b: str, frames: np.ndarray | None = None
+) -> tuple[np.ndarray, Rotation]:
+    """Pose of b in a's frame at every frame (or at the frames of a boolean mask)."""
+    ia, ib = sim.truth.index(a), sim.truth.index(b)
+    select = slice(None) if frames is None else frames
+    pa, pb = sim.truth.positions[ia, select], sim.truth.positions[ib, select]
+    ra = Rotation.from_quat(sim.truth.quaternions[ia, select])
+    rb = Rotation.from_quat(sim.truth.quaternions[ib, select])
     return ra.inv().apply(pb - pa), ra.inv() * rb
 
 
@@ -51,11 +65,19 @@ def test_same_seed_same_demonstration_other_seed_differs(small: SimulatedAssembl
     assert again.labels.assembly_order == small.labels.assembly_order
     for mine, theirs in zip(again.labels.constraints, small.labels.constraints, strict=True):
         np.testing.assert_array_equal(mine.translation, theirs.translation)
-    other = simulate_assembly(12, STYLES["brisk"], n_parts=3)
-    assert other.duration != small.duration
 
 
-@pytest.mark.parametrize("which", ["demo", "small"])
+def test_other_seed_other_demonstration_and_styles_differ_in_pace(
+    small: SimulatedAssembly,
+) -> None:
+    brisk = simulate_assembly(21, STYLES["brisk"], n_parts=3)
+    assert brisk.duration != small.duration
+    assert brisk.labels.phases != small.labels.phases
+    hesitant = simulate_assembly(21, STYLES["hesitant"], n_parts=3)
+    assert hesitant.duration > 1.2 * brisk.duration
+
+
+@pytest.mark.parametrize("which", ["demo", "small", "cooperative"])
 def test_fingers_rigid_with_the_part_during_their_phases(which: str, request) -> None:
     sim: SimulatedAssembly = request.getfixturevalue(which)
     style = sim.style
@@ -69,9 +91,11 @@ def test_fingers_rigid_with_the_part_during_their_phases(which: str, request) ->
             mask = phase_mask(sim, finger, part)
             if not mask.any():
                 continue
-            position, rotation = relative(sim, part, finger)
+            position, rotation = relative(sim, part, finger, mask)
             edges = np.flatnonzero(np.diff(np.concatenate([[0], mask, [0]]).astype(int)))
-            for start, end in zip(edges[0::2], edges[1::2], strict=True):
+            lengths = edges[1::2] - edges[0::2]
+            starts = np.concatenate([[0], np.cumsum(lengths)[:-1]])  # within the masked frames
+            for start, end in zip(starts, starts + lengths, strict=True):
                 offsets = position[start:end] - position[start]
                 angles = (rotation[start].inv() * rotation[start:end]).magnitude()
                 assert np.linalg.norm(offsets, axis=1).max() <= position_bound
@@ -80,7 +104,7 @@ def test_fingers_rigid_with_the_part_during_their_phases(which: str, request) ->
     assert checked >= 6
 
 
-@pytest.mark.parametrize("which", ["demo", "small"])
+@pytest.mark.parametrize("which", ["demo", "small", "cooperative"])
 def test_a_part_moves_only_inside_a_hand_phase(which: str, request) -> None:
     sim: SimulatedAssembly = request.getfixturevalue(which)
     moved_somewhere = 0
@@ -98,7 +122,7 @@ def test_a_part_moves_only_inside_a_hand_phase(which: str, request) -> None:
     assert moved_somewhere == len(sim.scene.objects)
 
 
-@pytest.mark.parametrize("which", ["demo", "small"])
+@pytest.mark.parametrize("which", ["demo", "small", "cooperative"])
 def test_constraints_match_the_relative_pose_after_attachment(which: str, request) -> None:
     sim: SimulatedAssembly = request.getfixturevalue(which)
     n_objects = len(sim.scene.objects)
@@ -117,7 +141,7 @@ def test_constraints_match_the_relative_pose_after_attachment(which: str, reques
         np.testing.assert_array_equal(phase_mask(sim, constraint.parent, constraint.child), after)
 
 
-@pytest.mark.parametrize("which", ["demo", "small"])
+@pytest.mark.parametrize("which", ["demo", "small", "cooperative"])
 def test_hand_phases_are_the_two_of_three_finger_vote(which: str, request) -> None:
     sim: SimulatedAssembly = request.getfixturevalue(which)
     for hand, fingers in sim.scene.hands.items():
@@ -210,7 +234,19 @@ def test_tracker_delivers_irregular_noisy_sign_flipped_samples(demo: SimulatedAs
     assert np.median(longest_gaps) >= 3 / rate  # every body has gaps of a few samples
 
 
-def test_styles_differ_in_pace() -> None:
-    brisk = simulate_assembly(21, STYLES["brisk"], n_parts=3)
-    hesitant = simulate_assembly(21, STYLES["hesitant"], n_parts=3)
-    assert hesitant.duration > 1.2 * brisk.duration
+@pytest.mark.parametrize("which", ["demo", "small", "cooperative"])
+def test_nothing_goes_through_the_table(which: str, request) -> None:
+    sim: SimulatedAssembly = request.getfixturevalue(which)
+    assert sim.truth.positions[:, :, 2].min() > 0.0  # the table top is z = 0
+    for body in sim.scene.objects:  # resting parts lie on the table or on another part
+        assert sim.truth.positions[sim.truth.index(body), 0, 2] < 0.02
+
+
+def test_the_helper_hand_takes_the_hand_over(cooperative: SimulatedAssembly) -> None:
+    assert list(cooperative.scene.hands) == ["right_hand", "left_hand", "helper_hand"]
+    takes = [a for a in cooperative.actions if a.kind == "take"]
+    assert [a.hand for a in takes] == ["helper_hand"]
+    part = takes[0].part
+    giver = next(a.hand for a in cooperative.actions if a.kind == "give")
+    both = phase_mask(cooperative, giver, part) & phase_mask(cooperative, "helper_hand", part)
+    assert 0.1 < both.sum() / cooperative.scene.rate_hz < 2.0

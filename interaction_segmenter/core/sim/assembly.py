@@ -101,6 +101,7 @@ class AssemblyStyle:
     touch_distance_m: tuple[float, float] = (0.03, 0.07)
     sub_assembly_probability: float = 0.8  # with 4+ parts
     handover_probability: float = 0.8
+    third_hand: bool = False  # a helper across the table takes the hand-over (cooperative)
     max_duration_s: float = 400.0
     tracker: TrackerStyle = field(default_factory=TrackerStyle)
 
@@ -251,6 +252,8 @@ class _Task:
 
 @dataclass
 class _Handover:
+    giver: str
+    taker: str
     ready: bool = False  # the giver holds the part at the hand-over pose
     taken: bool = False  # all of the taker's fingers are on it
     released: bool = False  # the giver's fingers are off
@@ -294,10 +297,18 @@ class _AssemblySimulation:
     def _make_hands(self) -> None:
         rng, style = self.rng, self.style
         n = self.max_frames
-        for side, sign in (("right", 1.0), ("left", -1.0)):
+        # Right and left hands of the demonstrator; optionally a helper's hand across the
+        # table (a second person, for cooperative demonstrations).
+        sides = [
+            ("right", np.array([0.32, -0.30, 0.09]), -0.3),
+            ("left", np.array([-0.32, -0.30, 0.09]), 0.3),
+        ]
+        if style.third_hand:
+            sides.append(("helper", np.array([0.05, 0.58, 0.09]), np.pi))
+        for side, rest_position, rest_yaw in sides:
             rest = make_pose(
-                rotvec_matrix(np.array([np.pi, 0.0, 0.0])) @ rotation_about_z(-0.3 * sign),
-                np.array([0.32 * sign, -0.30, 0.09]) + rng.normal(0.0, 0.01, 3),
+                rotvec_matrix(np.array([np.pi, 0.0, 0.0])) @ rotation_about_z(rest_yaw),
+                rest_position + rng.normal(0.0, 0.01, 3),
             )
             fingers = []
             # Finger markers sit on the nails: thumb on one side of the grasp, index and
@@ -378,7 +389,7 @@ class _AssemblySimulation:
             constraint_of[sub[1]] = (sub[0], self._constraint_on(sub[0], sub[1], 0.25 * length))
 
         main, other = f"{main_side}_hand", f"{other_side}_hand"
-        queues: dict[str, list[_Task]] = {main: [], other: []}
+        queues: dict[str, list[_Task]] = {hand: [] for hand in self.hands}
         relocate = _Task(
             "relocate",
             main,
@@ -424,8 +435,12 @@ class _AssemblySimulation:
                 )
             )
         if handed_over:
-            handover = _Handover()
+            taker = "helper_hand" if style.third_hand else main
+            handover = _Handover(other, taker)
             parent, constraint = constraint_of[handed_over]
+            # The giver starts once the taker is nearly free (its last task before taking).
+            taker_busy = frozenset({queues[taker][-1].name}) if queues[taker] else frozenset()
+            taker_busy |= {"relocate"}
             queues[other].append(
                 _Task(
                     "give",
@@ -434,17 +449,17 @@ class _AssemblySimulation:
                     handed_over,
                     lambda: self._give(other, handed_over, handover),
                     frozenset({handed_over}),
-                    frozenset({queues[main][-1].name}),
+                    taker_busy,
                 )
             )
-            queues[main].append(
+            queues[taker].append(
                 _Task(
                     "take",
-                    main,
+                    taker,
                     "take",
                     handed_over,
-                    lambda: self._take(main, handed_over, parent, constraint, handover),
-                    # The main assembly is locked only once the part is in hand (see _take):
+                    lambda: self._take(taker, handed_over, parent, constraint, handover),
+                    # The main assembly is locked only once the giver is ready (see _take):
                     # locking it while waiting for the giver could deadlock the giver's queue.
                     frozenset(),
                     frozenset({"relocate"}),
@@ -740,7 +755,12 @@ class _AssemblySimulation:
         hand = self.hands[hand_name]
         yield from self._pick(hand, part, -0.28 * PART_SIZES[part][0], None)
         meeting = hand.plan.copy()
-        meeting[:3, 3] = np.array([0.0, -0.12, 0.20]) + self.rng.normal(0.0, 0.02, 3)
+        if handover.taker == "helper_hand":  # across the table: meet half-way, higher up
+            centre = (hand.rest_pose[:3, 3] + self.hands[handover.taker].rest_pose[:3, 3]) / 2
+            centre[2] = 0.22
+        else:  # between the demonstrator's own hands
+            centre = np.array([0.0, -0.12, 0.20])
+        meeting[:3, 3] = centre + self.rng.normal(0.0, 0.02, 3)
         meeting[:3, :3] = rotation_about_z(float(self.rng.uniform(-0.5, 0.5))) @ hand.plan[:3, :3]
         yield from self._move(
             hand,
@@ -752,7 +772,7 @@ class _AssemblySimulation:
         handover.ready = True
         yield from self._wait_until(lambda: handover.taken)
         yield from self._idle(hand, self._uniform(self.style.hold_before_release_s))
-        taker = next(h for h in self.hands.values() if h is not hand)
+        taker = self.hands[handover.taker]
         group = self.group_of[part]
         group.driver, group.driver_offset = taker, None
         yield from self._open(hand)
@@ -769,6 +789,10 @@ class _AssemblySimulation:
     ) -> Generator[None, None, None]:
         hand = self.hands[hand_name]
         yield from self._wait_until(lambda: handover.ready)
+        # Take the part only when it can go onto the assembly: nobody else is working on it
+        # (with two hands nobody else can be; a third hand may be).
+        yield from self._wait_until(lambda: "main" not in self.locked)
+        self.locked.add("main")
         grasp = self._grasp_in_part(
             hand, part, 0.28 * PART_SIZES[part][0], self._root_target_for(part, parent, constraint)
         )
@@ -776,8 +800,6 @@ class _AssemblySimulation:
         yield from self._close(hand, part, grasp)
         handover.taken = True
         yield from self._wait_until(lambda: handover.released)
-        yield from self._wait_until(lambda: "main" not in self.locked)
-        self.locked.add("main")
         yield from self._carry(hand, part, lambda: self._root_target_for(part, parent, constraint))
         self._attach(part, parent, constraint)
         yield from self._release_and_retreat(hand)

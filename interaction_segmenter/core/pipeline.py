@@ -1,0 +1,599 @@
+"""The one phase / constraint pipeline that the live node and the offline analysis both run.
+
+`InteractionTracker(scene, model).update(positions, quaternions, valid, stamp)` takes one frame
+of the frame clock and returns a `FrameResult`: the filtered probability p(x_t = 1 | y_1..t)
+and state of every finger-object and object-object pair, the hand-object states by finger vote,
+the constraints established or updated this frame and the current assembly order. All pairs
+are vectorised and every step is O(1) per frame (ring-buffer features, one forward step).
+
+`analyze_tracks(tracks, scene, model)` computes the same over a whole recording with the batch
+code paths (batch features, vectorised forward recursion, summed constraint statistics); it is
+tested equal to feeding the frames one by one to the tracker, so a live run and an offline run
+of the same bag give the same phases and constraints.
+
+Pairs: every (finger, object) and every (object, object) with the first object earlier in the
+scene's object list; each kind has its own CRF parameters in the model. A frame's state is 1
+when its filtered probability exceeds 0.5. With decimation d the CRF steps on every d-th frame
+(features still see every frame) and the states are held in between.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from scipy.special import logsumexp
+
+from interaction_segmenter.core.constraints import ConstraintAccumulator, assembly_order
+from interaction_segmenter.core.crf import CrfParameters, OnlineFilter
+from interaction_segmenter.core.features import (
+    FEATURES_PER_WINDOW,
+    StreamingPairFeatures,
+    batch_pair_features,
+    pair_signals,
+    window_samples,
+)
+from interaction_segmenter.core.types import (
+    BoolArray,
+    ConstraintEstimate,
+    FloatArray,
+    PairPhases,
+    PoseTracks,
+    Results,
+    Scene,
+)
+from interaction_segmenter.core.voting import hand_probability, states_to_intervals, vote
+
+PAIR_KINDS = ("finger_object", "object_object")
+FEATURE_TRANSFORMS = ("identity", "sqrt")
+
+
+@dataclass(frozen=True)
+class InteractionModel:
+    """A trained phase model: feature definition and scaling, and one CRF per pair kind."""
+
+    windows_s: tuple[float, ...]
+    feature_scale: FloatArray  # (K,) features are divided by this before the transform
+    crfs: dict[str, CrfParameters]  # PAIR_KINDS -> parameters
+    feature_transform: str = "identity"  # after scaling; 'sqrt': sqrt(1 + x) - 1
+    decimation: int = 1
+    vote_rule: str = "majority"
+    threshold: float = 0.5
+    smoothing_lag_s: float = 0.0  # > 0: decide frame t - lag from p(x_{t-lag} | y_1..t)
+    metadata: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if self.decimation < 1:
+            raise ValueError(f"decimation must be >= 1, got {self.decimation}")
+        if self.smoothing_lag_s < 0:
+            raise ValueError(f"smoothing_lag_s must be >= 0, got {self.smoothing_lag_s}")
+        if self.smoothing_lag_s > 0 and self.decimation != 1:
+            raise ValueError("fixed-lag smoothing needs decimation 1")
+        if self.feature_transform not in FEATURE_TRANSFORMS:
+            raise ValueError(f"unknown feature transform {self.feature_transform!r}")
+
+    def lag_frames(self, rate_hz: float) -> int:
+        return round(self.smoothing_lag_s * rate_hz)
+
+    @property
+    def n_features(self) -> int:
+        return FEATURES_PER_WINDOW * len(self.windows_s)
+
+    def prepare(self, raw_features: FloatArray) -> FloatArray:
+        """Raw window features (..., K) to the CRF's inputs (scaled, transformed)."""
+        scaled = raw_features / self.feature_scale
+        if self.feature_transform == "sqrt":
+            # Compresses the heavy tail of variances / speeds; smooth at 0 (unlike sqrt(x)),
+            # so rounding-level differences in near-zero features stay rounding-level.
+            return np.asarray(np.sqrt(1.0 + np.abs(scaled)) - 1.0)
+        return np.asarray(scaled)
+
+
+@dataclass(frozen=True)
+class PairLayout:
+    """Which bodies form which pairs, for one scene (indices into scene.bodies)."""
+
+    bodies: tuple[str, ...]
+    pair_a: np.ndarray  # (P,) body index
+    pair_b: np.ndarray  # (P,)
+    kind: np.ndarray  # (P,) index into PAIR_KINDS
+    hand_pairs: tuple[tuple[str, str], ...]  # (hand, object)
+    hand_fingers: np.ndarray  # (H, F_max) pair indices of that hand's fingers, -1 padded
+    hand_finger_count: np.ndarray  # (H,)
+    object_pairs: np.ndarray  # (Q,) pair indices of the object-object pairs
+
+    @property
+    def names(self) -> list[tuple[str, str]]:
+        pairs = zip(self.pair_a, self.pair_b, strict=True)
+        return [(self.bodies[a], self.bodies[b]) for a, b in pairs]
+
+    @classmethod
+    def for_scene(cls, scene: Scene) -> PairLayout:
+        bodies = scene.bodies
+        index = {name: i for i, name in enumerate(bodies)}
+        pair_a: list[int] = []
+        pair_b: list[int] = []
+        kind: list[int] = []
+        for finger in scene.fingers:
+            for obj in scene.objects:
+                pair_a.append(index[finger])
+                pair_b.append(index[obj])
+                kind.append(0)
+        for i, first in enumerate(scene.objects):
+            for second in scene.objects[i + 1 :]:
+                pair_a.append(index[first])
+                pair_b.append(index[second])
+                kind.append(1)
+        pair_of = {(a, b): p for p, (a, b) in enumerate(zip(pair_a, pair_b, strict=True))}
+        hand_pairs = []
+        rows = []
+        for hand, fingers in scene.hands.items():
+            for obj in scene.objects:
+                hand_pairs.append((hand, obj))
+                rows.append([pair_of[index[f], index[obj]] for f in fingers])
+        width = max((len(r) for r in rows), default=0)
+        hand_fingers = np.full((len(rows), width), -1, dtype=np.int64)
+        for h, row in enumerate(rows):
+            hand_fingers[h, : len(row)] = row
+        return cls(
+            bodies=bodies,
+            pair_a=np.asarray(pair_a, dtype=np.int64),
+            pair_b=np.asarray(pair_b, dtype=np.int64),
+            kind=np.asarray(kind, dtype=np.int64),
+            hand_pairs=tuple(hand_pairs),
+            hand_fingers=hand_fingers,
+            hand_finger_count=np.asarray([len(r) for r in rows], dtype=np.int64),
+            object_pairs=np.flatnonzero(np.asarray(kind) == 1),
+        )
+
+    def hand_states(self, states: BoolArray, rule: str) -> BoolArray:
+        """Hand-object states (H, ...) from pair states (P, ...): vote over the hand's fingers."""
+        out = np.zeros((len(self.hand_pairs), *states.shape[1:]), dtype=bool)
+        for h in range(len(self.hand_pairs)):
+            fingers = self.hand_fingers[h, : self.hand_finger_count[h]]
+            out[h] = vote(states[fingers], rule, axis=0)
+        return out
+
+    def hand_probabilities(self, probabilities: FloatArray) -> FloatArray:
+        out = np.zeros((len(self.hand_pairs), *probabilities.shape[1:]))
+        for h in range(len(self.hand_pairs)):
+            fingers = self.hand_fingers[h, : self.hand_finger_count[h]]
+            out[h] = hand_probability(probabilities[fingers], axis=0)
+        return out
+
+
+@dataclass
+class FrameResult:
+    """What one frame changed. Pair order: `InteractionTracker.layout` (names / hand_pairs).
+
+    Without smoothing the decisions are for this frame (`decided_stamp == stamp`); with a
+    smoothing lag L they are for the frame L earlier, and None until L frames have passed.
+    """
+
+    stamp: float
+    probabilities: FloatArray  # (P,) filtered p(x_t = 1) of finger-object / object-object pairs
+    decided_stamp: float | None  # the frame that the states below describe
+    decided_probabilities: FloatArray  # (P,) filtered (no lag) or fixed-lag smoothed
+    states: BoolArray  # (P,) at decided_stamp
+    hand_probabilities: FloatArray  # (H,) mean of the fingers' probabilities (display only)
+    hand_states: BoolArray  # (H,) by vote, at decided_stamp
+    constraints_established: list[ConstraintEstimate]  # first sample this frame
+    constraints_updated: list[tuple[str, str]]  # (parent, child) that got a sample this frame
+    assembly_order: list[str]
+
+
+class InteractionTracker:
+    """Online phases and constraints of every pair of a scene, one frame at a time."""
+
+    def __init__(self, scene: Scene, model: InteractionModel, rate_hz: float | None = None):
+        self.scene = scene
+        self.model = model
+        self.rate_hz = float(rate_hz if rate_hz is not None else scene.rate_hz)
+        self.layout = PairLayout.for_scene(scene)
+        layout = self.layout
+        n_pairs = len(layout.pair_a)
+        self.features = StreamingPairFeatures(
+            len(layout.bodies),
+            layout.pair_a,
+            layout.pair_b,
+            window_samples(model.windows_s, self.rate_hz),
+            self.rate_hz,
+        )
+        self._kind_pairs = [np.flatnonzero(layout.kind == k) for k in range(len(PAIR_KINDS))]
+        self._weights = [model.crfs[name].state_weights for name in PAIR_KINDS]
+        self.lag = model.lag_frames(self.rate_hz)
+        self._filters = [
+            OnlineFilter(len(pairs), model.crfs[name].transition, lag=self.lag)
+            for name, pairs in zip(PAIR_KINDS, self._kind_pairs, strict=True)
+        ]
+        self.probabilities = np.zeros(n_pairs)
+        self.decided_probabilities = np.zeros(n_pairs)
+        self.states = np.zeros(n_pairs, dtype=bool)
+        # Ring of the last lag + 1 frames' stamps and object relative poses, so constraints
+        # take the samples of the frame that was decided.
+        n_objects = len(layout.object_pairs)
+        self._ring_stamp = np.zeros(self.lag + 1)
+        self._ring_position = np.zeros((self.lag + 1, n_objects, 3))
+        self._ring_quaternion = np.zeros((self.lag + 1, n_objects, 4))
+        self._ring_valid = np.zeros((self.lag + 1, n_objects), dtype=bool)
+        objects = layout.object_pairs
+        self.constraints = ConstraintAccumulator(
+            [layout.bodies[a] for a in layout.pair_a[objects]],
+            [layout.bodies[b] for b in layout.pair_b[objects]],
+        )
+        self._object_names = [
+            (layout.bodies[a], layout.bodies[b])
+            for a, b in zip(layout.pair_a[objects], layout.pair_b[objects], strict=True)
+        ]
+        self.frames = 0
+
+    def update(
+        self,
+        positions: FloatArray,
+        quaternions: FloatArray,
+        valid: BoolArray,
+        stamp: float,
+    ) -> FrameResult:
+        """One frame: positions (B, 3), quaternions (B, 4), valid (B,) in scene.bodies order."""
+        raw = self.features.update(
+            np.asarray(positions, dtype=np.float64),
+            np.asarray(quaternions, dtype=np.float64),
+            np.asarray(valid, dtype=bool),
+        )
+        objects = self.layout.object_pairs
+        slot = self.frames % (self.lag + 1)
+        self._ring_stamp[slot] = stamp
+        self._ring_position[slot] = self.features.last_relative_positions[objects]
+        self._ring_quaternion[slot] = self.features.last_relative_quaternions[objects]
+        self._ring_valid[slot] = self.features.last_pair_valid[objects]
+        if self.frames % self.model.decimation == 0:
+            prepared = self.model.prepare(raw)
+            for pairs, weights, online in zip(
+                self._kind_pairs, self._weights, self._filters, strict=True
+            ):
+                if pairs.size == 0:
+                    continue
+                score = prepared[pairs] @ weights
+                unary = np.stack([np.zeros_like(score), score], axis=1)
+                self.probabilities[pairs] = online.step(unary)
+                if self.lag:
+                    self.decided_probabilities[pairs] = online.smoothed()
+            if not self.lag:
+                self.decided_probabilities = self.probabilities.copy()
+            self.states = self.decided_probabilities > self.model.threshold
+        decided = self.frames >= self.lag
+        self.frames += 1
+        if not decided:
+            self.states = np.zeros_like(self.states)
+            established = updated = np.zeros(len(objects), dtype=bool)
+            decided_stamp = None
+        else:
+            old = (slot - self.lag) % (self.lag + 1)
+            decided_stamp = float(self._ring_stamp[old])
+            established, updated = self.constraints.add(
+                self.states[objects] & self._ring_valid[old],
+                self._ring_position[old],
+                self._ring_quaternion[old],
+                decided_stamp,
+            )
+        return FrameResult(
+            stamp=float(stamp),
+            probabilities=self.probabilities.copy(),
+            decided_stamp=decided_stamp,
+            decided_probabilities=self.decided_probabilities.copy(),
+            states=self.states.copy(),
+            hand_probabilities=self.layout.hand_probabilities(self.decided_probabilities),
+            hand_states=self.layout.hand_states(self.states, self.model.vote_rule),
+            constraints_established=[
+                self.constraints.estimate(int(k)) for k in np.flatnonzero(established)
+            ],
+            constraints_updated=[self._object_names[k] for k in np.flatnonzero(updated)],
+            assembly_order=self.assembly_order(),
+        )
+
+    def assembly_order(self) -> list[str]:
+        return assembly_order(
+            self.scene.objects, self._object_names, self.constraints.time_established
+        )
+
+    def current_constraints(self) -> list[ConstraintEstimate]:
+        return self.constraints.estimates()
+
+
+@dataclass
+class PhaseTrace:
+    """Per-frame output of a whole recording (for plots, bags and tests)."""
+
+    times: FloatArray  # (T,)
+    pairs: list[tuple[str, str]]  # finger-object and object-object pairs
+    probabilities: FloatArray  # (P, T) filtered
+    decided_probabilities: FloatArray  # (P, T) filtered, or fixed-lag smoothed (0: undecided)
+    states: BoolArray  # (P, T)
+    hand_pairs: list[tuple[str, str]]
+    hand_probabilities: FloatArray  # (H, T)
+    hand_states: BoolArray  # (H, T)
+
+
+def scene_tracks(tracks: PoseTracks, scene: Scene) -> PoseTracks:
+    """The tracks reordered to scene.bodies (missing bodies: never valid)."""
+    n_frames = tracks.n_frames
+    index = {name: i for i, name in enumerate(tracks.bodies)}
+    bodies = scene.bodies
+    positions = np.zeros((len(bodies), n_frames, 3))
+    quaternions = np.tile([0.0, 0.0, 0.0, 1.0], (len(bodies), n_frames, 1))
+    valid = np.zeros((len(bodies), n_frames), dtype=bool)
+    for row, name in enumerate(bodies):
+        if name in index:
+            positions[row] = tracks.positions[index[name]]
+            quaternions[row] = tracks.quaternions[index[name]]
+            valid[row] = tracks.valid[index[name]]
+    return PoseTracks(bodies, tracks.times, positions, quaternions, valid)
+
+
+def model_features(
+    tracks: PoseTracks, scene: Scene, model: InteractionModel, rate_hz: float | None = None
+) -> tuple[PairLayout, FloatArray]:
+    """Prepared CRF inputs (P, T, K) of every pair of the scene over a recording."""
+    rate = float(rate_hz if rate_hz is not None else scene.rate_hz)
+    tracks = scene_tracks(tracks, scene)
+    layout = PairLayout.for_scene(scene)
+    raw = batch_pair_features(
+        tracks.positions,
+        tracks.quaternions,
+        tracks.valid,
+        layout.pair_a,
+        layout.pair_b,
+        window_samples(model.windows_s, rate),
+        rate,
+    )
+    return layout, model.prepare(raw)
+
+
+def _filter_and_smooth(
+    unary_score: FloatArray, transition: FloatArray, lag: int
+) -> tuple[FloatArray, FloatArray]:
+    """Filtered p(x_t = 1) and fixed-lag p(x_s = 1 | y_1..s+lag) for scores (P, T').
+
+    The same recursions as `OnlineFilter`, vectorised over pairs; the lag's backward messages
+    are vectorised over all decided frames at once (lag steps, newest first, as online).
+    Frames without `lag` successors are undecided (0).
+    """
+    n_pairs, n_steps = unary_score.shape
+    unary = np.stack([np.zeros_like(unary_score), unary_score], axis=-1)
+    log_alpha = np.zeros((n_pairs, n_steps, 2))
+    current = np.zeros((n_pairs, 2))
+    for t in range(n_steps):
+        step = unary[:, t]
+        if t > 0:
+            step = step + logsumexp(current[:, :, None] + transition, axis=1)
+        current = step - logsumexp(step, axis=1, keepdims=True)
+        log_alpha[:, t] = current
+    filtered = np.exp(log_alpha[..., 1])
+    if lag == 0:
+        return filtered, filtered.copy()
+    smoothed = np.zeros((n_pairs, n_steps))
+    n_decided = n_steps - lag
+    if n_decided <= 0:
+        return filtered, smoothed
+    log_beta = np.zeros((n_pairs, n_decided, 2))
+    for ahead in range(lag, 0, -1):
+        following = unary[:, ahead : ahead + n_decided] + log_beta
+        log_beta = logsumexp(transition + following[..., None, :], axis=-1)
+    log_post = log_alpha[:, :n_decided] + log_beta
+    log_post -= logsumexp(log_post, axis=-1, keepdims=True)
+    smoothed[:, :n_decided] = np.exp(log_post[..., 1])
+    return filtered, smoothed
+
+
+def analyze_tracks(
+    tracks: PoseTracks, scene: Scene, model: InteractionModel, rate_hz: float | None = None
+) -> tuple[Results, PhaseTrace]:
+    """Phases, constraints and assembly order of a recording, plus the per-frame trace."""
+    layout, prepared = model_features(tracks, scene, model, rate_hz)
+    times = tracks.times
+    n_pairs, n_frames = prepared.shape[:2]
+    steps = np.arange(0, n_frames, model.decimation)
+    lag = model.lag_frames(float(rate_hz if rate_hz is not None else scene.rate_hz))
+    filtered = np.zeros((n_pairs, n_frames))
+    decided = np.zeros((n_pairs, n_frames))
+    for kind, name in enumerate(PAIR_KINDS):
+        pairs = np.flatnonzero(layout.kind == kind)
+        if pairs.size == 0 or steps.size == 0:
+            continue
+        params = model.crfs[name]
+        score = prepared[pairs][:, steps] @ params.state_weights
+        kind_filtered, kind_decided = _filter_and_smooth(score, params.transition, lag)
+        # Hold each decision until the next CRF step, as the tracker does.
+        filtered[pairs] = np.repeat(kind_filtered, model.decimation, axis=1)[:, :n_frames]
+        decided[pairs] = np.repeat(kind_decided, model.decimation, axis=1)[:, :n_frames]
+    states = decided > model.threshold
+    states[:, max(n_frames - lag, 0) :] = False  # never decided (no lag successors)
+    hand_states = layout.hand_states(states, model.vote_rule)
+    hand_probabilities = layout.hand_probabilities(decided)
+    probabilities = filtered
+
+    phases: list[PairPhases] = []
+    names = layout.names
+    for p in range(n_pairs):
+        a, b = names[p]
+        phases.append(PairPhases(a, b, states_to_intervals(times, states[p])))
+    for h, (hand, obj) in enumerate(layout.hand_pairs):
+        phases.append(PairPhases(hand, obj, states_to_intervals(times, hand_states[h])))
+
+    ordered = scene_tracks(tracks, scene)
+    objects = layout.object_pairs
+    accumulator = ConstraintAccumulator(
+        [names[p][0] for p in objects], [names[p][1] for p in objects]
+    )
+    if objects.size:
+        _, rel_signal, pair_valid = pair_signals(
+            ordered.positions,
+            ordered.quaternions,
+            ordered.valid,
+            layout.pair_a[objects],
+            layout.pair_b[objects],
+        )
+        in_phase = states[objects] & pair_valid
+        rel_pos = rel_signal[..., :3]
+        rel_quat = rel_signal[..., 3:]
+        rel_quat = rel_quat / np.linalg.norm(rel_quat, axis=-1, keepdims=True)
+        weight = in_phase.astype(np.float64)
+        accumulator.count = in_phase.sum(axis=1).astype(np.int64)
+        accumulator.sum_translation = np.einsum("qt,qtd->qd", weight, rel_pos)
+        accumulator.sum_squared_norm = np.einsum("qt,qt->q", weight, np.sum(rel_pos**2, axis=-1))
+        accumulator.sum_outer = np.einsum("qt,qti,qtj->qij", weight, rel_quat, rel_quat)
+        first = np.argmax(in_phase, axis=1)
+        accumulator.time_established = np.where(in_phase.any(axis=1), times[first], np.nan)
+    object_names = [names[p] for p in objects]
+    results = Results(
+        phases=phases,
+        constraints=accumulator.estimates(),
+        assembly_order=assembly_order(scene.objects, object_names, accumulator.time_established),
+    )
+    trace = PhaseTrace(
+        times=times,
+        pairs=names,
+        probabilities=probabilities,
+        decided_probabilities=decided,
+        states=states,
+        hand_pairs=list(layout.hand_pairs),
+        hand_probabilities=hand_probabilities,
+        hand_states=hand_states,
+    )
+    return results, trace
+
+
+def results_of_tracker(
+    tracker: InteractionTracker, times: FloatArray, states: BoolArray, hand_states: BoolArray
+) -> Results:
+    """Results from per-frame tracker states (P, T) / (H, T) collected by a caller."""
+    names = tracker.layout.names
+    phases = [
+        PairPhases(a, b, states_to_intervals(times, states[p])) for p, (a, b) in enumerate(names)
+    ]
+    phases += [
+        PairPhases(hand, obj, states_to_intervals(times, hand_states[h]))
+        for h, (hand, obj) in enumerate(tracker.layout.hand_pairs)
+    ]
+    return Results(phases, tracker.current_constraints(), tracker.assembly_order())
+
+
+# --------------------------------------------------------------------------- training
+
+
+def label_states(layout: PairLayout, labels: Results, times: FloatArray) -> BoolArray:
+    """Per-frame truth (P, T) of every pair of the layout from a labels file's phases.
+
+    Object pairs are matched regardless of order (labels list them in assembly order);
+    pairs the labels do not mention are never in a phase.
+    """
+    from interaction_segmenter.core.voting import intervals_to_states
+
+    by_pair: dict[frozenset[str], list[tuple[float, float]]] = {}
+    for phase in labels.phases:
+        by_pair.setdefault(frozenset((phase.a, phase.b)), []).extend(phase.intervals)
+    states = np.zeros((len(layout.pair_a), len(times)), dtype=bool)
+    for p, (a, b) in enumerate(layout.names):
+        intervals = by_pair.get(frozenset((a, b)))
+        if intervals:
+            states[p] = intervals_to_states(times, intervals)
+    return states
+
+
+@dataclass(frozen=True)
+class TrainingRecording:
+    tracks: PoseTracks
+    scene: Scene
+    labels: Results
+
+
+def _raw_features(recording: TrainingRecording, windows_s: tuple[float, ...]) -> FloatArray:
+    rate = float(recording.scene.rate_hz)
+    tracks = scene_tracks(recording.tracks, recording.scene)
+    layout = PairLayout.for_scene(recording.scene)
+    return batch_pair_features(
+        tracks.positions,
+        tracks.quaternions,
+        tracks.valid,
+        layout.pair_a,
+        layout.pair_b,
+        window_samples(windows_s, rate),
+        rate,
+    )
+
+
+def train_model(
+    recordings: list[TrainingRecording],
+    windows_s: tuple[float, ...] = (0.25,),
+    decimation: int = 1,
+    l2: float = 1e-4,
+    feature_transform: str = "sqrt",
+    vote_rule: str = "majority",
+    max_iterations: int = 200,
+    progress: Any = None,
+) -> InteractionModel:
+    """Fit one CRF per pair kind on labelled recordings (features at each scene's own rate).
+
+    Features are scaled by their standard deviation over every observed training frame, so
+    the L2 penalty and the optimiser see comparable magnitudes; `progress(kind, iteration,
+    objective)` is called once per L-BFGS iteration.
+    """
+    from interaction_segmenter.core.crf import TrainingSet, train
+
+    if not recordings:
+        raise ValueError("no training recordings")
+    if feature_transform not in FEATURE_TRANSFORMS:
+        raise ValueError(f"unknown feature transform {feature_transform!r}")
+    per_kind: list[list[tuple[FloatArray, np.ndarray]]] = [[] for _ in PAIR_KINDS]
+    raw_all: list[FloatArray] = []
+    for recording in recordings:
+        layout = PairLayout.for_scene(recording.scene)
+        raw = _raw_features(recording, windows_s)[:, ::decimation]
+        truth = label_states(layout, recording.labels, recording.tracks.times)[:, ::decimation]
+        raw_all.append(raw.reshape(-1, raw.shape[-1]))
+        for kind in range(len(PAIR_KINDS)):
+            pairs = np.flatnonzero(layout.kind == kind)
+            if pairs.size:
+                per_kind[kind].append((raw[pairs], truth[pairs].astype(np.int64)))
+    stacked = np.concatenate(raw_all)
+    observed = stacked[np.any(stacked != 0.0, axis=1)]
+    scale = observed.std(axis=0) if observed.size else np.ones(stacked.shape[1])
+    scale = np.where(scale > 0, scale, 1.0)
+    template = InteractionModel(
+        windows_s=tuple(windows_s),
+        feature_scale=scale,
+        crfs={},
+        feature_transform=feature_transform,
+        decimation=decimation,
+        vote_rule=vote_rule,
+    )
+    crfs: dict[str, CrfParameters] = {}
+    reports: dict[str, Any] = {}
+    for kind, name in enumerate(PAIR_KINDS):
+        if not per_kind[kind]:
+            crfs[name] = CrfParameters(np.zeros(stacked.shape[1]), np.zeros((2, 2)))
+            continue
+        data = TrainingSet.from_sequences([(template.prepare(f), y) for f, y in per_kind[kind]])
+
+        def report(iteration: int, value: float, kind_name: str = name) -> None:
+            if progress is not None:
+                progress(kind_name, iteration, value)
+
+        params, training = train(data, l2=l2, max_iterations=max_iterations, progress=report)
+        crfs[name] = params
+        reports[name] = {
+            "frames": data.n_frames,
+            "iterations": training.iterations,
+            "objective": training.objective,
+            "converged": training.converged,
+        }
+    return InteractionModel(
+        windows_s=tuple(windows_s),
+        feature_scale=scale,
+        crfs=crfs,
+        feature_transform=feature_transform,
+        decimation=decimation,
+        vote_rule=vote_rule,
+        metadata={"training": reports},
+    )

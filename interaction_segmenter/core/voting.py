@@ -1,0 +1,70 @@
+"""Hand-object phases from finger-object phases by vote (Baisero et al., section IV-C).
+
+A hand is in a phase with an object when enough of its fingers are: for the paper's three
+tracked fingers i, j, k that is h_t = 1[i_t + j_t + k_t > 1] (majority). `any` and `all` are
+the lenient and strict alternatives. Each finger-object pair is decided by its own CRF.
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+import numpy as np
+
+from interaction_segmenter.core.types import BoolArray, FloatArray
+
+VoteRule = Literal["majority", "any", "all"]
+VOTE_RULES: tuple[str, ...] = ("majority", "any", "all")
+
+
+def vote(finger_states: BoolArray, rule: str = "majority", axis: int = 0) -> BoolArray:
+    """Combine finger states along `axis` (the fingers of one hand) into hand states.
+
+    majority: more than half of the fingers (strictly, so 2 of 3 and 3 of 4); any: at least one;
+    all: every finger. A hand without fingers is never in a phase.
+    """
+    states = np.asarray(finger_states, dtype=bool)
+    n_fingers = states.shape[axis]
+    if n_fingers == 0:
+        shape = list(states.shape)
+        del shape[axis]
+        return np.zeros(shape, dtype=bool)
+    if rule == "majority":
+        return np.asarray(2 * states.sum(axis=axis) > n_fingers)
+    if rule == "any":
+        return np.asarray(states.any(axis=axis))
+    if rule == "all":
+        return np.asarray(states.all(axis=axis))
+    raise ValueError(f"unknown vote rule {rule!r}; expected one of {', '.join(VOTE_RULES)}")
+
+
+def hand_probability(finger_probabilities: FloatArray, axis: int = 0) -> FloatArray:
+    """A displayable hand-object probability: the mean of its fingers' filtered probabilities.
+
+    The decision itself is the vote over the finger states; this is only for plots and messages.
+    """
+    probabilities = np.asarray(finger_probabilities, dtype=np.float64)
+    if probabilities.shape[axis] == 0:
+        shape = list(probabilities.shape)
+        del shape[axis]
+        return np.zeros(shape)
+    return np.asarray(probabilities.mean(axis=axis))
+
+
+def states_to_intervals(times: FloatArray, states: BoolArray) -> list[tuple[float, float]]:
+    """Maximal runs of True as [time of first frame, time of last frame] intervals."""
+    flags = np.asarray(states, dtype=bool)
+    if flags.size == 0:
+        return []
+    edges = np.diff(np.concatenate([[False], flags, [False]]).astype(np.int8))
+    starts = np.flatnonzero(edges == 1)
+    stops = np.flatnonzero(edges == -1) - 1
+    return [(float(times[a]), float(times[b])) for a, b in zip(starts, stops, strict=True)]
+
+
+def intervals_to_states(times: FloatArray, intervals: list[tuple[float, float]]) -> BoolArray:
+    """Per-frame flags: True where t0 <= time <= t1 for some interval."""
+    flags = np.zeros(len(times), dtype=bool)
+    for t0, t1 in intervals:
+        flags |= (times >= t0) & (times <= t1)
+    return flags

@@ -3,23 +3,23 @@ rosbag2_bagfile_information:
   compression_mode: ''
   custom_data: null
   duration:
-    nanoseconds: 46238144606
+    nanoseconds: 46215713852
   files:
   - duration:
-      nanoseconds: 46238144606
-    message_count: 33812
+      nanoseconds: 46215713852
+    message_count: 34425
     path: assembly_s8_hesitant.mcap
     starting_time:
-      nanoseconds_since_epoch: 3323570
-  message_count: 33812
+      nanoseconds_since_epoch: 2919882
+  message_count: 34425
   relative_file_paths:
   - assembly_s8_hesitant.mcap
   ros_distro: rosbags
   starting_time:
-    nanoseconds_since_epoch: 3323570
+    nanoseconds_since_epoch: 2919882
   storage_identifier: mcap
   topics_with_message_count:
-  - message_count: 3743
+  - message_count: 3515
     topic_metadata:
       name: /mocap/right_thumb/pose
       offered_qos_profiles: []
@@ -27,7 +27,7 @@ rosbag2_bagfile_information:
       type: geometry_msgs/msg/PoseStamped
       type_description_hash: 
         RIHS01_10f3786d7d40fd2b54367835614bff85d4ad3b5dab62bf8bca0cc232d73b4cd8
-  - message_count: 3497
+  - message_count: 3582
     topic_metadata:
       name: /mocap/right_index/pose
       offered_qos_profiles: []
@@ -35,7 +35,7 @@ rosbag2_bagfile_information:
       type: geometry_msgs/msg/PoseStamped
       type_description_hash: 
         RIHS01_10f3786d7d40fd2b54367835614bff85d4ad3b5dab62bf8bca0cc232d73b4cd8
-  - message_count: 4004
+  - message_count: 4376
     topic_metadata:
       name: /mocap/right_middle/pose
       offered_qos_profiles: []
@@ -43,7 +43,7 @@ rosbag2_bagfile_information:
       type: geometry_msgs/msg/PoseStamped
       type_description_hash: 
         RIHS01_10f3786d7d40fd2b54367835614bff85d4ad3b5dab62bf8bca0cc232d73b4cd8
-  - message_count: 3734
+  - message_count: 3985
     topic_metadata:
       name: /mocap/left_thumb/pose
       offered_qos_profiles: []
@@ -51,7 +51,7 @@ rosbag2_bagfile_information:
       type: geometry_msgs/msg/PoseStamped
       type_description_hash: 
         RIHS01_10f3786d7d40fd2b54367835614bff85d4ad3b5dab62bf8bca0cc232d73b4cd8
-  - message_count: 3707
+  - message_count: 3901
     topic_metadata:
       name: /mocap/left_index/pose
       offered_qos_profiles: []
@@ -59,7 +59,7 @@ rosbag2_bagfile_information:
       type: geometry_msgs/msg/PoseStamped
       type_description_hash: 
         RIHS01_10f3786d7d40fd2b54367835614bff85d4ad3b5dab62bf8bca0cc232d73b4cd8
-  - message_count: 3669
+  - message_count: 3836
     topic_metadata:
       name: /mocap/left_middle/pose
       offered_qos_profiles: []
@@ -67,7 +67,7 @@ rosbag2_bagfile_information:
       type: geometry_msgs/msg/PoseStamped
       type_description_hash: 
         RIHS01_10f3786d7d40fd2b54367835614bff85d4ad3b5dab62bf8bca0cc232d73b4cd8
-  - message_count: 3649
+  - message_count: 3790
     topic_metadata:
       name: /mocap/base_plate/pose
       offered_qos_profiles: []
@@ -75,7 +75,7 @@ rosbag2_bagfile_information:
       type: geometry_msgs/msg/PoseStamped
       type_description_hash: 
         RIHS01_10f3786d7d40fd2b54367835614bff85d4ad3b5dab62bf8bca0cc232d73b4cd8
-  - message_count: 3679
+  - message_count: 3598
     topic_metadata:
       name: /mocap/long_side_2/pose
       offered_qos_profiles: []
@@ -83,7 +83,7 @@ rosbag2_bagfile_information:
       type: geometry_msgs/msg/PoseStamped
       type_description_hash: 
         RIHS01_10f3786d7d40fd2b54367835614bff85d4ad3b5dab62bf8bca0cc232d73b4cd8
-  - message_count: 4130
+  - message_count: 3842
     topic_metadata:
       name: /mocap/handle/pose
       offered_qos_profiles: []

@@ -250,3 +250,18 @@ def test_the_helper_hand_takes_the_hand_over(cooperative: SimulatedAssembly) -> 
     giver = next(a.hand for a in cooperative.actions if a.kind == "give")
     both = phase_mask(cooperative, giver, part) & phase_mask(cooperative, "helper_hand", part)
     assert 0.1 < both.sum() / cooperative.scene.rate_hz < 2.0
+
+
+def test_a_resting_hand_still_drifts(demo: SimulatedAssembly) -> None:
+    """Between tasks the fingers are slow but never frozen (drift and tremor)."""
+    rate = demo.scene.rate_hz
+    for hand, fingers in demo.scene.hands.items():
+        finger = demo.truth.positions[demo.truth.index(fingers[0])]
+        speed = np.linalg.norm(np.diff(finger, axis=0), axis=1) * rate
+        busy = np.any([phase_mask(demo, hand, part) for part in demo.scene.objects], axis=0)
+        resting = (speed < 0.05) & ~busy[1:]
+        edges = np.flatnonzero(np.diff(np.concatenate([[0], resting, [0]]).astype(int)))
+        start, end = max(zip(edges[0::2], edges[1::2], strict=True), key=lambda e: e[1] - e[0])
+        assert end - start > rate  # a rest of more than a second
+        spread = np.std(finger[start:end], axis=0).max()
+        assert 0.0003 < spread < 0.02

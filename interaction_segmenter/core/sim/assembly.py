@@ -97,7 +97,9 @@ class AssemblyStyle:
     slip_max_m: float = 0.0012  # total slip of a finger over one grasp
     slip_rate_m_s: float = 0.0008
     touches: tuple[int, int] = (1, 2)  # brief displacement touches per demonstration
-    touch_s: tuple[float, float] = (1.1, 1.9)  # contact duration of a touch
+    # Planned hand-phase length of a touch; the real one is up to 0.08 s shorter or 0.06 s
+    # longer (finger stagger), so keep it within (1.08, 1.94) for touches of 1-2 s.
+    touch_s: tuple[float, float] = (1.1, 1.9)
     touch_distance_m: tuple[float, float] = (0.03, 0.07)
     sub_assembly_probability: float = 0.8  # with 4+ parts
     handover_probability: float = 0.8
@@ -120,7 +122,7 @@ STYLES: dict[str, AssemblyStyle] = {
         grasp_offset_m=0.01,
         hand_drift_m=0.002,
         finger_jitter_m=0.0002,
-        touch_s=(1.0, 1.5),
+        touch_s=(1.1, 1.5),
         tracker=TrackerStyle(
             drop_probability=0.02, occlusions_per_minute=1.0, position_noise_m=0.0003
         ),
@@ -139,7 +141,7 @@ STYLES: dict[str, AssemblyStyle] = {
         hand_drift_m=0.004,
         hand_tremor_m=0.0005,
         finger_jitter_m=0.0004,
-        touch_s=(1.4, 2.0),
+        touch_s=(1.4, 1.92),
         tracker=TrackerStyle(
             rate_fraction=(0.8, 0.95),
             drop_probability=0.07,

@@ -16,9 +16,10 @@ from interaction_segmenter.nodes.bag_player import (
 EPILOG = """\
 Messages are published as the recorded CDR bytes, on their recorded topics, with the recorded
 receive-time spacing divided by --rate. /clock carries the bag time, so nodes can run with
-use_sim_time:=true. With --loop the bag repeats and /clock keeps increasing (each pass is
-shifted by the bag's span plus one mean message interval); the messages themselves, and so
-their header stamps, are replayed unchanged. Publishers are reliable (which also serves
+use_sim_time:=true. With --loop the bag repeats (one mean message interval after each pass)
+and /clock jumps back to the bag's start with every pass, like ros2 bag play --loop: the
+messages, and so their header stamps, repeat unchanged and the clock stays consistent with
+them. Publishers are reliable (which also serves
 best-effort subscribers) and transient-local for topics recorded that way. Topics whose
 message types have no Python classes here are skipped with a warning. Ctrl-C or SIGTERM stops
 the replay (exit 0).

@@ -14,10 +14,10 @@ by publishing without sleeping instead of drifting.
 data: while waiting for the next message it advances with the wall clock, and when a message
 is due it equals that message's bag time.
 
-Looping: the clock stays monotonic. Each repetition is shifted on the clock by the bag's
-span plus one mean message interval; the message bytes (and so their header stamps) are
-replayed unchanged, so after the first pass header stamps lag the clock by a whole number of
-such periods.
+Looping: each pass starts one mean message interval after the previous one ended, and
+``/clock`` jumps back to the bag's start with it, as ``ros2 bag play --loop`` does: the
+messages (and so their header stamps) repeat unchanged, and the clock stays consistent with
+them. Nodes see the jump through their clock's jump callbacks (the interaction node resets).
 
 API: `play_bag` (all in one) = `bag_source.opened_selection` + `play_selection` (which joins
 the graph and runs a `BagPlayer`); `stop_on_signals`; `message_class`.
@@ -239,7 +239,7 @@ class BagPlayer:
         if not self.publishers:
             return stats
         progress = _Progress(self.out, self.options.progress_period_s, self.info.duration_s)
-        offset_ns = 0  # added to bag time on /clock: grows by one bag period per loop pass
+        offset_ns = 0  # where the current pass starts on the wall schedule, after the first
         started = time.monotonic()
         while not self.stop.is_set():
             period_ns = self._play_pass(offset_ns, stats, progress)
@@ -263,7 +263,10 @@ class BagPlayer:
             self._next_clock_wall = now + self._clock_period_s
 
     def _play_pass(self, offset_ns: int, stats: PlaybackStats, progress: _Progress) -> int | None:
-        """One pass over the bag; returns its length on the clock (span + one mean interval)."""
+        """One pass over the bag, `offset_ns` after the first pass on the wall schedule.
+
+        Returns the pass's length on the schedule (its span plus one mean message interval).
+        """
         rate = self.options.rate
         monotonic = time.monotonic
         publishers = self.publishers
@@ -273,12 +276,17 @@ class BagPlayer:
         prefetched = Prefetcher(read_messages(self.selection, self.publishers))
         try:
             for topic, stamp_ns, raw in prefetched:
-                playback_ns = stamp_ns + offset_ns
+                playback_ns = stamp_ns + offset_ns  # where the message is on the schedule
                 if self._anchor_bag_ns is None:
                     # Every message is scheduled relative to the first one: no drift.
                     self._anchor_bag_ns, self._anchor_wall = playback_ns, monotonic()
-                    self._publish_clock(playback_ns)
+                    self._publish_clock(stamp_ns)
                     self._next_clock_wall = self._anchor_wall + (self._clock_period_s or 0.0)
+                elif first_ns is None:
+                    # A new loop pass: the clock goes back to the bag's start with the messages
+                    # (their header stamps repeat too), as ros2 bag play --loop does.
+                    self._last_clock_ns = -1
+                    self._publish_clock(stamp_ns)
                 due = self._anchor_wall + (playback_ns - self._anchor_bag_ns) / NS_PER_S / rate
                 now = monotonic()
                 # Sleep only while ahead of schedule (never when behind), waking for clock ticks;
@@ -289,10 +297,11 @@ class BagPlayer:
                         return None
                     now = monotonic()
                     elapsed_ns = int((now - self._anchor_wall) * rate * NS_PER_S)
-                    self._tick_clock(now, min(self._anchor_bag_ns + elapsed_ns, playback_ns), stats)
+                    reached_ns = min(self._anchor_bag_ns + elapsed_ns, playback_ns)
+                    self._tick_clock(now, reached_ns - offset_ns, stats)
                 if self.stop.is_set():
                     return None
-                self._tick_clock(now, playback_ns, stats)
+                self._tick_clock(now, stamp_ns, stats)
                 publishers[topic].publish(raw)
                 stats.published += 1
                 lag = now - due
@@ -303,7 +312,7 @@ class BagPlayer:
                     first_ns = stamp_ns
                 last_ns = stamp_ns
                 count += 1
-                progress.maybe_print(now, (playback_ns - self._anchor_bag_ns) / NS_PER_S, stats)
+                progress.maybe_print(now, (stamp_ns - self.info.start_ns) / NS_PER_S, stats)
         finally:
             prefetched.close()
         if first_ns is None:

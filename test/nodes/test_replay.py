@@ -130,7 +130,9 @@ def test_sqlite3_bag_topic_filter_and_unknown_types_are_skipped_with_a_warning(
     assert "warning" in result.stderr and FOREIGN in result.stderr and "/marker" in result.stderr
 
 
-def test_loop_repeats_the_bag_with_a_monotonic_clock_and_ctrl_c_exits_0(tmp_path: Path) -> None:
+def test_loop_repeats_the_bag_and_restarts_the_clock_with_it_and_ctrl_c_exits_0(
+    tmp_path: Path,
+) -> None:
     stamps = [START_NS + i * 40_000_000 for i in range(5)]
     written = write_bag(tmp_path / "bag", ["/a"], stamps)
     env = isolated_ros_env()
@@ -150,12 +152,20 @@ def test_loop_repeats_the_bag_with_a_monotonic_clock_and_ctrl_c_exits_0(tmp_path
             player.kill()
         assert looped, err
         received = [r.raw for r in listener.on("/a")]
+        arrivals = [r.arrival for r in listener.on("/a")]
         clock = clock_values_ns(listener)
     assert player.returncode == 0, err
     assert "Traceback" not in err and "stopped" in err
     assert received == [written[i % len(written)].on_the_wire for i in range(len(received))]
-    assert all(later > earlier for earlier, later in pairwise(clock))
-    assert max(clock) > stamps[-1] + 2 * (stamps[-1] - stamps[0]), "clock went on over 3 passes"
+    # Each pass follows the previous one after one mean interval: 14 intervals for 15 messages.
+    assert arrivals[14] - arrivals[0] == pytest.approx(14 * 0.040, rel=0.3)
+    # The clock runs through the bag's times and jumps back to its start for every new pass.
+    assert stamps[0] <= min(clock) and max(clock) <= stamps[-1]
+    restarts = [i for i, (a, b) in enumerate(pairwise(clock), start=1) if b < a]
+    assert len(restarts) >= 2, "three passes were played"
+    assert all(clock[i] == stamps[0] for i in restarts)
+    passes = [clock[i:j] for i, j in pairwise([0, *restarts, len(clock)])]
+    assert all(later > earlier for run in passes for earlier, later in pairwise(run))
 
 
 def test_sigterm_stops_a_long_replay_cleanly(tmp_path: Path) -> None:

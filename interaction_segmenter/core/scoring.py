@@ -24,7 +24,7 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 from scipy.spatial.transform import Rotation
 
-from interaction_segmenter.core.types import FloatArray
+from interaction_segmenter.core.types import FloatArray, Results, Scene
 
 Interval = tuple[float, float]
 
@@ -145,3 +145,68 @@ def constraint_error(
     rot_error = rot_est * rot_true.inv()
     translation_error = np.asarray(estimated_translation) - rot_error.apply(true_translation)
     return float(np.linalg.norm(translation_error)), float(rot_error.magnitude())
+
+
+def pair_kind(scene: Scene, a: str) -> str:
+    """'hand', 'finger' or 'object': what the first body of a pair is."""
+    if a in scene.hands:
+        return "hand"
+    if a in scene.fingers:
+        return "finger"
+    return "object"
+
+
+@dataclass
+class PairEvaluation:
+    a: str
+    b: str
+    kind: str  # hand | finger | object
+    score: TransitionScore
+
+
+@dataclass
+class ConstraintEvaluation:
+    parent: str
+    child: str
+    found: bool
+    translation_error: float = float("nan")  # metres
+    rotation_error: float = float("nan")  # radians
+
+
+def evaluate_results(
+    results: Results,
+    labels: Results,
+    scene: Scene,
+    span: tuple[float, float] | None = None,
+    edge_tolerance: float = 0.05,
+) -> tuple[list[PairEvaluation], list[ConstraintEvaluation]]:
+    """Score every labelled or detected pair and every labelled constraint.
+
+    Pairs are matched regardless of order (labels list object pairs in assembly order); a
+    constraint found for (child, parent) is inverted before comparing.
+    """
+    detected = {frozenset((p.a, p.b)): p for p in results.phases}
+    truth = {frozenset((p.a, p.b)): p for p in labels.phases}
+    pairs: list[PairEvaluation] = []
+    for key in list(truth) + [k for k in detected if k not in truth]:
+        reference = truth.get(key) or detected[key]
+        true_intervals = truth[key].intervals if key in truth else []
+        found = detected[key].intervals if key in detected else []
+        if not true_intervals and not found:
+            continue
+        score = score_transitions(true_intervals, found, span, edge_tolerance)
+        pairs.append(PairEvaluation(reference.a, reference.b, pair_kind(scene, reference.a), score))
+    estimates = {frozenset((c.parent, c.child)): c for c in results.constraints}
+    constraints: list[ConstraintEvaluation] = []
+    for true in labels.constraints:
+        estimate = estimates.get(frozenset((true.parent, true.child)))
+        if estimate is None:
+            constraints.append(ConstraintEvaluation(true.parent, true.child, found=False))
+            continue
+        translation, rotation = estimate.translation, estimate.rotation
+        if estimate.parent != true.parent:  # child in parent's frame = inverse transform
+            inverse = Rotation.from_quat(rotation).inv()
+            translation, rotation = -inverse.apply(translation), inverse.as_quat()
+        t_err, r_err = constraint_error(translation, rotation, true.translation, true.rotation)
+        constraints.append(ConstraintEvaluation(true.parent, true.child, True, t_err, r_err))
+    return pairs, constraints

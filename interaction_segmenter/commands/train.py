@@ -1,0 +1,147 @@
+"""`interaction-segmenter train`: fit the interaction-phase CRF on labelled bags.
+
+    interaction-segmenter train --scene S.yaml --bag BAG --labels L.json
+        [--scene ... --bag ... --labels ...] --out MODEL.json
+
+`--scene`, `--bag` and `--labels` repeat together (recordings may have different bodies); a
+single `--scene` applies to every bag. Progress (one line per L-BFGS iteration) goes to stderr.
+"""
+
+from __future__ import annotations
+
+import argparse
+import shlex
+import sys
+import time
+from pathlib import Path
+
+from interaction_segmenter.core.pipeline import FEATURE_TRANSFORMS, TrainingRecording, train_model
+from interaction_segmenter.core.voting import VOTE_RULES
+from interaction_segmenter.errors import UserFacingError
+
+
+def add_recording_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--scene",
+        action="append",
+        required=True,
+        type=Path,
+        help="scene YAML (once for all bags, or once per bag)",
+    )
+    parser.add_argument(
+        "--bag",
+        action="append",
+        required=True,
+        type=Path,
+        help="rosbag2 folder or .mcap / .db3 (repeatable)",
+    )
+    parser.add_argument(
+        "--labels",
+        action="append",
+        required=True,
+        type=Path,
+        help="labels JSON of the bag (one per --bag)",
+    )
+
+
+def configure(parser: argparse.ArgumentParser) -> None:
+    add_recording_arguments(parser)
+    parser.add_argument("--out", required=True, type=Path, help="model JSON to write")
+    parser.add_argument(
+        "--window",
+        action="append",
+        type=float,
+        metavar="SECONDS",
+        help="feature window length; repeat for multi-scale (default 0.1)",
+    )
+    parser.add_argument(
+        "--transform",
+        choices=FEATURE_TRANSFORMS,
+        default="sqrt",
+        help="feature transform after scaling (default sqrt)",
+    )
+    parser.add_argument("--l2", type=float, default=1e-4, help="L2 penalty (default 1e-4)")
+    parser.add_argument(
+        "--lag",
+        type=float,
+        default=0.5,
+        metavar="SECONDS",
+        help="fixed-lag smoothing of the decisions (default 0.5; 0: filter)",
+    )
+    parser.add_argument("--decimation", type=int, default=1, help="CRF on every n-th frame")
+    parser.add_argument("--vote-rule", choices=VOTE_RULES, default="majority")
+    parser.add_argument("--max-iterations", type=int, default=200)
+
+
+def recordings_from_args(args: argparse.Namespace) -> list[TrainingRecording]:
+    """Read every (scene, bag, labels) triple; errors name the file and field."""
+    from interaction_segmenter.io.bag_reader import read_tracks
+    from interaction_segmenter.io.results import load_results
+    from interaction_segmenter.io.scene import load_scene
+
+    bags, labels, scenes = args.bag, args.labels, args.scene
+    if len(labels) != len(bags):
+        raise UserFacingError(f"{len(bags)} --bag but {len(labels)} --labels: give one per bag")
+    if len(scenes) not in (1, len(bags)):
+        raise UserFacingError(
+            f"{len(scenes)} --scene for {len(bags)} --bag: give one scene, or one per bag"
+        )
+    if len(scenes) == 1:
+        scenes = scenes * len(bags)
+    recordings = []
+    for scene_path, bag, label_path in zip(scenes, bags, labels, strict=True):
+        scene = load_scene(scene_path)
+        tracks, _ = read_tracks(bag, scene)
+        if tracks.n_frames == 0:
+            raise UserFacingError(f"{bag}: no frame could be formed from the scene's pose topics")
+        recordings.append(TrainingRecording(tracks, scene, load_results(label_path)))
+        print(f"read {bag}: {tracks.n_frames} frames, {len(scene.bodies)} bodies", file=sys.stderr)
+    return recordings
+
+
+def run(args: argparse.Namespace) -> int:
+    from interaction_segmenter.io.model import save_model
+
+    windows = tuple(args.window or [0.1])
+    if any(w <= 0 for w in windows) or args.l2 < 0 or args.lag < 0 or args.decimation < 1:
+        raise UserFacingError("--window must be > 0, --l2 and --lag >= 0, --decimation >= 1")
+    if args.lag > 0 and args.decimation != 1:
+        raise UserFacingError("--lag needs --decimation 1")
+    recordings = recordings_from_args(args)
+    started = time.monotonic()
+
+    def progress(kind: str, iteration: int, objective: float) -> None:
+        elapsed = time.monotonic() - started
+        print(
+            f"  {kind:13s} iteration {iteration:4d}  objective {objective:.6f}  ({elapsed:.1f} s)",
+            file=sys.stderr,
+        )
+
+    model = train_model(
+        recordings,
+        windows_s=windows,
+        decimation=args.decimation,
+        l2=args.l2,
+        feature_transform=args.transform,
+        vote_rule=args.vote_rule,
+        max_iterations=args.max_iterations,
+        progress=progress,
+    )
+    command = ["interaction-segmenter", "train"]
+    scenes = args.scene if len(args.scene) > 1 else args.scene[:1]
+    for index, (bag, labels) in enumerate(zip(args.bag, args.labels, strict=True)):
+        if index < len(scenes):
+            command += ["--scene", str(scenes[index])]
+        command += ["--bag", str(bag), "--labels", str(labels)]
+    for window in windows:
+        command += ["--window", f"{window:g}"]
+    command += ["--transform", args.transform, "--l2", f"{args.l2:g}", "--lag", f"{args.lag:g}"]
+    command += ["--out", str(args.out)]
+    metadata = dict(model.metadata)
+    metadata["command"] = shlex.join(command)
+    import dataclasses
+
+    model = dataclasses.replace(model, smoothing_lag_s=float(args.lag), metadata=metadata)
+    save_model(model, args.out)
+    print(f"wrote {args.out} ({time.monotonic() - started:.1f} s)")
+    return 0

@@ -249,6 +249,42 @@ def test_a_child_that_cannot_start_is_an_error_and_the_started_ones_are_stopped(
     assert started.process.poll() is not None, "the sleeper was stopped"
 
 
+ASSEMBLY_SCENE = """\
+rate_hz: 120
+pose_topic: "/mocap/{body}/pose"
+hands:
+  right_hand: [right_thumb, right_index, right_middle]
+objects: [base_plate, bracket]
+"""
+
+
+def test_run_drives_the_real_interaction_node_from_a_bag_and_stops_after_the_replay(
+    tmp_path: Path,
+) -> None:
+    bodies = ["right_thumb", "right_index", "right_middle", "base_plate", "bracket"]
+    (tmp_path / "demo.scene.yaml").write_text(ASSEMBLY_SCENE)
+    stamps = [START_NS + i * NS // 120 for i in range(60)]  # 0.5 s at 120 Hz
+    write_bag(tmp_path / "demo", [f"/mocap/{b}/pose" for b in bodies], stamps)
+    result = subprocess.run(
+        [
+            *(VENV_PYTHON, "-m", "interaction_segmenter.cli", "run"),
+            *("--bag", str(tmp_path / "demo"), "--stop-after-replay"),
+        ],
+        env=isolated_ros_env(),
+        capture_output=True,
+        text=True,
+        timeout=90,
+    )
+    output = result.stdout + result.stderr
+    assert result.returncode == 0, output
+    scene = tmp_path / "demo.scene.yaml"
+    assert re.search(rf"^\[interaction_node\] .*tracking 5 bodies .*scene {scene}", output, re.M)
+    assert f"[replay] replay: done: {5 * len(stamps)} messages" in output
+    assert "run: replay finished; stopping the nodes" in output
+    assert "run: interaction_node exited with code 0" in output
+    assert "Traceback" not in output
+
+
 # -- the command lines `run` builds (no processes) ---------------------------------------------
 
 

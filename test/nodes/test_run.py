@@ -280,6 +280,8 @@ def test_run_drives_the_real_interaction_node_from_a_bag_and_stops_after_the_rep
     scene = tmp_path / "demo.scene.yaml"
     assert re.search(rf"^\[interaction_node\] .*tracking 5 bodies .*scene {scene}", output, re.M)
     assert f"[replay] replay: done: {5 * len(stamps)} messages" in output
+    # The node logs the frame of the first pose it gets: the replayed poses reached it.
+    assert re.search(r"^\[interaction_node\] .*poses are expected in frame", output, re.M)
     assert "run: replay finished; stopping the nodes" in output
     assert "run: interaction_node exited with code 0" in output
     assert "Traceback" not in output

@@ -333,6 +333,18 @@ def test_without_a_bag_the_nodes_run_on_wall_time_with_the_given_scene(tmp_path:
     assert "use_sim_time:=true" not in node.command
 
 
+def test_without_scene_or_bag_the_node_keeps_the_scene_of_its_parameter_file() -> None:
+    (node,) = run.build_children(parse_run())
+    assert node.command[-2:] == ("--params-file", str(paths.config_path("interaction_node.yaml")))
+
+
+def test_loop_is_passed_on_to_the_replay(tmp_path: Path) -> None:
+    (tmp_path / "scene.yaml").write_text(SCENE)
+    write_bag(tmp_path / "bag", ["/mocap/cup/pose"], [START_NS])
+    _node, replay = run.build_children(parse_run("--bag", str(tmp_path / "bag"), "--loop"))
+    assert replay.command[-1] == "--loop" and "--rate" in replay.command
+
+
 @pytest.mark.parametrize(
     ("make", "argv", "message"),
     [

@@ -3,23 +3,23 @@ rosbag2_bagfile_information:
   compression_mode: ''
   custom_data: null
   duration:
-    nanoseconds: 46215713852
+    nanoseconds: 57114868641
   files:
   - duration:
-      nanoseconds: 46215713852
-    message_count: 34425
+      nanoseconds: 57114868641
+    message_count: 43005
     path: assembly_s8_hesitant.mcap
     starting_time:
-      nanoseconds_since_epoch: 2919882
-  message_count: 34425
+      nanoseconds_since_epoch: 3048844
+  message_count: 43005
   relative_file_paths:
   - assembly_s8_hesitant.mcap
   ros_distro: rosbags
   starting_time:
-    nanoseconds_since_epoch: 2919882
+    nanoseconds_since_epoch: 3048844
   storage_identifier: mcap
   topics_with_message_count:
-  - message_count: 3515
+  - message_count: 5031
     topic_metadata:
       name: /mocap/right_thumb/pose
       offered_qos_profiles: []
@@ -27,7 +27,7 @@ rosbag2_bagfile_information:
       type: geometry_msgs/msg/PoseStamped
       type_description_hash: 
         RIHS01_10f3786d7d40fd2b54367835614bff85d4ad3b5dab62bf8bca0cc232d73b4cd8
-  - message_count: 3582
+  - message_count: 4510
     topic_metadata:
       name: /mocap/right_index/pose
       offered_qos_profiles: []
@@ -35,7 +35,7 @@ rosbag2_bagfile_information:
       type: geometry_msgs/msg/PoseStamped
       type_description_hash: 
         RIHS01_10f3786d7d40fd2b54367835614bff85d4ad3b5dab62bf8bca0cc232d73b4cd8
-  - message_count: 4376
+  - message_count: 4808
     topic_metadata:
       name: /mocap/right_middle/pose
       offered_qos_profiles: []
@@ -43,7 +43,7 @@ rosbag2_bagfile_information:
       type: geometry_msgs/msg/PoseStamped
       type_description_hash: 
         RIHS01_10f3786d7d40fd2b54367835614bff85d4ad3b5dab62bf8bca0cc232d73b4cd8
-  - message_count: 3985
+  - message_count: 4698
     topic_metadata:
       name: /mocap/left_thumb/pose
       offered_qos_profiles: []
@@ -51,7 +51,7 @@ rosbag2_bagfile_information:
       type: geometry_msgs/msg/PoseStamped
       type_description_hash: 
         RIHS01_10f3786d7d40fd2b54367835614bff85d4ad3b5dab62bf8bca0cc232d73b4cd8
-  - message_count: 3901
+  - message_count: 4713
     topic_metadata:
       name: /mocap/left_index/pose
       offered_qos_profiles: []
@@ -59,7 +59,7 @@ rosbag2_bagfile_information:
       type: geometry_msgs/msg/PoseStamped
       type_description_hash: 
         RIHS01_10f3786d7d40fd2b54367835614bff85d4ad3b5dab62bf8bca0cc232d73b4cd8
-  - message_count: 3836
+  - message_count: 4928
     topic_metadata:
       name: /mocap/left_middle/pose
       offered_qos_profiles: []
@@ -67,7 +67,7 @@ rosbag2_bagfile_information:
       type: geometry_msgs/msg/PoseStamped
       type_description_hash: 
         RIHS01_10f3786d7d40fd2b54367835614bff85d4ad3b5dab62bf8bca0cc232d73b4cd8
-  - message_count: 3790
+  - message_count: 4453
     topic_metadata:
       name: /mocap/base_plate/pose
       offered_qos_profiles: []
@@ -75,7 +75,7 @@ rosbag2_bagfile_information:
       type: geometry_msgs/msg/PoseStamped
       type_description_hash: 
         RIHS01_10f3786d7d40fd2b54367835614bff85d4ad3b5dab62bf8bca0cc232d73b4cd8
-  - message_count: 3598
+  - message_count: 5191
     topic_metadata:
       name: /mocap/long_side_2/pose
       offered_qos_profiles: []
@@ -83,7 +83,7 @@ rosbag2_bagfile_information:
       type: geometry_msgs/msg/PoseStamped
       type_description_hash: 
         RIHS01_10f3786d7d40fd2b54367835614bff85d4ad3b5dab62bf8bca0cc232d73b4cd8
-  - message_count: 3842
+  - message_count: 4673
     topic_metadata:
       name: /mocap/handle/pose
       offered_qos_profiles: []

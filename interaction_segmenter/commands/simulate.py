@@ -36,9 +36,9 @@ class ShippedItem:
 
 # The shipped set in bags/ (all together < 20 MB). `assembly_demo` is the `make demo` bag:
 # both hands (at once for ~3 s), 4 parts, a sub-assembly, a hand-over, two displacement
-# touches, 66 s.
+# touches, the finished assembly lifted for a look, 73 s.
 SHIPPED_SET = (
-    ShippedItem("assembly", 11, "assembly_demo", "demo", 4),
+    ShippedItem("assembly", 0, "assembly_demo", "demo", 4),
     ShippedItem("assembly", 5, "assembly_s5_brisk", "brisk", 3),
     ShippedItem("assembly", 8, "assembly_s8_hesitant", "hesitant", 3),
     ShippedItem("kinesthetic", 1, "kinesthetic_s1"),

@@ -165,7 +165,7 @@ def test_assembly_order_follows_attachment_times(demo: SimulatedAssembly) -> Non
 
 def test_scenario_content(demo: SimulatedAssembly) -> None:
     kinds = {action.kind for action in demo.actions}
-    assert {"relocate", "attach", "push", "give", "take"} <= kinds
+    assert {"relocate", "attach", "push", "give", "take", "inspect"} <= kinds
     hands = list(demo.scene.hands)
     busy = [
         np.any([phase_mask(demo, hand, part) for part in demo.scene.objects], axis=0)
@@ -265,3 +265,15 @@ def test_a_resting_hand_still_drifts(demo: SimulatedAssembly) -> None:
         assert end - start > rate  # a rest of more than a second
         spread = np.std(finger[start:end], axis=0).max()
         assert 0.0003 < spread < 0.02
+
+
+@pytest.mark.parametrize("which", ["demo", "small", "cooperative"])
+def test_every_attached_pair_moves_together_after_attachment(which: str, request) -> None:
+    """The final inspection lifts the finished assembly: each object-pair phase has joint
+    motion to be seen, not only two bodies that rest side by side."""
+    sim: SimulatedAssembly = request.getfixturevalue(which)
+    for constraint in sim.labels.constraints:
+        after = sim.truth.times >= constraint.time_established
+        for body in (constraint.parent, constraint.child):
+            path = sim.truth.positions[sim.truth.index(body), after]
+            assert np.linalg.norm(np.diff(path, axis=0), axis=1).sum() > 0.15

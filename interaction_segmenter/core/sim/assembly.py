@@ -13,6 +13,13 @@ closing fingers on a part, carrying, placing, releasing. Physics is kept by cons
 * a resting hand drifts (slow smooth noise) and trembles; its fingers move a little
   relative to it.
 
+A demonstration: the base is moved to the middle, parts are attached to it (some first
+into a sub-assembly that is then moved as one), one part is handed over between the hands
+(or to a helper's hand across the table, `third_hand`), the hands work at the same time
+where their tasks allow, loose parts and the assembly get brief displacement touches
+(1-2 s), idle pauses separate the tasks, and at the end the finished assembly is lifted,
+turned for a look and put back down.
+
 Ground truth follows DESIGN.md: a hand (or finger) is in a phase with every part of the
 (sub-)assembly it holds, as that assembly was when the contact began; two attached parts
 are in a phase from their attachment to the end. Finger-object phases are in the same
@@ -103,6 +110,12 @@ class AssemblyStyle:
     touch_distance_m: tuple[float, float] = (0.03, 0.07)
     sub_assembly_probability: float = 0.8  # with 4+ parts
     handover_probability: float = 0.8
+    # At the end the finished assembly is lifted, turned to look at it and put back: every
+    # attached pair then moves together at least once (else a pair attached to a base that
+    # never moves again shows no joint motion at all).
+    inspection_probability: float = 1.0
+    inspection_lift_m: tuple[float, float] = (0.10, 0.16)
+    inspection_hold_s: tuple[float, float] = (0.6, 1.4)
     third_hand: bool = False  # a helper across the table takes the hand-over (cooperative)
     max_duration_s: float = 400.0
     tracker: TrackerStyle = field(default_factory=TrackerStyle)
@@ -158,7 +171,7 @@ class SimulatedAction:
     """One task a hand performed, for plots and sanity checks."""
 
     hand: str
-    kind: str  # relocate | attach | push | give | take
+    kind: str  # relocate | attach | push | give | take | inspect
     part: str
     start: float
     end: float
@@ -488,6 +501,19 @@ class _AssemblySimulation:
                     f"push_main_{index}", hand, BASE_PART, frozenset({first_attach or "relocate"})
                 )
             )
+        if rng.random() < style.inspection_probability:
+            everything = frozenset(t.name for queue in queues.values() for t in queue)
+            queues[main].append(
+                _Task(
+                    "inspect",
+                    main,
+                    "inspect",
+                    BASE_PART,
+                    lambda: self._inspect(main, BASE_PART),
+                    frozenset({"main"}),
+                    everything,
+                )
+            )
         self.constraint_of = constraint_of
         return [task for queue in queues.values() for task in queue]
 
@@ -724,6 +750,33 @@ class _AssemblySimulation:
         spot = np.array([self.rng.uniform(-0.03, 0.03), self.rng.uniform(-0.02, 0.03), height / 2])
         target = make_pose(rotation_about_z(self.rng.uniform(-0.25, 0.25)), spot)
         yield from self._pick(hand, part, self._along(part), target)
+        yield from self._carry(hand, part, lambda: target)
+        self._set_down(part)
+        yield from self._release_and_retreat(hand)
+
+    def _inspect(self, hand_name: str, part: str) -> Generator[None, None, None]:
+        """Lift the whole assembly by its base, turn and tilt it to look at it, set it down
+        again flat, a little moved."""
+        hand = self.hands[hand_name]
+        root = self.group_of[part].root
+        yaw = float(self.rng.uniform(-0.4, 0.4))
+        shift = np.append(self.rng.uniform(-0.04, 0.04, 2), 0.0)
+        # Flat on the table again (the root part is the base, lying on the table).
+        target = make_pose(rotation_about_z(yaw) @ root[:3, :3], root[:3, 3] + shift)
+        yield from self._pick(hand, part, self._along(part), target)
+        look = hand.plan.copy()
+        look[:3, 3] += self._uniform(self.style.inspection_lift_m) * UP
+        tilt = rotvec_matrix(
+            np.append(self.rng.uniform(-0.35, 0.35, 2), self.rng.uniform(-0.6, 0.6))
+        )
+        look[:3, :3] = tilt @ look[:3, :3]
+        yield from self._move(
+            hand,
+            look,
+            self._reach_seconds(hand.plan, look, self.style.transport_speed_m_s),
+            envelope_end=1.0,
+        )
+        yield from self._idle(hand, self._uniform(self.style.inspection_hold_s))
         yield from self._carry(hand, part, lambda: target)
         self._set_down(part)
         yield from self._release_and_retreat(hand)

@@ -30,7 +30,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 from scipy.optimize import minimize
-from scipy.special import logsumexp
+from scipy.special import logsumexp as _scipy_logsumexp
 
 from interaction_segmenter.core.types import BoolArray, FloatArray
 
@@ -70,6 +70,17 @@ class CrfParameters:
 
 
 # --------------------------------------------------------------------------- exact inference
+
+
+def logsumexp(values: FloatArray, axis: int = -1, keepdims: bool = False) -> FloatArray:
+    """log sum exp along an axis; two states go through np.logaddexp (a ufunc, ~100x faster
+    than scipy's general logsumexp on the small arrays of a per-frame update)."""
+    if values.shape[axis] == 2:
+        first = np.take(values, 0, axis=axis)
+        second = np.take(values, 1, axis=axis)
+        out = np.logaddexp(first, second)
+        return np.expand_dims(out, axis) if keepdims else out
+    return np.asarray(_scipy_logsumexp(values, axis=axis, keepdims=keepdims))
 
 
 @dataclass(frozen=True)
@@ -181,13 +192,20 @@ class OnlineFilter:
     def smoothed(self) -> FloatArray:
         """p(x_{t-L} = 1 | y_1..t) for the newest frame t and L = min(lag, frames - 1)."""
         depth = min(self.lag, self.frames - 1)
-        log_beta = np.zeros((self.n_pairs, N_STATES))
         newest = self.frames - 1
+        w = self.transition
+        beta0 = np.zeros(self.n_pairs)
+        beta1 = np.zeros(self.n_pairs)
+        # Backward messages over the lag, the 2x2 log-sum-products written out per entry.
         for back in range(depth):
-            slot = (newest - back) % (self.lag + 1)
-            log_beta = logsumexp(
-                self.transition + (self.history_unary[slot] + log_beta)[:, None, :], axis=2
+            unary = self.history_unary[(newest - back) % (self.lag + 1)]
+            next0 = unary[:, 0] + beta0
+            next1 = unary[:, 1] + beta1
+            beta0, beta1 = (
+                np.logaddexp(w[0, 0] + next0, w[0, 1] + next1),
+                np.logaddexp(w[1, 0] + next0, w[1, 1] + next1),
             )
+        log_beta = np.stack([beta0, beta1], axis=1)
         target = self.history_alpha[(newest - depth) % (self.lag + 1)]
         log_post = target + log_beta
         log_post -= logsumexp(log_post, axis=1, keepdims=True)

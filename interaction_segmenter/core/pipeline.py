@@ -23,10 +23,9 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from scipy.special import logsumexp
 
 from interaction_segmenter.core.constraints import ConstraintAccumulator, assembly_order
-from interaction_segmenter.core.crf import CrfParameters, OnlineFilter
+from interaction_segmenter.core.crf import CrfParameters, OnlineFilter, logsumexp
 from interaction_segmenter.core.features import (
     FEATURES_PER_WINDOW,
     StreamingPairFeatures,
@@ -227,6 +226,7 @@ class InteractionTracker:
             for a, b in zip(layout.pair_a[objects], layout.pair_b[objects], strict=True)
         ]
         self.frames = 0
+        self._cached_order: list[str] | None = None
 
     def update(
         self,
@@ -289,8 +289,14 @@ class InteractionTracker:
                 self.constraints.estimate(int(k)) for k in np.flatnonzero(established)
             ],
             constraints_updated=[self._object_names[k] for k in np.flatnonzero(updated)],
-            assembly_order=self.assembly_order(),
+            assembly_order=self._order_after(bool(established.any())),
         )
+
+    def _order_after(self, changed: bool) -> list[str]:
+        # The order only changes when a constraint is established: recompute only then.
+        if changed or self._cached_order is None:
+            self._cached_order = self.assembly_order()
+        return list(self._cached_order)
 
     def assembly_order(self) -> list[str]:
         return assembly_order(

@@ -13,7 +13,7 @@ from interaction_segmenter.core.sim import STYLES, SimulatedAssembly, simulate_a
 
 @pytest.fixture(scope="module")
 def demo() -> SimulatedAssembly:
-    return simulate_assembly(4, n_parts=5)
+    return simulate_assembly(4, n_parts=4)
 
 
 @pytest.fixture(scope="module")

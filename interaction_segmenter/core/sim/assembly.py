@@ -31,7 +31,7 @@ phase has a constraint: the pose of `b` in `a`'s frame, `time_established` = att
 from __future__ import annotations
 
 from collections.abc import Callable, Generator, Iterator
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from functools import partial
 
 import numpy as np
@@ -1091,8 +1091,3 @@ class _AssemblySimulation:
                 )
             )
         return Results(phases=phases, constraints=constraints, assembly_order=order)
-
-
-def with_tracker(style: AssemblyStyle, tracker: TrackerStyle) -> AssemblyStyle:
-    """The same demonstrator seen through another tracker."""
-    return replace(style, tracker=tracker)

@@ -13,7 +13,7 @@ API
     Float32MultiArray has no header, so tactile samples are logged at their stamp exactly.
     ``path`` is the rosbag2 directory to create (an existing one is an error unless
     ``overwrite=True``). Chunks are zstd-compressed (MCAP storage compression) unless
-    ``compress=False``.
+    ``compress=False``; ``storage="sqlite3"`` writes a ``.db3`` bag instead (uncompressed).
 ``write_assembly(sim, out_dir, name) -> DemonstrationFiles``
 ``write_kinesthetic(sim, out_dir, name) -> list[DemonstrationFiles]`` (one bag per demonstration)
 ``write_glove(sim, out_dir, name) -> DemonstrationFiles``
@@ -167,6 +167,7 @@ def write_bag(
     seed: int = 0,
     compress: bool = True,
     overwrite: bool = False,
+    storage: str = "mcap",
 ) -> Path:
     """Write the samples as an MCAP rosbag2 directory (see the module docstring)."""
     path = Path(path)
@@ -204,8 +205,11 @@ def write_bag(
         receive = stamp_ns if msgtype == FLOAT32_MULTI_ARRAY else _receive_times(stamp_ns, rng)
         topics.append((topic, msgtype, build(stream), receive))
 
-    writer = Writer(path, version=Writer.VERSION_LATEST, storage_plugin=StoragePlugin.MCAP)
-    if compress:
+    plugins = {"mcap": StoragePlugin.MCAP, "sqlite3": StoragePlugin.SQLITE3}
+    if storage not in plugins:
+        raise ValueError(f"storage must be 'mcap' or 'sqlite3', got {storage!r}")
+    writer = Writer(path, version=Writer.VERSION_LATEST, storage_plugin=plugins[storage])
+    if compress and storage == "mcap":
         writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
     with writer:
         connections = [

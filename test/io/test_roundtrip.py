@@ -108,3 +108,14 @@ def test_glove_round_trip(tmp_path: Path) -> None:
     truth = json.loads(files.truth.read_text())
     assert truth["frames"]["label"] == sim.frame_labels
     assert truth["frames"]["times"] == joints.stamps.tolist()
+
+
+def test_sqlite3_bags_round_trip_too(assembly: SimulatedAssembly, tmp_path: Path) -> None:
+    bag = write_bag(tmp_path / "bag", assembly.scene, assembly.samples, storage="sqlite3")
+    assert any(bag.glob("*.db3"))
+    recording, report = read_recording(bag, assembly.scene, warn=False)
+    assert report.warnings == []
+    for body, written in assembly.samples.items():
+        assert_same_samples(recording.bodies[body], written)
+    with pytest.raises(ValueError, match="storage"):
+        write_bag(tmp_path / "other", assembly.scene, assembly.samples, storage="rosbag1")

@@ -514,7 +514,6 @@ class _AssemblySimulation:
                     everything,
                 )
             )
-        self.constraint_of = constraint_of
         return [task for queue in queues.values() for task in queue]
 
     def _push_task(self, name: str, hand: str, part: str, after: frozenset[str]) -> _Task:
@@ -573,7 +572,8 @@ class _AssemblySimulation:
 
     # ---- primitives (generators: one `yield` per frame)
 
-    def _idle(self, hand: _Hand, seconds: float) -> Generator[None, None, None]:
+    def _idle(self, seconds: float) -> Generator[None, None, None]:
+        """Hold still (the hands keep their plan; drift and tremor go on)."""
         for _ in range(max(0, round(seconds / self.dt))):
             yield
 
@@ -715,11 +715,11 @@ class _AssemblySimulation:
         grasp = self._grasp_in_part(hand, part, along, target_root)
         yield from self._reach(hand, part, grasp)
         yield from self._close(hand, part, grasp)
-        yield from self._idle(hand, self._uniform(self.style.settle_s))
+        yield from self._idle(self._uniform(self.style.settle_s))
         yield from self._drive(hand, part)
 
     def _release_and_retreat(self, hand: _Hand) -> Generator[None, None, None]:
-        yield from self._idle(hand, self._uniform(self.style.hold_before_release_s))
+        yield from self._idle(self._uniform(self.style.hold_before_release_s))
         yield from self._open(hand)
         yield from self._retreat(hand)
 
@@ -776,7 +776,7 @@ class _AssemblySimulation:
             self._reach_seconds(hand.plan, look, self.style.transport_speed_m_s),
             envelope_end=1.0,
         )
-        yield from self._idle(hand, self._uniform(self.style.inspection_hold_s))
+        yield from self._idle(self._uniform(self.style.inspection_hold_s))
         yield from self._carry(hand, part, lambda: target)
         self._set_down(part)
         yield from self._release_and_retreat(hand)
@@ -826,7 +826,7 @@ class _AssemblySimulation:
         )
         handover.ready = True
         yield from self._wait_until(lambda: handover.taken)
-        yield from self._idle(hand, self._uniform(self.style.hold_before_release_s))
+        yield from self._idle(self._uniform(self.style.hold_before_release_s))
         taker = self.hands[handover.taker]
         group = self.group_of[part]
         group.driver, group.driver_offset = taker, None
@@ -891,13 +891,13 @@ class _AssemblySimulation:
             idle = self._uniform(self.style.idle_gap_s)
             if self.rng.random() < self.style.long_idle_probability:
                 idle = self._uniform(self.style.long_idle_s)
-            yield from self._idle(hand, idle)
+            yield from self._idle(idle)
             start = self.time
             yield from task.run()
             self.locked -= task.locks
             self.done.add(task.name)
             self.actions.append(SimulatedAction(hand.name, task.kind, task.part, start, self.time))
-        yield from self._idle(hand, self._uniform(self.style.idle_gap_s))
+        yield from self._idle(self._uniform(self.style.idle_gap_s))
         hand.finished = True
         while True:
             yield

@@ -10,6 +10,7 @@ from interaction_segmenter.nodes.bag_player import (
     PlaybackOptions,
     opened_selection,
     play_selection,
+    require_publishable,
     stop_on_signals,
 )
 
@@ -69,6 +70,7 @@ def run(args: argparse.Namespace) -> int:
         progress_period_s=0.0 if args.quiet else 1.0,
     )
     with opened_selection(args.bag, args.topics) as selection:
+        require_publishable(selection)
         # Only now, with the bag and options checked, do signals become "stop the replay".
         stop = threading.Event()
         stop_on_signals(stop)

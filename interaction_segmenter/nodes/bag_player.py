@@ -376,6 +376,16 @@ def stop_on_signals(stop: threading.Event) -> None:
         signal.signal(sig, request_stop)
 
 
+def require_publishable(selection: Selection) -> None:
+    """A user error, before anything joins the graph, when no selected topic has Python classes."""
+    if not any(message_class(topic.msgtype) for topic in selection.topics):
+        types = ", ".join(sorted({topic.msgtype for topic in selection.topics})) or "no topics"
+        raise UserFacingError(
+            f"{selection.info.path}: nothing to play: no Python message classes installed "
+            f"for {types}"
+        )
+
+
 def play_selection(
     selection: Selection, options: PlaybackOptions, stop: threading.Event, out: TextIO
 ) -> PlaybackStats:
@@ -383,6 +393,7 @@ def play_selection(
     import rclpy
     from rclpy.signals import SignalHandlerOptions
 
+    require_publishable(selection)
     info = selection.info
     context = rclpy.Context()
     rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)

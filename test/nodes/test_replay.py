@@ -191,26 +191,21 @@ def test_sigterm_stops_a_long_replay_cleanly(tmp_path: Path) -> None:
     assert "Traceback" not in err and "stopped" in err
 
 
-def test_a_bag_without_any_publishable_topic_is_a_clear_error(tmp_path: Path) -> None:
-    write_bag(tmp_path / "bag", [], [START_NS], foreign_topic="/marker")
-    result = subprocess.run(
-        replay_command(tmp_path / "bag"),
-        env=isolated_ros_env(),
-        capture_output=True,
-        text=True,
-        timeout=60,
-    )
-    assert result.returncode == 2
-    assert "nothing to play" in result.stderr and FOREIGN in result.stderr
-    assert "Traceback" not in result.stderr
-
-
 # -- errors found before joining the graph (in this process, through the CLI entry point) --
 
 
 def truncate(file: Path) -> None:
     data = file.read_bytes()
     file.write_bytes(data[: len(data) // 2])
+
+
+def test_a_bag_without_any_publishable_topic_is_a_clear_error(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    write_bag(tmp_path / "bag", [], [START_NS], foreign_topic="/marker")
+    assert main(["replay", str(tmp_path / "bag")]) == 2
+    err = capsys.readouterr().err
+    assert "nothing to play" in err and FOREIGN in err
 
 
 def test_missing_bag_is_a_clear_error(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

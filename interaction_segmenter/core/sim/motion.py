@@ -8,6 +8,8 @@ happen in bulk with `Rotation` at the edges.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import NDArray
 from scipy.signal import butter, sosfiltfilt
@@ -34,15 +36,19 @@ def lift_bump(progress: float) -> float:
     return 16.0 * s * s * (1.0 - s) * (1.0 - s)
 
 
+_IDENTITY_3 = np.eye(3)
+_IDENTITY_4 = np.eye(4)
+
+
 def make_pose(rotation: FloatArray, position: FloatArray) -> FloatArray:
-    pose = np.eye(4)
+    pose = _IDENTITY_4.copy()
     pose[:3, :3] = rotation
     pose[:3, 3] = position
     return pose
 
 
 def invert_pose(pose: FloatArray) -> FloatArray:
-    inverse = np.eye(4)
+    inverse = _IDENTITY_4.copy()
     rotation_t = pose[:3, :3].T
     inverse[:3, :3] = rotation_t
     inverse[:3, 3] = -rotation_t @ pose[:3, 3]
@@ -59,15 +65,15 @@ def rotvec_matrix(rotvec: FloatArray) -> FloatArray:
     Hand-written because it runs several times per simulated frame on single vectors,
     where a `Rotation` object costs ~20 us per call; bulk conversions use `Rotation`.
     """
-    angle = float(np.sqrt(rotvec @ rotvec))
+    angle = math.sqrt(float(rotvec @ rotvec))
     if angle < 1e-12:
-        return np.eye(3)
+        return _IDENTITY_3.copy()
     axis = rotvec / angle
     cross = np.array([[0.0, -axis[2], axis[1]], [axis[2], 0.0, -axis[0]], [-axis[1], axis[0], 0.0]])
-    return np.asarray(
-        np.eye(3) + np.sin(angle) * cross + (1.0 - np.cos(angle)) * (cross @ cross),
-        dtype=np.float64,
+    result: FloatArray = (
+        _IDENTITY_3 + math.sin(angle) * cross + (1.0 - math.cos(angle)) * (cross @ cross)
     )
+    return result
 
 
 def rotation_angle(rotation: FloatArray) -> float:
@@ -90,7 +96,7 @@ class PoseInterpolator:
         return float(np.linalg.norm(self._rotvec))
 
     def at(self, s: float) -> FloatArray:
-        pose = np.eye(4)
+        pose = _IDENTITY_4.copy()
         pose[:3, :3] = self.start[:3, :3] @ rotvec_matrix(s * self._rotvec)
         pose[:3, 3] = (1.0 - s) * self.start[:3, 3] + s * self.end[:3, 3]
         return pose

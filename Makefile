@@ -32,8 +32,10 @@ test: lint pytest
 demo: $(STAMP)
 	$(PY) -m interaction_segmenter.demo
 
+# python-crfsuite is only the baseline of the CRF training benchmark: not a project dependency.
 bench: $(STAMP)
-	$(PY) -m pytest test/bench -s -p no:cacheprovider -o addopts=""
+	$(PY) -m pip install --quiet python-crfsuite==0.9.12
+	$(PY) -m pytest test/bench -s -p no:cacheprovider -o addopts="--import-mode=importlib"
 
 bags: $(STAMP)
 	$(VENV)/bin/interaction-segmenter simulate --shipped-set --out bags

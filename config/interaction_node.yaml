@@ -9,9 +9,10 @@ interaction_node:
     model_file: ""
     # Hand phases from the hand's fingers: majority (> half of the fingers), any, all.
     vote_rule: majority
-    # Fixed-lag smoothing in frames: states are decided `smoothing_lag` frames late using the
-    # frames after them (0: plain online filtering p(x_t | y_1..t)).
-    smoothing_lag: 0
+    # Fixed-lag smoothing (s): the state of frame t is decided at t + lag from
+    # p(x_t | y_1..t+lag), and published then with frame t's index and stamp. 0: plain online
+    # filtering p(x_t | y_1..t); negative: the lag the model was trained and scored with.
+    smoothing_lag_s: -1.0
     # Input QoS: best_effort (sensor data; what vrpn_mocap and most drivers publish) or reliable.
     reliability: best_effort
     # Time of a sample: the PoseStamped header stamp ("header") or its arrival time ("receive").
@@ -25,5 +26,8 @@ interaction_node:
     max_gap: 0.05
     # Accept only poses whose header.frame_id is this. Empty: the first frame_id seen is expected.
     expected_frame_id: ""
+    # Constraints are published when established, and their running estimates (which improve
+    # with every frame of the phase) at most once per this period (s), on `constraints`.
+    constraint_period: 1.0
     # Period (s) of the /diagnostics report.
     diagnostics_period: 1.0

@@ -1,20 +1,128 @@
-"""`make demo`: the main job on the shipped data.
+"""`make demo`: the shipped assembly bag through the live node suite.
 
-Until the live nodes and the offline analyser exist (issue: live interaction nodes),
-this runs what exists and says so.
+Starts `interaction-segmenter run --bag <demo bag> --stop-after-replay` (the interaction node
+in its own process, fed by a replay of the bag on a localhost-only DDS graph), records what
+the node publishes, and then prints the detected hand-object and object-object phases, the
+constraints and the assembly order, scores them against the bag's ground truth and writes
+results.json, phases.png and assembly.png into `demo_out/`.
 """
 
 from __future__ import annotations
 
+import argparse
+import os
+import subprocess
 import sys
+import threading
+import time
+from collections.abc import Sequence
+from pathlib import Path
 
-from interaction_segmenter.cli import main as cli_main
+from interaction_segmenter import paths
+from interaction_segmenter.nodes.phase_recorder import PhaseRecorder
+
+DEMO_BAG = "assembly_demo"
+_GRAPH_VARIABLES = ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE", "ROS_STATIC_PEERS")
+DEFAULT_RATE = 2.0
 
 
-def main() -> int:
-    print("make demo: the end-to-end job (replay through the live nodes) is not built yet;")
-    print("running `interaction-segmenter info` to show the install works.")
-    return cli_main(["info"])
+def demo_bag() -> Path:
+    return paths.bags_dir() / DEMO_BAG
+
+
+def record_live_run(
+    bag: Path,
+    scene: Path,
+    rate: float,
+    env: dict[str, str],
+    params_file: Path | None = None,
+    timeout_s: float = 600.0,
+) -> PhaseRecorder:
+    """Run the suite on `bag`; return the PhaseRecorder holding everything it published."""
+    import rclpy
+    import rclpy.executors
+
+    command = [sys.executable, "-m", "interaction_segmenter.cli", "run", "--bag", str(bag)]
+    command += ["--scene", str(scene), "--rate", repr(rate), "--stop-after-replay"]
+    if params_file is not None:
+        command += ["--params-file", str(params_file)]
+    context = rclpy.Context()
+    # The recorder must join the same (possibly isolated) graph as the children.
+    saved = {key: os.environ.get(key) for key in _GRAPH_VARIABLES}
+    os.environ.update({key: env[key] for key in _GRAPH_VARIABLES if key in env})
+    try:
+        rclpy.init(context=context)
+        recorder = PhaseRecorder("live_run_recorder", context=context)
+    finally:
+        for key, value in saved.items():
+            if value is None:
+                os.environ.pop(key, None)
+            else:
+                os.environ[key] = value
+    executor = rclpy.executors.SingleThreadedExecutor(context=context)
+    executor.add_node(recorder)
+    spinner = threading.Thread(target=executor.spin, daemon=True)
+    spinner.start()
+    try:
+        code = subprocess.call(command, env=env, timeout=timeout_s)
+        time.sleep(0.5)  # the last messages in flight
+    finally:
+        executor.shutdown(timeout_sec=2)
+        recorder.destroy_node()
+        context.try_shutdown()
+        spinner.join(timeout=5)
+    if code != 0:
+        raise RuntimeError(f"the node suite exited with code {code}")
+    return recorder
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="make demo", description=__doc__.splitlines()[0])
+    parser.add_argument("--bag", type=Path, default=demo_bag())
+    parser.add_argument("--rate", type=float, default=DEFAULT_RATE, help="replay speed factor")
+    parser.add_argument("--out", type=Path, default=Path("demo_out"))
+    args = parser.parse_args(argv)
+
+    from interaction_segmenter.io.live_results import decode_phase_arrays, live_results
+    from interaction_segmenter.io.results import load_results, save_results
+    from interaction_segmenter.io.scene import load_scene
+    from interaction_segmenter.plots.analysis import plot_run
+    from interaction_segmenter.reporting import evaluation_report, results_table
+
+    bag: Path = args.bag
+    scene_path, labels_path = bag_companions(bag)
+    scene = load_scene(scene_path)
+    env = dict(os.environ)
+    env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    print(f"make demo: replaying {bag.name} at {args.rate:g}x through the live interaction node")
+    started = time.monotonic()
+    recorder = record_live_run(bag, scene_path, args.rate, env)
+    phases = decode_phase_arrays(recorder.phases)
+    hands = decode_phase_arrays(recorder.hand_phases)
+    results = live_results(
+        phases, hands, recorder.constraints[-1] if recorder.constraints else None
+    )
+    print(
+        f"\nmake demo: received {len(phases.frame_indices)} frames of phases and "
+        f"{len(recorder.constraints)} constraint updates in {time.monotonic() - started:.1f} s\n"
+    )
+    print(results_table(results, scene))
+    labels = load_results(labels_path) if labels_path.is_file() else None
+    if labels is not None:
+        print()
+        print(evaluation_report(results, labels, scene, (phases.times[0], phases.times[-1])))
+    args.out.mkdir(parents=True, exist_ok=True)
+    save_results(results, args.out / "results.json")
+    written = plot_run(
+        args.out, scene, phases.times, phases.pairs, phases.probabilities, results, labels
+    )
+    print("\nmake demo: wrote " + ", ".join(str(p) for p in [args.out / "results.json", *written]))
+    return 0
+
+
+def bag_companions(bag: Path) -> tuple[Path, Path]:
+    """The scene and ground-truth files shipped next to a bag (`NAME.scene.yaml`, ...)."""
+    return bag.with_name(f"{bag.name}.scene.yaml"), bag.with_name(f"{bag.name}.labels.json")
 
 
 if __name__ == "__main__":

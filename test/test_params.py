@@ -30,13 +30,13 @@ def write(tmp_path: Path, values: dict) -> Path:
 
 
 def test_every_bad_value_is_named_in_one_error(tmp_path: Path) -> None:
-    path = write(tmp_path, {"vote_rule": "most", "max_frame_skew": -1.0, "smoothing_lag": "3"})
+    path = write(tmp_path, {"vote_rule": "most", "max_frame_skew": -1.0, "smoothing_lag_s": "3"})
     with pytest.raises(ParameterError) as error:
         load_params_file(path, NODE_NAME, PARAMETERS)
     message = str(error.value)
     assert "vote_rule = 'most': must be one of majority, any, all" in message
     assert "max_frame_skew = -1.0: must be > 0" in message
-    assert "smoothing_lag = '3': must be of type int" in message
+    assert "smoothing_lag_s = '3': must be of type float" in message
     assert str(path) in message
 
 

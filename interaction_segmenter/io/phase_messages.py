@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from interaction_segmenter.core.pipeline import PAIR_KINDS, PairLayout
 from interaction_segmenter.io.typestore import MSG_PACKAGE, project_typestore
 
 PHASE_TYPE = f"{MSG_PACKAGE}/msg/InteractionPhase"
@@ -45,6 +46,28 @@ class PairSpec:
     kind: int
     a: str
     b: str
+
+
+def pair_specs(layout: PairLayout) -> list[PairSpec]:
+    """Finger-object and object-object pairs of a layout, in the tracker's order."""
+    kinds = {"finger_object": KIND_FINGER_OBJECT, "object_object": KIND_OBJECT_OBJECT}
+    return [
+        PairSpec(kinds[PAIR_KINDS[int(kind)]], a, b)
+        for kind, (a, b) in zip(layout.kind, layout.names, strict=True)
+    ]
+
+
+def hand_pair_specs(layout: PairLayout) -> list[PairSpec]:
+    return [PairSpec(KIND_HAND_OBJECT, hand, obj) for hand, obj in layout.hand_pairs]
+
+
+def hand_pairs_observed(layout: PairLayout, pair_observed: NDArray[np.bool_]) -> NDArray[np.bool_]:
+    """(P, ...) -> (H, ...): a hand-object pair is observed when one of its finger pairs is."""
+    observed = np.zeros((len(layout.hand_pairs), *pair_observed.shape[1:]), dtype=bool)
+    for h in range(len(layout.hand_pairs)):
+        fingers = layout.hand_fingers[h, : layout.hand_finger_count[h]]
+        observed[h] = pair_observed[fingers].any(axis=0)
+    return observed
 
 
 def _stamp_parts(stamps_s: NDArray[np.float64]) -> tuple[NDArray[np.int32], NDArray[np.uint32]]:

@@ -22,3 +22,24 @@ def isolated_ros_env(**extra: str) -> dict[str, str]:
     env["PYTHONUNBUFFERED"] = "1"
     env.update(extra)
     return env
+
+
+GRAPH_VARIABLES = ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE")
+
+
+def joined_context(env: dict[str, str]):  # -> rclpy.Context
+    """An initialised rclpy context on the graph that processes started with `env` join."""
+    import rclpy
+
+    saved = {key: os.environ.get(key) for key in GRAPH_VARIABLES}
+    os.environ.update({key: env[key] for key in GRAPH_VARIABLES})
+    try:
+        context = rclpy.Context()
+        rclpy.init(context=context)
+        return context
+    finally:
+        for key, value in saved.items():
+            if value is None:
+                os.environ.pop(key, None)
+            else:
+                os.environ[key] = value

@@ -1,0 +1,50 @@
+"""A node that keeps the interaction node's output as raw CDR bytes (demo, tests, benchmarks).
+
+Subscribes reliably to `interaction_phases`, `hand_phases` and (transient-local)
+`constraints` in its namespace and appends every message, with its arrival time, to lists;
+`io.live_results` turns them back into per-frame arrays and a `Results`.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+from interaction_segmenter_msgs.msg import ConstraintArray, InteractionPhaseArray
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
+OUTPUT_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+LATCHED_QOS = QoSProfile(
+    depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
+)
+
+
+class PhaseRecorder(Node):
+    def __init__(self, name: str = "phase_recorder", **kwargs: Any) -> None:
+        super().__init__(name, **kwargs)
+        self.phases: list[bytes] = []
+        self.hand_phases: list[bytes] = []
+        self.constraints: list[bytes] = []
+        self.arrivals: list[float] = []  # monotonic arrival time of each `phases` message
+        self.create_subscription(
+            InteractionPhaseArray, "interaction_phases", self._on_phases, OUTPUT_QOS, raw=True
+        )
+        self.create_subscription(
+            InteractionPhaseArray,
+            "hand_phases",
+            lambda raw: self.hand_phases.append(bytes(raw)),
+            OUTPUT_QOS,
+            raw=True,
+        )
+        self.create_subscription(
+            ConstraintArray,
+            "constraints",
+            lambda raw: self.constraints.append(bytes(raw)),
+            LATCHED_QOS,
+            raw=True,
+        )
+
+    def _on_phases(self, raw: bytes) -> None:
+        self.arrivals.append(time.monotonic())
+        self.phases.append(bytes(raw))

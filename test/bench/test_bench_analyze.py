@@ -1,0 +1,69 @@
+"""Benchmark: `analyze` of a 16-body, 120 Hz, 10-minute bag against rosbags deserialising it.
+
+Baselines, measured in the same run on the same bag:
+* rosbags reading every raw message and `deserialize_cdr` of each one;
+* `deserialize_cdr` alone (the raw messages read beforehand).
+Ours: the whole `analyze` (read, frame clock, features, CRF filtering of every pair, votes,
+constraints, results.json, results.mcap, phases.png, assembly.png).
+Target: analyze / deserialize <= 1.0 (issue 5).
+
+Run: ``make bench`` or ``.venv/bin/python -m pytest test/bench/test_bench_analyze.py -s``
+"""
+
+from __future__ import annotations
+
+import shutil
+import time
+from pathlib import Path
+
+from rosbags.highlevel import AnyReader
+from support.bench_data import write_benchmark_bag
+
+from interaction_segmenter.commands.analyze import analyze_bag, write_outputs
+from interaction_segmenter.io.typestore import project_typestore
+
+BODIES = 16
+DURATION_S = 600.0
+
+
+def test_analyze_against_deserialize(tmp_path: Path) -> None:
+    started = time.perf_counter()
+    bag, scene = write_benchmark_bag(tmp_path / "data", BODIES, DURATION_S)
+    print(
+        f"\nbench bag: {BODIES} bodies x 120 Hz x {DURATION_S:.0f} s written in "
+        f"{time.perf_counter() - started:.1f} s"
+    )
+
+    store = project_typestore()
+    raw: list[tuple[bytes, str]] = []
+    begin = time.perf_counter()
+    with AnyReader([bag], default_typestore=store) as reader:
+        for connection, _t, data in reader.messages():
+            raw.append((data, connection.msgtype))
+    read_s = time.perf_counter() - begin
+    begin = time.perf_counter()
+    for data, msgtype in raw:
+        store.deserialize_cdr(data, msgtype)
+    deserialize_s = time.perf_counter() - begin
+    count = len(raw)
+    del raw
+
+    out = tmp_path / "out"
+    begin = time.perf_counter()
+    analysis = analyze_bag(scene, bag)
+    analyzed_s = time.perf_counter() - begin
+    begin = time.perf_counter()
+    write_outputs(analysis, out, None, plots=True, force=False)
+    written_s = time.perf_counter() - begin
+    ours = analyzed_s + written_s
+    shutil.rmtree(tmp_path / "data")
+
+    pairs = len(analysis.trace.pairs) + len(analysis.trace.hand_pairs)
+    print(f"messages: {count}, frames: {analysis.tracks.n_frames}, pairs: {pairs}")
+    print(f"rosbags raw read of every message      {read_s:7.2f} s")
+    print(f"rosbags deserialize_cdr of every msg   {deserialize_s:7.2f} s")
+    print(f"analyze: read + phases + constraints   {analyzed_s:7.2f} s")
+    print(f"analyze: results.json/.mcap + plots    {written_s:7.2f} s")
+    print(f"ratio analyze / deserialize            = {ours / deserialize_s:.2f}  (target <= 1.0)")
+    print(f"ratio analyze / (read + deserialize)   = {ours / (read_s + deserialize_s):.2f}")
+    assert analysis.tracks.n_frames >= DURATION_S * 120 - 2

@@ -15,7 +15,12 @@ import sys
 import time
 from pathlib import Path
 
-from interaction_segmenter.core.pipeline import FEATURE_TRANSFORMS, TrainingRecording, train_model
+from interaction_segmenter.core.pipeline import (
+    FEATURE_TRANSFORMS,
+    OBJECT_PHASE_MODES,
+    TrainingRecording,
+    train_model,
+)
 from interaction_segmenter.core.voting import VOTE_RULES
 from interaction_segmenter.errors import UserFacingError
 
@@ -71,6 +76,12 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--decimation", type=int, default=1, help="CRF on every n-th frame")
     parser.add_argument("--vote-rule", choices=VOTE_RULES, default="majority")
     parser.add_argument("--max-iterations", type=int, default=200)
+    parser.add_argument(
+        "--object-phases",
+        choices=OBJECT_PHASE_MODES,
+        default="rigid",
+        help="object-object phases: the CRF, or rigid attachment (default rigid)",
+    )
 
 
 def recordings_from_args(args: argparse.Namespace) -> list[TrainingRecording]:
@@ -136,12 +147,18 @@ def run(args: argparse.Namespace) -> int:
     for window in windows:
         command += ["--window", f"{window:g}"]
     command += ["--transform", args.transform, "--l2", f"{args.l2:g}", "--lag", f"{args.lag:g}"]
+    command += ["--object-phases", args.object_phases]
     command += ["--out", str(args.out)]
     metadata = dict(model.metadata)
     metadata["command"] = shlex.join(command)
     import dataclasses
 
-    model = dataclasses.replace(model, smoothing_lag_s=float(args.lag), metadata=metadata)
+    model = dataclasses.replace(
+        model,
+        smoothing_lag_s=float(args.lag),
+        object_phases=args.object_phases,
+        metadata=metadata,
+    )
     save_model(model, args.out)
     print(f"wrote {args.out} ({time.monotonic() - started:.1f} s)")
     return 0

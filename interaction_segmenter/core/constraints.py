@@ -142,3 +142,120 @@ def assembly_order(
     rank = {name: index for index, name in enumerate(objects)}
     involved = [name for name in objects if np.isfinite(earliest[name])]
     return sorted(involved, key=lambda name: (earliest[name], rank[name]))
+
+
+class RigidAttachmentTracker:
+    """Object-object phases from the forward-window cue, causally and with retroactive starts.
+
+    Two attached parts keep their relative pose from the attachment on: the relative pose over
+    the window [s, now] is constant. Per pair this keeps the run since the last time the
+    relative pose left the run's mean by more than `position_tolerance_m` / `angle_tolerance_rad`
+    for `patience` consecutive seen frames (out-of-tolerance samples are not averaged in). A run
+    becomes a phase, starting at its first frame s, once the pair has *moved together*: either
+    body displaced by more than `joint_motion_m` since s while the run held. Resting side by
+    side is therefore never a phase; a part placed on the assembly is one from its placement as
+    soon as the assembly moves (a carry, a hand-over, the final inspection). A phase ends when
+    its run breaks (a part taken off). All pairs are vectorised; O(1) per frame. The running
+    sums of each run are the constraint's statistics (as in `ConstraintAccumulator`).
+    """
+
+    def __init__(
+        self,
+        parents: Sequence[str],
+        children: Sequence[str],
+        position_tolerance_m: float = 0.004,
+        angle_tolerance_rad: float = 0.05,
+        patience: int = 3,
+        joint_motion_m: float = 0.03,
+    ):
+        self.accumulator = ConstraintAccumulator(parents, children)
+        n_pairs = len(self.accumulator.parents)
+        self.position_tolerance_m = position_tolerance_m
+        self.angle_tolerance_rad = angle_tolerance_rad
+        self.patience = patience
+        self.joint_motion_m = joint_motion_m
+        self.run_start = np.full(n_pairs, np.nan)
+        self.last_in_run = np.full(n_pairs, np.nan)
+        self.strikes = np.zeros(n_pairs, dtype=np.int64)
+        self.start_a = np.zeros((n_pairs, 3))
+        self.start_b = np.zeros((n_pairs, 3))
+        self.mean_quaternion = np.tile([0.0, 0.0, 0.0, 1.0], (n_pairs, 1))
+        self.in_phase = np.zeros(n_pairs, dtype=bool)
+        self.intervals: list[list[tuple[float, float]]] = [[] for _ in range(n_pairs)]
+        self.first_phase = np.full(n_pairs, np.nan)
+
+    def update(
+        self,
+        seen: BoolArray,
+        relative_positions: FloatArray,
+        relative_quaternions: FloatArray,
+        positions_a: FloatArray,
+        positions_b: FloatArray,
+        stamp: float,
+    ) -> tuple[BoolArray, BoolArray]:
+        """One frame; returns (phases started this frame, pairs whose run got a sample)."""
+        acc = self.accumulator
+        quats = relative_quaternions / np.linalg.norm(relative_quaternions, axis=1, keepdims=True)
+        has_run = acc.count > 0
+        safe_count = np.maximum(acc.count, 1)[:, None]
+        deviation = np.linalg.norm(relative_positions - acc.sum_translation / safe_count, axis=1)
+        cos_half = np.abs(np.sum(quats * self.mean_quaternion, axis=1))
+        angle = 2.0 * np.arccos(np.minimum(cos_half, 1.0))
+        outside = (
+            seen
+            & has_run
+            & ((deviation > self.position_tolerance_m) | (angle > self.angle_tolerance_rad))
+        )
+        self.strikes = np.where(outside, self.strikes + 1, np.where(seen, 0, self.strikes))
+        restart = seen & (~has_run | (self.strikes >= self.patience))
+        # A phase whose run breaks ends at the run's last in-tolerance frame.
+        for pair in np.flatnonzero(restart & self.in_phase):
+            self.intervals[pair].append(
+                (float(self.run_start[pair]), float(self.last_in_run[pair]))
+            )
+        self.in_phase[restart] = False
+        self.strikes[restart] = 0
+        self.run_start[restart] = stamp
+        self.start_a[restart] = positions_a[restart]
+        self.start_b[restart] = positions_b[restart]
+        acc.count[restart] = 0
+        acc.sum_translation[restart] = 0.0
+        acc.sum_squared_norm[restart] = 0.0
+        acc.sum_outer[restart] = 0.0
+        acc.time_established[restart] = np.nan
+        self.mean_quaternion[restart] = quats[restart]
+        inside = seen & ~outside
+        # Keep the relative quaternions on the run mean's side before summing.
+        signs = np.where(np.sum(quats * self.mean_quaternion, axis=1) < 0, -1.0, 1.0)
+        aligned = quats * signs[:, None]
+        index = np.flatnonzero(inside)
+        acc.count[index] += 1
+        acc.sum_translation[index] += relative_positions[index]
+        acc.sum_squared_norm[index] += np.sum(relative_positions[index] ** 2, axis=1)
+        acc.sum_outer[index] += aligned[index, :, None] * aligned[index, None, :]
+        summed = self.mean_quaternion[index] * (acc.count[index, None] - 1) + aligned[index]
+        self.mean_quaternion[index] = summed / np.linalg.norm(summed, axis=1, keepdims=True)
+        self.last_in_run[index] = stamp
+        moved = np.maximum(
+            np.linalg.norm(positions_a - self.start_a, axis=1),
+            np.linalg.norm(positions_b - self.start_b, axis=1),
+        )
+        started = inside & ~self.in_phase & (moved > self.joint_motion_m)
+        self.in_phase |= started
+        acc.time_established[started] = self.run_start[started]
+        first = started & np.isnan(self.first_phase)
+        self.first_phase[first] = self.run_start[first]
+        return started, inside & self.in_phase
+
+    def phase_intervals(self, pair: int) -> list[tuple[float, float]]:
+        """Finished phases plus the ongoing one (ending at its last in-tolerance frame)."""
+        out = list(self.intervals[pair])
+        if self.in_phase[pair]:
+            out.append((float(self.run_start[pair]), float(self.last_in_run[pair])))
+        return out
+
+    def estimates(self) -> list[ConstraintEstimate]:
+        """Constraints of the pairs in a phase now, in order of establishment."""
+        current = np.flatnonzero(self.in_phase)
+        order = current[np.argsort(self.run_start[current], kind="stable")]
+        return [self.accumulator.estimate(int(pair)) for pair in order]

@@ -420,9 +420,11 @@ class StreamingPairFeatures:
         body_quat = self.body_sign.apply(_safe_quaternions(quaternions, valid), valid)
         pair_valid = valid[self.pair_a] & valid[self.pair_b]
         rel_pos, rel_quat = relative_pose(
-            positions[self.pair_a], body_quat[self.pair_a], positions[self.pair_b],
+            positions[self.pair_a],
+            body_quat[self.pair_a],
+            positions[self.pair_b],
             body_quat[self.pair_b],
-        )  # fmt: skip
+        )
         rel_quat = self.rel_sign.apply(rel_quat, pair_valid)
         self.last_relative_positions = rel_pos
         self.last_relative_quaternions = rel_quat

@@ -24,7 +24,11 @@ from typing import Any
 
 import numpy as np
 
-from interaction_segmenter.core.constraints import ConstraintAccumulator, assembly_order
+from interaction_segmenter.core.constraints import (
+    ConstraintAccumulator,
+    RigidAttachmentTracker,
+    assembly_order,
+)
 from interaction_segmenter.core.crf import CrfParameters, OnlineFilter, logsumexp
 from interaction_segmenter.core.features import (
     FEATURES_PER_WINDOW,
@@ -45,6 +49,19 @@ from interaction_segmenter.core.types import (
 from interaction_segmenter.core.voting import hand_probability, states_to_intervals, vote
 
 PAIR_KINDS = ("finger_object", "object_object")
+OBJECT_PHASE_MODES = ("crf", "rigid")
+
+
+@dataclass(frozen=True)
+class AttachmentSettings:
+    """Parameters of `RigidAttachmentTracker` (object_phases = 'rigid')."""
+
+    position_tolerance_m: float = 0.004
+    angle_tolerance_rad: float = 0.05
+    patience_s: float = 0.1  # how long the pose must stay off before a run breaks
+    joint_motion_m: float = 0.03
+
+
 FEATURE_TRANSFORMS = ("identity", "sqrt")
 
 
@@ -60,6 +77,10 @@ class InteractionModel:
     vote_rule: str = "majority"
     threshold: float = 0.5
     smoothing_lag_s: float = 0.0  # > 0: decide frame t - lag from p(x_{t-lag} | y_1..t)
+    # Object-object phases: 'crf' (the object_object CRF, decided like the finger pairs) or
+    # 'rigid' (RigidAttachmentTracker: constant relative pose since s and moved together).
+    object_phases: str = "crf"
+    attachment: AttachmentSettings = field(default_factory=AttachmentSettings)
     metadata: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -71,6 +92,8 @@ class InteractionModel:
             raise ValueError("fixed-lag smoothing needs decimation 1")
         if self.feature_transform not in FEATURE_TRANSFORMS:
             raise ValueError(f"unknown feature transform {self.feature_transform!r}")
+        if self.object_phases not in OBJECT_PHASE_MODES:
+            raise ValueError(f"unknown object_phases mode {self.object_phases!r}")
 
     def lag_frames(self, rate_hz: float) -> int:
         return round(self.smoothing_lag_s * rate_hz)
@@ -202,9 +225,17 @@ class InteractionTracker:
         self._kind_pairs = [np.flatnonzero(layout.kind == k) for k in range(len(PAIR_KINDS))]
         self._weights = [model.crfs[name].state_weights for name in PAIR_KINDS]
         self.lag = model.lag_frames(self.rate_hz)
+        # In 'rigid' mode the object CRF only supplies the displayed (filtered) probability,
+        # so it needs no smoothing.
+        self._kind_lags = [
+            0 if (name == "object_object" and model.object_phases == "rigid") else self.lag
+            for name in PAIR_KINDS
+        ]
         self._filters = [
-            OnlineFilter(len(pairs), model.crfs[name].transition, lag=self.lag)
-            for name, pairs in zip(PAIR_KINDS, self._kind_pairs, strict=True)
+            OnlineFilter(len(pairs), model.crfs[name].transition, lag=kind_lag)
+            for name, pairs, kind_lag in zip(
+                PAIR_KINDS, self._kind_pairs, self._kind_lags, strict=True
+            )
         ]
         self.probabilities = np.zeros(n_pairs)
         self.decided_probabilities = np.zeros(n_pairs)
@@ -225,6 +256,11 @@ class InteractionTracker:
             (layout.bodies[a], layout.bodies[b])
             for a, b in zip(layout.pair_a[objects], layout.pair_b[objects], strict=True)
         ]
+        self.attachments: RigidAttachmentTracker | None = None
+        if model.object_phases == "rigid":
+            self.attachments = _attachment_tracker(
+                self._object_names, model.attachment, self.rate_hz
+            )
         self.frames = 0
         self._cached_order: list[str] | None = None
 
@@ -257,10 +293,10 @@ class InteractionTracker:
                 score = prepared[pairs] @ weights
                 unary = np.stack([np.zeros_like(score), score], axis=1)
                 self.probabilities[pairs] = online.step(unary)
-                if self.lag:
+                if online.lag:
                     self.decided_probabilities[pairs] = online.smoothed()
-            if not self.lag:
-                self.decided_probabilities = self.probabilities.copy()
+                else:
+                    self.decided_probabilities[pairs] = self.probabilities[pairs]
             self.states = self.decided_probabilities > self.model.threshold
         decided = self.frames >= self.lag
         self.frames += 1
@@ -271,12 +307,29 @@ class InteractionTracker:
         else:
             old = (slot - self.lag) % (self.lag + 1)
             decided_stamp = float(self._ring_stamp[old])
-            established, updated = self.constraints.add(
-                self.states[objects] & self._ring_valid[old],
-                self._ring_position[old],
-                self._ring_quaternion[old],
-                decided_stamp,
+            if self.attachments is None:
+                established, updated = self.constraints.add(
+                    self.states[objects] & self._ring_valid[old],
+                    self._ring_position[old],
+                    self._ring_quaternion[old],
+                    decided_stamp,
+                )
+        constraint_source = self.constraints
+        if self.attachments is not None:
+            # Object pairs: phases as known now (their starts are retroactive, see
+            # RigidAttachmentTracker), independent of the CRF lag.
+            pair_a = self.layout.pair_a[objects]
+            pair_b = self.layout.pair_b[objects]
+            established, updated = self.attachments.update(
+                self.features.last_pair_valid[objects],
+                self.features.last_relative_positions[objects],
+                self.features.last_relative_quaternions[objects],
+                np.asarray(positions, dtype=np.float64)[pair_a],
+                np.asarray(positions, dtype=np.float64)[pair_b],
+                float(stamp),
             )
+            self.states[objects] = self.attachments.in_phase
+            constraint_source = self.attachments.accumulator
         return FrameResult(
             stamp=float(stamp),
             probabilities=self.probabilities.copy(),
@@ -286,7 +339,7 @@ class InteractionTracker:
             hand_probabilities=self.layout.hand_probabilities(self.decided_probabilities),
             hand_states=self.layout.hand_states(self.states, self.model.vote_rule),
             constraints_established=[
-                self.constraints.estimate(int(k)) for k in np.flatnonzero(established)
+                constraint_source.estimate(int(k)) for k in np.flatnonzero(established)
             ],
             constraints_updated=[self._object_names[k] for k in np.flatnonzero(updated)],
             assembly_order=self._order_after(bool(established.any())),
@@ -299,12 +352,36 @@ class InteractionTracker:
         return list(self._cached_order)
 
     def assembly_order(self) -> list[str]:
-        return assembly_order(
-            self.scene.objects, self._object_names, self.constraints.time_established
+        first = (
+            self.constraints.time_established
+            if self.attachments is None
+            else self.attachments.first_phase
         )
+        return assembly_order(self.scene.objects, self._object_names, first)
 
     def current_constraints(self) -> list[ConstraintEstimate]:
+        if self.attachments is not None:
+            return self.attachments.estimates()
         return self.constraints.estimates()
+
+    def object_phase_intervals(self) -> list[list[tuple[float, float]]] | None:
+        """Per object pair, its phases so far ('rigid' mode; None in 'crf' mode)."""
+        if self.attachments is None:
+            return None
+        return [self.attachments.phase_intervals(k) for k in range(len(self._object_names))]
+
+
+def _attachment_tracker(
+    names: list[tuple[str, str]], settings: AttachmentSettings, rate_hz: float
+) -> RigidAttachmentTracker:
+    return RigidAttachmentTracker(
+        [a for a, _ in names],
+        [b for _, b in names],
+        position_tolerance_m=settings.position_tolerance_m,
+        angle_tolerance_rad=settings.angle_tolerance_rad,
+        patience=max(1, round(settings.patience_s * rate_hz)),
+        joint_motion_m=settings.joint_motion_m,
+    )
 
 
 @dataclass
@@ -409,7 +486,8 @@ def analyze_tracks(
             continue
         params = model.crfs[name]
         score = prepared[pairs][:, steps] @ params.state_weights
-        kind_filtered, kind_decided = _filter_and_smooth(score, params.transition, lag)
+        kind_lag = 0 if (name == "object_object" and model.object_phases == "rigid") else lag
+        kind_filtered, kind_decided = _filter_and_smooth(score, params.transition, kind_lag)
         # Hold each decision until the next CRF step, as the tracker does.
         filtered[pairs] = np.repeat(kind_filtered, model.decimation, axis=1)[:, :n_frames]
         decided[pairs] = np.repeat(kind_decided, model.decimation, axis=1)[:, :n_frames]
@@ -419,19 +497,14 @@ def analyze_tracks(
     hand_probabilities = layout.hand_probabilities(decided)
     probabilities = filtered
 
-    phases: list[PairPhases] = []
     names = layout.names
-    for p in range(n_pairs):
-        a, b = names[p]
-        phases.append(PairPhases(a, b, states_to_intervals(times, states[p])))
-    for h, (hand, obj) in enumerate(layout.hand_pairs):
-        phases.append(PairPhases(hand, obj, states_to_intervals(times, hand_states[h])))
-
     ordered = scene_tracks(tracks, scene)
     objects = layout.object_pairs
-    accumulator = ConstraintAccumulator(
-        [names[p][0] for p in objects], [names[p][1] for p in objects]
-    )
+    object_names = [names[p] for p in objects]
+    accumulator = ConstraintAccumulator([a for a, _ in object_names], [b for _, b in object_names])
+    object_intervals: dict[int, list[tuple[float, float]]] = {}
+    constraints: list[ConstraintEstimate] = []
+    first_times = np.full(len(objects), np.nan)
     if objects.size:
         _, rel_signal, pair_valid = pair_signals(
             ordered.positions,
@@ -440,22 +513,56 @@ def analyze_tracks(
             layout.pair_a[objects],
             layout.pair_b[objects],
         )
-        in_phase = states[objects] & pair_valid
         rel_pos = rel_signal[..., :3]
         rel_quat = rel_signal[..., 3:]
-        rel_quat = rel_quat / np.linalg.norm(rel_quat, axis=-1, keepdims=True)
-        weight = in_phase.astype(np.float64)
-        accumulator.count = in_phase.sum(axis=1).astype(np.int64)
-        accumulator.sum_translation = np.einsum("qt,qtd->qd", weight, rel_pos)
-        accumulator.sum_squared_norm = np.einsum("qt,qt->q", weight, np.sum(rel_pos**2, axis=-1))
-        accumulator.sum_outer = np.einsum("qt,qti,qtj->qij", weight, rel_quat, rel_quat)
-        first = np.argmax(in_phase, axis=1)
-        accumulator.time_established = np.where(in_phase.any(axis=1), times[first], np.nan)
-    object_names = [names[p] for p in objects]
+        if model.object_phases == "rigid":
+            # The same sequential detector as the tracker, fed frame by frame.
+            rate = float(rate_hz if rate_hz is not None else scene.rate_hz)
+            attachments = _attachment_tracker(object_names, model.attachment, rate)
+            pos_a = ordered.positions[layout.pair_a[objects]]
+            pos_b = ordered.positions[layout.pair_b[objects]]
+            for t in range(n_frames):
+                attachments.update(
+                    pair_valid[:, t],
+                    rel_pos[:, t],
+                    rel_quat[:, t],
+                    pos_a[:, t],
+                    pos_b[:, t],
+                    float(times[t]),
+                )
+                states[objects, t] = attachments.in_phase
+            for k, p in enumerate(objects):
+                object_intervals[int(p)] = attachments.phase_intervals(k)
+            constraints = attachments.estimates()
+            first_times = attachments.first_phase
+        else:
+            in_phase = states[objects] & pair_valid
+            unit_quat = rel_quat / np.linalg.norm(rel_quat, axis=-1, keepdims=True)
+            weight = in_phase.astype(np.float64)
+            accumulator.count = in_phase.sum(axis=1).astype(np.int64)
+            accumulator.sum_translation = np.einsum("qt,qtd->qd", weight, rel_pos)
+            accumulator.sum_squared_norm = np.einsum(
+                "qt,qt->q", weight, np.sum(rel_pos**2, axis=-1)
+            )
+            accumulator.sum_outer = np.einsum("qt,qti,qtj->qij", weight, unit_quat, unit_quat)
+            first = np.argmax(in_phase, axis=1)
+            accumulator.time_established = np.where(in_phase.any(axis=1), times[first], np.nan)
+            constraints = accumulator.estimates()
+            first_times = accumulator.time_established
+
+    phases: list[PairPhases] = []
+    for p in range(n_pairs):
+        a, b = names[p]
+        intervals = object_intervals.get(p)
+        if intervals is None:
+            intervals = states_to_intervals(times, states[p])
+        phases.append(PairPhases(a, b, intervals))
+    for h, (hand, obj) in enumerate(layout.hand_pairs):
+        phases.append(PairPhases(hand, obj, states_to_intervals(times, hand_states[h])))
     results = Results(
         phases=phases,
-        constraints=accumulator.estimates(),
-        assembly_order=assembly_order(scene.objects, object_names, accumulator.time_established),
+        constraints=constraints,
+        assembly_order=assembly_order(scene.objects, object_names, first_times),
     )
     trace = PhaseTrace(
         times=times,
@@ -478,6 +585,10 @@ def results_of_tracker(
     phases = [
         PairPhases(a, b, states_to_intervals(times, states[p])) for p, (a, b) in enumerate(names)
     ]
+    object_intervals = tracker.object_phase_intervals()
+    if object_intervals is not None:
+        for k, p in enumerate(tracker.layout.object_pairs):
+            phases[int(p)] = PairPhases(*names[int(p)], object_intervals[k])
     phases += [
         PairPhases(hand, obj, states_to_intervals(times, hand_states[h]))
         for h, (hand, obj) in enumerate(tracker.layout.hand_pairs)

@@ -20,11 +20,16 @@ Format (version 1)
                   "scale": [18 numbers per window], "names": [...]},
      "crfs": {"finger_object": {"state_weights": [K numbers], "transition": [[a, b], [c, d]]},
               "object_object": {...}},
-     "decision": {"threshold": 0.5, "smoothing_lag_s": 0.5, "vote_rule": "majority"},
+     "decision": {"threshold": 0.5, "smoothing_lag_s": 0.5, "vote_rule": "majority",
+                  "object_phases": "rigid"},
+     "attachment": {"position_tolerance_m": 0.004, "angle_tolerance_rad": 0.05,
+                    "patience_s": 0.1, "joint_motion_m": 0.03},
      "metadata": {"command": "...", "training": {...}}}
 
 Windows and the smoothing lag are in seconds, so a model works at any frame rate; features
 are divided by ``scale`` and then transformed (``sqrt``: sqrt(1 + x) - 1) before the CRF.
+``object_phases`` picks the object-object detector: ``crf`` (the object_object CRF) or
+``rigid`` (`core.constraints.RigidAttachmentTracker` with the ``attachment`` settings).
 """
 
 from __future__ import annotations
@@ -39,7 +44,13 @@ import numpy as np
 
 from interaction_segmenter.core.crf import CrfParameters
 from interaction_segmenter.core.features import feature_names
-from interaction_segmenter.core.pipeline import FEATURE_TRANSFORMS, PAIR_KINDS, InteractionModel
+from interaction_segmenter.core.pipeline import (
+    FEATURE_TRANSFORMS,
+    OBJECT_PHASE_MODES,
+    PAIR_KINDS,
+    AttachmentSettings,
+    InteractionModel,
+)
 from interaction_segmenter.core.voting import VOTE_RULES
 from interaction_segmenter.io.errors import FileFormatError, FileFormatWarning, field_error
 from interaction_segmenter.paths import config_path
@@ -47,10 +58,19 @@ from interaction_segmenter.paths import config_path
 FORMAT = "interaction_segmenter.crf_model"
 FORMAT_VERSION = 1
 DEFAULT_MODEL_NAME = "default_model.json"
-TOP_LEVEL_KEYS = ("format", "format_version", "features", "crfs", "decision", "metadata")
+TOP_LEVEL_KEYS = (
+    "format",
+    "format_version",
+    "features",
+    "crfs",
+    "decision",
+    "attachment",
+    "metadata",
+)
 FEATURE_KEYS = ("windows_s", "decimation", "transform", "scale", "names")
 CRF_KEYS = ("state_weights", "transition")
-DECISION_KEYS = ("threshold", "smoothing_lag_s", "vote_rule")
+DECISION_KEYS = ("threshold", "smoothing_lag_s", "vote_rule", "object_phases")
+ATTACHMENT_KEYS = ("position_tolerance_m", "angle_tolerance_rad", "patience_s", "joint_motion_m")
 
 
 def default_model_path() -> Path:
@@ -80,7 +100,9 @@ def model_to_dict(model: InteractionModel) -> dict[str, Any]:
             "threshold": float(model.threshold),
             "smoothing_lag_s": float(model.smoothing_lag_s),
             "vote_rule": model.vote_rule,
+            "object_phases": model.object_phases,
         },
+        "attachment": {key: float(getattr(model.attachment, key)) for key in ATTACHMENT_KEYS},
         "metadata": model.metadata,
     }
 
@@ -209,6 +231,20 @@ def parse_model(data: object, source: str) -> InteractionModel:
     vote_rule = _choice(
         decision.get("vote_rule", "majority"), VOTE_RULES, source, "decision.vote_rule"
     )
+    object_phases = _choice(
+        decision.get("object_phases", "crf"), OBJECT_PHASE_MODES, source, "decision.object_phases"
+    )
+    attachment_data = _mapping(top.get("attachment", {}), source, "attachment")
+    _unknown(attachment_data, ATTACHMENT_KEYS, source, "attachment")
+    defaults = AttachmentSettings()
+    values = {}
+    for key in ATTACHMENT_KEYS:
+        value = _number(
+            attachment_data.get(key, getattr(defaults, key)), source, f"attachment.{key}"
+        )
+        if value <= 0:
+            raise field_error(source, f"attachment.{key}", f"expected > 0, got {value}")
+        values[key] = value
     metadata = _mapping(top.get("metadata", {}), source, "metadata")
     return InteractionModel(
         windows_s=tuple(float(w) for w in windows),
@@ -219,6 +255,8 @@ def parse_model(data: object, source: str) -> InteractionModel:
         vote_rule=vote_rule,
         threshold=threshold,
         smoothing_lag_s=lag,
+        object_phases=object_phases,
+        attachment=AttachmentSettings(**values),
         metadata=metadata,
     )
 

@@ -6,7 +6,8 @@ against a baseline measured in the same run.
     features and frames: time ratio ours / crfsuite <= 1.0, and transition F1 on held-out
     sequences (Viterbi decoding for both) within 0.02 of crfsuite's.
 (b) Streaming update of all 496 pairs of a 32-body scene: ms per frame (<= 2 ms), with the
-    batch analysis of the same frames per frame as the in-run baseline.
+    batch analysis of the same frames per frame as the in-run baseline; default configuration
+    (rigid object phases, lag 0.5 s), plain CRF filtering, and CRF with a 0.5 s lag.
 """
 
 from __future__ import annotations
@@ -111,8 +112,8 @@ def test_training_time_and_f1_against_crfsuite(tmp_path) -> None:
     assert abs(ours_f1 - theirs_f1) <= 0.02
 
 
-@pytest.mark.parametrize("lag_s", [0.0, 0.5])
-def test_streaming_update_of_496_pairs(lag_s: float) -> None:
+@pytest.mark.parametrize(("object_phases", "lag_s"), [("rigid", 0.5), ("crf", 0.0), ("crf", 0.5)])
+def test_streaming_update_of_496_pairs(object_phases: str, lag_s: float) -> None:
     n_bodies, n_frames = 32, 1200
     scene = Scene(
         rate_hz=RATE,
@@ -130,6 +131,7 @@ def test_streaming_update_of_496_pairs(lag_s: float) -> None:
         },
         feature_transform="sqrt",
         smoothing_lag_s=lag_s,
+        object_phases=object_phases,
     )
     positions = np.cumsum(rng.normal(0, 0.002, (n_bodies, n_frames, 3)), axis=1)
     rotvec = np.cumsum(rng.normal(0, 0.01, (n_bodies, n_frames, 3)), axis=1)
@@ -149,9 +151,12 @@ def test_streaming_update_of_496_pairs(lag_s: float) -> None:
     batch_ms = (time.perf_counter() - start) * 1e3 / n_frames
     median, p95 = float(np.median(warm)), float(np.percentile(warm, 95))
     print(
-        f"\nstreaming update, 32 bodies / 496 pairs (lag {lag_s:g} s): median {median:.3f} ms, "
+        f"\nstreaming update, 32 bodies / 496 pairs (object phases {object_phases}, "
+        f"lag {lag_s:g} s): median {median:.3f} ms, "
         f"p95 {p95:.3f} ms per frame; batch analysis {batch_ms:.3f} ms per frame; "
         f"ratio streaming / batch = {median / batch_ms:.2f}"
     )
-    if lag_s == 0.0:  # the 2 ms target; the fixed lag adds O(lag) work and is reported
+    # The 2 ms target holds for the default configuration (rigid object phases: the object
+    # CRF needs no smoothing) and for plain filtering; a 0.5 s lag on all 496 CRFs is reported.
+    if object_phases == "rigid" or lag_s == 0.0:
         assert median <= 2.0

@@ -3,11 +3,10 @@ train` on simulator seeds 11-16 of the default style (docs/models.md), is tested
 with a different demonstrator style (hesitant: slower, noisier tracker, more occlusions).
 
 Targets of issue 4: transition precision >= 0.95, recall >= 0.90, timing-error std <= 150 ms;
-constraint error <= 3 mm and <= 1 deg. Reached and asserted: hand-object recall. Not reached
-(strict xfails carrying the measurement, so they fail loudly the day they start passing):
-hand-object precision and timing std on these seeds, object-object phases, and the constraints
-computed from them -- the causal CRF cannot tell two parts resting attached from two parts
-resting apart until the sub-assembly moves. Figures are printed (pytest -s).
+constraint error <= 3 mm and <= 1 deg. Reached and asserted: object-object transitions (rigid
+attachment tracker) and the constraints; hand-object recall. Not reached on these seeds: the
+hand-object precision and timing std, a strict xfail carrying the measurement (it fails loudly
+the day it starts passing). Figures are printed (pytest -s).
 """
 
 from __future__ import annotations
@@ -75,8 +74,8 @@ def test_hand_object_recall_meets_the_target(evaluation) -> None:
 @pytest.mark.xfail(
     strict=True,
     reason="not reached on hesitant seeds 31-32: hand-object precision measured 0.846, timing "
-    "std 151.8 ms (lag 0.5 s; lag 1.0 s: 0.880, 159 ms). The shipped hesitant bag s8 and brisk "
-    "bag s5 reach 1.000 / 139 ms; see docs/crf.md",
+    "std 151.8 ms (lag 0.5 s; lag 1.0 s: 0.880, 159 ms); on the three shipped assembly bags "
+    "0.895 / 122 ms; see docs/crf.md",
 )
 def test_hand_object_precision_and_timing_meet_the_targets(evaluation) -> None:
     totals, *_ = evaluation
@@ -85,24 +84,14 @@ def test_hand_object_precision_and_timing_meet_the_targets(evaluation) -> None:
     assert hand.timing_std_ms <= 150.0
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="not reached: object-object precision measured 0.061 (TP 16, FP 246) on hesitant "
-    "seeds 31-32: the causal CRF flickers while attached parts rest; see docs/crf.md",
-)
 def test_object_object_transitions_meet_the_targets(evaluation) -> None:
     totals, *_ = evaluation
     objects = totals["object"]
+    assert objects.true_positives >= 10
     assert objects.precision >= 0.95 and objects.recall >= 0.90
     assert objects.timing_std_ms <= 150.0
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="not reached: worst pair 143.7 mm / 78.5 deg on hesitant seeds 31-32 (median "
-    "pairs well below 1 mm) because object phases are detected before the attachment; "
-    "see docs/crf.md",
-)
 def test_constraint_errors_meet_the_targets(evaluation) -> None:
     _, translation, rotation, missing = evaluation
     assert missing == 0

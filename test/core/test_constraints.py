@@ -70,3 +70,54 @@ def test_assembly_order_by_earliest_interaction_ties_in_scene_order() -> None:
     pairs = [("plate", "peg"), ("peg", "cap"), ("plate", "cap"), ("plate", "spare")]
     first = np.array([5.0, 2.0, 5.0, np.nan])
     assert assembly_order(objects, pairs, first) == ["peg", "cap", "plate"]
+
+
+def rigid_scenario(seed: int):
+    """Part B carried towards A (relative motion), placed at frame 100 (constant relative pose
+    + noise), both rest until 200, then A and B are lifted together by 5 cm (frames 200-260);
+    part C rests next to A the whole time and is never moved."""
+    rng = np.random.default_rng(seed)
+    n = 300
+    t = np.arange(n) / 100.0
+    final = np.array([0.05, 0.0, 0.02])
+    pos_a = np.zeros((n, 3))
+    pos_a[200:260, 2] = np.linspace(0.0, 0.05, 60)
+    pos_a[260:, 2] = 0.05
+    approach = np.linspace(0.2, 0.0, 100)[:, None] * np.array([1.0, 1.0, 0.5])
+    pos_b = pos_a + final
+    pos_b[:100] += approach
+    pos_c = np.tile([0.3, 0.0, 0.0], (n, 1))
+    noise = rng.normal(0, 3e-4, (3, n, 3))
+    quats = np.tile([0.0, 0.0, 0.0, 1.0], (n, 1))
+    return t, (pos_a + noise[0], pos_b + noise[1], pos_c + noise[2]), quats
+
+
+def test_rigid_attachment_starts_at_the_placement_and_ignores_resting_neighbours() -> None:
+    from interaction_segmenter.core.constraints import RigidAttachmentTracker
+
+    times, (pos_a, pos_b, pos_c), quats = rigid_scenario(seed=3)
+    tracker = RigidAttachmentTracker(["A", "A"], ["B", "C"], patience=5)
+    started_at = []
+    for k, stamp in enumerate(times):
+        rel = np.stack([pos_b[k] - pos_a[k], pos_c[k] - pos_a[k]])
+        started, _ = tracker.update(
+            np.ones(2, bool),
+            rel,
+            np.stack([quats[k]] * 2),
+            np.stack([pos_a[k]] * 2),
+            np.stack([pos_b[k], pos_c[k]]),
+            float(stamp),
+        )
+        if started[0]:
+            started_at.append(k)
+    # Declared once the pair has moved together (30 mm of the lift, ~frame 236) ...
+    assert len(started_at) == 1 and 230 <= started_at[0] <= 240
+    # ... back-dated to the placement (frame 99, 0.99 s), late by at most the patience of
+    # 5 frames: the run that straddles the placement breaks after 5 frames off.
+    ((start, end),) = tracker.phase_intervals(0)
+    assert 0.97 <= start <= 0.99 + 0.05 and end == times[-1]
+    # A-C: C was never moved with A (the lift separates them): never a phase.
+    assert tracker.phase_intervals(1) == []
+    estimate = tracker.estimates()[0]
+    assert np.linalg.norm(estimate.translation - [0.05, 0.0, 0.02]) < 2e-4
+    assert estimate.time_established == start

@@ -26,8 +26,9 @@ SCENE = Scene(
 
 
 def synthetic_tracks(n_frames: int = 420, seed: int = 0) -> PoseTracks:
-    """Fingers follow a wandering hand; the peg rides with the hand in [120, 300) and
-    then stays on the plate; random occlusions and random quaternion signs."""
+    """Fingers follow a wandering hand; the peg rides with the hand in [120, 300), then stays
+    on the plate, and both are lifted together from frame 340; random occlusions and random
+    quaternion signs."""
     rng = np.random.default_rng(seed)
     bodies = SCENE.bodies
     times = np.arange(n_frames) / SCENE.rate_hz
@@ -50,6 +51,10 @@ def synthetic_tracks(n_frames: int = 420, seed: int = 0) -> PoseTracks:
     quats[peg, carried] = hand_rot[carried].as_quat()
     positions[peg, 300:] = positions[peg, 299]
     quats[peg, 300:] = quats[peg, 299]
+    # The plate and the peg on it are lifted together at the end (they move as one).
+    lift = np.clip((np.arange(n_frames) - 340) / 60.0, 0.0, 1.0)[:, None] * [0.0, 0.0, 0.06]
+    positions[plate] += lift
+    positions[peg, 300:] += lift[300:]
     positions += rng.normal(0, 2e-4, positions.shape)
     quats *= np.where(rng.random((len(bodies), n_frames, 1)) < 0.3, -1.0, 1.0)
     valid = rng.random((len(bodies), n_frames)) > 0.05
@@ -58,7 +63,9 @@ def synthetic_tracks(n_frames: int = 420, seed: int = 0) -> PoseTracks:
     return PoseTracks(bodies, times, positions, quats, valid)
 
 
-def random_model(lag_s: float = 0.0, decimation: int = 1, seed: int = 1) -> InteractionModel:
+def random_model(
+    lag_s: float = 0.0, decimation: int = 1, seed: int = 1, object_phases: str = "crf"
+) -> InteractionModel:
     rng = np.random.default_rng(seed)
     crfs = {
         kind: CrfParameters(rng.normal(0, 1.0, 18), np.array([[3.0, -2.0], [-2.5, 3.0]]))
@@ -71,6 +78,7 @@ def random_model(lag_s: float = 0.0, decimation: int = 1, seed: int = 1) -> Inte
         feature_transform="sqrt",
         decimation=decimation,
         smoothing_lag_s=lag_s,
+        object_phases=object_phases,
     )
 
 
@@ -96,10 +104,13 @@ def run_tracker(tracks: PoseTracks, model: InteractionModel):
     return tracker, results, np.asarray(probabilities).T
 
 
-@pytest.mark.parametrize(("lag_s", "decimation"), [(0.0, 1), (0.25, 1), (0.0, 3)])
-def test_tracker_equals_batch_analysis(lag_s: float, decimation: int) -> None:
+@pytest.mark.parametrize(
+    ("lag_s", "decimation", "object_phases"),
+    [(0.0, 1, "crf"), (0.25, 1, "crf"), (0.0, 3, "crf"), (0.25, 1, "rigid")],
+)
+def test_tracker_equals_batch_analysis(lag_s: float, decimation: int, object_phases: str) -> None:
     tracks = synthetic_tracks()
-    model = random_model(lag_s, decimation)
+    model = random_model(lag_s, decimation, object_phases=object_phases)
     batch, trace = analyze_tracks(tracks, SCENE, model)
     _, live, live_probabilities = run_tracker(tracks, model)
 

@@ -31,6 +31,7 @@ def make_model() -> InteractionModel:
         feature_transform="sqrt",
         smoothing_lag_s=0.25,
         vote_rule="any",
+        object_phases="rigid",
         metadata={"command": "interaction-segmenter train ..."},
     )
 
@@ -50,6 +51,7 @@ def test_round_trip_is_exact(tmp_path) -> None:
         "sqrt",
     )
     assert loaded.metadata == model.metadata
+    assert loaded.object_phases == "rigid" and loaded.attachment == model.attachment
 
 
 def write(tmp_path, data) -> str:
@@ -80,6 +82,8 @@ def write(tmp_path, data) -> str:
         (lambda d: d["crfs"].pop("object_object"), "crfs.object_object", "missing"),
         (lambda d: d["decision"].update(threshold=1.5), "decision.threshold", "0 < threshold"),
         (lambda d: d["decision"].update(vote_rule="most"), "decision.vote_rule", "one of"),
+        (lambda d: d["decision"].update(object_phases="hmm"), "decision.object_phases", "one of"),
+        (lambda d: d["attachment"].update(patience_s=0), "attachment.patience_s", "> 0"),
     ],
 )
 def test_bad_fields_name_file_and_field(tmp_path, edit, field, message) -> None:

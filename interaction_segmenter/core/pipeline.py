@@ -13,8 +13,10 @@ of the same bag give the same phases and constraints.
 
 Pairs: every (finger, object) and every (object, object) with the first object earlier in the
 scene's object list; each kind has its own CRF parameters in the model. A frame's state is 1
-when its filtered probability exceeds 0.5. With decimation d the CRF steps on every d-th frame
-(features still see every frame) and the states are held in between.
+when its decided probability (filtered, or fixed-lag smoothed with model.smoothing_lag_s)
+exceeds the threshold. With decimation d the CRF steps on every d-th frame (features still see
+every frame) and the states are held in between. Object-object pairs are decided by the CRF
+or, in 'rigid' mode (the default model), by `RigidAttachmentTracker` (docs/crf.md).
 """
 
 from __future__ import annotations
@@ -191,6 +193,9 @@ class FrameResult:
 
     Without smoothing the decisions are for this frame (`decided_stamp == stamp`); with a
     smoothing lag L they are for the frame L earlier, and None until L frames have passed.
+    In 'rigid' object mode the object-object entries of `states` are the phases as known at
+    `stamp` (a phase is reported when the parts first move together; its start, back-dated to
+    the placement, is in `constraints_established[i].time_established` and in the results).
     """
 
     stamp: float

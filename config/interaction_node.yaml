@@ -7,6 +7,9 @@ interaction_node:
     scene_file: ""
     # CRF model JSON. Empty: config/default_model.json.
     model_file: ""
+    # Feature window (s) instead of the model's; negative: the model's. The CRF weights were
+    # fitted with the model's window, so change it only to study its effect.
+    window_s: -1.0
     # Hand phases from the hand's fingers: majority (> half of the fingers), any, all.
     vote_rule: majority
     # Fixed-lag smoothing (s): the state of frame t is decided at t + lag from

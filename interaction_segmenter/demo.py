@@ -106,6 +106,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         f"\nmake demo: received {len(phases.frame_indices)} frames of phases and "
         f"{len(recorder.constraints)} constraint updates in {time.monotonic() - started:.1f} s\n"
     )
+    print(node_health(recorder.health))
     print(results_table(results, scene))
     labels = load_results(labels_path) if labels_path.is_file() else None
     if labels is not None:
@@ -118,6 +119,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     print("\nmake demo: wrote " + ", ".join(str(p) for p in [args.out / "results.json", *written]))
     return 0
+
+
+def node_health(health: dict[str, str]) -> str:
+    """One paragraph from the node's last /diagnostics report."""
+    if not health:
+        return "node health: no /diagnostics report received\n"
+    keys = ["frames", "samples_accepted", "samples_invalid", "samples_out_of_order"]
+    keys += ["samples_late", "latency_ms_p99", "processing_ms_mean"]
+    shown = ", ".join(f"{key} {health[key]}" for key in keys if key in health)
+    return f"node health (last /diagnostics): {shown}\n"
 
 
 def bag_companions(bag: Path) -> tuple[Path, Path]:

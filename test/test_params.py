@@ -55,3 +55,23 @@ def test_unknown_parameter_and_malformed_file_are_errors(tmp_path: Path) -> None
         load_params_file(broken, NODE_NAME, PARAMETERS)
     with pytest.raises(ParameterError, match="cannot read"):
         load_params_file(tmp_path / "missing.yaml", NODE_NAME, PARAMETERS)
+
+
+def test_model_overrides_come_from_the_parameters() -> None:
+    from interaction_segmenter.io.model import default_model_path, load_model
+    from interaction_segmenter.nodes.interaction_params import prepare_model
+
+    shipped = load_model(default_model_path())
+    defaults = {p.name: p.default for p in PARAMETERS}
+    unchanged = prepare_model(None, defaults)
+    assert (unchanged.windows_s, unchanged.smoothing_lag_s) == (
+        shipped.windows_s,
+        shipped.smoothing_lag_s,
+    )
+    changed = prepare_model(None, {**defaults, "vote_rule": "any", "smoothing_lag_s": 0.0})
+    assert (changed.vote_rule, changed.smoothing_lag_s) == ("any", 0.0)
+    if len(shipped.windows_s) == 1:
+        assert prepare_model(None, {**defaults, "window_s": 0.4}).windows_s == (0.4,)
+    else:
+        with pytest.raises(ParameterError, match="single-window"):
+            prepare_model(None, {**defaults, "window_s": 0.4})

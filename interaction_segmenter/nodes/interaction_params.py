@@ -16,7 +16,7 @@ from interaction_segmenter.core.frames import FrameClock
 from interaction_segmenter.core.pipeline import InteractionModel
 from interaction_segmenter.core.types import Scene
 from interaction_segmenter.io.model import default_model_path, load_model
-from interaction_segmenter.params import Param, at_least, one_of, positive
+from interaction_segmenter.params import Param, ParameterError, at_least, one_of, positive
 
 NODE_NAME = "interaction_node"
 DEFAULT_SCENE = "scene.yaml"
@@ -24,6 +24,11 @@ DEFAULT_SCENE = "scene.yaml"
 PARAMETERS = (
     Param("scene_file", "", "scene YAML (bodies, hands, topic pattern); empty: shipped demo scene"),
     Param("model_file", "", "CRF model JSON; empty: config/default_model.json"),
+    Param(
+        "window_s",
+        -1.0,
+        "feature window (s) instead of the model's (single-window models); < 0: the model's",
+    ),
     Param("vote_rule", "majority", "hand phase from its fingers", one_of("majority", "any", "all")),
     Param(
         "smoothing_lag_s",
@@ -53,8 +58,16 @@ def frame_clock(scene: Scene, settings: dict[str, Any]) -> FrameClock:
 
 def prepare_model(model_path: Path | None, settings: dict[str, Any]) -> InteractionModel:
     """The model with the node's overrides (vote rule, smoothing lag) applied."""
-    model = load_model(model_path or default_model_path())
+    path = model_path or default_model_path()
+    model = load_model(path)
     overrides: dict[str, Any] = {"vote_rule": settings["vote_rule"]}
     if settings["smoothing_lag_s"] >= 0:
         overrides["smoothing_lag_s"] = settings["smoothing_lag_s"]
+    if settings["window_s"] >= 0:
+        if len(model.windows_s) != 1 or settings["window_s"] == 0:
+            raise ParameterError(
+                f"window_s = {settings['window_s']}: {path} uses the windows {model.windows_s} s; "
+                "only a single-window model can take another (positive) window"
+            )
+        overrides["windows_s"] = (float(settings["window_s"]),)
     return dataclasses.replace(model, **overrides)

@@ -2,7 +2,8 @@
 
 Subscribes reliably to `interaction_phases`, `hand_phases` and (transient-local)
 `constraints` in its namespace and appends every message, with its arrival time, to lists;
-`io.live_results` turns them back into per-frame arrays and a `Results`.
+`io.live_results` turns them back into per-frame arrays and a `Results`. It also keeps the
+interaction node's latest /diagnostics report (`health`: key -> value).
 """
 
 from __future__ import annotations
@@ -10,6 +11,7 @@ from __future__ import annotations
 import time
 from typing import Any
 
+from diagnostic_msgs.msg import DiagnosticArray
 from interaction_segmenter_msgs.msg import ConstraintArray, InteractionPhaseArray
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
@@ -27,6 +29,8 @@ class PhaseRecorder(Node):
         self.hand_phases: list[bytes] = []
         self.constraints: list[bytes] = []
         self.arrivals: list[float] = []  # monotonic arrival time of each `phases` message
+        self.health: dict[str, str] = {}
+        self.create_subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics, 10)
         self.create_subscription(
             InteractionPhaseArray, "interaction_phases", self._on_phases, OUTPUT_QOS, raw=True
         )
@@ -44,6 +48,11 @@ class PhaseRecorder(Node):
             LATCHED_QOS,
             raw=True,
         )
+
+    def _on_diagnostics(self, report: DiagnosticArray) -> None:
+        for status in report.status:
+            if "interaction_node" in status.name:
+                self.health = {kv.key: kv.value for kv in status.values}
 
     def _on_phases(self, raw: bytes) -> None:
         self.arrivals.append(time.monotonic())

@@ -98,7 +98,9 @@ def plot_phases(
         )
         row += 1
     axes[-1, 0].set_xlabel("time [s]")
-    title = "interaction phases: finger-object probability (blue), hand-object detected (orange)"
+    title = (
+        "interaction phases: finger-object phase probability (blue), hand-object detected (orange)"
+    )
     if hand_labels is not None:
         title += " vs labels (outline)"
     figure.suptitle(title, fontsize=10)

@@ -69,9 +69,15 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--lag",
         type=float,
-        default=0.5,
+        default=1.0,
         metavar="SECONDS",
-        help="fixed-lag smoothing of the decisions (default 0.5; 0: filter)",
+        help="fixed-lag smoothing of the decisions (default 1.0; 0: plain filtering)",
+    )
+    parser.add_argument(
+        "--threshold",
+        type=float,
+        default=0.4,
+        help="decide a phase when its probability exceeds this (default 0.4)",
     )
     parser.add_argument("--decimation", type=int, default=1, help="CRF on every n-th frame")
     parser.add_argument("--vote-rule", choices=VOTE_RULES, default="majority")
@@ -116,6 +122,8 @@ def run(args: argparse.Namespace) -> int:
     windows = tuple(args.window or [0.1])
     if any(w <= 0 for w in windows) or args.l2 < 0 or args.lag < 0 or args.decimation < 1:
         raise UserFacingError("--window must be > 0, --l2 and --lag >= 0, --decimation >= 1")
+    if not 0.0 < args.threshold < 1.0:
+        raise UserFacingError("--threshold must be between 0 and 1")
     if args.lag > 0 and args.decimation != 1:
         raise UserFacingError("--lag needs --decimation 1")
     recordings = recordings_from_args(args)
@@ -147,7 +155,7 @@ def run(args: argparse.Namespace) -> int:
     for window in windows:
         command += ["--window", f"{window:g}"]
     command += ["--transform", args.transform, "--l2", f"{args.l2:g}", "--lag", f"{args.lag:g}"]
-    command += ["--object-phases", args.object_phases]
+    command += ["--threshold", f"{args.threshold:g}", "--object-phases", args.object_phases]
     command += ["--out", str(args.out)]
     metadata = dict(model.metadata)
     metadata["command"] = shlex.join(command)
@@ -156,6 +164,7 @@ def run(args: argparse.Namespace) -> int:
     model = dataclasses.replace(
         model,
         smoothing_lag_s=float(args.lag),
+        threshold=float(args.threshold),
         object_phases=args.object_phases,
         metadata=metadata,
     )

@@ -7,7 +7,7 @@ against a baseline measured in the same run.
     sequences (Viterbi decoding for both) within 0.02 of crfsuite's.
 (b) Streaming update of all 496 pairs of a 32-body scene: ms per frame (<= 2 ms), with the
     batch analysis of the same frames per frame as the in-run baseline; default configuration
-    (rigid object phases, lag 0.5 s), plain CRF filtering, and CRF with a 0.5 s lag.
+    (rigid object phases, lag 1.0 s), plain CRF filtering, and CRF with a 0.5 s lag.
 """
 
 from __future__ import annotations

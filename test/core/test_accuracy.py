@@ -4,9 +4,9 @@ with a different demonstrator style (hesitant: slower, noisier tracker, more occ
 
 Targets of issue 4: transition precision >= 0.95, recall >= 0.90, timing-error std <= 150 ms;
 constraint error <= 3 mm and <= 1 deg. Reached and asserted: object-object transitions (rigid
-attachment tracker) and the constraints; hand-object recall. Not reached on these seeds: the
-hand-object precision and timing std, a strict xfail carrying the measurement (it fails loudly
-the day it starts passing). Figures are printed (pytest -s).
+attachment tracker), the constraints, hand-object recall and timing std. Not reached on these
+seeds: the hand-object precision, a strict xfail carrying the measurement (it fails loudly the
+day it starts passing). Figures are printed (pytest -s).
 """
 
 from __future__ import annotations
@@ -64,24 +64,23 @@ def evaluation():
     return totals, translation, rotation, missing
 
 
-def test_hand_object_recall_meets_the_target(evaluation) -> None:
+def test_hand_object_recall_and_timing_meet_the_targets(evaluation) -> None:
     totals, *_ = evaluation
     hand = totals["hand"]
     assert hand.true_positives >= 10  # enough transitions to mean something
     assert hand.recall >= 0.90
+    assert hand.timing_std_ms <= 150.0
 
 
 @pytest.mark.xfail(
     strict=True,
-    reason="not reached on hesitant seeds 31-32: hand-object precision measured 0.846, timing "
-    "std 151.8 ms (lag 0.5 s; lag 1.0 s: 0.880, 159 ms); on the three shipped assembly bags "
-    "0.895 / 122 ms; see docs/crf.md",
+    reason="not reached on hesitant seeds 31-32: hand-object precision measured 0.846 "
+    "(TP 44, FP 8: phases split while a hand holds a part still during a hand-over, and "
+    "spurious short phases); 0.960 on the training seeds; see docs/crf.md",
 )
-def test_hand_object_precision_and_timing_meet_the_targets(evaluation) -> None:
+def test_hand_object_precision_meets_the_target(evaluation) -> None:
     totals, *_ = evaluation
-    hand = totals["hand"]
-    assert hand.precision >= 0.95
-    assert hand.timing_std_ms <= 150.0
+    assert totals["hand"].precision >= 0.95
 
 
 def test_object_object_transitions_meet_the_targets(evaluation) -> None:

@@ -112,7 +112,7 @@ def test_training_time_and_f1_against_crfsuite(tmp_path) -> None:
     assert abs(ours_f1 - theirs_f1) <= 0.02
 
 
-@pytest.mark.parametrize(("object_phases", "lag_s"), [("rigid", 0.5), ("crf", 0.0), ("crf", 0.5)])
+@pytest.mark.parametrize(("object_phases", "lag_s"), [("rigid", 1.0), ("crf", 0.0), ("crf", 0.5)])
 def test_streaming_update_of_496_pairs(object_phases: str, lag_s: float) -> None:
     n_bodies, n_frames = 32, 1200
     scene = Scene(

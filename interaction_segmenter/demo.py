@@ -1,8 +1,8 @@
 """`make demo`: the shipped assembly bag through the live node suite.
 
-Starts `interaction-segmenter run --bag <demo bag> --stop-after-replay` (the interaction node
-in its own process, fed by a replay of the bag on a localhost-only DDS graph), records what
-the node publishes, and then prints the detected hand-object and object-object phases, the
+Starts `interaction-segmenter run` (the interaction node in its own process) and
+`interaction-segmenter replay <demo bag>` on a localhost-only DDS graph, records what the
+node publishes, and then prints the detected hand-object and object-object phases, the
 constraints and the assembly order, scores them against the bag's ground truth and writes
 results.json, phases.png and assembly.png into `demo_out/`.
 """
@@ -11,11 +11,12 @@ from __future__ import annotations
 
 import argparse
 import os
+import signal
 import subprocess
 import sys
 import threading
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from interaction_segmenter import paths
@@ -38,14 +39,24 @@ def record_live_run(
     params_file: Path | None = None,
     timeout_s: float = 600.0,
 ) -> PhaseRecorder:
-    """Run the suite on `bag`; return the PhaseRecorder holding everything it published."""
+    """Replay `bag` into the node suite; return the PhaseRecorder holding what it published.
+
+    The suite (`interaction-segmenter run --scene`) and the replay run as separate processes,
+    and the replay starts only once the recorder is matched with the node's outputs: a node
+    publishes its first phases about a second after the first poses, and a recorder that is
+    still discovering the node then would miss them. After the replay the recorder waits
+    until the node's output has drained and a /diagnostics report from after the end has
+    arrived, then stops the suite with SIGINT (as Ctrl-C would).
+    """
     import rclpy
     import rclpy.executors
 
-    command = [sys.executable, "-m", "interaction_segmenter.cli", "run", "--bag", str(bag)]
-    command += ["--scene", str(scene), "--rate", repr(rate), "--stop-after-replay"]
+    suite = [sys.executable, "-m", "interaction_segmenter.cli", "run", "--scene", str(scene)]
     if params_file is not None:
-        command += ["--params-file", str(params_file)]
+        suite += ["--params-file", str(params_file)]
+    replay = [sys.executable, "-m", "interaction_segmenter.cli", "replay", str(bag)]
+    replay += ["--rate", repr(rate), "--wait-for-subscribers", "30"]
+    replay += ["--wait-topics", *_scene_topics(scene)]
     context = rclpy.Context()
     # The recorder must join the same (possibly isolated) graph as the children.
     saved = {key: os.environ.get(key) for key in _GRAPH_VARIABLES}
@@ -63,10 +74,26 @@ def record_live_run(
     executor.add_node(recorder)
     spinner = threading.Thread(target=executor.spin, daemon=True)
     spinner.start()
+    deadline = time.monotonic() + timeout_s
+    nodes = subprocess.Popen(suite, env=env)
     try:
-        code = subprocess.call(command, env=env, timeout=timeout_s)
-        time.sleep(0.5)  # the last messages in flight
+        _wait_until(lambda: recorder.matched() or nodes.poll() is not None, deadline)
+        if nodes.poll() is not None:
+            raise RuntimeError(f"the node suite exited with code {nodes.returncode}")
+        code = subprocess.call(replay, env=env, timeout=max(1.0, deadline - time.monotonic()))
+        if code != 0:
+            raise RuntimeError(f"the replay exited with code {code}")
+        replay_done = time.monotonic()
+        _wait_until(lambda: recorder.quiet_since(DRAIN_S), deadline)
+        _wait_until(lambda: recorder.health_received_after(replay_done + DRAIN_S), deadline)
     finally:
+        if nodes.poll() is None:
+            nodes.send_signal(signal.SIGINT)
+        try:
+            code = nodes.wait(timeout=30)
+        except subprocess.TimeoutExpired:
+            nodes.kill()
+            code = nodes.wait()
         executor.shutdown(timeout_sec=2)
         recorder.destroy_node()
         context.try_shutdown()
@@ -74,6 +101,23 @@ def record_live_run(
     if code != 0:
         raise RuntimeError(f"the node suite exited with code {code}")
     return recorder
+
+
+DRAIN_S = 0.5  # no node output for this long after the replay: everything has arrived
+
+
+def _wait_until(condition: Callable[[], bool], deadline: float) -> None:
+    while not condition():
+        if time.monotonic() > deadline:
+            raise TimeoutError("the live run did not finish in time")
+        time.sleep(0.02)
+
+
+def _scene_topics(scene: Path) -> list[str]:
+    from interaction_segmenter.commands.run import scene_topics
+    from interaction_segmenter.io.scene import load_scene
+
+    return scene_topics(load_scene(scene))
 
 
 def main(argv: Sequence[str] | None = None) -> int:

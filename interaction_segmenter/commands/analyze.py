@@ -21,9 +21,6 @@ import numpy as np
 from tqdm import tqdm
 
 from interaction_segmenter import paths
-from interaction_segmenter.core.constraint_timeline import constraint_snapshots, publication_frames
-from interaction_segmenter.core.constraints import assembly_order
-from interaction_segmenter.core.features import pair_signals
 from interaction_segmenter.core.pipeline import (
     InteractionModel,
     PairLayout,
@@ -112,42 +109,17 @@ def analyze_bag(
     )
     if tracks.n_frames == 0:
         raise UserFacingError(f"{bag}: no frame could be formed from the scene's pose topics")
-    step("phases")
-    results, trace = analyze_tracks(tracks, scene, model)
+    step("phases and constraints")
+    results, trace = analyze_tracks(
+        tracks, scene, model, constraint_period_s=settings["constraint_period"]
+    )
     ordered = scene_tracks(tracks, scene)
     layout = PairLayout.for_scene(scene)
-
-    step("constraints")
-    objects = layout.object_pairs
     pair_valid = ordered.valid[layout.pair_a] & ordered.valid[layout.pair_b]
-    _, relative, _ = pair_signals(
-        ordered.positions,
-        ordered.quaternions,
-        ordered.valid,
-        layout.pair_a[objects],
-        layout.pair_b[objects],
-    )
-    in_phase = trace.states[objects] & pair_valid[objects]
-    frames = publication_frames(tracks.times, in_phase, settings["constraint_period"])
-    names = layout.names
-    snapshots = constraint_snapshots(
-        [names[p][0] for p in objects],
-        [names[p][1] for p in objects],
-        tracks.times,
-        in_phase,
-        relative[..., :3],
-        relative[..., 3:],
-        frames,
-    )
-    messages = []
-    for frame, estimates in zip(frames, snapshots, strict=True):
-        stamp = float(tracks.times[frame])
-        order = assembly_order(
-            scene.objects,
-            [(c.parent, c.child) for c in estimates],
-            np.array([c.time_established for c in estimates]),
-        )
-        messages.append((stamp, constraint_array_bytes(estimates, order, stamp)))
+    messages = [
+        (u.stamp, constraint_array_bytes(u.estimates, u.assembly_order, u.stamp))
+        for u in trace.constraint_updates
+    ]
     return Analysis(
         scene=scene,
         model=model,
@@ -219,7 +191,7 @@ def summary_table(analysis: Analysis) -> str:
 
 def run(args: argparse.Namespace) -> int:
     labels = load_results(args.labels) if args.labels else None
-    stages = ["reading the bag", "phases", "constraints", "writing results"]
+    stages = ["reading the bag", "phases and constraints", "writing results"]
     with tqdm(total=len(stages), desc="analyze", unit="step", file=sys.stderr) as bar:
 
         def progress(label: str) -> None:

@@ -1,21 +1,33 @@
 """Constraint estimates as they stood at chosen frames of a whole recording (offline).
 
 The live node publishes the current constraints when one is established and then at most
-once per period while the estimates improve. `analyze` writes the same kind of snapshots
-into results.mcap. Summing every frame into a `ConstraintAccumulator` one at a time would
-cost a Python loop over the recording, so the frames between two snapshots are added as one
-block of sums (the accumulator's statistics are plain sums, so this gives the same numbers).
+once per period while the estimates improve (`PublicationSchedule`). `analyze` writes the
+same snapshots (`ConstraintUpdate`) into results.mcap. Summing every frame into a
+`ConstraintAccumulator` one at a time would cost a Python loop over the recording, so the
+frames between two snapshots are added as one block of sums (the accumulator's statistics
+are plain sums, so this gives the same numbers). In 'rigid' object mode the analysis feeds
+its attachment tracker frame by frame and takes the snapshots from it instead.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
 
 from interaction_segmenter.core.constraints import ConstraintAccumulator
 from interaction_segmenter.core.types import BoolArray, ConstraintEstimate, FloatArray
+
+
+@dataclass(frozen=True)
+class ConstraintUpdate:
+    """One publication of the current constraints (what the node sends on `constraints`)."""
+
+    stamp: float  # the frame at which it is published
+    estimates: list[ConstraintEstimate]
+    assembly_order: list[str]
 
 
 class PublicationSchedule:
@@ -37,7 +49,8 @@ class PublicationSchedule:
 
 
 def publication_frames(times: FloatArray, in_phase: BoolArray, period_s: float) -> NDArray[np.intp]:
-    """Frames at which the live node publishes constraints, for in_phase (Q, T)."""
+    """Frames at which the live node publishes constraints, for in_phase (Q, T) whose frame t
+    reaches the accumulator at times[t] (with a smoothing lag: the stamps of the later frames)."""
     if in_phase.size == 0 or len(times) == 0:
         return np.zeros(0, dtype=np.intp)
     first = np.asarray(np.where(in_phase.any(axis=1), np.argmax(in_phase, axis=1), -1), np.intp)
@@ -60,7 +73,7 @@ def constraint_snapshots(
     in_phase: BoolArray,
     relative_positions: FloatArray,
     relative_quaternions: FloatArray,
-    frames: Sequence[int],
+    frames: Sequence[int] | NDArray[np.intp],
 ) -> list[list[ConstraintEstimate]]:
     """For each frame in `frames` (increasing), the estimates from frames 0..frame inclusive.
 

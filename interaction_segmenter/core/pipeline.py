@@ -26,6 +26,12 @@ from typing import Any
 
 import numpy as np
 
+from interaction_segmenter.core.constraint_timeline import (
+    ConstraintUpdate,
+    PublicationSchedule,
+    constraint_snapshots,
+    publication_frames,
+)
 from interaction_segmenter.core.constraints import (
     ConstraintAccumulator,
     RigidAttachmentTracker,
@@ -193,9 +199,11 @@ class FrameResult:
 
     Without smoothing the decisions are for this frame (`decided_stamp == stamp`); with a
     smoothing lag L they are for the frame L earlier, and None until L frames have passed.
-    In 'rigid' object mode the object-object entries of `states` are the phases as known at
-    `stamp` (a phase is reported when the parts first move together; its start, back-dated to
-    the placement, is in `constraints_established[i].time_established` and in the results).
+    In 'rigid' object mode the object-object entries of `states` are the attachment states of
+    the decided frame as known at that frame (a phase is reported when the parts first move
+    together; its start, back-dated to the placement, is in
+    `constraints_established[i].time_established`, and in the results). Constraints are
+    reported at `stamp`, without the lag.
     """
 
     stamp: float
@@ -252,6 +260,7 @@ class InteractionTracker:
         self._ring_position = np.zeros((self.lag + 1, n_objects, 3))
         self._ring_quaternion = np.zeros((self.lag + 1, n_objects, 4))
         self._ring_valid = np.zeros((self.lag + 1, n_objects), dtype=bool)
+        self._ring_attached = np.zeros((self.lag + 1, n_objects), dtype=bool)
         objects = layout.object_pairs
         self.constraints = ConstraintAccumulator(
             [layout.bodies[a] for a in layout.pair_a[objects]],
@@ -333,7 +342,10 @@ class InteractionTracker:
                 np.asarray(positions, dtype=np.float64)[pair_b],
                 float(stamp),
             )
-            self.states[objects] = self.attachments.in_phase
+            # The states describe the decided frame: hold the object states for the lag too.
+            self._ring_attached[slot] = self.attachments.in_phase
+            if decided_stamp is not None:
+                self.states[objects] = self._ring_attached[(slot - self.lag) % (self.lag + 1)]
             constraint_source = self.attachments.accumulator
         return FrameResult(
             stamp=float(stamp),
@@ -401,6 +413,8 @@ class PhaseTrace:
     hand_pairs: list[tuple[str, str]]
     hand_probabilities: FloatArray  # (H, T)
     hand_states: BoolArray  # (H, T)
+    # What the live node would publish on `constraints`, in order (see PublicationSchedule).
+    constraint_updates: list[ConstraintUpdate] = field(default_factory=list)
 
 
 def scene_tracks(tracks: PoseTracks, scene: Scene) -> PoseTracks:
@@ -475,9 +489,17 @@ def _filter_and_smooth(
 
 
 def analyze_tracks(
-    tracks: PoseTracks, scene: Scene, model: InteractionModel, rate_hz: float | None = None
+    tracks: PoseTracks,
+    scene: Scene,
+    model: InteractionModel,
+    rate_hz: float | None = None,
+    constraint_period_s: float = 1.0,
 ) -> tuple[Results, PhaseTrace]:
-    """Phases, constraints and assembly order of a recording, plus the per-frame trace."""
+    """Phases, constraints and assembly order of a recording, plus the per-frame trace.
+
+    `constraint_period_s` is the live node's `constraint_period`: the trace's
+    constraint_updates are the publications the node would make with it.
+    """
     layout, prepared = model_features(tracks, scene, model, rate_hz)
     times = tracks.times
     n_pairs, n_frames = prepared.shape[:2]
@@ -510,6 +532,7 @@ def analyze_tracks(
     object_intervals: dict[int, list[tuple[float, float]]] = {}
     constraints: list[ConstraintEstimate] = []
     first_times = np.full(len(objects), np.nan)
+    constraint_updates: list[ConstraintUpdate] = []
     if objects.size:
         _, rel_signal, pair_valid = pair_signals(
             ordered.positions,
@@ -526,8 +549,9 @@ def analyze_tracks(
             attachments = _attachment_tracker(object_names, model.attachment, rate)
             pos_a = ordered.positions[layout.pair_a[objects]]
             pos_b = ordered.positions[layout.pair_b[objects]]
+            schedule = PublicationSchedule(constraint_period_s)
             for t in range(n_frames):
-                attachments.update(
+                established, updated = attachments.update(
                     pair_valid[:, t],
                     rel_pos[:, t],
                     rel_quat[:, t],
@@ -536,6 +560,14 @@ def analyze_tracks(
                     float(times[t]),
                 )
                 states[objects, t] = attachments.in_phase
+                if schedule.due(float(times[t]), bool(established.any()), bool(updated.any())):
+                    constraint_updates.append(
+                        ConstraintUpdate(
+                            float(times[t]),
+                            attachments.estimates(),
+                            assembly_order(scene.objects, object_names, attachments.first_phase),
+                        )
+                    )
             for k, p in enumerate(objects):
                 object_intervals[int(p)] = attachments.phase_intervals(k)
             constraints = attachments.estimates()
@@ -554,6 +586,29 @@ def analyze_tracks(
             accumulator.time_established = np.where(in_phase.any(axis=1), times[first], np.nan)
             constraints = accumulator.estimates()
             first_times = accumulator.time_established
+            # Live, frame s reaches the accumulator when it is decided, at frame s + lag.
+            decided_frames = max(n_frames - lag, 0)
+            frames = publication_frames(
+                times[lag:], in_phase[:, :decided_frames], constraint_period_s
+            )
+            snapshots = constraint_snapshots(
+                [a for a, _ in object_names],
+                [b for _, b in object_names],
+                times,
+                in_phase,
+                rel_pos,
+                rel_quat,
+                frames,
+            )
+            for frame, estimates in zip(frames, snapshots, strict=True):
+                order = assembly_order(
+                    scene.objects,
+                    [(c.parent, c.child) for c in estimates],
+                    np.array([c.time_established for c in estimates]),
+                )
+                constraint_updates.append(
+                    ConstraintUpdate(float(times[frame + lag]), estimates, order)
+                )
 
     phases: list[PairPhases] = []
     for p in range(n_pairs):
@@ -578,6 +633,7 @@ def analyze_tracks(
         hand_pairs=list(layout.hand_pairs),
         hand_probabilities=hand_probabilities,
         hand_states=hand_states,
+        constraint_updates=constraint_updates,
     )
     return results, trace
 

@@ -8,6 +8,7 @@ interaction node's latest /diagnostics report (`health`: key -> value).
 
 from __future__ import annotations
 
+import math
 import time
 from typing import Any
 
@@ -30,30 +31,56 @@ class PhaseRecorder(Node):
         self.constraints: list[bytes] = []
         self.arrivals: list[float] = []  # monotonic arrival time of each `phases` message
         self.health: dict[str, str] = {}
+        self.health_arrival = -math.inf  # monotonic arrival time of `health`
+        self.last_arrival = -math.inf  # of any phase message
         self.create_subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics, 10)
-        self.create_subscription(
-            InteractionPhaseArray, "interaction_phases", self._on_phases, OUTPUT_QOS, raw=True
+        self._outputs = [
+            self.create_subscription(
+                InteractionPhaseArray, "interaction_phases", self._on_phases, OUTPUT_QOS, raw=True
+            )
+        ]
+        self._outputs.append(
+            self.create_subscription(
+                InteractionPhaseArray,
+                "hand_phases",
+                self._on_hand_phases,
+                OUTPUT_QOS,
+                raw=True,
+            )
         )
-        self.create_subscription(
-            InteractionPhaseArray,
-            "hand_phases",
-            lambda raw: self.hand_phases.append(bytes(raw)),
-            OUTPUT_QOS,
-            raw=True,
+        self._outputs.append(
+            self.create_subscription(
+                ConstraintArray,
+                "constraints",
+                lambda raw: self.constraints.append(bytes(raw)),
+                LATCHED_QOS,
+                raw=True,
+            )
         )
-        self.create_subscription(
-            ConstraintArray,
-            "constraints",
-            lambda raw: self.constraints.append(bytes(raw)),
-            LATCHED_QOS,
-            raw=True,
-        )
+
+    def matched(self) -> bool:
+        """Every output subscription is matched with a publisher (the node is connected)."""
+        return all(sub.get_publisher_count() > 0 for sub in self._outputs)
+
+    def quiet_since(self, seconds: float) -> bool:
+        """No phase message has arrived for `seconds` (and at least one has)."""
+        return time.monotonic() - self.last_arrival >= seconds
+
+    def health_received_after(self, moment: float) -> bool:
+        """A /diagnostics report of the node arrived after monotonic time `moment`."""
+        return self.health_arrival > moment
 
     def _on_diagnostics(self, report: DiagnosticArray) -> None:
         for status in report.status:
             if "interaction_node" in status.name:
                 self.health = {kv.key: kv.value for kv in status.values}
+                self.health_arrival = time.monotonic()
 
     def _on_phases(self, raw: bytes) -> None:
-        self.arrivals.append(time.monotonic())
+        self.last_arrival = time.monotonic()
+        self.arrivals.append(self.last_arrival)
         self.phases.append(bytes(raw))
+
+    def _on_hand_phases(self, raw: bytes) -> None:
+        self.last_arrival = time.monotonic()
+        self.hand_phases.append(bytes(raw))

@@ -21,7 +21,6 @@ import time
 from pathlib import Path
 
 import rclpy.executors
-from diagnostic_msgs.msg import DiagnosticArray
 from support.bench_data import write_benchmark_bag
 from support.ros_env import VENV_PYTHON, isolated_ros_env, joined_context
 
@@ -51,8 +50,6 @@ def test_live_node_keeps_up_with_32_bodies(tmp_path: Path) -> None:
     node = subprocess.Popen(command, env=env)
     context = joined_context(env)
     recorder = PhaseRecorder("bench_recorder", context=context)
-    diagnostics: list[DiagnosticArray] = []
-    recorder.create_subscription(DiagnosticArray, "/diagnostics", diagnostics.append, 10)
     executor = rclpy.executors.SingleThreadedExecutor(context=context)
     executor.add_node(recorder)
     threading.Thread(target=executor.spin, daemon=True).start()
@@ -60,7 +57,9 @@ def test_live_node_keeps_up_with_32_bodies(tmp_path: Path) -> None:
         topics = [scene.topic_of(b) for b in scene.bodies]
         replay = [VENV_PYTHON, "-m", "interaction_segmenter.cli", "replay", str(bag)]
         replay += ["--wait-for-subscribers", "60", "--wait-topics", *topics]
-        player = subprocess.Popen(replay, env=env, stdout=subprocess.PIPE, text=True)
+        player = subprocess.Popen(
+            replay, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True
+        )
         while not recorder.phases and player.poll() is None:
             time.sleep(0.01)
         cpu_start, wall_start = cpu_seconds(node.pid), time.monotonic()
@@ -68,7 +67,8 @@ def test_live_node_keeps_up_with_32_bodies(tmp_path: Path) -> None:
         cpu_used, wall = cpu_seconds(node.pid) - cpu_start, time.monotonic() - wall_start
         time.sleep(2.5)  # the last diagnostics report
         assert node.poll() is None, "the node died"
-        status = {kv.key: kv.value for kv in diagnostics[-1].status[0].values}
+        status = recorder.health
+        assert status, "no /diagnostics report from the node"
     finally:
         executor.shutdown(timeout_sec=2)
         context.try_shutdown()

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
+from interaction_segmenter.core.constraint_timeline import PublicationSchedule
 from interaction_segmenter.core.crf import CrfParameters
 from interaction_segmenter.core.pipeline import (
     InteractionModel,
@@ -82,13 +83,24 @@ def random_model(
     )
 
 
-def run_tracker(tracks: PoseTracks, model: InteractionModel):
+def run_tracker(tracks: PoseTracks, model: InteractionModel, constraint_period_s: float = 1.0):
+    """Feed the frames one by one, as the live node does (its constraint schedule too)."""
     tracker = InteractionTracker(SCENE, model)
+    schedule = PublicationSchedule(constraint_period_s)
     decided_times, states, hand_states, probabilities = [], [], [], []
+    published = []
     for t in range(tracks.n_frames):
         result = tracker.update(
             tracks.positions[:, t], tracks.quaternions[:, t], tracks.valid[:, t], tracks.times[t]
         )
+        established, updated = (
+            bool(result.constraints_established),
+            bool(result.constraints_updated),
+        )
+        if schedule.due(result.stamp, established, updated):
+            published.append(
+                (result.stamp, tracker.current_constraints(), tracker.assembly_order())
+            )
         probabilities.append(result.probabilities)
         if result.decided_stamp is not None:
             decided_times.append(result.decided_stamp)
@@ -101,7 +113,8 @@ def run_tracker(tracks: PoseTracks, model: InteractionModel):
         np.asarray(states).T.reshape(-1, n_decided),
         np.asarray(hand_states).T.reshape(-1, n_decided),
     )
-    return tracker, results, np.asarray(probabilities).T
+    per_frame = np.asarray(states).T.reshape(-1, n_decided)
+    return tracker, results, np.asarray(probabilities).T, per_frame, published
 
 
 @pytest.mark.parametrize(
@@ -111,11 +124,13 @@ def run_tracker(tracks: PoseTracks, model: InteractionModel):
 def test_tracker_equals_batch_analysis(lag_s: float, decimation: int, object_phases: str) -> None:
     tracks = synthetic_tracks()
     model = random_model(lag_s, decimation, object_phases=object_phases)
-    batch, trace = analyze_tracks(tracks, SCENE, model)
-    _, live, live_probabilities = run_tracker(tracks, model)
+    batch, trace = analyze_tracks(tracks, SCENE, model, constraint_period_s=0.3)
+    _, live, live_probabilities, live_states, published = run_tracker(tracks, model, 0.3)
 
     np.testing.assert_allclose(live_probabilities, trace.probabilities, atol=1e-9)
     assert trace.states.any() and not trace.states.all()  # a non-trivial case
+    # Every decided frame's states (object pairs too) describe the same frame as offline.
+    np.testing.assert_array_equal(live_states, trace.states[:, : live_states.shape[1]])
     live_phases = {(p.a, p.b): p.intervals for p in live.phases}
     for phase in batch.phases:
         assert live_phases[phase.a, phase.b] == phase.intervals, (phase.a, phase.b)
@@ -128,6 +143,16 @@ def test_tracker_equals_batch_analysis(lag_s: float, decimation: int, object_pha
         angle = Rotation.from_quat(ours.rotation).inv() * Rotation.from_quat(theirs.rotation)
         assert angle.magnitude() < 1e-7
     assert batch.assembly_order == live.assembly_order
+    # The constraint publications: same frames, same estimates, same order.
+    assert len(trace.constraint_updates) == len(published) > 1
+    for update, (stamp, estimates, order) in zip(trace.constraint_updates, published, strict=True):
+        assert update.stamp == stamp
+        assert update.assembly_order == order
+        assert [(c.parent, c.child, c.sample_count) for c in update.estimates] == [
+            (c.parent, c.child, c.sample_count) for c in estimates
+        ]
+        for ours, theirs in zip(update.estimates, estimates, strict=True):
+            np.testing.assert_allclose(ours.translation, theirs.translation, atol=1e-9)
 
 
 def test_lag_delays_decisions_by_the_lag() -> None:

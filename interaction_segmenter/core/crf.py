@@ -158,11 +158,90 @@ def sequence_score(unary: FloatArray, transition: FloatArray, labels: IntArray) 
 # --------------------------------------------------------------------------- online inference
 
 
+# Fixed-lag smoothing needs, for the decided frame s = t - L, the backward message
+#     beta_s = M_{s+1} M_{s+2} ... M_{s+L} 1,   M_k[i, j] = exp(W[i, j]) exp(u_k[j])
+# (probability space, each product rescaled: only beta's direction matters). A sliding window
+# product of L matrices costs O(L) per frame done naively; cut time into blocks of L frames
+# instead. The window (s, s+L] is then a suffix of one block times a prefix of the next, so it
+# takes one running prefix product per frame plus, once per block, the L suffix products of the
+# block just completed: O(1) amortised per frame, live (`OnlineFilter`) and offline
+# (`filter_and_smooth`) with the same blocks and the same products.
+#
+# Layout: 2x2 matrices as arrays m[i, j, ...] and vectors as v[i, ...], the entry axes first,
+# so that each entry is one contiguous array and a product of millions of stacked 2x2
+# matrices is a handful of vectorised operations (numpy's matmul / einsum run a generic
+# inner loop per tiny matrix, an order of magnitude slower here).
+
+
+def _state_potentials(score: FloatArray) -> FloatArray:
+    """exp of the unary log-potentials [0, score] as (2, ...), rescaled to a largest entry 1."""
+    smaller = np.exp(-np.abs(score))
+    positive = score > 0
+    return np.stack([np.where(positive, smaller, 1.0), np.where(positive, 1.0, smaller)])
+
+
+def transfer_matrices(score: FloatArray, transition: FloatArray) -> FloatArray:
+    """M_t as (2, 2, *score.shape) for unary scores of state 1 (rescaled per frame)."""
+    weights = np.exp(transition - transition.max())
+    psi = _state_potentials(score)
+    out = np.empty((2, 2, *np.shape(score)))
+    for i in range(2):
+        for j in range(2):
+            np.multiply(psi[j], weights[i, j], out=out[i, j])
+    return out
+
+
+def _matmul(a: FloatArray, b: FloatArray) -> FloatArray:
+    """a @ b for matrices in the (2, 2, ...) layout, rescaled to entries summing to 1."""
+    out = np.stack(
+        [
+            np.stack([a[i, 0] * b[0, 0] + a[i, 1] * b[1, 0], a[i, 0] * b[0, 1] + a[i, 1] * b[1, 1]])
+            for i in range(2)
+        ]
+    )
+    return np.asarray(out / (out[0, 0] + out[0, 1] + out[1, 0] + out[1, 1]))
+
+
+def _matvec(a: FloatArray, v: FloatArray) -> FloatArray:
+    """a @ v, matrices (2, 2, ...) and vectors (2, ...)."""
+    return np.stack([a[0, 0] * v[0] + a[0, 1] * v[1], a[1, 0] * v[0] + a[1, 1] * v[1]])
+
+
+def _vecmat(v: FloatArray, a: FloatArray) -> FloatArray:
+    """v @ a, vectors (2, ...) and matrices (2, 2, ...), rescaled to entries summing to 1."""
+    out = np.stack([v[0] * a[0, 0] + v[1] * a[1, 0], v[0] * a[0, 1] + v[1] * a[1, 1]])
+    return np.asarray(out / (out[0] + out[1]))
+
+
+def _identity(shape: tuple[int, ...]) -> FloatArray:
+    out = np.zeros((2, 2, *shape))
+    out[0, 0] = out[1, 1] = 1.0
+    return out
+
+
+def _suffix_products(block: FloatArray) -> FloatArray:
+    """S[r] = M_r M_{r+1} ... M_{B-1} for r = 0..B (S[B] = I): block (2, 2, B, ...) ->
+    (2, 2, B + 1, ...)."""
+    n = block.shape[2]
+    out = np.empty((2, 2, n + 1, *block.shape[3:]))
+    out[:, :, n] = _identity(block.shape[3:])
+    for r in range(n - 1, -1, -1):
+        out[:, :, r] = _matmul(block[:, :, r], out[:, :, r + 1])
+    return out
+
+
+def _posterior_one(alpha: FloatArray, beta: FloatArray) -> FloatArray:
+    """p(x = 1) from filtered probabilities and backward messages, both (2, ...)."""
+    one = alpha[1] * beta[1]
+    return np.asarray(one / (alpha[0] * beta[0] + one))
+
+
 class OnlineFilter:
     """p(x_t | y_1..t) for many pairs at once, one frame per `step`, in O(pairs) per frame.
 
-    With `lag` > 0 it also gives the fixed-lag smoothed p(x_{t-lag} | y_1..t), from a ring of
-    the last `lag` unary potentials and filtered messages (O(pairs * lag) per frame).
+    With `lag` = L > 0 it also gives the fixed-lag smoothed p(x_{t-L} | y_1..t) (`smoothed`),
+    O(pairs) per frame amortised (blocks of L frames, see above): once every L frames a step
+    also computes the L suffix products of the block just completed.
     """
 
     def __init__(self, n_pairs: int, transition: FloatArray, lag: int = 0):
@@ -173,8 +252,13 @@ class OnlineFilter:
         self.n_pairs = n_pairs
         self.log_alpha = np.zeros((n_pairs, N_STATES))  # normalised (log-probabilities)
         self.frames = 0
-        self.history_alpha = np.zeros((lag + 1, n_pairs, N_STATES))
-        self.history_unary = np.zeros((lag + 1, n_pairs, N_STATES))
+        block = max(lag, 1)
+        self.history_alpha = np.zeros((lag + 1, 2, n_pairs))  # filtered probabilities
+        self._block = np.zeros((2, 2, block, n_pairs))  # M of the current block's frames
+        self._prefix = _identity((n_pairs,))  # their product so far
+        self._previous_suffixes = _identity((block + 1, n_pairs))
+        self._beta = np.ones((2, n_pairs))
+        self._early = _identity((n_pairs,))  # M_1 ... M_t while t < lag
 
     def step(self, unary: FloatArray) -> FloatArray:
         """Add one frame of unary log-potentials (P, 2); returns the filtered p(x_t = 1) (P,)."""
@@ -183,33 +267,108 @@ class OnlineFilter:
         else:
             log_alpha = unary + logsumexp(self.log_alpha[:, :, None] + self.transition, axis=1)
         self.log_alpha = log_alpha - logsumexp(log_alpha, axis=1, keepdims=True)
-        slot = self.frames % (self.lag + 1)
-        self.history_alpha[slot] = self.log_alpha
-        self.history_unary[slot] = unary
+        filtered = np.exp(self.log_alpha)
+        if self.lag:
+            self.history_alpha[self.frames % (self.lag + 1)] = filtered.T
+            self._advance_window(unary[:, 1] - unary[:, 0])
         self.frames += 1
-        return np.asarray(np.exp(self.log_alpha[:, 1]))
+        return np.asarray(filtered[:, 1])
+
+    def _advance_window(self, score: FloatArray) -> None:
+        lag, position = self.lag, self.frames % self.lag
+        matrix = transfer_matrices(score, self.transition)
+        self._block[:, :, position] = matrix
+        if 0 < self.frames < lag:
+            self._early = _matmul(self._early, matrix)
+        # The window (t - L, t] = positions position+1.. of the previous block, then 0..position.
+        self._prefix = _matmul(self._prefix, matrix)
+        if position == lag - 1:  # the block is complete: the window is exactly this block
+            self._previous_suffixes = _suffix_products(self._block)
+            self._beta = self._previous_suffixes[:, :, 0].sum(axis=1)
+            self._prefix = _identity((self.n_pairs,))
+        else:
+            head = self._prefix.sum(axis=1)  # the prefix product applied to 1
+            self._beta = _matvec(self._previous_suffixes[:, :, position + 1], head)
 
     def smoothed(self) -> FloatArray:
-        """p(x_{t-L} = 1 | y_1..t) for the newest frame t and L = min(lag, frames - 1)."""
-        depth = min(self.lag, self.frames - 1)
-        newest = self.frames - 1
-        w = self.transition
-        beta0 = np.zeros(self.n_pairs)
-        beta1 = np.zeros(self.n_pairs)
-        # Backward messages over the lag, the 2x2 log-sum-products written out per entry.
-        for back in range(depth):
-            unary = self.history_unary[(newest - back) % (self.lag + 1)]
-            next0 = unary[:, 0] + beta0
-            next1 = unary[:, 1] + beta1
-            beta0, beta1 = (
-                np.logaddexp(w[0, 0] + next0, w[0, 1] + next1),
-                np.logaddexp(w[1, 0] + next0, w[1, 1] + next1),
-            )
-        log_beta = np.stack([beta0, beta1], axis=1)
-        target = self.history_alpha[(newest - depth) % (self.lag + 1)]
-        log_post = target + log_beta
-        log_post -= logsumexp(log_post, axis=1, keepdims=True)
-        return np.asarray(np.exp(log_post[:, 1]))
+        """p(x_{t-L} = 1 | y_1..t) for the newest frame t and L = min(lag, t)."""
+        if not self.lag:
+            return np.asarray(np.exp(self.log_alpha[:, 1]))
+        if self.frames <= self.lag:  # fewer than L frames after frame 0
+            return _posterior_one(self.history_alpha[0], self._early.sum(axis=1))
+        target = self.history_alpha[(self.frames - 1 - self.lag) % (self.lag + 1)]
+        return _posterior_one(target, self._beta)
+
+
+def filter_and_smooth(
+    score: FloatArray, transition: FloatArray, lag: int
+) -> tuple[FloatArray, FloatArray]:
+    """Filtered p(x_t = 1 | y_1..t) and fixed-lag p(x_s = 1 | y_1..s+lag) for scores (P, T).
+
+    What `OnlineFilter` gives frame by frame, for whole sequences at once. The filter runs as a
+    blocked scan in probability space (block products, a short sequential carry between blocks,
+    then every block's frames in parallel); the smoother uses the same blocks of `lag` frames
+    as `OnlineFilter`. Frames without `lag` successors are undecided (0). Equal to the
+    log-space recursions to rounding (tested).
+    """
+    n_pairs, n_frames = score.shape
+    if n_frames == 0:
+        return np.zeros((n_pairs, 0)), np.zeros((n_pairs, 0))
+    block = lag if lag else max(1, math.isqrt(n_frames))
+    n_blocks = -(-n_frames // block)
+    padded = np.zeros((n_pairs, n_blocks * block))
+    padded[:, :n_frames] = score
+    # Frame k * block + r at [r, pair, k]: one step over r treats every block at once.
+    by_position = np.ascontiguousarray(padded.reshape(n_pairs, n_blocks, block).transpose(2, 0, 1))
+    matrices = transfer_matrices(by_position, transition)  # (2, 2, block, P, K)
+
+    def to_time(values: FloatArray) -> FloatArray:  # (2, block, P, K) -> (2, P, T padded)
+        return values.transpose(0, 2, 3, 1).reshape(2, n_pairs, n_blocks * block)
+
+    # Filtered: alpha_t ~ 1 M_0 M_1 ... M_t with M_0 = diag(psi_0) (no transition into frame 0).
+    first = matrices[:, :, 0, :, 0].copy()
+    psi_0 = _state_potentials(score[:, 0])
+    matrices[:, :, 0, :, 0] = _identity((n_pairs,)) * psi_0[None, :, :]
+    totals = matrices[:, :, 0]
+    for r in range(1, block):
+        totals = _matmul(totals, matrices[:, :, r])
+    carry = np.empty((2, n_pairs, n_blocks))
+    current = np.full((2, n_pairs), 0.5)
+    for k in range(n_blocks):
+        carry[:, :, k] = current
+        current = _vecmat(current, totals[:, :, :, k])
+    alpha = np.empty((2, block, n_pairs, n_blocks))
+    for r in range(block):
+        carry = _vecmat(carry, matrices[:, :, r])
+        alpha[:, r] = carry
+    alpha_time = to_time(alpha)[:, :, :n_frames]
+    filtered = np.ascontiguousarray(alpha_time[1])
+    smoothed = np.zeros((n_pairs, n_frames))
+    if lag == 0:
+        return filtered, filtered.copy()
+    n_decided = n_frames - lag
+    if n_decided <= 0:
+        return filtered, smoothed
+    matrices[:, :, 0, :, 0] = first
+    # Smoothing: for s + 1 = k L + r, beta_s = S_k[r] (P_{k+1}[r] 1), S = suffix products of
+    # block k, P = prefix products of block k + 1 (P[0] = I).
+    heads = np.empty((2, block, n_pairs, n_blocks))  # P_k[r] 1
+    prefix = _identity((n_pairs, n_blocks))
+    for r in range(block):
+        heads[:, r] = prefix.sum(axis=1)
+        prefix = _matmul(prefix, matrices[:, :, r])
+    # beta for s = kL + r - 1, with the suffix products S_k[r] made on the way back. The block
+    # after the last one only lends its P[0] 1 = 1 (to a window that ends at the end).
+    beta = np.empty((2, block, n_pairs, n_blocks))
+    following = np.ones((2, n_pairs, n_blocks))
+    suffix = _identity((n_pairs, n_blocks))
+    for r in range(block - 1, -1, -1):
+        suffix = _matmul(matrices[:, :, r], suffix)
+        following[..., :-1] = heads[:, r, :, 1:]
+        beta[:, r] = _matvec(suffix, following)
+    beta_time = to_time(beta)[:, :, 1 : n_decided + 1]
+    smoothed[:, :n_decided] = _posterior_one(alpha_time[:, :, :n_decided], beta_time)
+    return filtered, smoothed
 
 
 # --------------------------------------------------------------------------- training

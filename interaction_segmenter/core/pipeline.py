@@ -37,7 +37,7 @@ from interaction_segmenter.core.constraints import (
     RigidAttachmentTracker,
     assembly_order,
 )
-from interaction_segmenter.core.crf import CrfParameters, OnlineFilter, logsumexp
+from interaction_segmenter.core.crf import CrfParameters, OnlineFilter, filter_and_smooth
 from interaction_segmenter.core.features import (
     FEATURES_PER_WINDOW,
     StreamingPairFeatures,
@@ -452,42 +452,6 @@ def model_features(
     return layout, model.prepare(raw)
 
 
-def _filter_and_smooth(
-    unary_score: FloatArray, transition: FloatArray, lag: int
-) -> tuple[FloatArray, FloatArray]:
-    """Filtered p(x_t = 1) and fixed-lag p(x_s = 1 | y_1..s+lag) for scores (P, T').
-
-    The same recursions as `OnlineFilter`, vectorised over pairs; the lag's backward messages
-    are vectorised over all decided frames at once (lag steps, newest first, as online).
-    Frames without `lag` successors are undecided (0).
-    """
-    n_pairs, n_steps = unary_score.shape
-    unary = np.stack([np.zeros_like(unary_score), unary_score], axis=-1)
-    log_alpha = np.zeros((n_pairs, n_steps, 2))
-    current = np.zeros((n_pairs, 2))
-    for t in range(n_steps):
-        step = unary[:, t]
-        if t > 0:
-            step = step + logsumexp(current[:, :, None] + transition, axis=1)
-        current = step - logsumexp(step, axis=1, keepdims=True)
-        log_alpha[:, t] = current
-    filtered = np.exp(log_alpha[..., 1])
-    if lag == 0:
-        return filtered, filtered.copy()
-    smoothed = np.zeros((n_pairs, n_steps))
-    n_decided = n_steps - lag
-    if n_decided <= 0:
-        return filtered, smoothed
-    log_beta = np.zeros((n_pairs, n_decided, 2))
-    for ahead in range(lag, 0, -1):
-        following = unary[:, ahead : ahead + n_decided] + log_beta
-        log_beta = logsumexp(transition + following[..., None, :], axis=-1)
-    log_post = log_alpha[:, :n_decided] + log_beta
-    log_post -= logsumexp(log_post, axis=-1, keepdims=True)
-    smoothed[:, :n_decided] = np.exp(log_post[..., 1])
-    return filtered, smoothed
-
-
 def analyze_tracks(
     tracks: PoseTracks,
     scene: Scene,
@@ -514,7 +478,7 @@ def analyze_tracks(
         params = model.crfs[name]
         score = prepared[pairs][:, steps] @ params.state_weights
         kind_lag = 0 if (name == "object_object" and model.object_phases == "rigid") else lag
-        kind_filtered, kind_decided = _filter_and_smooth(score, params.transition, kind_lag)
+        kind_filtered, kind_decided = filter_and_smooth(score, params.transition, kind_lag)
         # Hold each decision until the next CRF step, as the tracker does.
         filtered[pairs] = np.repeat(kind_filtered, model.decimation, axis=1)[:, :n_frames]
         decided[pairs] = np.repeat(kind_decided, model.decimation, axis=1)[:, :n_frames]

@@ -12,6 +12,7 @@ from interaction_segmenter.core.crf import (
     CrfParameters,
     OnlineFilter,
     TrainingSet,
+    filter_and_smooth,
     forward_backward,
     forward_filter,
     negative_log_likelihood,
@@ -188,3 +189,27 @@ def test_l2_shrinks_the_parameters() -> None:
     free, _ = train(data, l2=0.0, max_iterations=50)
     shrunk, _ = train(data, l2=0.1)
     assert np.linalg.norm(shrunk.to_vector()) < np.linalg.norm(free.to_vector())
+
+
+@pytest.mark.parametrize(("lag", "n_frames"), [(0, 23), (1, 23), (3, 24), (5, 23), (5, 5), (4, 3)])
+def test_batch_filter_and_smooth_equals_prefix_posteriors(lag: int, n_frames: int) -> None:
+    rng = np.random.default_rng(10 + lag)
+    params = random_params(2, seed=11)
+    unary = params.unary(rng.normal(0, 1.5, (3, n_frames, 2)))
+    unary[0, n_frames // 2] = [0.0, 900.0]  # extreme evidence: no overflow, no NaN
+    unary[1, n_frames // 3] = [0.0, -900.0]
+    filtered, smoothed = filter_and_smooth(unary[..., 1], params.transition, lag)
+    for t in range(n_frames):
+        prefix = forward_backward(unary[:, : t + 1], params.transition)
+        np.testing.assert_allclose(filtered[:, t], prefix.marginals[:, -1, 1], atol=1e-12)
+        if t >= lag:  # frame t - lag is decided at frame t
+            np.testing.assert_allclose(
+                smoothed[:, t - lag], prefix.marginals[:, t - lag, 1], atol=1e-12
+            )
+    assert np.all(smoothed[:, max(n_frames - lag, 0) :] == 0) or lag == 0
+    # The online filter (blocks of the same length) gives the same, frame by frame.
+    online = OnlineFilter(3, params.transition, lag=lag)
+    for t in range(n_frames):
+        online.step(unary[:, t])
+        if t >= lag:
+            np.testing.assert_allclose(online.smoothed(), smoothed[:, t - lag], atol=1e-12)

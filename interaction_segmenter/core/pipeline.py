@@ -22,6 +22,7 @@ or, in 'rigid' mode (the default model), by `RigidAttachmentTracker` (docs/crf.m
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Any
 
 import numpy as np
@@ -177,19 +178,26 @@ class PairLayout:
             object_pairs=np.flatnonzero(np.asarray(kind) == 1),
         )
 
+    @cached_property
+    def _finger_groups(self) -> list[tuple[np.ndarray, np.ndarray]]:
+        """(hand rows, their finger pair indices (R, c)) per distinct finger count c."""
+        groups = []
+        for count in np.unique(self.hand_finger_count):
+            rows = np.flatnonzero(self.hand_finger_count == count)
+            groups.append((rows, self.hand_fingers[rows, :count]))
+        return groups
+
     def hand_states(self, states: BoolArray, rule: str) -> BoolArray:
         """Hand-object states (H, ...) from pair states (P, ...): vote over the hand's fingers."""
         out = np.zeros((len(self.hand_pairs), *states.shape[1:]), dtype=bool)
-        for h in range(len(self.hand_pairs)):
-            fingers = self.hand_fingers[h, : self.hand_finger_count[h]]
-            out[h] = vote(states[fingers], rule, axis=0)
+        for rows, fingers in self._finger_groups:
+            out[rows] = vote(states[fingers], rule, axis=1)
         return out
 
     def hand_probabilities(self, probabilities: FloatArray) -> FloatArray:
         out = np.zeros((len(self.hand_pairs), *probabilities.shape[1:]))
-        for h in range(len(self.hand_pairs)):
-            fingers = self.hand_fingers[h, : self.hand_finger_count[h]]
-            out[h] = hand_probability(probabilities[fingers], axis=0)
+        for rows, fingers in self._finger_groups:
+            out[rows] = hand_probability(probabilities[fingers], axis=1)
         return out
 
 

@@ -25,12 +25,14 @@ this fast path alone.
 API
 ---
 ``decode_stamped_doubles(messages, n_doubles) -> StampedDoubles``
+``decode_pose_stamped(message) -> DecodedPose | None`` (one message, for the live node)
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from struct import Struct
 
 import numpy as np
 from numpy.typing import NDArray
@@ -41,6 +43,8 @@ POSE_STAMPED_DOUBLES = 7  # position xyz, orientation xyzw
 WRENCH_STAMPED_DOUBLES = 6  # force xyz, torque xyz
 _CDR_LITTLE_ENDIAN = (0x00, 0x01)
 _HEADER_END = 16  # encapsulation (4) + sec (4) + nanosec (4) + frame_id length (4)
+_HEADER = Struct("<2BxxiII")  # encapsulation kind, options; sec, nanosec, frame_id length
+_POSE = Struct("<7d")
 
 
 @dataclass
@@ -91,3 +95,36 @@ def decode_stamped_doubles(
         result.values[good_rows] = np.ascontiguousarray(block[:, int(length) - tail :]).view("<f8")
         result.decoded[good_rows] = True
     return result
+
+
+@dataclass(frozen=True)
+class DecodedPose:
+    sec: int
+    nanosec: int
+    frame_id: str
+    position: tuple[float, float, float]
+    orientation: tuple[float, float, float, float]  # x y z w
+
+
+def decode_pose_stamped(message: bytes | memoryview) -> DecodedPose | None:
+    """One PoseStamped from its CDR bytes, or None when it is not the plain little-endian
+    layout of the module docstring (the caller then deserialises it the general way).
+
+    The live node receives thousands of poses per second; this costs about a tenth of a full
+    deserialisation into a Python message object.
+    """
+    if len(message) < _HEADER_END + 8 * POSE_STAMPED_DOUBLES:
+        return None
+    kind, options, sec, nanosec, string_length = _HEADER.unpack_from(message, 0)
+    if (kind, options) != _CDR_LITTLE_ENDIAN or string_length < 1:
+        return None
+    doubles_at = 4 + ((12 + string_length + 7) // 8) * 8
+    if len(message) != doubles_at + 8 * POSE_STAMPED_DOUBLES:
+        return None
+    frame_id = bytes(message[_HEADER_END : _HEADER_END + string_length - 1])
+    x, y, z, qx, qy, qz, qw = _POSE.unpack_from(message, doubles_at)
+    try:
+        name = frame_id.decode()
+    except UnicodeDecodeError:
+        return None
+    return DecodedPose(sec, nanosec, name, (x, y, z), (qx, qy, qz, qw))

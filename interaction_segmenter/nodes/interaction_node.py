@@ -43,12 +43,14 @@ from rclpy.qos import (
     ReliabilityPolicy,
     qos_profile_sensor_data,
 )
+from rclpy.serialization import deserialize_message
 
 from interaction_segmenter import paths
 from interaction_segmenter.core.constraint_timeline import PublicationSchedule
 from interaction_segmenter.core.frames import Frame, FrameAssembler, stamp_seconds
 from interaction_segmenter.core.pipeline import InteractionTracker
 from interaction_segmenter.errors import UserFacingError
+from interaction_segmenter.io.cdr import DecodedPose, decode_pose_stamped
 from interaction_segmenter.io.constraint_messages import constraint_array_bytes
 from interaction_segmenter.io.frame_outputs import PhaseOutputs
 from interaction_segmenter.io.model import default_model_path
@@ -101,12 +103,15 @@ class InteractionNode(Node):
         self.diagnostics_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
 
         input_qos = self._input_qos(self.config["reliability"])
+        # Raw subscriptions: the poses are decoded straight from their CDR bytes (io.cdr), which
+        # costs a fraction of building a Python message object for each of thousands per second.
         for index, body in enumerate(self.bodies):
             self.create_subscription(
                 PoseStamped,
                 self.scene.topic_of(body),
-                lambda msg, index=index: self.on_pose(index, msg),
+                lambda raw, index=index: self.on_pose(index, raw),
                 input_qos,
+                raw=True,
             )
         self.create_timer(self.config["diagnostics_period"], self.publish_diagnostics)
         # A jump back of the ROS clock (a looped replay, a restarted recording with
@@ -131,23 +136,32 @@ class InteractionNode(Node):
 
     # --- input ----------------------------------------------------------------------
 
-    def on_pose(self, body_index: int, msg: PoseStamped) -> None:
+    def on_pose(self, body_index: int, raw: bytes) -> None:
         arrival = time.perf_counter()
         try:
-            if not self._frame_id_ok(body_index, msg.header.frame_id):
+            pose = decode_pose_stamped(raw)
+            if pose is None:  # not the plain little-endian layout: the general deserialiser
+                msg = deserialize_message(raw, PoseStamped)
+                p, q, stamp = msg.pose.position, msg.pose.orientation, msg.header.stamp
+                pose = DecodedPose(
+                    stamp.sec,
+                    stamp.nanosec,
+                    msg.header.frame_id,
+                    (p.x, p.y, p.z),
+                    (q.x, q.y, q.z, q.w),
+                )
+            if not self._frame_id_ok(body_index, pose.frame_id):
                 return
             if self.reset_pending:
                 self.reset()
             if self.config["stamp_source"] == "header":
-                sec, nanosec = msg.header.stamp.sec, msg.header.stamp.nanosec
-                if nanosec >= NS_PER_S:  # not a valid builtin_interfaces/Time: as the reader
+                if pose.nanosec >= NS_PER_S:  # not a valid builtin_interfaces/Time: as the reader
                     self.assembler.stats.dropped_invalid[body_index] += 1
                     return
-                stamp = float(stamp_seconds(sec, nanosec))
+                stamp_s = float(stamp_seconds(pose.sec, pose.nanosec))
             else:
-                stamp = self.get_clock().now().nanoseconds * 1e-9
-            p, q = msg.pose.position, msg.pose.orientation
-            frames = self.assembler.push(body_index, stamp, (p.x, p.y, p.z), (q.x, q.y, q.z, q.w))
+                stamp_s = self.get_clock().now().nanoseconds * 1e-9
+            frames = self.assembler.push(body_index, stamp_s, pose.position, pose.orientation)
             for frame in frames:
                 self.process(frame, arrival)
         except Exception as error:  # one bad message must never stop the node

@@ -23,7 +23,7 @@ from interaction_segmenter.core.frames import (
 )
 from interaction_segmenter.core.types import Scene
 from interaction_segmenter.io.bag_reader import read_recording, read_tracks
-from interaction_segmenter.io.cdr import decode_stamped_doubles
+from interaction_segmenter.io.cdr import decode_pose_stamped, decode_stamped_doubles
 from interaction_segmenter.io.errors import FileFormatError, FileFormatWarning
 
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
@@ -207,6 +207,29 @@ def test_bulk_decoder_agrees_with_rosbags_deserialiser() -> None:
             message.header.stamp.sec,
             message.header.stamp.nanosec,
         )
+
+
+def test_single_pose_decoder_agrees_with_rosbags_deserialiser() -> None:
+    rng = np.random.default_rng(5)
+    for length in range(0, 20):
+        message = pose_message(
+            rng.uniform(0, 100), rng.normal(size=3), rng.normal(size=4), "w" * length
+        )
+        decoded = decode_pose_stamped(TYPESTORE.serialize_cdr(message, POSE))
+        assert decoded is not None
+        p, q = message.pose.position, message.pose.orientation
+        assert decoded.position == (p.x, p.y, p.z)
+        assert decoded.orientation == (q.x, q.y, q.z, q.w)
+        assert decoded.frame_id == message.header.frame_id
+        assert (decoded.sec, decoded.nanosec) == (
+            message.header.stamp.sec,
+            message.header.stamp.nanosec,
+        )
+    raw = bytes(TYPESTORE.serialize_cdr(message, POSE))
+    assert decode_pose_stamped(raw[:-1]) is None  # size disagrees with the string length
+    assert decode_pose_stamped(b"\x00\x01\x00\x00garbage") is None
+    big_endian = TYPESTORE.serialize_cdr(message, POSE, little_endian=False)
+    assert decode_pose_stamped(big_endian) is None  # left to the general deserialiser
 
 
 def test_missing_samples_and_sign_flips_on_the_frame_clock(tmp_path: Path) -> None:

@@ -60,6 +60,9 @@ def motion(seconds: float = 4.0) -> dict[str, list[tuple[float, tuple, tuple]]]:
     return samples
 
 
+GARBAGE = "<raw bytes that are not a PoseStamped>"
+
+
 def message_stream() -> tuple[list[tuple[str, float, tuple, tuple, str]], list[int]]:
     """All messages in send order, with the bad ones, and the indices of the bad ones."""
     clean = motion()
@@ -80,6 +83,7 @@ def message_stream() -> tuple[list[tuple[str, float, tuple, tuple, str]], list[i
                 ("plate", stamp, (0.0, 0.5, 0.0), quat, "world"),  # duplicate stamp
                 ("plate", stamp - 0.5, (0.0, 0.5, 0.0), quat, "world"),  # out of order
                 ("box", stamp + 3e-4, (9.0, 9.0, 9.0), quat, "camera"),  # unexpected frame_id
+                ("box", stamp + 4e-4, (9.0, 9.0, 9.0), quat, GARBAGE),  # not a PoseStamped
             ]:
                 bad.append(len(stream))
                 stream.append(sample)
@@ -157,7 +161,7 @@ def test_node_survives_bad_input_and_keeps_every_pair_correct(tmp_path: Path) ->
                 msg.pose.orientation.z,
                 msg.pose.orientation.w,
             ) = quat
-            publishers[body].publish(msg)
+            publishers[body].publish(msg if frame_id != GARBAGE else b"\x00\x01\x00\x00junk")
             if i % per_frame == 0:
                 time.sleep(1.0 / (2 * RATE))  # twice real time
         time.sleep(2.0)
@@ -189,7 +193,7 @@ def test_node_survives_bad_input_and_keeps_every_pair_correct(tmp_path: Path) ->
     assert status["samples_out_of_order"] == "2"
     assert status["samples_foreign_frame"] == "1"
     assert status["bodies_never_seen"] == "ghost"
-    assert status["callback_errors"] == "0"
+    assert status["callback_errors"] == "1"  # the bytes that are not a PoseStamped
 
 
 def _frame_index(raw: bytes) -> int:

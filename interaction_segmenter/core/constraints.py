@@ -174,6 +174,9 @@ class RigidAttachmentTracker:
         self.angle_tolerance_rad = angle_tolerance_rad
         self.patience = patience
         self.joint_motion_m = joint_motion_m
+        self._position_tolerance_sq = position_tolerance_m**2
+        self._cos_half_tolerance = float(np.cos(angle_tolerance_rad / 2.0))  # angle > tol
+        self._joint_motion_sq = joint_motion_m**2
         self.run_start = np.full(n_pairs, np.nan)
         self.last_in_run = np.full(n_pairs, np.nan)
         self.strikes = np.zeros(n_pairs, dtype=np.int64)
@@ -194,20 +197,72 @@ class RigidAttachmentTracker:
         stamp: float,
     ) -> tuple[BoolArray, BoolArray]:
         """One frame; returns (phases started this frame, pairs whose run got a sample)."""
+        # Runs once per frame over a whole recording offline, so the tests are written in
+        # squared distances and cosines (no sqrt / arccos) and the rarely needed parts
+        # (restarts, ends of phases) only run when some pair needs them.
         acc = self.accumulator
-        quats = relative_quaternions / np.linalg.norm(relative_quaternions, axis=1, keepdims=True)
+        quats = (
+            relative_quaternions
+            / np.sqrt(np.sum(relative_quaternions * relative_quaternions, axis=1))[:, None]
+        )
         has_run = acc.count > 0
-        safe_count = np.maximum(acc.count, 1)[:, None]
-        deviation = np.linalg.norm(relative_positions - acc.sum_translation / safe_count, axis=1)
+        offset = relative_positions - acc.sum_translation / np.maximum(acc.count, 1)[:, None]
         cos_half = np.abs(np.sum(quats * self.mean_quaternion, axis=1))
-        angle = 2.0 * np.arccos(np.minimum(cos_half, 1.0))
         outside = (
             seen
             & has_run
-            & ((deviation > self.position_tolerance_m) | (angle > self.angle_tolerance_rad))
+            & (
+                (np.sum(offset * offset, axis=1) > self._position_tolerance_sq)
+                | (cos_half < self._cos_half_tolerance)
+            )
         )
         self.strikes = np.where(outside, self.strikes + 1, np.where(seen, 0, self.strikes))
         restart = seen & (~has_run | (self.strikes >= self.patience))
+        if restart.any():
+            self._restart(restart, quats, positions_a, positions_b, stamp)
+        inside = seen & ~outside
+        # Keep the relative quaternions on the run mean's side before summing.
+        signs = np.where(np.sum(quats * self.mean_quaternion, axis=1) < 0, -1.0, 1.0)
+        aligned = quats * signs[:, None]
+        # Masked sums over all pairs (cheaper than fancy indexing on a dozen pairs); np.where,
+        # not a 0/1 weight, so that the samples of unseen pairs (possibly NaN) never enter.
+        acc.count += inside
+        positions_in = np.where(inside[:, None], relative_positions, 0.0)
+        aligned = np.where(inside[:, None], aligned, self.mean_quaternion)
+        aligned_in = np.where(inside[:, None], aligned, 0.0)
+        acc.sum_translation += positions_in
+        acc.sum_squared_norm += np.sum(positions_in * positions_in, axis=1)
+        acc.sum_outer += aligned_in[:, :, None] * aligned_in[:, None, :]
+        # Not inside: the mean plus itself, renormalised, is the mean again.
+        summed = self.mean_quaternion * np.where(inside, acc.count - 1, 1)[:, None] + aligned
+        self.mean_quaternion = summed / np.sqrt(np.sum(summed * summed, axis=1))[:, None]
+        self.last_in_run = np.where(inside, stamp, self.last_in_run)
+        waiting = inside & ~self.in_phase
+        if not waiting.any():
+            return waiting, inside & self.in_phase
+        moved_a = positions_a - self.start_a
+        moved_b = positions_b - self.start_b
+        limit = self._joint_motion_sq
+        started = waiting & (
+            (np.sum(moved_a * moved_a, axis=1) > limit)
+            | (np.sum(moved_b * moved_b, axis=1) > limit)
+        )
+        self.in_phase |= started
+        acc.time_established[started] = self.run_start[started]
+        first = started & np.isnan(self.first_phase)
+        self.first_phase[first] = self.run_start[first]
+        return started, inside & self.in_phase
+
+    def _restart(
+        self,
+        restart: BoolArray,
+        quats: FloatArray,
+        positions_a: FloatArray,
+        positions_b: FloatArray,
+        stamp: float,
+    ) -> None:
+        """Begin a new run at this frame for the pairs in `restart`."""
+        acc = self.accumulator
         # A phase whose run breaks ends at the run's last in-tolerance frame.
         for pair in np.flatnonzero(restart & self.in_phase):
             self.intervals[pair].append(
@@ -224,28 +279,6 @@ class RigidAttachmentTracker:
         acc.sum_outer[restart] = 0.0
         acc.time_established[restart] = np.nan
         self.mean_quaternion[restart] = quats[restart]
-        inside = seen & ~outside
-        # Keep the relative quaternions on the run mean's side before summing.
-        signs = np.where(np.sum(quats * self.mean_quaternion, axis=1) < 0, -1.0, 1.0)
-        aligned = quats * signs[:, None]
-        index = np.flatnonzero(inside)
-        acc.count[index] += 1
-        acc.sum_translation[index] += relative_positions[index]
-        acc.sum_squared_norm[index] += np.sum(relative_positions[index] ** 2, axis=1)
-        acc.sum_outer[index] += aligned[index, :, None] * aligned[index, None, :]
-        summed = self.mean_quaternion[index] * (acc.count[index, None] - 1) + aligned[index]
-        self.mean_quaternion[index] = summed / np.linalg.norm(summed, axis=1, keepdims=True)
-        self.last_in_run[index] = stamp
-        moved = np.maximum(
-            np.linalg.norm(positions_a - self.start_a, axis=1),
-            np.linalg.norm(positions_b - self.start_b, axis=1),
-        )
-        started = inside & ~self.in_phase & (moved > self.joint_motion_m)
-        self.in_phase |= started
-        acc.time_established[started] = self.run_start[started]
-        first = started & np.isnan(self.first_phase)
-        self.first_phase[first] = self.run_start[first]
-        return started, inside & self.in_phase
 
     def phase_intervals(self, pair: int) -> list[tuple[float, float]]:
         """Finished phases plus the ongoing one (ending at its last in-tolerance frame)."""

@@ -79,6 +79,12 @@ def configure(parser: argparse.ArgumentParser) -> None:
         default=0.4,
         help="decide a phase when its probability exceeds this (default 0.4)",
     )
+    parser.add_argument(
+        "--release-threshold",
+        type=float,
+        help="end a phase when its probability falls below this (hysteresis; default: "
+        "--threshold, i.e. none)",
+    )
     parser.add_argument("--decimation", type=int, default=1, help="CRF on every n-th frame")
     parser.add_argument("--vote-rule", choices=VOTE_RULES, default="majority")
     parser.add_argument("--max-iterations", type=int, default=200)
@@ -124,6 +130,9 @@ def run(args: argparse.Namespace) -> int:
         raise UserFacingError("--window must be > 0, --l2 and --lag >= 0, --decimation >= 1")
     if not 0.0 < args.threshold < 1.0:
         raise UserFacingError("--threshold must be between 0 and 1")
+    release = args.threshold if args.release_threshold is None else args.release_threshold
+    if not 0.0 <= release <= args.threshold:
+        raise UserFacingError("--release-threshold must be between 0 and --threshold")
     if args.lag > 0 and args.decimation != 1:
         raise UserFacingError("--lag needs --decimation 1")
     recordings = recordings_from_args(args)
@@ -155,7 +164,8 @@ def run(args: argparse.Namespace) -> int:
     for window in windows:
         command += ["--window", f"{window:g}"]
     command += ["--transform", args.transform, "--l2", f"{args.l2:g}", "--lag", f"{args.lag:g}"]
-    command += ["--threshold", f"{args.threshold:g}", "--object-phases", args.object_phases]
+    command += ["--threshold", f"{args.threshold:g}", "--release-threshold", f"{release:g}"]
+    command += ["--object-phases", args.object_phases]
     command += ["--out", str(args.out)]
     metadata = dict(model.metadata)
     metadata["command"] = shlex.join(command)
@@ -165,6 +175,7 @@ def run(args: argparse.Namespace) -> int:
         model,
         smoothing_lag_s=float(args.lag),
         threshold=float(args.threshold),
+        release_threshold=float(release),
         object_phases=args.object_phases,
         metadata=metadata,
     )

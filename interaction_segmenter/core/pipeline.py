@@ -55,7 +55,13 @@ from interaction_segmenter.core.types import (
     Results,
     Scene,
 )
-from interaction_segmenter.core.voting import hand_probability, states_to_intervals, vote
+from interaction_segmenter.core.voting import (
+    hand_probability,
+    hysteresis,
+    hysteresis_step,
+    states_to_intervals,
+    vote,
+)
 
 PAIR_KINDS = ("finger_object", "object_object")
 OBJECT_PHASE_MODES = ("crf", "rigid")
@@ -84,7 +90,9 @@ class InteractionModel:
     feature_transform: str = "identity"  # after scaling; 'sqrt': sqrt(1 + x) - 1
     decimation: int = 1
     vote_rule: str = "majority"
-    threshold: float = 0.5
+    threshold: float = 0.5  # a phase starts when the decided probability exceeds this
+    # ... and ends when it falls below this (hysteresis); None: the threshold itself.
+    release_threshold: float | None = None
     smoothing_lag_s: float = 0.0  # > 0: decide frame t - lag from p(x_{t-lag} | y_1..t)
     # Object-object phases: 'crf' (the object_object CRF, decided like the finger pairs) or
     # 'rigid' (RigidAttachmentTracker: constant relative pose since s and moved together).
@@ -103,6 +111,15 @@ class InteractionModel:
             raise ValueError(f"unknown feature transform {self.feature_transform!r}")
         if self.object_phases not in OBJECT_PHASE_MODES:
             raise ValueError(f"unknown object_phases mode {self.object_phases!r}")
+        if not 0.0 <= self.release <= self.threshold:
+            raise ValueError(
+                f"release_threshold must be in [0, threshold], got {self.release_threshold}"
+            )
+
+    @property
+    def release(self) -> float:
+        """The probability below which a phase ends."""
+        return self.threshold if self.release_threshold is None else self.release_threshold
 
     def lag_frames(self, rate_hz: float) -> int:
         return round(self.smoothing_lag_s * rate_hz)
@@ -261,6 +278,7 @@ class InteractionTracker:
         self.probabilities = np.zeros(n_pairs)
         self.decided_probabilities = np.zeros(n_pairs)
         self.states = np.zeros(n_pairs, dtype=bool)
+        self._decisions = np.zeros(n_pairs, dtype=bool)  # hysteresis state of the CRF pairs
         # Ring of the last lag + 1 frames' stamps and object relative poses, so constraints
         # take the samples of the frame that was decided.
         n_objects = len(layout.object_pairs)
@@ -319,7 +337,14 @@ class InteractionTracker:
                     self.decided_probabilities[pairs] = online.smoothed()
                 else:
                     self.decided_probabilities[pairs] = self.probabilities[pairs]
-            self.states = self.decided_probabilities > self.model.threshold
+            if self.frames >= self.lag:  # decisions start with the first decided frame
+                self._decisions = hysteresis_step(
+                    self._decisions,
+                    self.decided_probabilities,
+                    self.model.threshold,
+                    self.model.release,
+                )
+            self.states = self._decisions.copy()
         decided = self.frames >= self.lag
         self.frames += 1
         if not decided:
@@ -490,7 +515,7 @@ def analyze_tracks(
         # Hold each decision until the next CRF step, as the tracker does.
         filtered[pairs] = np.repeat(kind_filtered, model.decimation, axis=1)[:, :n_frames]
         decided[pairs] = np.repeat(kind_decided, model.decimation, axis=1)[:, :n_frames]
-    states = decided > model.threshold
+    states = hysteresis(decided, model.threshold, model.release)
     states[:, max(n_frames - lag, 0) :] = False  # never decided (no lag successors)
     hand_states = layout.hand_states(states, model.vote_rule)
     hand_probabilities = layout.hand_probabilities(decided)

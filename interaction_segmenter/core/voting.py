@@ -38,6 +38,30 @@ def vote(finger_states: BoolArray, rule: str = "majority", axis: int = 0) -> Boo
     raise ValueError(f"unknown vote rule {rule!r}; expected one of {', '.join(VOTE_RULES)}")
 
 
+def hysteresis(probabilities: FloatArray, on: float, off: float) -> BoolArray:
+    """Decisions (..., T) with hysteresis: a phase starts when p > on and ends when p < off
+    (off <= on); in between the previous state holds (False before any decision).
+
+    A pair held still in a hand gives no evidence either way; its probability sags but rarely
+    falls far, so a lower release threshold keeps one phase from being split in two.
+    """
+    p = np.asarray(probabilities, dtype=np.float64)
+    decided = (p > on) | (p < off)
+    n_frames = p.shape[-1]
+    # The last frame at or before t with a decision, then its decision (forward fill).
+    last = np.where(decided, np.arange(n_frames), -1)
+    last = np.maximum.accumulate(last, axis=-1)
+    state = np.take_along_axis(p > on, np.maximum(last, 0), axis=-1)
+    return np.asarray(state & (last >= 0))
+
+
+def hysteresis_step(
+    previous: BoolArray, probabilities: FloatArray, on: float, off: float
+) -> BoolArray:
+    """One frame of `hysteresis`: the new states from the previous ones."""
+    return np.asarray((probabilities > on) | (previous & (probabilities >= off)))
+
+
 def hand_probability(finger_probabilities: FloatArray, axis: int = 0) -> FloatArray:
     """A displayable hand-object probability: the mean of its fingers' filtered probabilities.
 

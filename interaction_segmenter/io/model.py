@@ -20,7 +20,8 @@ Format (version 1)
                   "scale": [18 numbers per window], "names": [...]},
      "crfs": {"finger_object": {"state_weights": [K numbers], "transition": [[a, b], [c, d]]},
               "object_object": {...}},
-     "decision": {"threshold": 0.5, "smoothing_lag_s": 0.5, "vote_rule": "majority",
+     "decision": {"threshold": 0.5, "release_threshold": 0.2, "smoothing_lag_s": 0.5,
+                  "vote_rule": "majority",
                   "object_phases": "rigid"},
      "attachment": {"position_tolerance_m": 0.004, "angle_tolerance_rad": 0.05,
                     "patience_s": 0.1, "joint_motion_m": 0.03},
@@ -69,7 +70,13 @@ TOP_LEVEL_KEYS = (
 )
 FEATURE_KEYS = ("windows_s", "decimation", "transform", "scale", "names")
 CRF_KEYS = ("state_weights", "transition")
-DECISION_KEYS = ("threshold", "smoothing_lag_s", "vote_rule", "object_phases")
+DECISION_KEYS = (
+    "threshold",
+    "release_threshold",
+    "smoothing_lag_s",
+    "vote_rule",
+    "object_phases",
+)
 ATTACHMENT_KEYS = ("position_tolerance_m", "angle_tolerance_rad", "patience_s", "joint_motion_m")
 
 
@@ -98,6 +105,7 @@ def model_to_dict(model: InteractionModel) -> dict[str, Any]:
         },
         "decision": {
             "threshold": float(model.threshold),
+            "release_threshold": float(model.release),
             "smoothing_lag_s": float(model.smoothing_lag_s),
             "vote_rule": model.vote_rule,
             "object_phases": model.object_phases,
@@ -223,6 +231,15 @@ def parse_model(data: object, source: str) -> InteractionModel:
         raise field_error(
             source, "decision.threshold", f"expected 0 < threshold < 1, got {threshold}"
         )
+    release = _number(
+        decision.get("release_threshold", threshold), source, "decision.release_threshold"
+    )
+    if not 0.0 <= release <= threshold:
+        raise field_error(
+            source,
+            "decision.release_threshold",
+            f"expected 0 <= release_threshold <= threshold ({threshold}), got {release}",
+        )
     lag = _number(decision.get("smoothing_lag_s", 0.0), source, "decision.smoothing_lag_s")
     if lag < 0:
         raise field_error(source, "decision.smoothing_lag_s", f"expected >= 0, got {lag}")
@@ -254,6 +271,7 @@ def parse_model(data: object, source: str) -> InteractionModel:
         decimation=int(decimation),
         vote_rule=vote_rule,
         threshold=threshold,
+        release_threshold=release,
         smoothing_lag_s=lag,
         object_phases=object_phases,
         attachment=AttachmentSettings(**values),

@@ -3,10 +3,10 @@ train` on simulator seeds 11-16 of the default style (docs/models.md), is tested
 with a different demonstrator style (hesitant: slower, noisier tracker, more occlusions).
 
 Targets of issue 4: transition precision >= 0.95, recall >= 0.90, timing-error std <= 150 ms;
-constraint error <= 3 mm and <= 1 deg. Reached and asserted: object-object transitions (rigid
-attachment tracker), the constraints, hand-object recall and timing std. Not reached on these
-seeds: the hand-object precision, a strict xfail carrying the measurement (it fails loudly the
-day it starts passing). Figures are printed (pytest -s).
+constraint error <= 3 mm and <= 1 deg, asserted for hand-object transitions (finger vote of
+the CRF decisions with hysteresis, thresholds chosen on the training seeds by
+tools/select_decision.py), object-object transitions (rigid attachment tracker) and the
+constraints. Figures are printed (pytest -s).
 """
 
 from __future__ import annotations
@@ -64,23 +64,13 @@ def evaluation():
     return totals, translation, rotation, missing
 
 
-def test_hand_object_recall_and_timing_meet_the_targets(evaluation) -> None:
+def test_hand_object_transitions_meet_the_targets(evaluation) -> None:
     totals, *_ = evaluation
     hand = totals["hand"]
     assert hand.true_positives >= 10  # enough transitions to mean something
+    assert hand.precision >= 0.95
     assert hand.recall >= 0.90
     assert hand.timing_std_ms <= 150.0
-
-
-@pytest.mark.xfail(
-    strict=True,
-    reason="not reached on hesitant seeds 31-32: hand-object precision measured 0.846 "
-    "(TP 44, FP 8: phases split while a hand holds a part still during a hand-over, and "
-    "spurious short phases); 0.960 on the training seeds; see docs/crf.md",
-)
-def test_hand_object_precision_meets_the_target(evaluation) -> None:
-    totals, *_ = evaluation
-    assert totals["hand"].precision >= 0.95
 
 
 def test_object_object_transitions_meet_the_targets(evaluation) -> None:

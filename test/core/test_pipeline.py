@@ -65,7 +65,11 @@ def synthetic_tracks(n_frames: int = 420, seed: int = 0) -> PoseTracks:
 
 
 def random_model(
-    lag_s: float = 0.0, decimation: int = 1, seed: int = 1, object_phases: str = "crf"
+    lag_s: float = 0.0,
+    decimation: int = 1,
+    seed: int = 1,
+    object_phases: str = "crf",
+    release_threshold: float | None = None,
 ) -> InteractionModel:
     rng = np.random.default_rng(seed)
     crfs = {
@@ -80,6 +84,7 @@ def random_model(
         decimation=decimation,
         smoothing_lag_s=lag_s,
         object_phases=object_phases,
+        release_threshold=release_threshold,
     )
 
 
@@ -118,12 +123,20 @@ def run_tracker(tracks: PoseTracks, model: InteractionModel, constraint_period_s
 
 
 @pytest.mark.parametrize(
-    ("lag_s", "decimation", "object_phases"),
-    [(0.0, 1, "crf"), (0.25, 1, "crf"), (0.0, 3, "crf"), (0.25, 1, "rigid")],
+    ("lag_s", "decimation", "object_phases", "release"),
+    [
+        (0.0, 1, "crf", None),
+        (0.25, 1, "crf", None),
+        (0.0, 3, "crf", 0.2),
+        (0.25, 1, "rigid", None),
+        (0.25, 1, "crf", 0.2),
+    ],
 )
-def test_tracker_equals_batch_analysis(lag_s: float, decimation: int, object_phases: str) -> None:
+def test_tracker_equals_batch_analysis(
+    lag_s: float, decimation: int, object_phases: str, release: float | None
+) -> None:
     tracks = synthetic_tracks()
-    model = random_model(lag_s, decimation, object_phases=object_phases)
+    model = random_model(lag_s, decimation, object_phases=object_phases, release_threshold=release)
     batch, trace = analyze_tracks(tracks, SCENE, model, constraint_period_s=0.3)
     _, live, live_probabilities, live_states, published = run_tracker(tracks, model, 0.3)
 

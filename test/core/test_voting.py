@@ -9,6 +9,8 @@ import pytest
 
 from interaction_segmenter.core.voting import (
     hand_probability,
+    hysteresis,
+    hysteresis_step,
     intervals_to_states,
     states_to_intervals,
     vote,
@@ -45,3 +47,21 @@ def test_intervals_round_trip() -> None:
 def test_hand_probability_is_the_finger_mean() -> None:
     p = np.array([[0.2, 0.9], [0.4, 0.8], [0.9, 0.1]])
     np.testing.assert_allclose(hand_probability(p), [0.5, 0.6])
+
+
+def test_hysteresis_by_hand_and_against_its_step() -> None:
+    p = np.array([0.1, 0.7, 0.5, 0.3, 0.25, 0.5, 0.9, 0.1, 0.6])
+    np.testing.assert_array_equal(
+        hysteresis(p, on=0.6, off=0.3),
+        [False, True, True, True, False, False, True, False, False],
+    )
+    rng = np.random.default_rng(3)
+    probabilities = rng.random((5, 300))
+    state = np.zeros(5, dtype=bool)
+    expected = []
+    for t in range(300):
+        state = hysteresis_step(state, probabilities[:, t], 0.6, 0.2)
+        expected.append(state)
+    np.testing.assert_array_equal(hysteresis(probabilities, 0.6, 0.2), np.array(expected).T)
+    # Without a release threshold below it, it is the plain threshold.
+    np.testing.assert_array_equal(hysteresis(probabilities, 0.4, 0.4), probabilities > 0.4)

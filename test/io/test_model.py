@@ -82,6 +82,11 @@ def write(tmp_path, data) -> str:
         (lambda d: d["crfs"].pop("object_object"), "crfs.object_object", "missing"),
         (lambda d: d["decision"].update(threshold=1.5), "decision.threshold", "0 < threshold"),
         (lambda d: d["decision"].update(vote_rule="most"), "decision.vote_rule", "one of"),
+        (
+            lambda d: d["decision"].update(threshold=0.5, release_threshold=0.7),
+            "decision.release_threshold",
+            "release_threshold <= threshold",
+        ),
         (lambda d: d["decision"].update(object_phases="hmm"), "decision.object_phases", "one of"),
         (lambda d: d["attachment"].update(patience_s=0), "attachment.patience_s", "> 0"),
     ],

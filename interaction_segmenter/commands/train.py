@@ -76,14 +76,15 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--threshold",
         type=float,
-        default=0.4,
-        help="decide a phase when its probability exceeds this (default 0.4)",
+        default=0.6,
+        help="start a phase when its probability exceeds this (default 0.6)",
     )
     parser.add_argument(
         "--release-threshold",
         type=float,
-        help="end a phase when its probability falls below this (hysteresis; default: "
-        "--threshold, i.e. none)",
+        default=0.2,
+        help="end a phase when its probability falls below this (hysteresis, default 0.2; "
+        "equal to --threshold: none)",
     )
     parser.add_argument("--decimation", type=int, default=1, help="CRF on every n-th frame")
     parser.add_argument("--vote-rule", choices=VOTE_RULES, default="majority")
@@ -130,7 +131,7 @@ def run(args: argparse.Namespace) -> int:
         raise UserFacingError("--window must be > 0, --l2 and --lag >= 0, --decimation >= 1")
     if not 0.0 < args.threshold < 1.0:
         raise UserFacingError("--threshold must be between 0 and 1")
-    release = args.threshold if args.release_threshold is None else args.release_threshold
+    release = args.release_threshold
     if not 0.0 <= release <= args.threshold:
         raise UserFacingError("--release-threshold must be between 0 and --threshold")
     if args.lag > 0 and args.decimation != 1:

@@ -12,9 +12,9 @@ Several window lengths may be concatenated (multi-scale). A frame where A or B i
 gets all-zero features, so it carries no evidence (its state potential vanishes).
 
 Two implementations agree to rounding: `batch_pair_features` (a whole recording, vectorised
-over all pairs, from cumulative sums) and `StreamingPairFeatures` (one frame at a time, O(1)
-per frame from running sums over a ring buffer). Statistics use only the valid samples inside
-the window; fewer than two valid samples give zero slope.
+over cache-sized blocks of pairs, from cumulative sums) and `StreamingPairFeatures` (one frame
+at a time, O(1) per frame from running sums over a ring buffer). Statistics use only the valid
+samples inside the window; fewer than two valid samples give zero slope.
 
 The running sums are kept around a per-stream reference value and in window-relative time, so
 that variances of millimetre motion a metre away from the origin do not lose their digits to
@@ -30,7 +30,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.spatial.transform import Rotation
 
 from interaction_segmenter.core.types import BoolArray, FloatArray
 
@@ -92,19 +91,82 @@ def sign_continuous(quaternions: FloatArray, valid: BoolArray) -> FloatArray:
 
 
 def _safe_quaternions(quaternions: FloatArray, valid: BoolArray) -> FloatArray:
-    """Identity where a sample is missing, so Rotation never sees the readers' zero quaternions."""
+    """Identity where a sample is missing, so no rotation is made of the readers' zeros."""
     identity = np.array([0.0, 0.0, 0.0, 1.0])
     return np.where(valid[..., None], quaternions, identity)
+
+
+# The offline functions below process a recording in blocks of streams (bodies or pairs) and,
+# for the window statistics, of frames: each temporary then has about this many bytes and
+# stays in the processor's cache, instead of tens of full-recording arrays streaming through
+# main memory. Blocks change no number: every statistic is per stream and per frame chunk.
+_BLOCK_BYTES = 1 << 20
+
+
+def _stream_blocks(n_streams: int, bytes_per_stream: int) -> list[slice]:
+    size = max(1, _BLOCK_BYTES // max(bytes_per_stream, 1))
+    return [slice(lo, min(lo + size, n_streams)) for lo in range(0, n_streams, size)]
+
+
+def _unit_quaternions(quaternions: FloatArray) -> FloatArray:
+    """Quaternions (..., 4) scaled to unit norm, as scipy's Rotation.from_quat does."""
+    quaternions = np.asarray(quaternions, dtype=np.float64)
+    x, y, z, w = (quaternions[..., i] for i in range(4))
+    norm = np.sqrt(x * x + y * y + z * z + w * w)
+    if np.any(norm == 0.0):
+        raise ValueError("Found zero norm quaternions in `quat`.")
+    return quaternions / norm[..., None]
+
+
+def _relative_pose_of_units(
+    offset: FloatArray, unit_a: FloatArray, unit_b: FloatArray
+) -> tuple[FloatArray, FloatArray]:
+    """(R_A^T offset, q_A^-1 q_B) for unit quaternions, offset = p_B - p_A; leading axes any.
+
+    Plain numpy on the components instead of scipy's Rotation: on the 1.5 million pair
+    samples of a 2-minute, 105-pair recording, Rotation's from_quat / inv / apply / compose,
+    each copying and re-normalising whole arrays, took over a second (composing alone 0.7 s);
+    these array operations on cache-sized blocks take a tenth of that. The formulas are
+    scipy's, in its order of operations — R_A^T is the matrix of the conjugate quaternion,
+    the composition a Hamilton product that is renormalised — so the numbers equal
+    Rotation's (bitwise, with numpy 2.4 / scipy 1.17; the tests allow rounding).
+    """
+    x, y, z, w = (unit_a[..., i] for i in range(4))
+    x, y, z = -x, -y, -z  # q_A^-1: the conjugate of a unit quaternion
+    xx, yy, zz, ww = x * x, y * y, z * z, w * w
+    xy, zw, xz, yw, yz, xw = x * y, z * w, x * z, y * w, y * z, x * w
+    d0, d1, d2 = offset[..., 0], offset[..., 1], offset[..., 2]
+    # Rows of the rotation matrix of q_A^-1; each product summed as (0 + 2) + 1, numpy's
+    # einsum order that scipy's Rotation.apply inherits.
+    rel_pos = np.empty((*offset.shape[:-1], 3))
+    rel_pos[..., 0] = ((xx - yy - zz + ww) * d0 + 2 * (xz + yw) * d2) + 2 * (xy - zw) * d1
+    rel_pos[..., 1] = (2 * (xy + zw) * d0 + 2 * (yz - xw) * d2) + (-xx + yy - zz + ww) * d1
+    rel_pos[..., 2] = (2 * (xz - yw) * d0 + (-xx - yy + zz + ww) * d2) + 2 * (yz + xw) * d1
+    bx, by, bz, bw = (unit_b[..., i] for i in range(4))
+    rel_quat = np.empty((*unit_a.shape[:-1], 4))
+    rel_quat[..., 0] = w * bx + bw * x + (y * bz - z * by)
+    rel_quat[..., 1] = w * by + bw * y + (z * bx - x * bz)
+    rel_quat[..., 2] = w * bz + bw * z + (x * by - y * bx)
+    rel_quat[..., 3] = w * bw - x * bx - y * by - z * bz
+    return rel_pos, _unit_quaternions(rel_quat)
 
 
 def relative_pose(
     pos_a: FloatArray, quat_a: FloatArray, pos_b: FloatArray, quat_b: FloatArray
 ) -> tuple[FloatArray, FloatArray]:
     """Pose of B in A's frame for (N, 3) / (N, 4) arrays: (R_A^T (p_B - p_A), q_A^-1 q_B)."""
-    rot_a_inv = Rotation.from_quat(quat_a).inv()
-    rel_pos = rot_a_inv.apply(pos_b - pos_a)
-    rel_quat = (rot_a_inv * Rotation.from_quat(quat_b)).as_quat()
-    return np.asarray(rel_pos, dtype=np.float64), np.asarray(rel_quat, dtype=np.float64)
+    return _relative_pose_of_units(
+        np.asarray(pos_b - pos_a, dtype=np.float64),
+        _unit_quaternions(quat_a),
+        _unit_quaternions(quat_b),
+    )
+
+
+def _source_columns(var: FloatArray, abs_slope: FloatArray, out: FloatArray) -> None:
+    """The 9 features of one source (f_pos, f_quat, 7 |g|) into out (..., 9)."""
+    out[..., 0] = var[..., 0] + var[..., 1] + var[..., 2]
+    out[..., 1] = var[..., 3] + var[..., 4] + var[..., 5] + var[..., 6]
+    out[..., 2:] = abs_slope
 
 
 def _assemble(
@@ -115,17 +177,19 @@ def _assemble(
     pair_a: IntArray,
     pair_b: IntArray,
     pair_valid: BoolArray,
+    out: FloatArray | None = None,
 ) -> FloatArray:
-    """18 features per pair from per-dimension variances / slopes (leading axes: stream, ...)."""
+    """18 features per pair from per-dimension variances / slopes (leading axes: stream, ...).
+
+    Written into `out` (pair_valid's shape + (18,)) when given, else into a new array.
+    """
+    features = np.empty((*pair_valid.shape, FEATURES_PER_WINDOW)) if out is None else out
     summed_var = body_var[pair_a] + body_var[pair_b]
     summed_slope = np.abs(body_slope[pair_a]) + np.abs(body_slope[pair_b])
-    parts = []
-    for var, slope in ((summed_var, summed_slope), (rel_var, np.abs(rel_slope))):
-        parts.append(var[..., 0:3].sum(axis=-1, keepdims=True))
-        parts.append(var[..., 3:7].sum(axis=-1, keepdims=True))
-        parts.append(slope)
-    features = np.concatenate(parts, axis=-1)
-    return np.where(pair_valid[..., None], features, 0.0)
+    _source_columns(summed_var, summed_slope, features[..., :9])
+    _source_columns(rel_var, np.abs(rel_slope), features[..., 9:])
+    features[~pair_valid] = 0.0
+    return features
 
 
 def _moments_to_stats(
@@ -141,30 +205,83 @@ def _moments_to_stats(
 
     count / sum_tau / sum_tau2 have the shape of the leading axes; the others add a last axis.
     """
+    # In place where possible, and masks applied by leading index (no broadcast over D).
     n = count[..., None]
     safe_n = np.maximum(n, 1.0)
     mean = sum_z / safe_n
-    variance = np.maximum(sum_z2 / safe_n - mean * mean, 0.0)
-    variance = np.where(n > 0, variance, 0.0)
-    denominator = (count * sum_tau2 - sum_tau * sum_tau)[..., None]
-    numerator = n * sum_tau_z - sum_tau[..., None] * sum_z
-    usable = denominator > 0.5  # integer-valued: 0 unless two distinct valid frames
-    slope = np.where(usable, numerator / np.where(usable, denominator, 1.0), 0.0) * rate_hz
+    variance = sum_z2 / safe_n
+    variance -= np.square(mean, out=mean)
+    np.maximum(variance, 0.0, out=variance)
+    variance[~(count > 0)] = 0.0
+    denominator = count * sum_tau2 - sum_tau * sum_tau
+    unusable = ~(denominator > 0.5)  # integer-valued: 0 unless two distinct valid frames
+    slope = n * sum_tau_z
+    slope -= sum_tau[..., None] * sum_z
+    slope /= np.where(unusable, 1.0, denominator)[..., None]
+    slope[unusable] = 0.0
+    slope *= rate_hz
     return variance, slope
 
 
 def _window_sums(series: FloatArray, lead: int, window: int) -> FloatArray:
     """Sums over the last `window` frames along axis 1, for the frames from `lead` on."""
-    padded = np.concatenate(
-        [np.zeros((series.shape[0], 1, *series.shape[2:])), np.cumsum(series, axis=1)], axis=1
-    )
-    hi = np.arange(lead, series.shape[1]) + 1
-    lo = np.maximum(hi - window, 0)
-    return np.asarray(padded[:, hi] - padded[:, lo])
+    total = np.cumsum(series, axis=1)
+    n_frames = series.shape[1]
+    n_full = max(n_frames - window, 0)  # frames with a whole window before them (no lead)
+    sums = np.empty((series.shape[0], n_frames - lead, *series.shape[2:]))
+    split = n_frames - lead - n_full
+    sums[:, :split] = total[:, lead : n_frames - n_full]
+    np.subtract(total[:, n_frames - n_full :], total[:, :n_full], out=sums[:, split:])
+    return sums
+
+
+def _chunk_stats(
+    values: FloatArray, valid: BoolArray, window: int, rate_hz: float, start: int, stop: int
+) -> tuple[FloatArray, FloatArray]:
+    """Variance and slope (S, stop - start, D) of frames start..stop-1 of (S, T, D) signals.
+
+    The chunk's cumulative sums start `lead` frames earlier (its first windows) and are
+    centred on the chunk's mean, so the sums stay small and window differences keep digits.
+    """
+    lead = min(window - 1, start)
+    seg_valid = valid[:, start - lead : stop].astype(np.float64)
+    seg_values = values[:, start - lead : stop]
+    mask = seg_valid[..., None]
+    counts = seg_valid.sum(axis=1)
+    reference = (seg_values * mask).sum(axis=1) / np.maximum(counts, 1.0)[:, None]
+    z = seg_values - reference[:, None, :]
+    z *= mask
+    k = np.arange(seg_valid.shape[1], dtype=np.float64)
+    valid_k = seg_valid * k
+    count = _window_sums(seg_valid, lead, window)
+    sum_k = _window_sums(valid_k, lead, window)
+    sum_k2 = _window_sums(valid_k * k, lead, window)
+    sum_z = _window_sums(z, lead, window)
+    sum_kz = _window_sums(z * k[None, :, None], lead, window)
+    sum_z2 = _window_sums(np.square(z, out=z), lead, window)
+    # Window-relative time tau = k - end keeps the regression sums small and exact.
+    end = np.arange(lead, seg_valid.shape[1], dtype=np.float64)[None, :]
+    sum_tau = sum_k - end * count
+    sum_tau2 = sum_k2 - 2.0 * end * sum_k + end * end * count
+    sum_tau_z = sum_kz
+    sum_tau_z -= end[..., None] * sum_z
+    return _moments_to_stats(count, sum_tau, sum_tau2, sum_z, sum_z2, sum_tau_z, rate_hz)
+
+
+def _frame_chunks(n_frames: int, chunk: int) -> list[tuple[int, int]]:
+    return [(start, min(start + chunk, n_frames)) for start in range(0, n_frames, chunk)]
+
+
+def _chunk_bytes(window: int, chunk: int, n_dims: int) -> int:
+    """Bytes of one stream's (frames, dims) temporary in `_chunk_stats`."""
+    return (chunk + window) * n_dims * 8
+
+
+_CHUNK = 4096  # frames per chunk of cumulative sums (each chunk centred on its mean)
 
 
 def _batch_window_stats(
-    values: FloatArray, valid: BoolArray, window: int, rate_hz: float, chunk: int = 4096
+    values: FloatArray, valid: BoolArray, window: int, rate_hz: float, chunk: int = _CHUNK
 ) -> tuple[FloatArray, FloatArray]:
     """Masked sliding-window variance and slope of (S, T, D) signals over the last `window` frames.
 
@@ -172,34 +289,13 @@ def _batch_window_stats(
     small and the window differences keep their digits.
     """
     n_streams, n_frames, n_dims = values.shape
-    variance = np.zeros((n_streams, n_frames, n_dims))
-    slope = np.zeros((n_streams, n_frames, n_dims))
-    for start in range(0, n_frames, chunk):
-        stop = min(start + chunk, n_frames)
-        lead = min(window - 1, start)
-        seg_valid = valid[:, start - lead : stop].astype(np.float64)
-        seg_values = values[:, start - lead : stop]
-        counts = seg_valid.sum(axis=1)
-        reference = (seg_values * seg_valid[..., None]).sum(axis=1) / np.maximum(counts, 1.0)[
-            :, None
-        ]
-        z = (seg_values - reference[:, None, :]) * seg_valid[..., None]
-        k = np.arange(seg_valid.shape[1], dtype=np.float64)
-
-        count = _window_sums(seg_valid, lead, window)
-        sum_k = _window_sums(seg_valid * k, lead, window)
-        sum_k2 = _window_sums(seg_valid * k * k, lead, window)
-        sum_z = _window_sums(z, lead, window)
-        sum_z2 = _window_sums(z * z, lead, window)
-        sum_kz = _window_sums(z * k[None, :, None], lead, window)
-        # Window-relative time tau = k - end keeps the regression sums small and exact.
-        end = np.arange(lead, seg_valid.shape[1], dtype=np.float64)[None, :]
-        sum_tau = sum_k - end * count
-        sum_tau2 = sum_k2 - 2.0 * end * sum_k + end * end * count
-        sum_tau_z = sum_kz - end[..., None] * sum_z
-        var, slp = _moments_to_stats(count, sum_tau, sum_tau2, sum_z, sum_z2, sum_tau_z, rate_hz)
-        variance[:, start:stop] = var
-        slope[:, start:stop] = slp
+    variance = np.empty((n_streams, n_frames, n_dims))
+    slope = np.empty((n_streams, n_frames, n_dims))
+    for streams in _stream_blocks(n_streams, _chunk_bytes(window, chunk, n_dims)):
+        for start, stop in _frame_chunks(n_frames, chunk):
+            var, slp = _chunk_stats(values[streams], valid[streams], window, rate_hz, start, stop)
+            variance[streams, start:stop] = var
+            slope[streams, start:stop] = slp
     return variance, slope
 
 
@@ -216,16 +312,18 @@ def pair_signals(
     """
     body_quat = sign_continuous(_safe_quaternions(quaternions, valid), valid)
     body_signal = np.concatenate([positions, body_quat], axis=-1)
+    # Unit quaternions once per body (of a pair), not once per pair.
+    in_pairs = np.unique(np.concatenate([pair_a, pair_b]))
+    unit = np.zeros_like(body_quat)
+    unit[in_pairs] = _unit_quaternions(body_quat[in_pairs])
     pair_valid = valid[pair_a] & valid[pair_b]
     n_pairs, n_frames = pair_valid.shape
-    rel_pos, rel_quat = relative_pose(
-        positions[pair_a].reshape(-1, 3),
-        body_quat[pair_a].reshape(-1, 4),
-        positions[pair_b].reshape(-1, 3),
-        body_quat[pair_b].reshape(-1, 4),
-    )
-    rel_quat = sign_continuous(rel_quat.reshape(n_pairs, n_frames, 4), pair_valid)
-    rel_signal = np.concatenate([rel_pos.reshape(n_pairs, n_frames, 3), rel_quat], axis=-1)
+    rel_signal = np.empty((n_pairs, n_frames, _SIGNAL_DIMS))
+    for pairs in _stream_blocks(n_pairs, n_frames * _SIGNAL_DIMS * 8):
+        a, b = pair_a[pairs], pair_b[pairs]
+        rel_pos, rel_quat = _relative_pose_of_units(positions[b] - positions[a], unit[a], unit[b])
+        rel_signal[pairs, :, :3] = rel_pos
+        rel_signal[pairs, :, 3:] = sign_continuous(rel_quat, pair_valid[pairs])
     return body_signal, rel_signal, pair_valid
 
 
@@ -246,12 +344,30 @@ def batch_pair_features(
     a = np.asarray(pair_a, dtype=np.int64)
     b = np.asarray(pair_b, dtype=np.int64)
     body_signal, rel_signal, pair_valid = pair_signals(positions, quaternions, valid, a, b)
-    blocks = []
-    for window in windows:
-        body_var, body_slope = _batch_window_stats(body_signal, valid, window, rate_hz)
-        rel_var, rel_slope = _batch_window_stats(rel_signal, pair_valid, window, rate_hz)
-        blocks.append(_assemble(body_var, body_slope, rel_var, rel_slope, a, b, pair_valid))
-    return np.concatenate(blocks, axis=-1)
+    n_pairs, n_frames = pair_valid.shape
+    features = np.empty((n_pairs, n_frames, FEATURES_PER_WINDOW * len(windows)))
+    for index, window in enumerate(windows):
+        columns = slice(FEATURES_PER_WINDOW * index, FEATURES_PER_WINDOW * (index + 1))
+        body_var, body_slope = _batch_window_stats(body_signal, valid, window, rate_hz, _CHUNK)
+        # Relative statistics block by block, each assembled straight into the output.
+        block_bytes = _chunk_bytes(window, _CHUNK, _SIGNAL_DIMS)
+        for pairs in _stream_blocks(n_pairs, block_bytes):
+            for start, stop in _frame_chunks(n_frames, _CHUNK):
+                frames = slice(start, stop)
+                rel_var, rel_slope = _chunk_stats(
+                    rel_signal[pairs], pair_valid[pairs], window, rate_hz, start, stop
+                )
+                _assemble(
+                    body_var[:, frames],
+                    body_slope[:, frames],
+                    rel_var,
+                    rel_slope,
+                    a[pairs],
+                    b[pairs],
+                    pair_valid[pairs, frames],
+                    out=features[pairs, frames, columns],
+                )
+    return features
 
 
 def forward_window_features(

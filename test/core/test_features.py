@@ -6,12 +6,15 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
+from interaction_segmenter.core import features
 from interaction_segmenter.core.features import (
     FEATURES_PER_WINDOW,
     StreamingPairFeatures,
     batch_pair_features,
     feature_names,
     forward_window_features,
+    pair_signals,
+    relative_pose,
     sign_continuous,
     window_samples,
 )
@@ -107,6 +110,102 @@ def test_streaming_equals_batch_to_1e9() -> None:
     )
     assert np.max(np.abs(batch - streamed)) < 1e-9
     assert np.max(np.abs(batch)) > 0.1  # not a comparison of zeros
+
+
+def previous_batch_features(positions, quats, valid, pair_a, pair_b, windows, rate, chunk=4096):
+    """The batch implementation before it was blocked: scipy rotations, whole-array sums."""
+    a, b = np.asarray(pair_a), np.asarray(pair_b)
+    identity = np.array([0.0, 0.0, 0.0, 1.0])
+    body_quat = sign_continuous(np.where(valid[..., None], quats, identity), valid)
+    body_signal = np.concatenate([positions, body_quat], axis=-1)
+    pair_valid = valid[a] & valid[b]
+    n_pairs, n_frames = pair_valid.shape
+    rot_a_inv = Rotation.from_quat(body_quat[a].reshape(-1, 4)).inv()
+    rel_pos = rot_a_inv.apply((positions[b] - positions[a]).reshape(-1, 3))
+    rel_quat = (rot_a_inv * Rotation.from_quat(body_quat[b].reshape(-1, 4))).as_quat()
+    rel_quat = sign_continuous(rel_quat.reshape(n_pairs, n_frames, 4), pair_valid)
+    rel_signal = np.concatenate([rel_pos.reshape(n_pairs, n_frames, 3), rel_quat], axis=-1)
+
+    def window_sums(series, lead, window):
+        padded = np.concatenate(
+            [np.zeros((series.shape[0], 1, *series.shape[2:])), np.cumsum(series, axis=1)], 1
+        )
+        hi = np.arange(lead, series.shape[1]) + 1
+        return padded[:, hi] - padded[:, np.maximum(hi - window, 0)]
+
+    def stats(values, valid, window):
+        variance, slope = np.zeros(values.shape), np.zeros(values.shape)
+        for start in range(0, n_frames, chunk):
+            stop = min(start + chunk, n_frames)
+            lead = min(window - 1, start)
+            m = valid[:, start - lead : stop].astype(float)
+            x = values[:, start - lead : stop]
+            ref = (x * m[..., None]).sum(axis=1) / np.maximum(m.sum(axis=1), 1.0)[:, None]
+            z = (x - ref[:, None, :]) * m[..., None]
+            k = np.arange(m.shape[1], dtype=float)
+            n = window_sums(m, lead, window)
+            s_k, s_k2 = window_sums(m * k, lead, window), window_sums(m * k * k, lead, window)
+            s_z, s_z2 = window_sums(z, lead, window), window_sums(z * z, lead, window)
+            s_kz = window_sums(z * k[None, :, None], lead, window)
+            end = np.arange(lead, m.shape[1], dtype=float)[None, :]
+            s_t, s_t2 = s_k - end * n, s_k2 - 2.0 * end * s_k + end * end * n
+            s_tz = s_kz - end[..., None] * s_z
+            nn = n[..., None]
+            mean = s_z / np.maximum(nn, 1.0)
+            var = np.where(nn > 0, np.maximum(s_z2 / np.maximum(nn, 1.0) - mean**2, 0.0), 0.0)
+            den = (n * s_t2 - s_t * s_t)[..., None]
+            num = nn * s_tz - s_t[..., None] * s_z
+            ok = den > 0.5
+            variance[:, start:stop] = var
+            slope[:, start:stop] = np.where(ok, num / np.where(ok, den, 1.0), 0.0) * rate
+        return variance, slope
+
+    blocks = []
+    for window in windows:
+        body_var, body_slope = stats(body_signal, valid, window)
+        rel_var, rel_slope = stats(rel_signal, pair_valid, window)
+        parts = []
+        for var, slope in (
+            (body_var[a] + body_var[b], np.abs(body_slope[a]) + np.abs(body_slope[b])),
+            (rel_var, np.abs(rel_slope)),
+        ):
+            parts += [var[..., :3].sum(-1, keepdims=True), var[..., 3:].sum(-1, keepdims=True)]
+            parts.append(slope)
+        blocks.append(np.where(pair_valid[..., None], np.concatenate(parts, axis=-1), 0.0))
+    return np.concatenate(blocks, axis=-1), rel_signal
+
+
+@pytest.mark.parametrize("block_bytes", [1, 1 << 20])
+def test_batch_equals_the_previous_implementation(
+    block_bytes: int, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # Several cumulative-sum chunks, windows shorter and longer than a chunk, and blocks of
+    # one stream or of several (the remainder block shorter).
+    monkeypatch.setattr(features, "_BLOCK_BYTES", block_bytes)
+    positions, quats, valid = random_motion(6, 9000, seed=7, drop=0.15)
+    quats[valid] *= np.random.default_rng(8).uniform(0.98, 1.02, (valid.sum(), 1))  # not unit
+    pair_a, pair_b = [0, 0, 1, 2, 3, 4, 5], [1, 2, 3, 3, 4, 5, 0]
+    windows = [2, 37, 5000]
+    batch = batch_pair_features(positions, quats, valid, pair_a, pair_b, windows, RATE)
+    expected, expected_rel = previous_batch_features(
+        positions, quats, valid, pair_a, pair_b, windows, RATE
+    )
+    np.testing.assert_allclose(batch, expected, rtol=1e-12, atol=1e-15)
+    _, rel_signal, _ = pair_signals(positions, quats, valid, np.asarray(pair_a), np.asarray(pair_b))
+    np.testing.assert_allclose(rel_signal, expected_rel, rtol=0, atol=1e-15)
+
+
+def test_relative_pose_equals_scipy() -> None:
+    rng = np.random.default_rng(9)
+    quat_a, quat_b = rng.normal(size=(2, 5000, 4))  # any norm, either sign
+    pos_a, pos_b = rng.normal(size=(2, 5000, 3))
+    rel_pos, rel_quat = relative_pose(pos_a, quat_a, pos_b, quat_b)
+    rot_a_inv = Rotation.from_quat(quat_a).inv()
+    np.testing.assert_allclose(rel_pos, rot_a_inv.apply(pos_b - pos_a), rtol=0, atol=1e-15)
+    expected = (rot_a_inv * Rotation.from_quat(quat_b)).as_quat()
+    np.testing.assert_allclose(rel_quat, expected, rtol=0, atol=1e-15)
+    with pytest.raises(ValueError, match="zero norm"):
+        relative_pose(pos_a[:2], np.zeros((2, 4)), pos_b[:2], quat_b[:2])
 
 
 def test_missing_sample_gives_zero_features_for_that_frame() -> None:

@@ -11,12 +11,14 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from pathlib import Path
+from typing import Any
 
 import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.collections import PolyCollection
 
 from interaction_segmenter.core.types import ConstraintEstimate, FloatArray, Results, Scene
 
@@ -29,17 +31,28 @@ def _downsample_max(times: FloatArray, values: FloatArray) -> tuple[FloatArray, 
     n = len(times)
     if n <= MAX_POINTS:
         return times, values
-    step = -(-n // MAX_POINTS)
-    usable = (n // step) * step
-    binned = values[:usable].reshape(-1, step, *values.shape[1:]).max(axis=1)
-    return times[:usable:step], binned
+    starts = np.arange(0, n, -(-n // MAX_POINTS))  # the last bin may be shorter
+    return times[starts], np.maximum.reduceat(values, starts, axis=0)
+
+
+def _shifted(intervals: Intervals, t0: float) -> Intervals:
+    return [(start - t0, end - t0) for start, end in intervals]
 
 
 def _interval_bars(
-    axis: plt.Axes, intervals: Intervals, y: float, height: float, **style: object
+    axis: plt.Axes, rows: Sequence[tuple[float, Intervals]], height: float, **style: Any
 ) -> None:
-    if intervals:
-        axis.broken_barh([(t0, t1 - t0) for t0, t1 in intervals], (y, height), **style)
+    """Bars [t0, t1] x [y, y + height] of every (y, intervals) row, as one collection."""
+    boxes = [
+        [(t0, y), (t0, y + height), (t1, y + height), (t1, y)]
+        for y, intervals in rows
+        for t0, t1 in intervals
+    ]
+    if boxes:
+        axis.add_collection(PolyCollection(boxes, **style))
+
+
+ROW_INCHES = 0.45  # height of one row of plot_phases
 
 
 def plot_phases(
@@ -55,6 +68,10 @@ def plot_phases(
 
     Finger-object pairs that never come near a phase (max probability < 0.05) are left out
     to keep the figure readable; `max_rows` caps the number of probability rows.
+
+    All rows share one Axes, each in its own unit band (probability 0..1 fills 0.9 of it),
+    with separators and a time grid: one subplot per row made matplotlib lay out, tick and
+    share the x limits of dozens of Axes, which cost seconds per figure for the same content.
     """
     t0 = float(times[0]) if len(times) else 0.0
     rel, finger_probabilities = _downsample_max(np.asarray(times) - t0, finger_probabilities)
@@ -63,49 +80,66 @@ def plot_phases(
     ]
     keep = keep[:max_rows]
     hand_pairs = sorted(set(hand_detected) | set(hand_labels or {}))
-    n_rows = len(keep) + len(hand_pairs)
-    figure, axes = plt.subplots(
-        max(n_rows, 1), 1, figsize=(12, 0.45 * max(n_rows, 1) + 1.2), sharex=True, squeeze=False
-    )
-    row = 0
-    for pair_index in keep:
-        axis = axes[row, 0]
+    n_rows = max(len(keep) + len(hand_pairs), 1)
+    height = ROW_INCHES * n_rows + 1.2
+    figure, axis = plt.subplots(figsize=(12, height))
+
+    def base(row: int) -> float:
+        return float(n_rows - 1 - row)  # row 0 at the top
+
+    labels: list[str] = []
+    for row, pair_index in enumerate(keep):
         axis.fill_between(
-            rel, finger_probabilities[:, pair_index], step="mid", color="tab:blue", alpha=0.6
+            rel,
+            base(row),
+            base(row) + 0.9 * finger_probabilities[:, pair_index],
+            step="mid",
+            color="tab:blue",
+            alpha=0.6,
         )
-        axis.set_ylim(0, 1)
-        axis.set_yticks([])
-        a, b = finger_pairs[pair_index]
-        axis.set_ylabel(f"{a}\n{b}", rotation=0, ha="right", va="center", fontsize=7)
-        row += 1
-    for pair in hand_pairs:
-        axis = axes[row, 0]
-        labelled = [(s - t0, e - t0) for s, e in (hand_labels or {}).get(pair, [])]
-        detected = [(s - t0, e - t0) for s, e in hand_detected.get(pair, [])]
-        _interval_bars(
-            axis, labelled, 0.05, 0.9, facecolor="none", edgecolor="black", linewidth=1.0
-        )
-        _interval_bars(axis, detected, 0.2, 0.6, facecolor="tab:orange", alpha=0.8)
-        axis.set_ylim(0, 1)
-        axis.set_yticks([])
-        axis.set_ylabel(
-            f"{pair[0]}\n{pair[1]}",
-            rotation=0,
-            ha="right",
-            va="center",
-            fontsize=7,
-            fontweight="bold",
-        )
-        row += 1
-    axes[-1, 0].set_xlabel("time [s]")
+        labels.append("{}\n{}".format(*finger_pairs[pair_index]))
+    labelled, detected = [], []
+    for offset, pair in enumerate(hand_pairs):
+        y = base(len(keep) + offset)
+        labelled.append((y + 0.05, _shifted((hand_labels or {}).get(pair, []), t0)))
+        detected.append((y + 0.2, _shifted(hand_detected.get(pair, []), t0)))
+        labels.append("{}\n{}".format(*pair))
+    _interval_bars(axis, labelled, 0.9, facecolor="none", edgecolor="black", linewidth=1.0)
+    _interval_bars(axis, detected, 0.6, facecolor="tab:orange", alpha=0.8)
+    # Row separators; a darker one between the probability rows and the interval rows.
+    axis.hlines(
+        np.arange(1, n_rows), 0, 1, transform=axis.get_yaxis_transform(), lw=0.5, color="0.75"
+    )
+    if keep and hand_pairs:
+        axis.axhline(base(len(keep) - 1), color="black", linewidth=1.0)
+    axis.set_ylim(0, n_rows)
+    axis.set_yticks(np.arange(len(labels)) + 0.5, labels[::-1], fontsize=7)
+    axis.tick_params(axis="y", left=False)
+    axis.grid(axis="x", color="0.85", linewidth=0.5)  # time reference across the rows
+    axis.set_axisbelow(True)
+    for label in axis.get_yticklabels()[: len(hand_pairs)]:
+        label.set_fontweight("bold")
+    duration = float(rel[-1]) if len(rel) and rel[-1] > 0 else 1.0
+    axis.set_xlim(-0.02 * duration, 1.02 * duration)
+    axis.set_xlabel("time [s]")
     title = (
         "interaction phases: finger-object phase probability (blue), hand-object detected (orange)"
     )
     if hand_labels is not None:
         title += " vs labels (outline)"
-    figure.suptitle(title, fontsize=10)
-    figure.tight_layout(rect=(0, 0, 1, 0.97))
-    figure.savefig(path, dpi=110)
+    figure.suptitle(title, fontsize=10, y=1 - 0.2 / height)
+    # Margins in inches, the left one fitted to the widest row label: tight_layout would
+    # measure every tick and label of the figure for the same result.
+    renderer = figure.canvas.get_renderer()  # type: ignore[attr-defined]
+    widest = max((t.get_window_extent(renderer).width for t in axis.get_yticklabels()), default=0)
+    figure.subplots_adjust(
+        left=(widest / figure.dpi + 0.15) / figure.get_figwidth(),
+        right=0.99,
+        top=1 - 0.5 / height,
+        bottom=0.55 / height,
+    )
+    # zlib level 1 instead of 6: a third less time encoding, for a file about 15 % larger.
+    figure.savefig(path, dpi=110, pil_kwargs={"compress_level": 1})
     plt.close(figure)
 
 
@@ -128,11 +162,15 @@ def plot_assembly(
         figsize=(12, 0.45 * max(len(pairs), 3) + 0.22 * n_lines + 1.5),
         gridspec_kw={"height_ratios": [max(len(pairs), 3), 0.5 * n_lines]},
     )
-    for row, pair in enumerate(pairs):
-        labelled = [(s - t0, e - t0) for s, e in (object_labels or {}).get(pair, [])]
-        detected = [(s - t0, e - t0) for s, e in object_detected.get(pair, [])]
-        _interval_bars(timeline, labelled, row + 0.05, 0.9, facecolor="none", edgecolor="black")
-        _interval_bars(timeline, detected, row + 0.2, 0.6, facecolor="tab:green", alpha=0.8)
+    labelled = [
+        (row + 0.05, _shifted((object_labels or {}).get(pair, []), t0))
+        for row, pair in enumerate(pairs)
+    ]
+    detected = [
+        (row + 0.2, _shifted(object_detected.get(pair, []), t0)) for row, pair in enumerate(pairs)
+    ]
+    _interval_bars(timeline, labelled, 0.9, facecolor="none", edgecolor="black")
+    _interval_bars(timeline, detected, 0.6, facecolor="tab:green", alpha=0.8)
     timeline.set_yticks(np.arange(len(pairs)) + 0.5)
     timeline.set_yticklabels([f"{a} – {b}" for a, b in pairs], fontsize=8)
     timeline.set_ylim(0, max(len(pairs), 1))

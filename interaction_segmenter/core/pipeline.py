@@ -130,12 +130,16 @@ class InteractionModel:
 
     def prepare(self, raw_features: FloatArray) -> FloatArray:
         """Raw window features (..., K) to the CRF's inputs (scaled, transformed)."""
-        scaled = raw_features / self.feature_scale
+        scaled = np.asarray(raw_features / self.feature_scale)
         if self.feature_transform == "sqrt":
             # Compresses the heavy tail of variances / speeds; smooth at 0 (unlike sqrt(x)),
             # so rounding-level differences in near-zero features stay rounding-level.
-            return np.asarray(np.sqrt(1.0 + np.abs(scaled)) - 1.0)
-        return np.asarray(scaled)
+            # sqrt(1 + |x|) - 1, in place: whole recordings pass through here.
+            np.abs(scaled, out=scaled)
+            scaled += 1.0
+            np.sqrt(scaled, out=scaled)
+            scaled -= 1.0
+        return scaled
 
 
 @dataclass(frozen=True)
@@ -466,10 +470,13 @@ def scene_tracks(tracks: PoseTracks, scene: Scene) -> PoseTracks:
     return PoseTracks(bodies, tracks.times, positions, quaternions, valid)
 
 
-def model_features(
+_SCORE_CHUNK_VALUES = 1 << 20  # features prepared at a time when scoring a recording
+
+
+def model_scores(
     tracks: PoseTracks, scene: Scene, model: InteractionModel, rate_hz: float | None = None
 ) -> tuple[PairLayout, FloatArray]:
-    """Prepared CRF inputs (P, T, K) of every pair of the scene over a recording."""
+    """CRF unary scores w . phi (P, T') of every pair at every CRF step of a recording."""
     rate = float(rate_hz if rate_hz is not None else scene.rate_hz)
     tracks = scene_tracks(tracks, scene)
     layout = PairLayout.for_scene(scene)
@@ -482,7 +489,18 @@ def model_features(
         window_samples(model.windows_s, rate),
         rate,
     )
-    return layout, model.prepare(raw)
+    steps = slice(None, None, model.decimation)
+    n_steps = len(range(tracks.n_frames)[steps])
+    scores = np.zeros((len(layout.pair_a), n_steps))
+    # A few pairs at a time: preparing the whole (P, T, K) array at once would allocate it
+    # again, and the per-pair scores are all that the filter needs.
+    rows = max(1, _SCORE_CHUNK_VALUES // max(1, n_steps * raw.shape[-1]))
+    weights = np.stack([model.crfs[name].state_weights for name in PAIR_KINDS])[layout.kind]
+    for start in range(0, len(layout.pair_a), rows):
+        block = slice(start, start + rows)
+        prepared = model.prepare(raw[block, steps])
+        scores[block] = np.einsum("ptk,pk->pt", prepared, weights[block])
+    return layout, scores
 
 
 def analyze_tracks(
@@ -497,9 +515,9 @@ def analyze_tracks(
     `constraint_period_s` is the live node's `constraint_period`: the trace's
     constraint_updates are the publications the node would make with it.
     """
-    layout, prepared = model_features(tracks, scene, model, rate_hz)
+    layout, scores = model_scores(tracks, scene, model, rate_hz)
     times = tracks.times
-    n_pairs, n_frames = prepared.shape[:2]
+    n_pairs, n_frames = len(layout.pair_a), tracks.n_frames
     steps = np.arange(0, n_frames, model.decimation)
     lag = model.lag_frames(float(rate_hz if rate_hz is not None else scene.rate_hz))
     filtered = np.zeros((n_pairs, n_frames))
@@ -509,7 +527,7 @@ def analyze_tracks(
         if pairs.size == 0 or steps.size == 0:
             continue
         params = model.crfs[name]
-        score = prepared[pairs][:, steps] @ params.state_weights
+        score = scores[pairs]
         kind_lag = 0 if (name == "object_object" and model.object_phases == "rigid") else lag
         kind_filtered, kind_decided = filter_and_smooth(score, params.transition, kind_lag)
         # Hold each decision until the next CRF step, as the tracker does.

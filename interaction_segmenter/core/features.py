@@ -25,7 +25,7 @@ computes masked sliding-window regressions incrementally.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -299,6 +299,37 @@ def _batch_window_stats(
     return variance, slope
 
 
+def _body_signals(
+    positions: FloatArray, quaternions: FloatArray, valid: BoolArray, bodies: IntArray
+) -> tuple[FloatArray, FloatArray]:
+    """Body signals (B, T, 7) [position, sign-continuous quaternion] and, for `bodies`, their
+    unit quaternions (B, T, 4; zeros elsewhere)."""
+    body_quat = sign_continuous(_safe_quaternions(quaternions, valid), valid)
+    body_signal = np.concatenate([positions, body_quat], axis=-1)
+    # Unit quaternions once per body (of a pair), not once per pair.
+    unit = np.zeros_like(body_quat)
+    unit[bodies] = _unit_quaternions(body_quat[bodies])
+    return body_signal, unit
+
+
+def _relative_signals(
+    positions: FloatArray, unit: FloatArray, a: IntArray, b: IntArray, pair_valid: BoolArray
+) -> FloatArray:
+    """Relative signals (P, T, 7) of B in A's frame, sign-continuous, for pairs (a, b)."""
+    n_frames = pair_valid.shape[-1]
+    out = np.empty((len(a), n_frames, _SIGNAL_DIMS))
+    # The pose is per frame: computed over cache-sized runs of frames (a pose takes some forty
+    # array operations); only the sign continuity needs the whole recording at once.
+    run = max(1, _BLOCK_BYTES // (8 * 4 * max(len(a), 1)))
+    for start in range(0, n_frames, run):
+        frames = slice(start, start + run)
+        out[:, frames, :3], out[:, frames, 3:] = _relative_pose_of_units(
+            positions[b, frames] - positions[a, frames], unit[a, frames], unit[b, frames]
+        )
+    out[..., 3:] = sign_continuous(out[..., 3:], pair_valid)
+    return out
+
+
 def pair_signals(
     positions: FloatArray,
     quaternions: FloatArray,
@@ -310,21 +341,76 @@ def pair_signals(
 
     Signals are [position, sign-continuous quaternion]; relative ones are B's pose in A's frame.
     """
-    body_quat = sign_continuous(_safe_quaternions(quaternions, valid), valid)
-    body_signal = np.concatenate([positions, body_quat], axis=-1)
-    # Unit quaternions once per body (of a pair), not once per pair.
-    in_pairs = np.unique(np.concatenate([pair_a, pair_b]))
-    unit = np.zeros_like(body_quat)
-    unit[in_pairs] = _unit_quaternions(body_quat[in_pairs])
+    body_signal, unit = _body_signals(
+        positions, quaternions, valid, np.unique(np.concatenate([pair_a, pair_b]))
+    )
     pair_valid = valid[pair_a] & valid[pair_b]
     n_pairs, n_frames = pair_valid.shape
     rel_signal = np.empty((n_pairs, n_frames, _SIGNAL_DIMS))
     for pairs in _stream_blocks(n_pairs, n_frames * _SIGNAL_DIMS * 8):
-        a, b = pair_a[pairs], pair_b[pairs]
-        rel_pos, rel_quat = _relative_pose_of_units(positions[b] - positions[a], unit[a], unit[b])
-        rel_signal[pairs, :, :3] = rel_pos
-        rel_signal[pairs, :, 3:] = sign_continuous(rel_quat, pair_valid[pairs])
+        rel_signal[pairs] = _relative_signals(
+            positions, unit, pair_a[pairs], pair_b[pairs], pair_valid[pairs]
+        )
     return body_signal, rel_signal, pair_valid
+
+
+@dataclass(frozen=True)
+class FeatureBlock:
+    """Features of some pairs over some frames, for some of the columns (one window)."""
+
+    pairs: slice
+    frames: slice
+    columns: slice
+    values: FloatArray  # (pairs, frames, 18)
+
+
+def pair_feature_blocks(
+    positions: FloatArray,
+    quaternions: FloatArray,
+    valid: BoolArray,
+    pair_a: Sequence[int] | IntArray,
+    pair_b: Sequence[int] | IntArray,
+    windows: Sequence[int],
+    rate_hz: float,
+) -> Iterator[FeatureBlock]:
+    """`batch_pair_features` block by block: every (pair, frame, column) exactly once.
+
+    Each block is small (about `_BLOCK_BYTES` per temporary), so a caller that only needs,
+    say, a weighted sum of the features never holds the whole (P, T, K) array: for 105 pairs
+    of a 10-minute 120 Hz recording that is over a gigabyte.
+    """
+    a = np.asarray(pair_a, dtype=np.int64)
+    b = np.asarray(pair_b, dtype=np.int64)
+    body_signal, unit = _body_signals(
+        positions, quaternions, valid, np.unique(np.concatenate([a, b]))
+    )
+    pair_valid = valid[a] & valid[b]
+    n_pairs, n_frames = pair_valid.shape
+    body_stats = [
+        _batch_window_stats(body_signal, valid, window, rate_hz, _CHUNK) for window in windows
+    ]
+    block_bytes = max(_chunk_bytes(window, _CHUNK, _SIGNAL_DIMS) for window in windows)
+    for pairs in _stream_blocks(n_pairs, block_bytes):
+        rel_signal = _relative_signals(positions, unit, a[pairs], b[pairs], pair_valid[pairs])
+        for index, (window, (body_var, body_slope)) in enumerate(
+            zip(windows, body_stats, strict=True)
+        ):
+            columns = slice(FEATURES_PER_WINDOW * index, FEATURES_PER_WINDOW * (index + 1))
+            for start, stop in _frame_chunks(n_frames, _CHUNK):
+                frames = slice(start, stop)
+                rel_var, rel_slope = _chunk_stats(
+                    rel_signal, pair_valid[pairs], window, rate_hz, start, stop
+                )
+                values = _assemble(
+                    body_var[:, frames],
+                    body_slope[:, frames],
+                    rel_var,
+                    rel_slope,
+                    a[pairs],
+                    b[pairs],
+                    pair_valid[pairs, frames],
+                )
+                yield FeatureBlock(pairs, frames, columns, values)
 
 
 def batch_pair_features(
@@ -341,32 +427,12 @@ def batch_pair_features(
     positions (B, T, 3), quaternions (B, T, 4) x y z w (either sign), valid (B, T);
     pair_a / pair_b index bodies; windows are lengths in frames; slopes are per second.
     """
-    a = np.asarray(pair_a, dtype=np.int64)
-    b = np.asarray(pair_b, dtype=np.int64)
-    body_signal, rel_signal, pair_valid = pair_signals(positions, quaternions, valid, a, b)
-    n_pairs, n_frames = pair_valid.shape
-    features = np.empty((n_pairs, n_frames, FEATURES_PER_WINDOW * len(windows)))
-    for index, window in enumerate(windows):
-        columns = slice(FEATURES_PER_WINDOW * index, FEATURES_PER_WINDOW * (index + 1))
-        body_var, body_slope = _batch_window_stats(body_signal, valid, window, rate_hz, _CHUNK)
-        # Relative statistics block by block, each assembled straight into the output.
-        block_bytes = _chunk_bytes(window, _CHUNK, _SIGNAL_DIMS)
-        for pairs in _stream_blocks(n_pairs, block_bytes):
-            for start, stop in _frame_chunks(n_frames, _CHUNK):
-                frames = slice(start, stop)
-                rel_var, rel_slope = _chunk_stats(
-                    rel_signal[pairs], pair_valid[pairs], window, rate_hz, start, stop
-                )
-                _assemble(
-                    body_var[:, frames],
-                    body_slope[:, frames],
-                    rel_var,
-                    rel_slope,
-                    a[pairs],
-                    b[pairs],
-                    pair_valid[pairs, frames],
-                    out=features[pairs, frames, columns],
-                )
+    n_frames = np.shape(valid)[-1]
+    features = np.empty((len(pair_a), n_frames, FEATURES_PER_WINDOW * len(windows)))
+    for block in pair_feature_blocks(
+        positions, quaternions, valid, pair_a, pair_b, windows, rate_hz
+    ):
+        features[block.pairs, block.frames, block.columns] = block.values
     return features
 
 

@@ -43,6 +43,7 @@ from interaction_segmenter.core.features import (
     FEATURES_PER_WINDOW,
     StreamingPairFeatures,
     batch_pair_features,
+    pair_feature_blocks,
     pair_signals,
     window_samples,
 )
@@ -128,9 +129,10 @@ class InteractionModel:
     def n_features(self) -> int:
         return FEATURES_PER_WINDOW * len(self.windows_s)
 
-    def prepare(self, raw_features: FloatArray) -> FloatArray:
-        """Raw window features (..., K) to the CRF's inputs (scaled, transformed)."""
-        scaled = np.asarray(raw_features / self.feature_scale)
+    def prepare(self, raw_features: FloatArray, columns: slice = slice(None)) -> FloatArray:
+        """Raw window features (..., K) to the CRF's inputs (scaled, transformed); or those of
+        some `columns` of the K features only."""
+        scaled = np.asarray(raw_features / self.feature_scale[columns])
         if self.feature_transform == "sqrt":
             # Compresses the heavy tail of variances / speeds; smooth at 0 (unlike sqrt(x)),
             # so rounding-level differences in near-zero features stay rounding-level.
@@ -470,17 +472,22 @@ def scene_tracks(tracks: PoseTracks, scene: Scene) -> PoseTracks:
     return PoseTracks(bodies, tracks.times, positions, quaternions, valid)
 
 
-_SCORE_CHUNK_VALUES = 1 << 20  # features prepared at a time when scoring a recording
-
-
 def model_scores(
     tracks: PoseTracks, scene: Scene, model: InteractionModel, rate_hz: float | None = None
 ) -> tuple[PairLayout, FloatArray]:
-    """CRF unary scores w . phi (P, T') of every pair at every CRF step of a recording."""
+    """CRF unary scores w . phi (P, T') of every pair at every CRF step of a recording.
+
+    Only the scores are needed, and the raw features of a long recording are large (105 pairs
+    x 10 min x 120 Hz x 18 features is 1.1 GB): they are scored block by block as they are
+    made. The transform is per feature, so the score is a sum over the windows' columns.
+    """
     rate = float(rate_hz if rate_hz is not None else scene.rate_hz)
     tracks = scene_tracks(tracks, scene)
     layout = PairLayout.for_scene(scene)
-    raw = batch_pair_features(
+    step = model.decimation
+    scores = np.zeros((len(layout.pair_a), len(range(0, tracks.n_frames, step))))
+    weights = np.stack([model.crfs[name].state_weights for name in PAIR_KINDS])[layout.kind]
+    for block in pair_feature_blocks(
         tracks.positions,
         tracks.quaternions,
         tracks.valid,
@@ -488,18 +495,14 @@ def model_scores(
         layout.pair_b,
         window_samples(model.windows_s, rate),
         rate,
-    )
-    steps = slice(None, None, model.decimation)
-    n_steps = len(range(tracks.n_frames)[steps])
-    scores = np.zeros((len(layout.pair_a), n_steps))
-    # A few pairs at a time: preparing the whole (P, T, K) array at once would allocate it
-    # again, and the per-pair scores are all that the filter needs.
-    rows = max(1, _SCORE_CHUNK_VALUES // max(1, n_steps * raw.shape[-1]))
-    weights = np.stack([model.crfs[name].state_weights for name in PAIR_KINDS])[layout.kind]
-    for start in range(0, len(layout.pair_a), rows):
-        block = slice(start, start + rows)
-        prepared = model.prepare(raw[block, steps])
-        scores[block] = np.einsum("ptk,pk->pt", prepared, weights[block])
+    ):
+        first = -(-block.frames.start // step)  # the first CRF step in the block
+        offset = first * step - block.frames.start
+        prepared = model.prepare(block.values[:, offset::step], block.columns)
+        columns = slice(first, first + prepared.shape[1])
+        scores[block.pairs, columns] += np.einsum(
+            "ptk,pk->pt", prepared, weights[block.pairs, block.columns]
+        )
     return layout, scores
 
 

@@ -197,45 +197,47 @@ class RigidAttachmentTracker:
         stamp: float,
     ) -> tuple[BoolArray, BoolArray]:
         """One frame; returns (phases started this frame, pairs whose run got a sample)."""
-        # Runs once per frame over a whole recording offline, so the tests are written in
-        # squared distances and cosines (no sqrt / arccos) and the rarely needed parts
-        # (restarts, ends of phases) only run when some pair needs them.
+        # Runs once per frame over a whole recording offline, so it is written for few array
+        # operations: tests in squared distances and cosines (no sqrt / arccos), row dot
+        # products as single einsum calls, and the rarely needed parts (restarts, ends of
+        # phases, starts) only when some pair needs them.
         acc = self.accumulator
+        rows = "ij,ij->i"
         quats = (
             relative_quaternions
-            / np.sqrt(np.sum(relative_quaternions * relative_quaternions, axis=1))[:, None]
+            / np.sqrt(np.einsum(rows, relative_quaternions, relative_quaternions))[:, None]
         )
         has_run = acc.count > 0
         offset = relative_positions - acc.sum_translation / np.maximum(acc.count, 1)[:, None]
-        cos_half = np.abs(np.sum(quats * self.mean_quaternion, axis=1))
+        dots = np.einsum(rows, quats, self.mean_quaternion)
         outside = (
             seen
             & has_run
             & (
-                (np.sum(offset * offset, axis=1) > self._position_tolerance_sq)
-                | (cos_half < self._cos_half_tolerance)
+                (np.einsum(rows, offset, offset) > self._position_tolerance_sq)
+                | (np.abs(dots) < self._cos_half_tolerance)
             )
         )
         self.strikes = np.where(outside, self.strikes + 1, np.where(seen, 0, self.strikes))
         restart = seen & (~has_run | (self.strikes >= self.patience))
         if restart.any():
             self._restart(restart, quats, positions_a, positions_b, stamp)
+            dots[restart] = 1.0  # the run's mean is now this very sample
         inside = seen & ~outside
-        # Keep the relative quaternions on the run mean's side before summing.
-        signs = np.where(np.sum(quats * self.mean_quaternion, axis=1) < 0, -1.0, 1.0)
-        aligned = quats * signs[:, None]
         # Masked sums over all pairs (cheaper than fancy indexing on a dozen pairs); np.where,
         # not a 0/1 weight, so that the samples of unseen pairs (possibly NaN) never enter.
+        # Samples are kept on the run mean's side (q and -q are one rotation) before summing;
+        # pairs without a sample add the mean itself, which renormalises to the mean again.
+        inside_column = inside[:, None]
+        aligned = np.where(inside_column, np.where(dots < 0, -1.0, 1.0)[:, None] * quats, 0.0)
+        positions_in = np.where(inside_column, relative_positions, 0.0)
         acc.count += inside
-        positions_in = np.where(inside[:, None], relative_positions, 0.0)
-        aligned = np.where(inside[:, None], aligned, self.mean_quaternion)
-        aligned_in = np.where(inside[:, None], aligned, 0.0)
         acc.sum_translation += positions_in
-        acc.sum_squared_norm += np.sum(positions_in * positions_in, axis=1)
-        acc.sum_outer += aligned_in[:, :, None] * aligned_in[:, None, :]
-        # Not inside: the mean plus itself, renormalised, is the mean again.
-        summed = self.mean_quaternion * np.where(inside, acc.count - 1, 1)[:, None] + aligned
-        self.mean_quaternion = summed / np.sqrt(np.sum(summed * summed, axis=1))[:, None]
+        acc.sum_squared_norm += np.einsum(rows, positions_in, positions_in)
+        acc.sum_outer += aligned[:, :, None] * aligned[:, None, :]
+        summed = self.mean_quaternion * np.where(inside, acc.count - 1, 1)[:, None]
+        summed += np.where(inside_column, aligned, self.mean_quaternion)
+        self.mean_quaternion = summed / np.sqrt(np.einsum(rows, summed, summed))[:, None]
         self.last_in_run = np.where(inside, stamp, self.last_in_run)
         waiting = inside & ~self.in_phase
         if not waiting.any():
@@ -244,13 +246,14 @@ class RigidAttachmentTracker:
         moved_b = positions_b - self.start_b
         limit = self._joint_motion_sq
         started = waiting & (
-            (np.sum(moved_a * moved_a, axis=1) > limit)
-            | (np.sum(moved_b * moved_b, axis=1) > limit)
+            (np.einsum(rows, moved_a, moved_a) > limit)
+            | (np.einsum(rows, moved_b, moved_b) > limit)
         )
-        self.in_phase |= started
-        acc.time_established[started] = self.run_start[started]
-        first = started & np.isnan(self.first_phase)
-        self.first_phase[first] = self.run_start[first]
+        if started.any():
+            self.in_phase |= started
+            acc.time_established[started] = self.run_start[started]
+            first = started & np.isnan(self.first_phase)
+            self.first_phase[first] = self.run_start[first]
         return started, inside & self.in_phase
 
     def _restart(

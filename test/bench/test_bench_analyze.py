@@ -12,6 +12,7 @@ Run: ``make bench`` or ``.venv/bin/python -m pytest test/bench/test_bench_analyz
 
 from __future__ import annotations
 
+import itertools
 import shutil
 import time
 from pathlib import Path
@@ -50,8 +51,12 @@ def test_analyze_against_deserialize(tmp_path: Path) -> None:
 
     out = tmp_path / "out"
     begin = time.perf_counter()
-    analysis = analyze_bag(scene, bag)
+    marks: list[tuple[str, float]] = []
+    analysis = analyze_bag(
+        scene, bag, progress=lambda label: marks.append((label, time.perf_counter()))
+    )
     analyzed_s = time.perf_counter() - begin
+    marks.append(("end", time.perf_counter()))
     begin = time.perf_counter()
     write_outputs(analysis, out, None, plots=True, force=False)
     written_s = time.perf_counter() - begin
@@ -63,6 +68,8 @@ def test_analyze_against_deserialize(tmp_path: Path) -> None:
     print(f"rosbags raw read of every message      {read_s:7.2f} s")
     print(f"rosbags deserialize_cdr of every msg   {deserialize_s:7.2f} s")
     print(f"analyze: read + phases + constraints   {analyzed_s:7.2f} s")
+    for (label, at), (_, until) in itertools.pairwise(marks):
+        print(f"  of which {label:28s} {until - at:7.2f} s")
     print(f"analyze: results.json/.mcap + plots    {written_s:7.2f} s")
     print(f"ratio analyze / deserialize            = {ours / deserialize_s:.2f}  (target <= 1.0)")
     print(f"ratio analyze / (read + deserialize)   = {ours / (read_s + deserialize_s):.2f}")

@@ -143,9 +143,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     recorder = record_live_run(bag, scene_path, args.rate, env)
     phases = decode_phase_arrays(recorder.phases)
     hands = decode_phase_arrays(recorder.hand_phases)
-    results = live_results(
-        phases, hands, recorder.constraints[-1] if recorder.constraints else None
-    )
+    results = live_results(phases, hands, recorder.constraints)
     print(
         f"\nmake demo: received {len(phases.frame_indices)} frames of phases and "
         f"{len(recorder.constraints)} constraint updates in {time.monotonic() - started:.1f} s\n"

@@ -100,15 +100,37 @@ def decode_constraint_array(raw: bytes) -> tuple[list[ConstraintEstimate], list[
 
 
 def live_results(
-    phases: PhaseSeries, hand_phases: PhaseSeries, last_constraints: bytes | None
+    phases: PhaseSeries, hand_phases: PhaseSeries, constraint_messages: Sequence[bytes]
 ) -> Results:
-    """Results of a live run: intervals per pair from the decoded states, the last constraints."""
+    """Results of a live run: intervals per pair from the decoded states, the constraints and
+    assembly order of the last constraint message.
+
+    An object-object phase is reported (its state turns on) when the attached parts first
+    move together, but it began at the attachment: every constraint message carries that
+    start (`time_established`), so each object-pair interval is dated back to the latest
+    start of that pair at or before it, as `analyze` dates it.
+    """
+    decoded = [decode_constraint_array(raw) for raw in constraint_messages]
+    starts: dict[frozenset[str], set[float]] = {}
+    for constraints, _order in decoded:
+        for c in constraints:
+            starts.setdefault(frozenset((c.parent, c.child)), set()).add(c.time_established)
     results = Results()
     for series in (phases, hand_phases):
         for p, (a, b) in enumerate(series.pairs):
-            results.phases.append(
-                PairPhases(a, b, states_to_intervals(series.times, series.states[p]))
-            )
-    if last_constraints is not None:
-        results.constraints, results.assembly_order = decode_constraint_array(last_constraints)
+            intervals = states_to_intervals(series.times, series.states[p])
+            pair_starts = sorted(starts.get(frozenset((a, b)), ()))
+            results.phases.append(PairPhases(a, b, _dated_back(intervals, pair_starts)))
+    if decoded:
+        results.constraints, results.assembly_order = decoded[-1]
     return results
+
+
+def _dated_back(
+    intervals: list[tuple[float, float]], starts: list[float]
+) -> list[tuple[float, float]]:
+    out: list[tuple[float, float]] = []
+    for begin, end in intervals:
+        earlier = [s for s in starts if s <= begin and (not out or s > out[-1][1])]
+        out.append((earlier[-1] if earlier else begin, end))
+    return out

@@ -19,7 +19,11 @@ from support.ros_env import isolated_ros_env
 from interaction_segmenter import paths
 from interaction_segmenter.commands.analyze import analyze_bag
 from interaction_segmenter.demo import bag_companions, record_live_run
-from interaction_segmenter.io.live_results import decode_constraint_array, decode_phase_arrays
+from interaction_segmenter.io.live_results import (
+    decode_constraint_array,
+    decode_phase_arrays,
+    live_results,
+)
 from interaction_segmenter.nodes.interaction_params import NODE_NAME
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
@@ -77,6 +81,23 @@ def test_live_run_equals_offline_analysis(tmp_path: Path) -> None:
         ).magnitude()
         assert np.degrees(angle) <= 0.01
     assert stamp <= last_live_stamp
+
+    # Object-object phases rebuilt from the messages: the same starts (dated back to the
+    # attachment), ends within the attachment patience (a run ends when it breaks).
+    hands = decode_phase_arrays(recorder.hand_phases)
+    rebuilt = live_results(live, hands, recorder.constraints)
+    patience = offline.model.attachment.patience_s + 2 / rate
+    live_phases = {(q.a, q.b): q.intervals for q in rebuilt.phases}
+    object_pairs = [tuple(offline.trace.pairs[k]) for k in offline.layout.object_pairs]
+    for phase in offline.results.phases:
+        if (phase.a, phase.b) not in object_pairs:
+            continue
+        got = live_phases[phase.a, phase.b]
+        ended = [iv for iv in phase.intervals if iv[1] < live.times[-1] - patience]
+        assert len(got) >= len(ended), (phase.a, phase.b)
+        for (got_start, got_end), (start, end) in zip(got, phase.intervals, strict=False):
+            assert abs(got_start - start) < 1e-6, (phase.a, phase.b)
+            assert got_end == pytest.approx(end, abs=patience) or got_end >= live.times[-1] - 1e-6
 
 
 def _stamp_of(raw: bytes) -> float:

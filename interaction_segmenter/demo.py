@@ -20,10 +20,10 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from interaction_segmenter import paths
+from interaction_segmenter.nodes.graph import joined_context
 from interaction_segmenter.nodes.phase_recorder import PhaseRecorder
 
 DEMO_BAG = "assembly_demo"
-_GRAPH_VARIABLES = ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE", "ROS_STATIC_PEERS")
 DEFAULT_RATE = 2.0
 
 
@@ -48,7 +48,6 @@ def record_live_run(
     until the node's output has drained and a /diagnostics report from after the end has
     arrived, then stops the suite with SIGINT (as Ctrl-C would).
     """
-    import rclpy
     import rclpy.executors
 
     suite = [sys.executable, "-m", "interaction_segmenter.cli", "run", "--scene", str(scene)]
@@ -57,19 +56,8 @@ def record_live_run(
     replay = [sys.executable, "-m", "interaction_segmenter.cli", "replay", str(bag)]
     replay += ["--rate", repr(rate), "--wait-for-subscribers", "30"]
     replay += ["--wait-topics", *_scene_topics(scene)]
-    context = rclpy.Context()
-    # The recorder must join the same (possibly isolated) graph as the children.
-    saved = {key: os.environ.get(key) for key in _GRAPH_VARIABLES}
-    os.environ.update({key: env[key] for key in _GRAPH_VARIABLES if key in env})
-    try:
-        rclpy.init(context=context)
-        recorder = PhaseRecorder("live_run_recorder", context=context)
-    finally:
-        for key, value in saved.items():
-            if value is None:
-                os.environ.pop(key, None)
-            else:
-                os.environ[key] = value
+    context = joined_context(env)  # the children's (possibly isolated) graph
+    recorder = PhaseRecorder("live_run_recorder", context=context)
     executor = rclpy.executors.SingleThreadedExecutor(context=context)
     executor.add_node(recorder)
     spinner = threading.Thread(target=executor.spin, daemon=True)

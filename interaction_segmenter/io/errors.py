@@ -12,6 +12,10 @@ know about, e.g. unknown keys in a scene file shared with other tools.
 
 from __future__ import annotations
 
+import json
+from pathlib import Path
+from typing import Any
+
 from interaction_segmenter.errors import UserFacingError
 
 
@@ -27,3 +31,25 @@ def field_error(source: str, field_path: str, message: str) -> FileFormatError:
     """`source: field_path: message` (the field path is left out when empty)."""
     where = f"{source}: {field_path}: " if field_path else f"{source}: "
     return FileFormatError(where + message)
+
+
+def read_text_file(path: str | Path) -> str:
+    """A UTF-8 text file, or a FileFormatError naming it."""
+    source = str(path)
+    try:
+        return Path(path).read_text(encoding="utf-8")
+    except OSError as error:
+        raise FileFormatError(f"{source}: cannot read: {error.strerror or error}") from error
+    except UnicodeDecodeError as error:
+        raise FileFormatError(f"{source}: not UTF-8 text ({error.reason})") from error
+
+
+def load_json_file(path: str | Path) -> Any:
+    """Parse a JSON file; errors name the file, line and column. Builds plain data only."""
+    text = read_text_file(path)
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError as error:
+        raise FileFormatError(
+            f"{path}: malformed JSON: line {error.lineno}, column {error.colno}: {error.msg}"
+        ) from error

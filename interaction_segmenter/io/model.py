@@ -53,7 +53,11 @@ from interaction_segmenter.core.pipeline import (
     InteractionModel,
 )
 from interaction_segmenter.core.voting import VOTE_RULES
-from interaction_segmenter.io.errors import FileFormatError, FileFormatWarning, field_error
+from interaction_segmenter.io.errors import (
+    FileFormatWarning,
+    field_error,
+    load_json_file,
+)
 from interaction_segmenter.paths import config_path
 
 FORMAT = "interaction_segmenter.crf_model"
@@ -282,14 +286,5 @@ def parse_model(data: object, source: str) -> InteractionModel:
 def load_model(path: str | Path) -> InteractionModel:
     """Read and validate a model JSON file (never executes anything from it)."""
     source = str(path)
-    try:
-        text = Path(path).read_text(encoding="utf-8")
-    except OSError as error:
-        raise FileFormatError(f"{source}: cannot read the model: {error.strerror}") from error
-    try:
-        data = json.loads(text)
-    except json.JSONDecodeError as error:
-        raise FileFormatError(
-            f"{source}: not valid JSON (line {error.lineno}, column {error.colno}): {error.msg}"
-        ) from error
+    data = load_json_file(path)
     return parse_model(data, source)

@@ -48,7 +48,12 @@ from typing import Any
 import numpy as np
 
 from interaction_segmenter.core.types import ConstraintEstimate, PairPhases, Results, Scene
-from interaction_segmenter.io.errors import FileFormatError, FileFormatWarning, field_error
+from interaction_segmenter.io.errors import (
+    FileFormatError,
+    FileFormatWarning,
+    field_error,
+    load_json_file,
+)
 
 TOP_LEVEL_KEYS = ("phases", "constraints", "assembly_order")
 PHASE_KEYS = ("a", "b", "intervals")
@@ -245,18 +250,7 @@ def check_against_scene(results: Results, scene: Scene, source: str) -> None:
 def read_results(path: str | Path) -> tuple[Results, list[str]]:
     """Load a labels / results file; return it with the warnings instead of issuing them."""
     source = str(path)
-    try:
-        text = Path(path).read_text(encoding="utf-8")
-    except OSError as error:
-        raise FileFormatError(f"{source}: cannot read: {error.strerror or error}") from error
-    except UnicodeDecodeError as error:
-        raise FileFormatError(f"{source}: not UTF-8 text ({error.reason})") from error
-    try:
-        data = json.loads(text)
-    except json.JSONDecodeError as error:
-        raise FileFormatError(
-            f"{source}: malformed JSON: line {error.lineno}, column {error.colno}: {error.msg}"
-        ) from error
+    data = load_json_file(path)
     return parse_results(data, source)
 
 

@@ -43,7 +43,12 @@ from typing import Any
 import yaml
 
 from interaction_segmenter.core.types import Scene
-from interaction_segmenter.io.errors import FileFormatError, FileFormatWarning, field_error
+from interaction_segmenter.io.errors import (
+    FileFormatError,
+    FileFormatWarning,
+    field_error,
+    read_text_file,
+)
 
 KNOWN_KEYS = (
     "rate_hz",
@@ -88,12 +93,7 @@ _StrictLoader.add_constructor(
 def load_yaml_mapping(path: str | Path) -> dict[str, Any]:
     """Parse a YAML file whose top level must be a mapping; errors name file, line, column."""
     source = str(path)
-    try:
-        text = Path(path).read_text(encoding="utf-8")
-    except OSError as error:
-        raise FileFormatError(f"{source}: cannot read: {error.strerror or error}") from error
-    except UnicodeDecodeError as error:
-        raise FileFormatError(f"{source}: not UTF-8 text ({error.reason})") from error
+    text = read_text_file(path)
     try:
         data = yaml.load(text, Loader=_StrictLoader)  # a SafeLoader: builds plain data only
     except yaml.MarkedYAMLError as error:

@@ -104,7 +104,7 @@ def test_bad_fields_name_file_and_field(tmp_path, edit, field, message) -> None:
 def test_not_json_and_missing_file(tmp_path) -> None:
     path = tmp_path / "model.json"
     path.write_text("{'python': 'literal'}")
-    with pytest.raises(FileFormatError, match="not valid JSON"):
+    with pytest.raises(FileFormatError, match="malformed JSON: line 1, column 2"):
         load_model(path)
     with pytest.raises(FileFormatError, match="cannot read"):
         load_model(tmp_path / "absent.json")

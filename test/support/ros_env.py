@@ -11,6 +11,8 @@ import random
 import sys
 from pathlib import Path
 
+from interaction_segmenter.nodes.graph import joined_context  # noqa: F401 (tests import it here)
+
 VENV_PYTHON = sys.executable
 REPO = Path(__file__).resolve().parents[2]
 
@@ -22,24 +24,3 @@ def isolated_ros_env(**extra: str) -> dict[str, str]:
     env["PYTHONUNBUFFERED"] = "1"
     env.update(extra)
     return env
-
-
-GRAPH_VARIABLES = ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE")
-
-
-def joined_context(env: dict[str, str]):  # -> rclpy.Context
-    """An initialised rclpy context on the graph that processes started with `env` join."""
-    import rclpy
-
-    saved = {key: os.environ.get(key) for key in GRAPH_VARIABLES}
-    os.environ.update({key: env[key] for key in GRAPH_VARIABLES})
-    try:
-        context = rclpy.Context()
-        rclpy.init(context=context)
-        return context
-    finally:
-        for key, value in saved.items():
-            if value is None:
-                os.environ.pop(key, None)
-            else:
-                os.environ[key] = value

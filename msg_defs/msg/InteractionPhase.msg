@@ -1,8 +1,11 @@
 # Interaction state of one body pair (a, b) at one frame.
 #
 # A phase means the two bodies move as one rigid body because of contact. For
-# finger-object and object-object pairs the state comes from the pair's
-# linear-chain CRF; for hand-object pairs it is the vote of the hand's fingers.
+# finger-object pairs the state comes from the pair's linear-chain CRF (decided
+# with hysteresis: on above the model's threshold, off below its release
+# threshold); for object-object pairs from the CRF or, with the default model,
+# from the rigid-attachment detector; for hand-object pairs it is the vote of the
+# hand's fingers.
 
 # stamp: time of the frame this state belongs to (scene clock, header stamps of
 # the mocap poses or receive time, as the node is configured); frame_id: empty.
@@ -23,7 +26,8 @@ bool active
 
 # Filtered probability p(x_t = 1 | y_1..t) in [0, 1]; with fixed-lag smoothing
 # it is p(x_{t-lag} = 1 | y_1..t) and header.stamp is the time of frame t-lag.
-# For hand-object pairs: the fraction of fingers voting for a phase.
+# For hand-object pairs: the mean of its fingers' probabilities (for display;
+# the state is the vote).
 float64 probability
 
 # false when a sample of a or b was missing in this frame (features zeroed).

@@ -506,6 +506,141 @@ def model_scores(
     return layout, scores
 
 
+def _crf_decisions(
+    tracks: PoseTracks, scene: Scene, model: InteractionModel, rate_hz: float | None
+) -> tuple[FloatArray, FloatArray]:
+    """Filtered and decided (filtered or fixed-lag smoothed) p(x = 1), both (P, T)."""
+    layout, scores = model_scores(tracks, scene, model, rate_hz)
+    n_pairs, n_frames = len(layout.pair_a), tracks.n_frames
+    lag = model.lag_frames(float(rate_hz if rate_hz is not None else scene.rate_hz))
+    filtered = np.zeros((n_pairs, n_frames))
+    decided = np.zeros((n_pairs, n_frames))
+    for kind, name in enumerate(PAIR_KINDS):
+        pairs = np.flatnonzero(layout.kind == kind)
+        if pairs.size == 0 or n_frames == 0:
+            continue
+        params = model.crfs[name]
+        kind_lag = 0 if (name == "object_object" and model.object_phases == "rigid") else lag
+        kind_filtered, kind_decided = filter_and_smooth(scores[pairs], params.transition, kind_lag)
+        # Hold each decision until the next CRF step, as the tracker does.
+        filtered[pairs] = np.repeat(kind_filtered, model.decimation, axis=1)[:, :n_frames]
+        decided[pairs] = np.repeat(kind_decided, model.decimation, axis=1)[:, :n_frames]
+    return filtered, decided
+
+
+@dataclass
+class _ObjectPhases:
+    """Object-object outcome of a recording: per-frame states (Q, T), phases, constraints."""
+
+    states: BoolArray
+    intervals: list[list[tuple[float, float]]] | None  # None: from the states
+    constraints: list[ConstraintEstimate]
+    first_times: FloatArray
+    updates: list[ConstraintUpdate]
+
+
+def _rigid_object_phases(
+    ordered: PoseTracks,
+    layout: PairLayout,
+    scene: Scene,
+    model: InteractionModel,
+    rate: float,
+    constraint_period_s: float,
+) -> _ObjectPhases:
+    """The tracker's sequential attachment detector fed frame by frame, with its
+    constraint publications on the node's schedule."""
+    objects = layout.object_pairs
+    names = [layout.names[p] for p in objects]
+    _, rel_signal, pair_valid = pair_signals(
+        ordered.positions,
+        ordered.quaternions,
+        ordered.valid,
+        layout.pair_a[objects],
+        layout.pair_b[objects],
+    )
+    times = ordered.times
+    attachments = _attachment_tracker(names, model.attachment, rate)
+    pos_a = ordered.positions[layout.pair_a[objects]]
+    pos_b = ordered.positions[layout.pair_b[objects]]
+    schedule = PublicationSchedule(constraint_period_s)
+    states = np.zeros((len(objects), len(times)), dtype=bool)
+    updates: list[ConstraintUpdate] = []
+    for t in range(len(times)):
+        established, updated = attachments.update(
+            pair_valid[:, t],
+            rel_signal[:, t, :3],
+            rel_signal[:, t, 3:],
+            pos_a[:, t],
+            pos_b[:, t],
+            float(times[t]),
+        )
+        states[:, t] = attachments.in_phase
+        if schedule.due(float(times[t]), bool(established.any()), bool(updated.any())):
+            order = assembly_order(scene.objects, names, attachments.first_phase)
+            updates.append(ConstraintUpdate(float(times[t]), attachments.estimates(), order))
+    return _ObjectPhases(
+        states=states,
+        intervals=[attachments.phase_intervals(k) for k in range(len(objects))],
+        constraints=attachments.estimates(),
+        first_times=attachments.first_phase,
+        updates=updates,
+    )
+
+
+def _crf_object_constraints(
+    ordered: PoseTracks,
+    layout: PairLayout,
+    scene: Scene,
+    states: BoolArray,
+    lag: int,
+    constraint_period_s: float,
+) -> _ObjectPhases:
+    """Constraints over the frames the object CRF decided in phase ('crf' mode)."""
+    objects = layout.object_pairs
+    names = [layout.names[p] for p in objects]
+    _, rel_signal, pair_valid = pair_signals(
+        ordered.positions,
+        ordered.quaternions,
+        ordered.valid,
+        layout.pair_a[objects],
+        layout.pair_b[objects],
+    )
+    times = ordered.times
+    n_frames = len(times)
+    rel_pos, rel_quat = rel_signal[..., :3], rel_signal[..., 3:]
+    in_phase = states & pair_valid
+    accumulator = ConstraintAccumulator([a for a, _ in names], [b for _, b in names])
+    unit_quat = rel_quat / np.linalg.norm(rel_quat, axis=-1, keepdims=True)
+    weight = in_phase.astype(np.float64)
+    accumulator.count = in_phase.sum(axis=1).astype(np.int64)
+    accumulator.sum_translation = np.einsum("qt,qtd->qd", weight, rel_pos)
+    accumulator.sum_squared_norm = np.einsum("qt,qt->q", weight, np.sum(rel_pos**2, axis=-1))
+    accumulator.sum_outer = np.einsum("qt,qti,qtj->qij", weight, unit_quat, unit_quat)
+    first = np.argmax(in_phase, axis=1)
+    accumulator.time_established = np.where(in_phase.any(axis=1), times[first], np.nan)
+    # Live, frame s reaches the accumulator when it is decided, at frame s + lag.
+    decided_frames = max(n_frames - lag, 0)
+    frames = publication_frames(times[lag:], in_phase[:, :decided_frames], constraint_period_s)
+    snapshots = constraint_snapshots(
+        [a for a, _ in names], [b for _, b in names], times, in_phase, rel_pos, rel_quat, frames
+    )
+    updates = []
+    for frame, estimates in zip(frames, snapshots, strict=True):
+        order = assembly_order(
+            scene.objects,
+            [(c.parent, c.child) for c in estimates],
+            np.array([c.time_established for c in estimates]),
+        )
+        updates.append(ConstraintUpdate(float(times[frame + lag]), estimates, order))
+    return _ObjectPhases(
+        states=states,
+        intervals=None,
+        constraints=accumulator.estimates(),
+        first_times=accumulator.time_established,
+        updates=updates,
+    )
+
+
 def analyze_tracks(
     tracks: PoseTracks,
     scene: Scene,
@@ -518,140 +653,60 @@ def analyze_tracks(
     `constraint_period_s` is the live node's `constraint_period`: the trace's
     constraint_updates are the publications the node would make with it.
     """
-    layout, scores = model_scores(tracks, scene, model, rate_hz)
+    rate = float(rate_hz if rate_hz is not None else scene.rate_hz)
+    layout = PairLayout.for_scene(scene)
+    ordered = scene_tracks(tracks, scene)
     times = tracks.times
     n_pairs, n_frames = len(layout.pair_a), tracks.n_frames
-    steps = np.arange(0, n_frames, model.decimation)
-    lag = model.lag_frames(float(rate_hz if rate_hz is not None else scene.rate_hz))
-    filtered = np.zeros((n_pairs, n_frames))
-    decided = np.zeros((n_pairs, n_frames))
-    for kind, name in enumerate(PAIR_KINDS):
-        pairs = np.flatnonzero(layout.kind == kind)
-        if pairs.size == 0 or steps.size == 0:
-            continue
-        params = model.crfs[name]
-        score = scores[pairs]
-        kind_lag = 0 if (name == "object_object" and model.object_phases == "rigid") else lag
-        kind_filtered, kind_decided = filter_and_smooth(score, params.transition, kind_lag)
-        # Hold each decision until the next CRF step, as the tracker does.
-        filtered[pairs] = np.repeat(kind_filtered, model.decimation, axis=1)[:, :n_frames]
-        decided[pairs] = np.repeat(kind_decided, model.decimation, axis=1)[:, :n_frames]
+    lag = model.lag_frames(rate)
+    objects = layout.object_pairs
+    object_names = [layout.names[p] for p in objects]
+    rigid: _ObjectPhases | None = None
+    filtered, decided = _crf_decisions(tracks, scene, model, rate_hz)
+    if model.object_phases == "rigid" and objects.size:
+        rigid = _rigid_object_phases(ordered, layout, scene, model, rate, constraint_period_s)
     states = hysteresis(decided, model.threshold, model.release)
     states[:, max(n_frames - lag, 0) :] = False  # never decided (no lag successors)
     hand_states = layout.hand_states(states, model.vote_rule)
     hand_probabilities = layout.hand_probabilities(decided)
-    probabilities = filtered
+    if rigid is not None:
+        outcome: _ObjectPhases | None = rigid
+        states[objects] = rigid.states
+    elif objects.size:
+        outcome = _crf_object_constraints(
+            ordered, layout, scene, states[objects], lag, constraint_period_s
+        )
+    else:
+        outcome = None
 
     names = layout.names
-    ordered = scene_tracks(tracks, scene)
-    objects = layout.object_pairs
-    object_names = [names[p] for p in objects]
-    accumulator = ConstraintAccumulator([a for a, _ in object_names], [b for _, b in object_names])
-    object_intervals: dict[int, list[tuple[float, float]]] = {}
-    constraints: list[ConstraintEstimate] = []
-    first_times = np.full(len(objects), np.nan)
-    constraint_updates: list[ConstraintUpdate] = []
-    if objects.size:
-        _, rel_signal, pair_valid = pair_signals(
-            ordered.positions,
-            ordered.quaternions,
-            ordered.valid,
-            layout.pair_a[objects],
-            layout.pair_b[objects],
-        )
-        rel_pos = rel_signal[..., :3]
-        rel_quat = rel_signal[..., 3:]
-        if model.object_phases == "rigid":
-            # The same sequential detector as the tracker, fed frame by frame.
-            rate = float(rate_hz if rate_hz is not None else scene.rate_hz)
-            attachments = _attachment_tracker(object_names, model.attachment, rate)
-            pos_a = ordered.positions[layout.pair_a[objects]]
-            pos_b = ordered.positions[layout.pair_b[objects]]
-            schedule = PublicationSchedule(constraint_period_s)
-            for t in range(n_frames):
-                established, updated = attachments.update(
-                    pair_valid[:, t],
-                    rel_pos[:, t],
-                    rel_quat[:, t],
-                    pos_a[:, t],
-                    pos_b[:, t],
-                    float(times[t]),
-                )
-                states[objects, t] = attachments.in_phase
-                if schedule.due(float(times[t]), bool(established.any()), bool(updated.any())):
-                    constraint_updates.append(
-                        ConstraintUpdate(
-                            float(times[t]),
-                            attachments.estimates(),
-                            assembly_order(scene.objects, object_names, attachments.first_phase),
-                        )
-                    )
-            for k, p in enumerate(objects):
-                object_intervals[int(p)] = attachments.phase_intervals(k)
-            constraints = attachments.estimates()
-            first_times = attachments.first_phase
-        else:
-            in_phase = states[objects] & pair_valid
-            unit_quat = rel_quat / np.linalg.norm(rel_quat, axis=-1, keepdims=True)
-            weight = in_phase.astype(np.float64)
-            accumulator.count = in_phase.sum(axis=1).astype(np.int64)
-            accumulator.sum_translation = np.einsum("qt,qtd->qd", weight, rel_pos)
-            accumulator.sum_squared_norm = np.einsum(
-                "qt,qt->q", weight, np.sum(rel_pos**2, axis=-1)
-            )
-            accumulator.sum_outer = np.einsum("qt,qti,qtj->qij", weight, unit_quat, unit_quat)
-            first = np.argmax(in_phase, axis=1)
-            accumulator.time_established = np.where(in_phase.any(axis=1), times[first], np.nan)
-            constraints = accumulator.estimates()
-            first_times = accumulator.time_established
-            # Live, frame s reaches the accumulator when it is decided, at frame s + lag.
-            decided_frames = max(n_frames - lag, 0)
-            frames = publication_frames(
-                times[lag:], in_phase[:, :decided_frames], constraint_period_s
-            )
-            snapshots = constraint_snapshots(
-                [a for a, _ in object_names],
-                [b for _, b in object_names],
-                times,
-                in_phase,
-                rel_pos,
-                rel_quat,
-                frames,
-            )
-            for frame, estimates in zip(frames, snapshots, strict=True):
-                order = assembly_order(
-                    scene.objects,
-                    [(c.parent, c.child) for c in estimates],
-                    np.array([c.time_established for c in estimates]),
-                )
-                constraint_updates.append(
-                    ConstraintUpdate(float(times[frame + lag]), estimates, order)
-                )
-
     phases: list[PairPhases] = []
+    object_row = {int(p): k for k, p in enumerate(objects)}
     for p in range(n_pairs):
         a, b = names[p]
-        intervals = object_intervals.get(p)
-        if intervals is None:
+        if outcome is not None and outcome.intervals is not None and p in object_row:
+            intervals = outcome.intervals[object_row[p]]
+        else:
             intervals = states_to_intervals(times, states[p])
         phases.append(PairPhases(a, b, intervals))
     for h, (hand, obj) in enumerate(layout.hand_pairs):
         phases.append(PairPhases(hand, obj, states_to_intervals(times, hand_states[h])))
+    first_times = outcome.first_times if outcome is not None else np.zeros(0)
     results = Results(
         phases=phases,
-        constraints=constraints,
+        constraints=outcome.constraints if outcome is not None else [],
         assembly_order=assembly_order(scene.objects, object_names, first_times),
     )
     trace = PhaseTrace(
         times=times,
         pairs=names,
-        probabilities=probabilities,
+        probabilities=filtered,
         decided_probabilities=decided,
         states=states,
         hand_pairs=list(layout.hand_pairs),
         hand_probabilities=hand_probabilities,
         hand_states=hand_states,
-        constraint_updates=constraint_updates,
+        constraint_updates=outcome.updates if outcome is not None else [],
     )
     return results, trace
 

@@ -539,6 +539,19 @@ class _ObjectPhases:
     updates: list[ConstraintUpdate]
 
 
+def _object_pair_signals(ordered: PoseTracks, layout: PairLayout) -> tuple[FloatArray, BoolArray]:
+    """Relative signals (Q, T, 7) of the object-object pairs and their validity (Q, T)."""
+    objects = layout.object_pairs
+    _, rel_signal, pair_valid = pair_signals(
+        ordered.positions,
+        ordered.quaternions,
+        ordered.valid,
+        layout.pair_a[objects],
+        layout.pair_b[objects],
+    )
+    return rel_signal, pair_valid
+
+
 def _rigid_object_phases(
     ordered: PoseTracks,
     layout: PairLayout,
@@ -551,13 +564,7 @@ def _rigid_object_phases(
     constraint publications on the node's schedule."""
     objects = layout.object_pairs
     names = [layout.names[p] for p in objects]
-    _, rel_signal, pair_valid = pair_signals(
-        ordered.positions,
-        ordered.quaternions,
-        ordered.valid,
-        layout.pair_a[objects],
-        layout.pair_b[objects],
-    )
+    rel_signal, pair_valid = _object_pair_signals(ordered, layout)
     times = ordered.times
     attachments = _attachment_tracker(names, model.attachment, rate)
     pos_a = ordered.positions[layout.pair_a[objects]]
@@ -598,13 +605,7 @@ def _crf_object_constraints(
     """Constraints over the frames the object CRF decided in phase ('crf' mode)."""
     objects = layout.object_pairs
     names = [layout.names[p] for p in objects]
-    _, rel_signal, pair_valid = pair_signals(
-        ordered.positions,
-        ordered.quaternions,
-        ordered.valid,
-        layout.pair_a[objects],
-        layout.pair_b[objects],
-    )
+    rel_signal, pair_valid = _object_pair_signals(ordered, layout)
     times = ordered.times
     n_frames = len(times)
     rel_pos, rel_quat = rel_signal[..., :3], rel_signal[..., 3:]

@@ -34,29 +34,22 @@ class PhaseRecorder(Node):
         self.health_arrival = -math.inf  # monotonic arrival time of `health`
         self.last_arrival = -math.inf  # of any phase message
         self.create_subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics, 10)
+        # The node's outputs; `matched` checks that each has found the node's publisher.
         self._outputs = [
             self.create_subscription(
                 InteractionPhaseArray, "interaction_phases", self._on_phases, OUTPUT_QOS, raw=True
-            )
-        ]
-        self._outputs.append(
+            ),
             self.create_subscription(
-                InteractionPhaseArray,
-                "hand_phases",
-                self._on_hand_phases,
-                OUTPUT_QOS,
-                raw=True,
-            )
-        )
-        self._outputs.append(
+                InteractionPhaseArray, "hand_phases", self._on_hand_phases, OUTPUT_QOS, raw=True
+            ),
             self.create_subscription(
                 ConstraintArray,
                 "constraints",
                 lambda raw: self.constraints.append(bytes(raw)),
                 LATCHED_QOS,
                 raw=True,
-            )
-        )
+            ),
+        ]
 
     def matched(self) -> bool:
         """Every output subscription is matched with a publisher (the node is connected)."""

@@ -33,6 +33,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 from struct import Struct
+from typing import TypeVar
 
 import numpy as np
 from numpy.typing import NDArray
@@ -45,6 +46,15 @@ _CDR_LITTLE_ENDIAN = (0x00, 0x01)
 _HEADER_END = 16  # encapsulation (4) + sec (4) + nanosec (4) + frame_id length (4)
 _HEADER = Struct("<2BxxiII")  # encapsulation kind, options; sec, nanosec, frame_id length
 _POSE = Struct("<7d")
+
+
+_Length = TypeVar("_Length", int, NDArray[np.int64])
+
+
+def _doubles_offset(string_length: _Length) -> _Length:
+    """Where the doubles start for a frame_id of `string_length` bytes (int or int array):
+    4 + align8(12 + L), CDR alignment counted after the encapsulation header."""
+    return 4 + ((12 + string_length + 7) // 8) * 8
 
 
 @dataclass
@@ -79,7 +89,7 @@ def decode_stamped_doubles(
         block = np.frombuffer(b"".join([messages[int(i)] for i in rows]), dtype=np.uint8)
         block = block.reshape(rows.size, int(length))
         string_length = np.ascontiguousarray(block[:, 12:16]).view("<u4")[:, 0].astype(np.int64)
-        expected = 4 + ((12 + string_length + 7) // 8) * 8 + tail
+        expected = _doubles_offset(string_length) + tail
         good = (
             (block[:, 0] == _CDR_LITTLE_ENDIAN[0])
             & (block[:, 1] == _CDR_LITTLE_ENDIAN[1])
@@ -118,7 +128,7 @@ def decode_pose_stamped(message: bytes | memoryview) -> DecodedPose | None:
     kind, options, sec, nanosec, string_length = _HEADER.unpack_from(message, 0)
     if (kind, options) != _CDR_LITTLE_ENDIAN or string_length < 1:
         return None
-    doubles_at = 4 + ((12 + string_length + 7) // 8) * 8
+    doubles_at = _doubles_offset(string_length)
     if len(message) != doubles_at + 8 * POSE_STAMPED_DOUBLES:
         return None
     frame_id = bytes(message[_HEADER_END : _HEADER_END + string_length - 1])

@@ -26,7 +26,6 @@ from interaction_segmenter.core.pipeline import (
     PairLayout,
     PhaseTrace,
     analyze_tracks,
-    scene_tracks,
 )
 from interaction_segmenter.core.types import PoseTracks, Results, Scene
 from interaction_segmenter.errors import UserFacingError
@@ -113,9 +112,8 @@ def analyze_bag(
     results, trace = analyze_tracks(
         tracks, scene, model, constraint_period_s=settings["constraint_period"]
     )
-    ordered = scene_tracks(tracks, scene)
     layout = PairLayout.for_scene(scene)
-    pair_valid = ordered.valid[layout.pair_a] & ordered.valid[layout.pair_b]
+    pair_valid = trace.observed
     messages = [
         (u.stamp, constraint_array_bytes(u.estimates, u.assembly_order, u.stamp))
         for u in trace.constraint_updates

@@ -454,6 +454,8 @@ class PhaseTrace:
     hand_states: BoolArray  # (H, T)
     # What the live node would publish on `constraints`, in order (see PublicationSchedule).
     constraint_updates: list[ConstraintUpdate] = field(default_factory=list)
+    # (P, T) both bodies of the pair seen (the messages' `observed`); empty when not set.
+    observed: BoolArray = field(default_factory=lambda: np.zeros((0, 0), dtype=bool))
 
 
 def scene_tracks(tracks: PoseTracks, scene: Scene) -> PoseTracks:
@@ -708,6 +710,7 @@ def analyze_tracks(
         hand_probabilities=hand_probabilities,
         hand_states=hand_states,
         constraint_updates=outcome.updates if outcome is not None else [],
+        observed=ordered.valid[layout.pair_a] & ordered.valid[layout.pair_b],
     )
     return results, trace
 

@@ -22,7 +22,8 @@ $(STAMP): $(SOURCES)
 lint: $(STAMP)
 	$(VENV)/bin/ruff check $(LINTED)
 	$(VENV)/bin/ruff format --check $(LINTED)
-	$(VENV)/bin/mypy interaction_segmenter/core interaction_segmenter/io
+	$(VENV)/bin/lint-imports --no-cache
+	$(VENV)/bin/mypy interaction_segmenter
 
 pytest: $(STAMP)
 	$(PY) -m pytest
@@ -30,7 +31,7 @@ pytest: $(STAMP)
 test: lint pytest
 
 demo: $(STAMP)
-	$(PY) -m interaction_segmenter.demo
+	$(PY) -m interaction_segmenter.commands.demo
 
 # python-crfsuite is only the baseline of the CRF training benchmark: not a project dependency.
 bench: $(STAMP)

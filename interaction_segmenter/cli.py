@@ -12,7 +12,7 @@ import importlib
 import sys
 from collections.abc import Sequence
 
-from interaction_segmenter.errors import UserFacingError
+from interaction_segmenter.common.errors import UserFacingError
 
 __all__ = ["SUBCOMMANDS", "UserFacingError", "main", "register"]
 

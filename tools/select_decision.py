@@ -14,13 +14,15 @@ import argparse
 import dataclasses
 from pathlib import Path
 
-from interaction_segmenter.core.frames import FrameClock, tracks_from_samples
-from interaction_segmenter.core.pipeline import PairLayout, analyze_tracks
-from interaction_segmenter.core.scoring import TransitionScore, evaluate_results
-from interaction_segmenter.core.sim.assembly import STYLES, simulate_assembly
-from interaction_segmenter.core.types import PairPhases, Results
-from interaction_segmenter.core.voting import hysteresis, states_to_intervals
-from interaction_segmenter.io.model import default_model_path, load_model
+from interaction_segmenter.common.frames import FrameClock, tracks_from_samples
+from interaction_segmenter.common.intervals import states_to_intervals
+from interaction_segmenter.common.types import PairPhases, Results
+from interaction_segmenter.phases.analysis import analyze_tracks
+from interaction_segmenter.phases.layout import PairLayout
+from interaction_segmenter.phases.model_file import default_model_path, load_model
+from interaction_segmenter.phases.scoring import TransitionScore, evaluate_results
+from interaction_segmenter.phases.voting import hysteresis
+from interaction_segmenter.sim.assembly import STYLES, simulate_assembly
 
 TRAINING = ((11, "default"), (12, "default"), (13, "default"), (14, "default"), (15, "default"))
 TRAINING += ((16, "default"),)

@@ -20,35 +20,32 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
-from interaction_segmenter import paths
-from interaction_segmenter.core.pipeline import (
-    InteractionModel,
-    PairLayout,
-    PhaseTrace,
-    analyze_tracks,
-)
-from interaction_segmenter.core.types import PoseTracks, Results, Scene
-from interaction_segmenter.errors import UserFacingError
+from interaction_segmenter.common import paths
+from interaction_segmenter.common.errors import UserFacingError
+from interaction_segmenter.common.params import load_params_file
+from interaction_segmenter.common.types import PoseTracks, Results, Scene
 from interaction_segmenter.io.bag_reader import read_tracks
-from interaction_segmenter.io.constraint_messages import constraint_array_bytes
-from interaction_segmenter.io.phase_messages import (
+from interaction_segmenter.io.labels import load_results, save_results
+from interaction_segmenter.io.scene import load_scene
+from interaction_segmenter.phases.analysis import PhaseTrace, analyze_tracks
+from interaction_segmenter.phases.constraint_messages import constraint_array_bytes
+from interaction_segmenter.phases.layout import PairLayout
+from interaction_segmenter.phases.messages import (
     PhaseArrayEncoder,
     hand_pair_specs,
     hand_pairs_observed,
     pair_specs,
 )
-from interaction_segmenter.io.results import load_results, save_results
-from interaction_segmenter.io.results_bag import write_results_bag
-from interaction_segmenter.io.scene import load_scene
-from interaction_segmenter.nodes.interaction_params import (
+from interaction_segmenter.phases.model import InteractionModel
+from interaction_segmenter.phases.plots import plot_run
+from interaction_segmenter.phases.reporting import evaluation_report, results_table
+from interaction_segmenter.phases.results_bag import write_results_bag
+from interaction_segmenter.phases.settings import (
     NODE_NAME,
     PARAMETERS,
     frame_clock,
     prepare_model,
 )
-from interaction_segmenter.params import load_params_file
-from interaction_segmenter.plots.analysis import plot_run
-from interaction_segmenter.reporting import evaluation_report, results_table
 
 
 def configure(parser: argparse.ArgumentParser) -> None:

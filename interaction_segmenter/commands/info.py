@@ -5,7 +5,8 @@ from __future__ import annotations
 import argparse
 import sys
 
-from interaction_segmenter import __version__, paths
+from interaction_segmenter import __version__
+from interaction_segmenter.common import paths
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
@@ -17,9 +18,9 @@ def run(args: argparse.Namespace) -> int:
     print(f"python      {sys.version.split()[0]} ({sys.prefix})")
     print(f"share dir   {paths.share_dir()}")
     if not args.no_ros:
-        import rclpy
+        from interaction_segmenter.ros.graph import rmw_identifier
 
-        print(f"rmw         {rclpy.get_rmw_implementation_identifier()}")
+        print(f"rmw         {rmw_identifier()}")
         import interaction_segmenter_msgs.msg as msgs
 
         names = sorted(n for n in dir(msgs) if n[0].isupper())

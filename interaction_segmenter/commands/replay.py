@@ -6,7 +6,7 @@ import argparse
 import sys
 import threading
 
-from interaction_segmenter.nodes.bag_player import (
+from interaction_segmenter.ros.bag_player import (
     PlaybackOptions,
     opened_selection,
     play_selection,

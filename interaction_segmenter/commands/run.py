@@ -29,9 +29,9 @@ from pathlib import Path
 from types import FrameType
 from typing import IO, TextIO
 
-from interaction_segmenter import paths
-from interaction_segmenter.cli import UserFacingError
-from interaction_segmenter.core.types import Scene
+from interaction_segmenter.common import paths
+from interaction_segmenter.common.errors import UserFacingError
+from interaction_segmenter.common.types import Scene
 
 EXIT_OK = 0
 EXIT_CHILD_BASE = 10  # exit code 10 + i: child i (in start order) ended and the suite stopped
@@ -59,7 +59,7 @@ class SuiteNode:
 SUITE: tuple[SuiteNode, ...] = (
     SuiteNode(
         name="interaction_node",
-        module="interaction_segmenter.nodes.interaction_node",
+        module="interaction_segmenter.phases.node",
         executable="interaction_node",
         config="interaction_node.yaml",
     ),
@@ -113,7 +113,10 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 def scene_topics(scene: Scene) -> list[str]:
     """The topics the nodes subscribe to for `scene` (pose per body or tf, optional streams)."""
-    topics = [scene.tf_topic] if scene.tf_topic else [scene.topic_of(b) for b in scene.bodies]
+    if scene.tf_topic:
+        topics = [scene.tf_topic]
+    else:
+        topics = [scene.topic_of(body) for body in scene.tracked_bodies]
     optional = (scene.wrench_topic, scene.tactile_topic, scene.joint_state_topic)
     return topics + [topic for topic in optional if topic]
 

@@ -18,8 +18,8 @@ import sys
 from dataclasses import dataclass, replace
 from pathlib import Path
 
-from interaction_segmenter.core.sim import STYLES, AssemblyStyle
-from interaction_segmenter.errors import UserFacingError
+from interaction_segmenter.common.errors import UserFacingError
+from interaction_segmenter.sim import STYLES, AssemblyStyle
 
 FAMILIES = ("assembly", "kinesthetic", "glove")
 
@@ -94,18 +94,17 @@ def _assembly_style(name: str) -> AssemblyStyle:
 
 def _simulate_one(item: ShippedItem, out: Path, plot: bool, demonstrations: int | None) -> str:
     """Simulate and write one item; returns a one-line summary."""
-    from interaction_segmenter.io import bag_writer
-    from interaction_segmenter.plots import simulation as plots
+    from interaction_segmenter.sim import bags, plots
 
     if item.family == "assembly":
-        from interaction_segmenter.core.sim import simulate_assembly
+        from interaction_segmenter.sim import simulate_assembly
 
         try:
             style = replace(_assembly_style(item.style), third_hand=item.third_hand)
             sim = simulate_assembly(item.seed, style, item.parts)
         except ValueError as error:
             raise UserFacingError(f"--parts: {error}") from error
-        files = bag_writer.write_assembly(sim, out, item.name)
+        files = bags.write_assembly(sim, out, item.name)
         if plot:
             plots.plot_assembly(sim, out / f"{item.name}.png")
         return (
@@ -113,22 +112,22 @@ def _simulate_one(item: ShippedItem, out: Path, plot: bool, demonstrations: int 
             f"{sum(len(s.stamps) for s in sim.samples.values())} pose messages"
         )
     if item.family == "kinesthetic":
-        from interaction_segmenter.core.sim import KinestheticStyle, simulate_kinesthetic
+        from interaction_segmenter.sim import KinestheticStyle, simulate_kinesthetic
 
-        style = KinestheticStyle()
+        kinesthetic_style = KinestheticStyle()
         if demonstrations is not None:
             if demonstrations < 1:
                 raise UserFacingError(f"--demonstrations: must be >= 1, got {demonstrations}")
-            style = replace(style, n_demonstrations=demonstrations)
-        kinesthetic = simulate_kinesthetic(item.seed, style)
-        written = bag_writer.write_kinesthetic(kinesthetic, out, item.name)
+            kinesthetic_style = replace(kinesthetic_style, n_demonstrations=demonstrations)
+        kinesthetic = simulate_kinesthetic(item.seed, kinesthetic_style)
+        written = bags.write_kinesthetic(kinesthetic, out, item.name)
         if plot:
             plots.plot_kinesthetic(kinesthetic, out / f"{item.name}.png")
         return f"{out / item.name}_demo*: {len(written)} demonstrations"
-    from interaction_segmenter.core.sim import simulate_glove
+    from interaction_segmenter.sim import simulate_glove
 
     glove = simulate_glove(item.seed)
-    files = bag_writer.write_glove(glove, out, item.name)
+    files = bags.write_glove(glove, out, item.name)
     if plot:
         plots.plot_glove(glove, out / f"{item.name}.png")
     return f"{files.bag}: {len(glove.frame_labels)} glove frames"

@@ -15,38 +15,11 @@ import sys
 import time
 from pathlib import Path
 
-from interaction_segmenter.core.pipeline import (
-    FEATURE_TRANSFORMS,
-    OBJECT_PHASE_MODES,
-    TrainingRecording,
-    train_model,
-)
-from interaction_segmenter.core.voting import VOTE_RULES
-from interaction_segmenter.errors import UserFacingError
-
-
-def add_recording_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument(
-        "--scene",
-        action="append",
-        required=True,
-        type=Path,
-        help="scene YAML (once for all bags, or once per bag)",
-    )
-    parser.add_argument(
-        "--bag",
-        action="append",
-        required=True,
-        type=Path,
-        help="rosbag2 folder or .mcap / .db3 (repeatable)",
-    )
-    parser.add_argument(
-        "--labels",
-        action="append",
-        required=True,
-        type=Path,
-        help="labels JSON of the bag (one per --bag)",
-    )
+from interaction_segmenter.commands.arguments import add_recording_arguments, recording_triples
+from interaction_segmenter.common.errors import UserFacingError
+from interaction_segmenter.phases.model import FEATURE_TRANSFORMS, OBJECT_PHASE_MODES
+from interaction_segmenter.phases.training import TrainingRecording, train_model
+from interaction_segmenter.phases.voting import VOTE_RULES
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
@@ -97,23 +70,14 @@ def configure(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def recordings_from_args(args: argparse.Namespace) -> list[TrainingRecording]:
+def training_recordings(args: argparse.Namespace) -> list[TrainingRecording]:
     """Read every (scene, bag, labels) triple; errors name the file and field."""
     from interaction_segmenter.io.bag_reader import read_tracks
-    from interaction_segmenter.io.results import load_results
+    from interaction_segmenter.io.labels import load_results
     from interaction_segmenter.io.scene import load_scene
 
-    bags, labels, scenes = args.bag, args.labels, args.scene
-    if len(labels) != len(bags):
-        raise UserFacingError(f"{len(bags)} --bag but {len(labels)} --labels: give one per bag")
-    if len(scenes) not in (1, len(bags)):
-        raise UserFacingError(
-            f"{len(scenes)} --scene for {len(bags)} --bag: give one scene, or one per bag"
-        )
-    if len(scenes) == 1:
-        scenes = scenes * len(bags)
     recordings = []
-    for scene_path, bag, label_path in zip(scenes, bags, labels, strict=True):
+    for scene_path, bag, label_path in recording_triples(args):
         scene = load_scene(scene_path)
         tracks, _ = read_tracks(bag, scene)
         if tracks.n_frames == 0:
@@ -124,7 +88,7 @@ def recordings_from_args(args: argparse.Namespace) -> list[TrainingRecording]:
 
 
 def run(args: argparse.Namespace) -> int:
-    from interaction_segmenter.io.model import save_model
+    from interaction_segmenter.phases.model_file import save_model
 
     windows = tuple(args.window or [0.1])
     if any(w <= 0 for w in windows) or args.l2 < 0 or args.lag < 0 or args.decimation < 1:
@@ -136,7 +100,7 @@ def run(args: argparse.Namespace) -> int:
         raise UserFacingError("--release-threshold must be between 0 and --threshold")
     if args.lag > 0 and args.decimation != 1:
         raise UserFacingError("--lag needs --decimation 1")
-    recordings = recordings_from_args(args)
+    recordings = training_recordings(args)
     started = time.monotonic()
 
     def progress(kind: str, iteration: int, objective: float) -> None:

@@ -3,12 +3,13 @@
 API
 ---
 ``read_recording(bag_path, scene, *, stamps="header", warn=True) -> (Recording, ReadReport)``
-    Every scene body's raw samples (`BodySamples`: sorted, de-duplicated, unit quaternions of
-    the sign the tracker sent) and the scene's optional streams (`StreamSamples`, keyed by
-    topic). ``bag_path`` is a rosbag2 directory or a single ``.mcap`` / ``.db3`` file.
+    Every tracked body's raw samples (`Scene.tracked_bodies`; `BodySamples`: sorted,
+    de-duplicated, unit quaternions of the sign the tracker sent) and the scene's optional
+    streams (`StreamSamples`, keyed by topic). ``bag_path`` is a rosbag2 directory or a
+    single ``.mcap`` / ``.db3`` file.
 ``read_tracks(bag_path, scene, *, stamps="header", clock=None, warn=True)
 -> (PoseTracks, ReadReport)``
-    `read_recording` + the frame clock (`core.frames.tracks_from_samples`; default clock:
+    `read_recording` + the frame clock (`common.frames.tracks_from_samples`; default clock:
     ``FrameClock(scene.rate_hz)``).
 ``ReadReport``
     What was read and what was dropped, per body and per stream (`TopicCounts`), topics the
@@ -28,7 +29,7 @@ Sources
   the first message.
 
 ``stamps="header"`` uses the messages' header stamps, ``"receive"`` the bag's receive (log)
-time. Both become float64 seconds through `core.frames.stamp_seconds`, as the live node does.
+time. Both become float64 seconds through `common.stamps.stamp_seconds`, as the live node does.
 
 Robustness
 ----------
@@ -36,7 +37,7 @@ Robustness
   stamp on one topic is dropped (``dropped_duplicate``);
 * a NaN / infinite value, a zero-norm quaternion, a header ``nanosec`` >= 1e9, or a stream
   message whose width differs from the first is dropped (``dropped_invalid``); quaternions are
-  normalised once (`core.frames.clean_pose_samples`), their sign is left to the frame clock;
+  normalised once (`common.frames.clean_pose_samples`), their sign is left to the frame clock;
 * bytes that do not decode as the topic's type are dropped (``undecodable``);
 * a topic the scene does not name is ignored and listed in ``ignored_topics``;
 * a bag lacking some of the scene's topics gives a warning naming them; those bodies have no
@@ -56,22 +57,17 @@ from __future__ import annotations
 import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from functools import cache
 from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
 from rosbags.rosbag2 import Reader
-from rosbags.typesys import Stores, get_typestore
 from rosbags.typesys.store import Typestore
 
-from interaction_segmenter.core.frames import (
-    FrameClock,
-    clean_pose_samples,
-    stamp_seconds,
-    tracks_from_samples,
-)
-from interaction_segmenter.core.types import (
+from interaction_segmenter.common.errors import FileFormatError, FileFormatWarning
+from interaction_segmenter.common.frames import FrameClock, clean_pose_samples, tracks_from_samples
+from interaction_segmenter.common.stamps import NS_PER_S, stamp_seconds
+from interaction_segmenter.common.types import (
     BodySamples,
     BoolArray,
     FloatArray,
@@ -85,7 +81,7 @@ from interaction_segmenter.io.cdr import (
     WRENCH_STAMPED_DOUBLES,
     decode_stamped_doubles,
 )
-from interaction_segmenter.io.errors import FileFormatError, FileFormatWarning
+from interaction_segmenter.io.typestore import project_typestore
 
 StampSource = Literal["header", "receive"]
 NDArrayInt = np.ndarray[Any, np.dtype[np.intp]]
@@ -96,7 +92,6 @@ WRENCH_STAMPED = "geometry_msgs/msg/WrenchStamped"
 FLOAT32_MULTI_ARRAY = "std_msgs/msg/Float32MultiArray"
 JOINT_STATE = "sensor_msgs/msg/JointState"
 WRENCH_NAMES = ("force.x", "force.y", "force.z", "torque.x", "torque.y", "torque.z")
-NANOSECONDS_PER_SECOND = 1_000_000_000
 
 
 @dataclass
@@ -121,7 +116,7 @@ class ReadReport:
 
     bag: str
     stamps: StampSource
-    bodies: dict[str, TopicCounts] = field(default_factory=dict)  # every scene body
+    bodies: dict[str, TopicCounts] = field(default_factory=dict)  # every tracked body
     streams: dict[str, TopicCounts] = field(default_factory=dict)  # stream topic -> counts
     missing_topics: list[str] = field(default_factory=list)  # named by the scene, not in bag
     never_seen: list[str] = field(default_factory=list)  # scene bodies without any sample
@@ -159,11 +154,6 @@ class ReadReport:
         return "\n".join(lines)
 
 
-@cache
-def _default_typestore() -> Typestore:
-    return get_typestore(Stores.ROS2_JAZZY)
-
-
 @dataclass
 class _Raw:
     """Raw messages of one topic in bag order."""
@@ -175,7 +165,7 @@ class _Raw:
 
 def _receive_seconds(receive_ns: Sequence[int]) -> FloatArray:
     ns = np.asarray(receive_ns, dtype=np.int64)
-    return stamp_seconds(ns // NANOSECONDS_PER_SECOND, ns % NANOSECONDS_PER_SECOND)
+    return stamp_seconds(ns // NS_PER_S, ns % NS_PER_S)
 
 
 def _order(stamps: FloatArray, usable: BoolArray, counts: TopicCounts) -> NDArrayInt:
@@ -220,7 +210,7 @@ def _stamped_doubles(
         decoded.values[i] = to_doubles(message)
         usable[i] = True
     if stamps == "header":
-        bad_stamp = usable & ((decoded.nanosec < 0) | (decoded.nanosec >= NANOSECONDS_PER_SECOND))
+        bad_stamp = usable & ((decoded.nanosec < 0) | (decoded.nanosec >= NS_PER_S))
         counts.dropped_invalid += int(np.count_nonzero(bad_stamp))
         usable &= ~bad_stamp
         times = stamp_seconds(decoded.sec, decoded.nanosec)
@@ -311,7 +301,7 @@ def _tactile(message: Any) -> tuple[tuple[str, ...], FloatArray, float | None]:
 def _joint_state(message: Any) -> tuple[tuple[str, ...], FloatArray, float | None]:
     stamp = message.header.stamp
     seconds = float(stamp_seconds(stamp.sec, stamp.nanosec))
-    if not 0 <= stamp.nanosec < NANOSECONDS_PER_SECOND:
+    if not 0 <= stamp.nanosec < NS_PER_S:
         seconds = np.nan  # dropped as invalid
     return tuple(message.name), np.asarray(message.position, dtype=np.float64), seconds
 
@@ -324,8 +314,8 @@ def _tf_bodies(
     report: ReadReport,
 ) -> dict[str, BodySamples]:
     """Per-body samples from TFMessage (one message may carry many bodies' transforms)."""
-    body_names = set(scene.bodies)
-    columns: dict[str, list[list[float]]] = {b: [] for b in scene.bodies}
+    body_names = set(scene.tracked_bodies)
+    columns: dict[str, list[list[float]]] = {b: [] for b in scene.tracked_bodies}
     receive = _receive_seconds(raw.receive_ns)
     undecodable = 0
     for i, data in enumerate(raw.data):
@@ -342,7 +332,7 @@ def _tf_bodies(
             stamp = transform.header.stamp
             if stamps == "receive":
                 seconds = float(receive[i])
-            elif 0 <= stamp.nanosec < NANOSECONDS_PER_SECOND:
+            elif 0 <= stamp.nanosec < NS_PER_S:
                 seconds = float(stamp_seconds(stamp.sec, stamp.nanosec))
             else:
                 seconds = np.nan  # dropped as invalid below
@@ -418,12 +408,12 @@ def read_recording(
         raise ValueError(f"stamps must be 'header' or 'receive', got {stamps!r}")
     source = str(bag_path)
     report = ReadReport(bag=source, stamps=stamps)
-    report.bodies = {name: TopicCounts() for name in scene.bodies}
+    report.bodies = {name: TopicCounts() for name in scene.tracked_bodies}
 
     pose_topics: dict[str, str] = (
         {scene.tf_topic: TF_MESSAGE}
         if scene.tf_topic
-        else {scene.topic_of(b): POSE_STAMPED for b in scene.bodies}
+        else {scene.topic_of(b): POSE_STAMPED for b in scene.tracked_bodies}
     )
     stream_topics = {
         topic: msgtype
@@ -451,12 +441,12 @@ def read_recording(
             f"{source}: lacks the scene topics {', '.join(report.missing_topics)}"
         )
 
-    typestore = _default_typestore()
+    typestore = project_typestore()
     if scene.tf_topic:
         bodies = _tf_bodies(raw[scene.tf_topic], scene, typestore, stamps, report)
     else:
         bodies = {}
-        for name in scene.bodies:
+        for name in scene.tracked_bodies:
             counts = report.bodies[name]
             times, poses, usable = _stamped_doubles(
                 raw[scene.topic_of(name)],
@@ -483,7 +473,7 @@ def read_recording(
         else:
             streams[topic] = _variable_stream(raw[topic], typestore, stamps, counts, _joint_state)
 
-    report.never_seen = [name for name in scene.bodies if bodies[name].stamps.size == 0]
+    report.never_seen = [name for name in scene.tracked_bodies if bodies[name].stamps.size == 0]
     if report.never_seen:
         report.warnings.append(
             f"{source}: no sample of {', '.join(report.never_seen)} (missing in every frame)"
@@ -512,4 +502,4 @@ def read_tracks(
     """`read_recording` followed by the frame clock (default `FrameClock(scene.rate_hz)`)."""
     recording, report = read_recording(bag_path, scene, stamps=stamps, warn=warn)
     frame_clock = clock if clock is not None else FrameClock(rate_hz=scene.rate_hz)
-    return tracks_from_samples(scene.bodies, recording.bodies, frame_clock), report
+    return tracks_from_samples(scene.tracked_bodies, recording.bodies, frame_clock), report

@@ -1,6 +1,6 @@
 """Reading a rosbag2 (MCAP or sqlite3) for replay: what it holds, and its raw messages in order.
 
-No rclpy here: the player node (`interaction_segmenter.nodes.bag_player`) publishes what this
+No rclpy here: the player node (`interaction_segmenter.ros.bag_player`) publishes what this
 module reads. Messages stay the CDR bytes stored in the bag; nothing is deserialized.
 
 API: `opened_selection(bag, topics)` (built from `open_bag`, `describe_bag`, `select_topics`)
@@ -21,10 +21,9 @@ from pathlib import Path
 from rosbags.highlevel import AnyReader
 from rosbags.interfaces import Connection, QosDurability
 
-from interaction_segmenter.io.errors import FileFormatError
+from interaction_segmenter.common.errors import FileFormatError
+from interaction_segmenter.common.stamps import NS_PER_S
 from interaction_segmenter.io.typestore import project_typestore
-
-NS_PER_S = 1_000_000_000
 
 Message = tuple[str, int, bytes]  # topic, bag receive time (ns), CDR bytes
 # Read ahead in batches: a queue operation per message would cost more than the publish.

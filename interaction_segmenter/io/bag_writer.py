@@ -1,4 +1,4 @@
-"""Write (simulated) demonstrations as MCAP rosbag2 bags, with their scene and ground truth.
+"""Write pose samples and sensor streams as MCAP (or sqlite3) rosbag2 bags.
 
 API
 ---
@@ -14,37 +14,22 @@ API
     ``path`` is the rosbag2 directory to create (an existing one is an error unless
     ``overwrite=True``). Chunks are zstd-compressed (MCAP storage compression) unless
     ``compress=False``; ``storage="sqlite3"`` writes a ``.db3`` bag instead (uncompressed).
-``write_assembly(sim, out_dir, name) -> DemonstrationFiles``
-``write_kinesthetic(sim, out_dir, name) -> list[DemonstrationFiles]`` (one bag per demonstration)
-``write_glove(sim, out_dir, name) -> DemonstrationFiles``
-    A simulated demonstration as ``out_dir/<name>/`` (the bag), ``out_dir/<name>.scene.yaml``
-    and its ground truth: ``<name>.labels.json`` (assembly: the labels format of DESIGN.md,
-    finger phases included with ``a`` = the finger) or ``<name>.truth.json`` (kinesthetic,
-    glove: formats in `core.sim.kinesthetic` / `core.sim.glove`).
 """
 
 from __future__ import annotations
 
-import json
 import shutil
 from collections.abc import Mapping
-from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 from rosbags.rosbag2 import Writer
 from rosbags.rosbag2.enums import CompressionFormat, CompressionMode, StoragePlugin
-from rosbags.typesys import Stores, get_typestore
 
-from interaction_segmenter.core.types import BodySamples, FloatArray, Scene, StreamSamples
-from interaction_segmenter.io.results import save_results
-from interaction_segmenter.io.scene import save_scene
-
-if TYPE_CHECKING:
-    from interaction_segmenter.core.sim.assembly import SimulatedAssembly
-    from interaction_segmenter.core.sim.glove import SimulatedGlove
-    from interaction_segmenter.core.sim.kinesthetic import SimulatedKinesthetic
+from interaction_segmenter.common.stamps import NS_PER_S, seconds_to_nanoseconds
+from interaction_segmenter.common.types import BodySamples, Scene, StreamSamples
+from interaction_segmenter.io.typestore import project_typestore
 
 POSE_STAMPED = "geometry_msgs/msg/PoseStamped"
 WRENCH_STAMPED = "geometry_msgs/msg/WrenchStamped"
@@ -53,27 +38,18 @@ JOINT_STATE = "sensor_msgs/msg/JointState"
 POSE_FRAME = "world"
 WRENCH_FRAME = "end_effector"
 TRANSPORT_DELAY_S = (0.0005, 0.003)
-NANOSECONDS = 1_000_000_000
 
-_TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
+_TYPESTORE = project_typestore()
 _T = _TYPESTORE.types
 
 
-@dataclass(frozen=True)
-class DemonstrationFiles:
-    bag: Path
-    scene: Path
-    truth: Path
-
-
-def _nanoseconds(stamps: FloatArray) -> np.ndarray:
-    return np.round(np.asarray(stamps, dtype=np.float64) * 1e9).astype(np.int64)
+_nanoseconds = seconds_to_nanoseconds
 
 
 def _header(stamp_ns: int, frame_id: str) -> Any:
     return _T["std_msgs/msg/Header"](
         stamp=_T["builtin_interfaces/msg/Time"](
-            sec=int(stamp_ns // NANOSECONDS), nanosec=int(stamp_ns % NANOSECONDS)
+            sec=int(stamp_ns // NS_PER_S), nanosec=int(stamp_ns % NS_PER_S)
         ),
         frame_id=frame_id,
     )
@@ -186,7 +162,7 @@ def write_bag(
             raise ValueError(f"stream topic {topic!r} is not one of the scene's stream topics")
     rng = np.random.default_rng(seed)
     topics: list[tuple[str, str, list[Any], np.ndarray]] = []
-    for body in scene.bodies:
+    for body in scene.tracked_bodies:
         samples = bodies.get(body)
         if samples is None or len(samples.stamps) == 0:
             continue
@@ -227,53 +203,3 @@ def write_bag(
             data = _TYPESTORE.serialize_cdr(messages[index], msgtype)
             writer.write(connections[which], receive_ns, data)
     return path
-
-
-def _prepare(out_dir: str | Path, name: str) -> tuple[Path, Path]:
-    folder = Path(out_dir)
-    folder.mkdir(parents=True, exist_ok=True)
-    return folder / name, folder / f"{name}.scene.yaml"
-
-
-def write_assembly(sim: SimulatedAssembly, out_dir: str | Path, name: str) -> DemonstrationFiles:
-    bag, scene_path = _prepare(out_dir, name)
-    write_bag(bag, sim.scene, sim.samples, seed=sim.seed, overwrite=True)
-    save_scene(sim.scene, scene_path)
-    labels = Path(out_dir) / f"{name}.labels.json"
-    save_results(sim.labels, labels)
-    return DemonstrationFiles(bag, scene_path, labels)
-
-
-def _save_json(data: dict[str, Any], path: Path) -> None:
-    path.write_text(json.dumps(data, indent=1) + "\n", encoding="utf-8")
-
-
-def write_kinesthetic(
-    sim: SimulatedKinesthetic, out_dir: str | Path, name: str
-) -> list[DemonstrationFiles]:
-    files = []
-    for index, demonstration in enumerate(sim.demonstrations):
-        demo_name = f"{name}_demo{index}"
-        bag, scene_path = _prepare(out_dir, demo_name)
-        write_bag(
-            bag,
-            sim.scene,
-            demonstration.samples,
-            demonstration.streams,
-            seed=sim.seed * 100 + index,
-            overwrite=True,
-        )
-        save_scene(sim.scene, scene_path)
-        truth = Path(out_dir) / f"{demo_name}.truth.json"
-        _save_json(demonstration.truth_dict(), truth)
-        files.append(DemonstrationFiles(bag, scene_path, truth))
-    return files
-
-
-def write_glove(sim: SimulatedGlove, out_dir: str | Path, name: str) -> DemonstrationFiles:
-    bag, scene_path = _prepare(out_dir, name)
-    write_bag(bag, sim.scene, sim.samples, sim.streams, seed=sim.seed, overwrite=True)
-    save_scene(sim.scene, scene_path)
-    truth = Path(out_dir) / f"{name}.truth.json"
-    _save_json(sim.truth_dict(), truth)
-    return DemonstrationFiles(bag, scene_path, truth)

@@ -38,7 +38,7 @@ from typing import TypeVar
 import numpy as np
 from numpy.typing import NDArray
 
-from interaction_segmenter.core.types import BoolArray, FloatArray
+from interaction_segmenter.common.types import BoolArray, FloatArray
 
 POSE_STAMPED_DOUBLES = 7  # position xyz, orientation xyzw
 WRENCH_STAMPED_DOUBLES = 6  # force xyz, torque xyz

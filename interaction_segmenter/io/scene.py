@@ -27,6 +27,12 @@ Format
     wrench_topic: /ft/wrench              # optional streams (geometry_msgs/WrenchStamped,
     tactile_topic: /tactile               #   std_msgs/Float32MultiArray,
     joint_state_topic: /glove/joints      #   sensor_msgs/JointState)
+    body_topics: {ee: /ee/pose}           # optional: per-body pose topic overriding pose_topic
+    glove_body: hand                      # optional: the tracked body wearing the data glove
+    end_effector: ee                      # optional: the robot's end-effector body
+
+``glove_body`` and ``end_effector`` need not be listed in ``objects``: they are tracked (their
+poses are read) without forming interaction pairs. ``body_topics`` may name any tracked body.
 
 A name may appear only once among hands, fingers and objects: phases and constraints refer to
 bodies and hands by name, so a duplicate would be ambiguous.
@@ -42,13 +48,13 @@ from typing import Any
 
 import yaml
 
-from interaction_segmenter.core.types import Scene
-from interaction_segmenter.io.errors import (
+from interaction_segmenter.common.errors import (
     FileFormatError,
     FileFormatWarning,
     field_error,
     read_text_file,
 )
+from interaction_segmenter.common.types import Scene
 
 KNOWN_KEYS = (
     "rate_hz",
@@ -59,6 +65,9 @@ KNOWN_KEYS = (
     "tactile_topic",
     "joint_state_topic",
     "tf_topic",
+    "body_topics",
+    "glove_body",
+    "end_effector",
 )
 OPTIONAL_TOPIC_KEYS = ("wrench_topic", "tactile_topic", "joint_state_topic", "tf_topic")
 
@@ -194,6 +203,25 @@ def parse_scene(data: Mapping[str, Any], source: str) -> tuple[Scene, list[str]]
         value = data.get(key)
         topics[key] = None if value is None else _topic(value, source, key)
 
+    special: dict[str, str | None] = {}
+    for key in ("glove_body", "end_effector"):
+        value = data.get(key)
+        special[key] = None if value is None else _body_name(value, source, key)
+        if special[key] is not None and special[key] in hands:
+            raise field_error(source, key, f"{special[key]!r} is a hand, not a tracked body")
+    tracked = {*first_use, *(b for b in special.values() if b)}
+    body_topics_data = data.get("body_topics") or {}
+    if not isinstance(body_topics_data, dict):
+        raise field_error(source, "body_topics", "expected a mapping body name -> topic")
+    body_topics: dict[str, str] = {}
+    for body, topic in body_topics_data.items():
+        name = _body_name(body, source, f"body_topics.{body}")
+        if name not in tracked or name in hands:
+            raise field_error(
+                source, f"body_topics.{name}", f"{name!r} is not a tracked body of the scene"
+            )
+        body_topics[name] = _topic(topic, source, f"body_topics.{name}")
+
     scene = Scene(
         rate_hz=float(rate),
         pose_topic=pose_topic,
@@ -203,6 +231,9 @@ def parse_scene(data: Mapping[str, Any], source: str) -> tuple[Scene, list[str]]
         tactile_topic=topics["tactile_topic"],
         joint_state_topic=topics["joint_state_topic"],
         tf_topic=topics["tf_topic"],
+        body_topics=body_topics,
+        glove_body=special["glove_body"],
+        end_effector=special["end_effector"],
     )
     return scene, notes
 
@@ -230,10 +261,12 @@ def scene_to_dict(scene: Scene) -> dict[str, Any]:
         "hands": {str(hand): [str(f) for f in fingers] for hand, fingers in scene.hands.items()},
         "objects": [str(name) for name in scene.objects],
     }
-    for key in OPTIONAL_TOPIC_KEYS:
+    for key in (*OPTIONAL_TOPIC_KEYS, "glove_body", "end_effector"):
         value = getattr(scene, key)
         if value is not None:
             data[key] = str(value)
+    if scene.body_topics:
+        data["body_topics"] = {str(b): str(t) for b, t in scene.body_topics.items()}
     return data
 
 

@@ -27,8 +27,8 @@ from rosbags.rosbag2 import Reader, StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 from scipy.spatial.transform import Rotation
 
-from interaction_segmenter.core.frames import FrameClock, tracks_from_samples
-from interaction_segmenter.core.types import Scene
+from interaction_segmenter.common.frames import FrameClock, tracks_from_samples
+from interaction_segmenter.common.types import Scene
 from interaction_segmenter.io.bag_reader import read_recording
 from interaction_segmenter.io.cdr import decode_stamped_doubles
 

@@ -19,11 +19,14 @@ import pytest
 from scipy.ndimage import uniform_filter1d
 from scipy.spatial.transform import Rotation
 
-from interaction_segmenter.core.crf import CrfParameters, TrainingSet, train, viterbi
-from interaction_segmenter.core.pipeline import InteractionModel, InteractionTracker, analyze_tracks
-from interaction_segmenter.core.scoring import TransitionScore, score_transitions
-from interaction_segmenter.core.types import PoseTracks, Scene
-from interaction_segmenter.core.voting import states_to_intervals
+from interaction_segmenter.common.intervals import states_to_intervals
+from interaction_segmenter.common.types import PoseTracks, Scene
+from interaction_segmenter.phases.analysis import analyze_tracks
+from interaction_segmenter.phases.crf import CrfParameters, viterbi
+from interaction_segmenter.phases.crf_training import TrainingSet, train
+from interaction_segmenter.phases.model import InteractionModel
+from interaction_segmenter.phases.scoring import TransitionScore, score_transitions
+from interaction_segmenter.phases.tracker import InteractionTracker
 
 RATE = 120.0
 L2 = 1e-4

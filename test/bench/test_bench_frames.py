@@ -16,13 +16,13 @@ import time
 
 import numpy as np
 
-from interaction_segmenter.core.frames import (
+from interaction_segmenter.common.frames import (
     FrameAssembler,
     FrameClock,
     normalise_quaternions,
     tracks_from_samples,
 )
-from interaction_segmenter.core.types import BodySamples
+from interaction_segmenter.common.types import BodySamples
 
 RATE_HZ = 120.0
 

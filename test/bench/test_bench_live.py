@@ -26,7 +26,7 @@ from support.ros_env import VENV_PYTHON, isolated_ros_env, joined_context
 
 from interaction_segmenter.io.bag_reader import read_tracks
 from interaction_segmenter.io.scene import load_scene
-from interaction_segmenter.nodes.phase_recorder import PhaseRecorder
+from interaction_segmenter.phases.recorder import PhaseRecorder
 
 BODIES = 32
 DURATION_S = 30.0
@@ -45,7 +45,7 @@ def test_live_node_keeps_up_with_32_bodies(tmp_path: Path) -> None:
     published = sum(c.kept for c in report.bodies.values())
 
     env = isolated_ros_env()
-    command = [VENV_PYTHON, "-m", "interaction_segmenter.nodes.interaction_node", "--ros-args"]
+    command = [VENV_PYTHON, "-m", "interaction_segmenter.phases.node", "--ros-args"]
     command += ["-p", f"scene_file:={scene_file}", "-p", "diagnostics_period:=1.0"]
     node = subprocess.Popen(command, env=env)
     context = joined_context(env)

@@ -15,16 +15,12 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 from scipy.spatial.transform import Rotation
 
-from interaction_segmenter.core.frames import (
-    FrameAssembler,
-    FrameClock,
-    stamp_seconds,
-    tracks_from_frames,
-)
-from interaction_segmenter.core.types import Scene
+from interaction_segmenter.common.errors import FileFormatError, FileFormatWarning
+from interaction_segmenter.common.frames import FrameAssembler, FrameClock, tracks_from_frames
+from interaction_segmenter.common.stamps import stamp_seconds
+from interaction_segmenter.common.types import Scene
 from interaction_segmenter.io.bag_reader import read_recording, read_tracks
 from interaction_segmenter.io.cdr import decode_pose_stamped, decode_stamped_doubles
-from interaction_segmenter.io.errors import FileFormatError, FileFormatWarning
 
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 T = TYPESTORE.types
@@ -107,7 +103,7 @@ def make_truth(seed: int, n: int = 60, scene: Scene = SCENE) -> Truth:
     """Asynchronous bodies at ~100 Hz with jitter; smooth motion; random quaternion signs."""
     rng = np.random.default_rng(seed)
     stamps, positions, quaternions = {}, {}, {}
-    for b, body in enumerate(scene.bodies):
+    for b, body in enumerate(scene.tracked_bodies):
         t = 0.5 + np.arange(n) / 100 + b * 0.0013 + rng.uniform(-0.002, 0.002, n)
         t = np.round(t, 9)
         stamps[body] = t
@@ -159,6 +155,33 @@ def test_pose_stamped_round_trip_is_exact(tmp_path: Path, storage: StoragePlugin
         # unit quaternions of the sign that was sent
         np.testing.assert_allclose(samples.quaternions, truth.quaternions[body], rtol=0, atol=1e-15)
         assert report.bodies[body].kept == report.bodies[body].messages == 60
+
+
+def test_end_effector_and_glove_body_on_their_own_topics_are_read(tmp_path: Path) -> None:
+    """Bodies named only as end_effector / glove_body are tracked; body_topics routes them."""
+    scene = Scene(
+        rate_hz=100.0,
+        pose_topic="/mocap/{body}/pose",
+        hands={},
+        objects=("grater",),
+        body_topics={"ee": "/robot/ee_pose"},
+        glove_body="hand",
+        end_effector="ee",
+    )
+    truth = make_truth(seed=4, scene=scene)
+    messages = pose_messages(truth, scene)
+    assert {m.topic for m in messages} == {
+        "/mocap/grater/pose",
+        "/robot/ee_pose",
+        "/mocap/hand/pose",
+    }
+    bag = write_bag(tmp_path / "bag", messages)
+    recording, report = read_recording(bag, scene)
+    assert report.warnings == []
+    for body in ("grater", "ee", "hand"):
+        np.testing.assert_array_equal(recording.bodies[body].positions, truth.positions[body])
+    tracks, _ = read_tracks(bag, scene)
+    assert tracks.bodies == ("grater", "hand", "ee")  # scene.tracked_bodies order
 
 
 def test_receive_stamps_are_selectable(tmp_path: Path) -> None:

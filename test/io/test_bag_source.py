@@ -9,6 +9,7 @@ import pytest
 from rosbags.rosbag2 import StoragePlugin
 from support.bags import POSE, STRING, write_bag
 
+from interaction_segmenter.common.errors import FileFormatError
 from interaction_segmenter.io.bag_source import (
     PREFETCH_BATCH,
     PREFETCH_BATCHES,
@@ -17,7 +18,6 @@ from interaction_segmenter.io.bag_source import (
     opened_selection,
     read_messages,
 )
-from interaction_segmenter.io.errors import FileFormatError
 
 START_NS = 1_700_000_000_000_000_000
 

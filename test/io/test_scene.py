@@ -8,8 +8,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from interaction_segmenter.core.types import Scene
-from interaction_segmenter.io.errors import FileFormatError, FileFormatWarning
+from interaction_segmenter.common.errors import FileFormatError, FileFormatWarning
+from interaction_segmenter.common.types import Scene
 from interaction_segmenter.io.scene import load_scene, read_scene, save_scene
 
 GOOD = """\
@@ -115,6 +115,23 @@ def test_unknown_keys_warn_once_each_and_are_counted(tmp_path: Path) -> None:
         ("rate_hz: 1\npose_topic: '/{body}'\nhands: {h: [f1]}\nobjects: [h]\n", r"objects\[0\]"),
         # optional topics
         ("rate_hz: 1\npose_topic: '/{body}'\nobjects: [a]\ntf_topic: [x]\n", r"tf_topic: expected"),
+        # per-body topics, glove body and end effector
+        (
+            "rate_hz: 1\npose_topic: '/{body}'\nobjects: [a]\nbody_topics: [x]\n",
+            r"body_topics: expected",
+        ),
+        (
+            "rate_hz: 1\npose_topic: '/{body}'\nobjects: [a]\nbody_topics: {zz: /z}\n",
+            r"body_topics.zz: 'zz' is not a tracked body",
+        ),
+        (
+            "rate_hz: 1\npose_topic: '/{body}'\nobjects: [a]\nglove_body: ''\n",
+            r"glove_body: expected",
+        ),
+        (
+            "rate_hz: 1\npose_topic: '/{body}'\nhands: {h: [f]}\nend_effector: h\n",
+            r"end_effector: 'h' is a hand",
+        ),
     ],
 )
 def test_malformed_scene_names_file_and_field(tmp_path: Path, text: str, expected: str) -> None:
@@ -143,3 +160,21 @@ def test_save_accepts_int_and_numpy_rates(tmp_path: Path) -> None:
         save_scene(scene, path)
         assert path.read_text().startswith(written)
         assert load_scene(path).rate_hz == float(rate)
+
+
+def test_tracked_bodies_and_per_body_topics(tmp_path: Path) -> None:
+    """The glove body and the end effector are read without forming pairs; body_topics wins
+    over the pattern; the keys survive a save / load round trip."""
+    text = (
+        "rate_hz: 100\npose_topic: /mocap/{body}/pose\nobjects: [grater, ee]\n"
+        "end_effector: ee\nglove_body: hand\nbody_topics: {ee: /ee/pose, hand: /glove/pose}\n"
+    )
+    scene = load_scene(write(tmp_path, text))
+    assert scene.bodies == ("grater", "ee")  # ee listed: no duplicate in tracked_bodies
+    assert scene.tracked_bodies == ("grater", "ee", "hand")
+    assert scene.topic_of("ee") == "/ee/pose"
+    assert scene.topic_of("hand") == "/glove/pose"
+    assert scene.topic_of("grater") == "/mocap/grater/pose"
+    path = tmp_path / "again.yaml"
+    save_scene(scene, path)
+    assert load_scene(path) == scene

@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from interaction_segmenter.core.types import BodySamples, Scene
+from interaction_segmenter.common.types import BodySamples, Scene
 from interaction_segmenter.io.bag_writer import write_bag
 from interaction_segmenter.io.scene import save_scene
 

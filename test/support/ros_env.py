@@ -11,7 +11,7 @@ import random
 import sys
 from pathlib import Path
 
-from interaction_segmenter.nodes.graph import joined_context  # noqa: F401 (tests import it here)
+from interaction_segmenter.ros.graph import joined_context  # noqa: F401 (tests import it here)
 
 VENV_PYTHON = sys.executable
 REPO = Path(__file__).resolve().parents[2]

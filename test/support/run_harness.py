@@ -11,8 +11,8 @@ import argparse
 import json
 import sys
 
-from interaction_segmenter.cli import UserFacingError
 from interaction_segmenter.commands import run
+from interaction_segmenter.common.errors import UserFacingError
 
 
 def main(argv: list[str]) -> int:

@@ -1,0 +1,162 @@
+"""`make demo`: the shipped assembly bag through the live node suite.
+
+Starts `interaction-segmenter run` (the interaction node in its own process) and
+`interaction-segmenter replay <demo bag>` on a localhost-only DDS graph, records what the
+node publishes, and then prints the detected hand-object and object-object phases, the
+constraints and the assembly order, scores them against the bag's ground truth and writes
+results.json, phases.png and assembly.png into `demo_out/`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import signal
+import subprocess
+import sys
+import time
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+from interaction_segmenter.common import paths
+from interaction_segmenter.phases.recorder import PhaseRecorder
+from interaction_segmenter.ros.graph import BackgroundSpinner, joined_context
+
+DEMO_BAG = "assembly_demo"
+DEFAULT_RATE = 2.0
+
+
+def demo_bag() -> Path:
+    return paths.bags_dir() / DEMO_BAG
+
+
+def record_live_run(
+    bag: Path,
+    scene: Path,
+    rate: float,
+    env: dict[str, str],
+    params_file: Path | None = None,
+    timeout_s: float = 600.0,
+) -> PhaseRecorder:
+    """Replay `bag` into the node suite; return the PhaseRecorder holding what it published.
+
+    The suite (`interaction-segmenter run --scene`) and the replay run as separate processes,
+    and the replay starts only once the recorder is matched with the node's outputs: a node
+    publishes its first phases about a second after the first poses, and a recorder that is
+    still discovering the node then would miss them. After the replay the recorder waits
+    until the node's output has drained and a /diagnostics report from after the end has
+    arrived, then stops the suite with SIGINT (as Ctrl-C would).
+    """
+    suite = [sys.executable, "-m", "interaction_segmenter.cli", "run", "--scene", str(scene)]
+    if params_file is not None:
+        suite += ["--params-file", str(params_file)]
+    replay = [sys.executable, "-m", "interaction_segmenter.cli", "replay", str(bag)]
+    replay += ["--rate", repr(rate), "--wait-for-subscribers", "30"]
+    replay += ["--wait-topics", *_scene_topics(scene)]
+    context = joined_context(env)  # the children's (possibly isolated) graph
+    recorder = PhaseRecorder("live_run_recorder", context=context)
+    spinner = BackgroundSpinner(recorder, context)
+    deadline = time.monotonic() + timeout_s
+    nodes = subprocess.Popen(suite, env=env)
+    try:
+        _wait_until(lambda: recorder.matched() or nodes.poll() is not None, deadline)
+        if nodes.poll() is not None:
+            raise RuntimeError(f"the node suite exited with code {nodes.returncode}")
+        code = subprocess.call(replay, env=env, timeout=max(1.0, deadline - time.monotonic()))
+        if code != 0:
+            raise RuntimeError(f"the replay exited with code {code}")
+        replay_done = time.monotonic()
+        _wait_until(lambda: recorder.quiet_since(DRAIN_S), deadline)
+        _wait_until(lambda: recorder.health_received_after(replay_done + DRAIN_S), deadline)
+    finally:
+        if nodes.poll() is None:
+            nodes.send_signal(signal.SIGINT)
+        try:
+            code = nodes.wait(timeout=30)
+        except subprocess.TimeoutExpired:
+            nodes.kill()
+            code = nodes.wait()
+        spinner.stop()
+        context.try_shutdown()
+    if code != 0:
+        raise RuntimeError(f"the node suite exited with code {code}")
+    return recorder
+
+
+DRAIN_S = 0.5  # no node output for this long after the replay: everything has arrived
+
+
+def _wait_until(condition: Callable[[], bool], deadline: float) -> None:
+    while not condition():
+        if time.monotonic() > deadline:
+            raise TimeoutError("the live run did not finish in time")
+        time.sleep(0.02)
+
+
+def _scene_topics(scene: Path) -> list[str]:
+    from interaction_segmenter.commands.run import scene_topics
+    from interaction_segmenter.io.scene import load_scene
+
+    return scene_topics(load_scene(scene))
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="make demo", description=__doc__.splitlines()[0])
+    parser.add_argument("--bag", type=Path, default=demo_bag())
+    parser.add_argument("--rate", type=float, default=DEFAULT_RATE, help="replay speed factor")
+    parser.add_argument("--out", type=Path, default=Path("demo_out"))
+    args = parser.parse_args(argv)
+
+    from interaction_segmenter.io.labels import load_results, save_results
+    from interaction_segmenter.io.scene import load_scene
+    from interaction_segmenter.phases.live_results import decode_phase_arrays, live_results
+    from interaction_segmenter.phases.plots import plot_run
+    from interaction_segmenter.phases.reporting import evaluation_report, results_table
+
+    bag: Path = args.bag
+    scene_path, labels_path = bag_companions(bag)
+    scene = load_scene(scene_path)
+    env = dict(os.environ)
+    env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    print(f"make demo: replaying {bag.name} at {args.rate:g}x through the live interaction node")
+    started = time.monotonic()
+    recorder = record_live_run(bag, scene_path, args.rate, env)
+    phases = decode_phase_arrays(recorder.phases)
+    hands = decode_phase_arrays(recorder.hand_phases)
+    results = live_results(phases, hands, recorder.constraints)
+    print(
+        f"\nmake demo: received {len(phases.frame_indices)} frames of phases and "
+        f"{len(recorder.constraints)} constraint updates in {time.monotonic() - started:.1f} s\n"
+    )
+    print(node_health(recorder.health))
+    print(results_table(results, scene))
+    labels = load_results(labels_path) if labels_path.is_file() else None
+    if labels is not None:
+        print()
+        print(evaluation_report(results, labels, scene, (phases.times[0], phases.times[-1])))
+    args.out.mkdir(parents=True, exist_ok=True)
+    save_results(results, args.out / "results.json")
+    written = plot_run(
+        args.out, scene, phases.times, phases.pairs, phases.probabilities, results, labels
+    )
+    print("\nmake demo: wrote " + ", ".join(str(p) for p in [args.out / "results.json", *written]))
+    return 0
+
+
+def node_health(health: dict[str, str]) -> str:
+    """One paragraph from the node's last /diagnostics report."""
+    if not health:
+        return "node health: no /diagnostics report received\n"
+    keys = ["frames", "samples_accepted", "samples_invalid", "samples_out_of_order"]
+    keys += ["samples_late", "latency_ms_p99", "processing_ms_mean"]
+    shown = ", ".join(f"{key} {health[key]}" for key in keys if key in health)
+    return f"node health (last /diagnostics): {shown}\n"
+
+
+def bag_companions(bag: Path) -> tuple[Path, Path]:
+    """The scene and ground-truth files shipped next to a bag (`NAME.scene.yaml`, ...)."""
+    return bag.with_name(f"{bag.name}.scene.yaml"), bag.with_name(f"{bag.name}.labels.json")
+
+
+if __name__ == "__main__":
+    sys.exit(main())

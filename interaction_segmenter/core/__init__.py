@@ -1,1 +1,0 @@
-"""Pure numpy / scipy algorithms: no rclpy, no rosbags. Typed and tested without ROS."""

@@ -1,1 +1,0 @@
-"""Thin rclpy nodes: parameters, subscriptions, publishing; the work is done in core/."""

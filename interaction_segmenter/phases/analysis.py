@@ -1,0 +1,289 @@
+"""Offline analysis of a whole recording with the batch code paths.
+
+`analyze_tracks(tracks, scene, model)` computes what `phases.tracker.InteractionTracker` computes
+frame by frame (batch features, vectorised forward recursion, summed constraint statistics),
+tested equal to it, so a live run and an offline run of the same bag give the same phases and
+constraints.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from interaction_segmenter.common.intervals import states_to_intervals
+from interaction_segmenter.common.types import (
+    BoolArray,
+    ConstraintEstimate,
+    FloatArray,
+    PairPhases,
+    PoseTracks,
+    Results,
+    Scene,
+)
+from interaction_segmenter.phases.constraint_timeline import (
+    ConstraintUpdate,
+    PublicationSchedule,
+    constraint_snapshots,
+    publication_frames,
+)
+from interaction_segmenter.phases.constraints import ConstraintAccumulator, assembly_order
+from interaction_segmenter.phases.crf import filter_and_smooth
+from interaction_segmenter.phases.features import pair_feature_blocks, pair_signals, window_samples
+from interaction_segmenter.phases.layout import PairLayout, scene_tracks
+from interaction_segmenter.phases.model import PAIR_KINDS, InteractionModel
+from interaction_segmenter.phases.tracker import attachment_tracker
+from interaction_segmenter.phases.voting import hysteresis
+
+
+@dataclass
+class PhaseTrace:
+    """Per-frame output of a whole recording (for plots, bags and tests)."""
+
+    times: FloatArray  # (T,)
+    pairs: list[tuple[str, str]]  # finger-object and object-object pairs
+    probabilities: FloatArray  # (P, T) filtered
+    decided_probabilities: FloatArray  # (P, T) filtered, or fixed-lag smoothed (0: undecided)
+    states: BoolArray  # (P, T)
+    hand_pairs: list[tuple[str, str]]
+    hand_probabilities: FloatArray  # (H, T)
+    hand_states: BoolArray  # (H, T)
+    # What the live node would publish on `constraints`, in order (see PublicationSchedule).
+    constraint_updates: list[ConstraintUpdate] = field(default_factory=list)
+    # (P, T) both bodies of the pair seen (the messages' `observed`); empty when not set.
+    observed: BoolArray = field(default_factory=lambda: np.zeros((0, 0), dtype=bool))
+
+
+def model_scores(
+    tracks: PoseTracks, scene: Scene, model: InteractionModel, rate_hz: float | None = None
+) -> tuple[PairLayout, FloatArray]:
+    """CRF unary scores w . phi (P, T') of every pair at every CRF step of a recording.
+
+    Only the scores are needed, and the raw features of a long recording are large (105 pairs
+    x 10 min x 120 Hz x 18 features is 1.1 GB): they are scored block by block as they are
+    made. The transform is per feature, so the score is a sum over the windows' columns.
+    """
+    rate = float(rate_hz if rate_hz is not None else scene.rate_hz)
+    tracks = scene_tracks(tracks, scene)
+    layout = PairLayout.for_scene(scene)
+    step = model.decimation
+    scores = np.zeros((len(layout.pair_a), len(range(0, tracks.n_frames, step))))
+    weights = np.stack([model.crfs[name].state_weights for name in PAIR_KINDS])[layout.kind]
+    for block in pair_feature_blocks(
+        tracks.positions,
+        tracks.quaternions,
+        tracks.valid,
+        layout.pair_a,
+        layout.pair_b,
+        window_samples(model.windows_s, rate),
+        rate,
+    ):
+        first = -(-block.frames.start // step)  # the first CRF step in the block
+        offset = first * step - block.frames.start
+        prepared = model.prepare(block.values[:, offset::step], block.columns)
+        columns = slice(first, first + prepared.shape[1])
+        scores[block.pairs, columns] += np.einsum(
+            "ptk,pk->pt", prepared, weights[block.pairs, block.columns]
+        )
+    return layout, scores
+
+
+def _crf_decisions(
+    tracks: PoseTracks, scene: Scene, model: InteractionModel, rate_hz: float | None
+) -> tuple[FloatArray, FloatArray]:
+    """Filtered and decided (filtered or fixed-lag smoothed) p(x = 1), both (P, T)."""
+    layout, scores = model_scores(tracks, scene, model, rate_hz)
+    n_pairs, n_frames = len(layout.pair_a), tracks.n_frames
+    rate = float(rate_hz if rate_hz is not None else scene.rate_hz)
+    filtered = np.zeros((n_pairs, n_frames))
+    decided = np.zeros((n_pairs, n_frames))
+    for kind, name in enumerate(PAIR_KINDS):
+        pairs = np.flatnonzero(layout.kind == kind)
+        if pairs.size == 0 or n_frames == 0:
+            continue
+        params = model.crfs[name]
+        kind_lag = model.kind_lag_frames(name, rate)
+        kind_filtered, kind_decided = filter_and_smooth(scores[pairs], params.transition, kind_lag)
+        # Hold each decision until the next CRF step, as the tracker does.
+        filtered[pairs] = np.repeat(kind_filtered, model.decimation, axis=1)[:, :n_frames]
+        decided[pairs] = np.repeat(kind_decided, model.decimation, axis=1)[:, :n_frames]
+    return filtered, decided
+
+
+@dataclass
+class _ObjectPhases:
+    """Object-object outcome of a recording: per-frame states (Q, T), phases, constraints."""
+
+    states: BoolArray
+    intervals: list[list[tuple[float, float]]] | None  # None: from the states
+    constraints: list[ConstraintEstimate]
+    first_times: FloatArray
+    updates: list[ConstraintUpdate]
+
+
+def _object_pair_signals(ordered: PoseTracks, layout: PairLayout) -> tuple[FloatArray, BoolArray]:
+    """Relative signals (Q, T, 7) of the object-object pairs and their validity (Q, T)."""
+    objects = layout.object_pairs
+    _, rel_signal, pair_valid = pair_signals(
+        ordered.positions,
+        ordered.quaternions,
+        ordered.valid,
+        layout.pair_a[objects],
+        layout.pair_b[objects],
+    )
+    return rel_signal, pair_valid
+
+
+def _rigid_object_phases(
+    ordered: PoseTracks,
+    layout: PairLayout,
+    scene: Scene,
+    model: InteractionModel,
+    rate: float,
+    constraint_period_s: float,
+) -> _ObjectPhases:
+    """The tracker's sequential attachment detector fed frame by frame, with its
+    constraint publications on the node's schedule."""
+    objects = layout.object_pairs
+    names = [layout.names[p] for p in objects]
+    rel_signal, pair_valid = _object_pair_signals(ordered, layout)
+    times = ordered.times
+    attachments = attachment_tracker(names, model.attachment, rate)
+    pos_a = ordered.positions[layout.pair_a[objects]]
+    pos_b = ordered.positions[layout.pair_b[objects]]
+    schedule = PublicationSchedule(constraint_period_s)
+    states = np.zeros((len(objects), len(times)), dtype=bool)
+    updates: list[ConstraintUpdate] = []
+    for t in range(len(times)):
+        established, updated = attachments.update(
+            pair_valid[:, t],
+            rel_signal[:, t, :3],
+            rel_signal[:, t, 3:],
+            pos_a[:, t],
+            pos_b[:, t],
+            float(times[t]),
+        )
+        states[:, t] = attachments.in_phase
+        if schedule.due(float(times[t]), bool(established.any()), bool(updated.any())):
+            order = assembly_order(scene.objects, names, attachments.first_phase)
+            updates.append(ConstraintUpdate(float(times[t]), attachments.estimates(), order))
+    return _ObjectPhases(
+        states=states,
+        intervals=[attachments.phase_intervals(k) for k in range(len(objects))],
+        constraints=attachments.estimates(),
+        first_times=attachments.first_phase,
+        updates=updates,
+    )
+
+
+def _crf_object_constraints(
+    ordered: PoseTracks,
+    layout: PairLayout,
+    scene: Scene,
+    states: BoolArray,
+    lag: int,
+    constraint_period_s: float,
+) -> _ObjectPhases:
+    """Constraints over the frames the object CRF decided in phase ('crf' mode)."""
+    objects = layout.object_pairs
+    names = [layout.names[p] for p in objects]
+    rel_signal, pair_valid = _object_pair_signals(ordered, layout)
+    times = ordered.times
+    n_frames = len(times)
+    rel_pos, rel_quat = rel_signal[..., :3], rel_signal[..., 3:]
+    in_phase = states & pair_valid
+    accumulator = ConstraintAccumulator([a for a, _ in names], [b for _, b in names])
+    accumulator.add_recording(in_phase, times, rel_pos, rel_quat)
+    # Live, frame s reaches the accumulator when it is decided, at frame s + lag.
+    decided_frames = max(n_frames - lag, 0)
+    frames = publication_frames(times[lag:], in_phase[:, :decided_frames], constraint_period_s)
+    snapshots = constraint_snapshots(
+        [a for a, _ in names], [b for _, b in names], times, in_phase, rel_pos, rel_quat, frames
+    )
+    updates = []
+    for frame, estimates in zip(frames, snapshots, strict=True):
+        order = assembly_order(
+            scene.objects,
+            [(c.parent, c.child) for c in estimates],
+            np.array([c.time_established for c in estimates]),
+        )
+        updates.append(ConstraintUpdate(float(times[frame + lag]), estimates, order))
+    return _ObjectPhases(
+        states=states,
+        intervals=None,
+        constraints=accumulator.estimates(),
+        first_times=accumulator.time_established,
+        updates=updates,
+    )
+
+
+def analyze_tracks(
+    tracks: PoseTracks,
+    scene: Scene,
+    model: InteractionModel,
+    rate_hz: float | None = None,
+    constraint_period_s: float = 1.0,
+) -> tuple[Results, PhaseTrace]:
+    """Phases, constraints and assembly order of a recording, plus the per-frame trace.
+
+    `constraint_period_s` is the live node's `constraint_period`: the trace's
+    constraint_updates are the publications the node would make with it.
+    """
+    rate = float(rate_hz if rate_hz is not None else scene.rate_hz)
+    layout = PairLayout.for_scene(scene)
+    ordered = scene_tracks(tracks, scene)
+    times = tracks.times
+    n_pairs, n_frames = len(layout.pair_a), tracks.n_frames
+    lag = model.lag_frames(rate)
+    objects = layout.object_pairs
+    object_names = [layout.names[p] for p in objects]
+    rigid: _ObjectPhases | None = None
+    filtered, decided = _crf_decisions(tracks, scene, model, rate_hz)
+    if model.object_phases == "rigid" and objects.size:
+        rigid = _rigid_object_phases(ordered, layout, scene, model, rate, constraint_period_s)
+    states = hysteresis(decided, model.threshold, model.release)
+    states[:, max(n_frames - lag, 0) :] = False  # never decided (no lag successors)
+    hand_states = layout.hand_states(states, model.vote_rule)
+    hand_probabilities = layout.hand_probabilities(decided)
+    if rigid is not None:
+        outcome: _ObjectPhases | None = rigid
+        states[objects] = rigid.states
+    elif objects.size:
+        outcome = _crf_object_constraints(
+            ordered, layout, scene, states[objects], lag, constraint_period_s
+        )
+    else:
+        outcome = None
+
+    names = layout.names
+    phases: list[PairPhases] = []
+    object_row = {int(p): k for k, p in enumerate(objects)}
+    for p in range(n_pairs):
+        a, b = names[p]
+        if outcome is not None and outcome.intervals is not None and p in object_row:
+            intervals = outcome.intervals[object_row[p]]
+        else:
+            intervals = states_to_intervals(times, states[p])
+        phases.append(PairPhases(a, b, intervals))
+    for h, (hand, obj) in enumerate(layout.hand_pairs):
+        phases.append(PairPhases(hand, obj, states_to_intervals(times, hand_states[h])))
+    first_times = outcome.first_times if outcome is not None else np.zeros(0)
+    results = Results(
+        phases=phases,
+        constraints=outcome.constraints if outcome is not None else [],
+        assembly_order=assembly_order(scene.objects, object_names, first_times),
+    )
+    trace = PhaseTrace(
+        times=times,
+        pairs=names,
+        probabilities=filtered,
+        decided_probabilities=decided,
+        states=states,
+        hand_pairs=list(layout.hand_pairs),
+        hand_probabilities=hand_probabilities,
+        hand_states=hand_states,
+        constraint_updates=outcome.updates if outcome is not None else [],
+        observed=ordered.valid[layout.pair_a] & ordered.valid[layout.pair_b],
+    )
+    return results, trace

@@ -1,0 +1,363 @@
+"""Binary linear-chain CRF of interaction phases (Baisero et al., IROS 2015, section IV).
+
+For a pair's label sequence x_1..T in {0, 1} (1 = interaction phase) and features phi_t,
+
+    log p(x | y) = sum_t x_t * (w . phi_t) + sum_{t>1} W[x_{t-1}, x_t] - log Z(y).
+
+State features are gated on x_t = 1 (len(w) = K = 18 per window) and the transition features
+are the four indicators W[i, j]: K + 4 parameters (22 for one window). A frame whose features
+are zero (a missing sample) carries no evidence: only the transitions act there.
+
+The chain is tiny (two states), so everything is written here on numpy rather than through a
+general CRF library: exact log-space forward-backward, Viterbi and online filtering are a few
+lines each and vectorise over all pairs at once, which is what the live tracker needs.
+
+Training (maximum likelihood, L-BFGS) is in `phases.crf_training`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.special import logsumexp as _scipy_logsumexp
+
+from interaction_segmenter.common.types import FloatArray
+
+IntArray = NDArray[np.int64]
+N_STATES = 2
+
+
+@dataclass(frozen=True)
+class CrfParameters:
+    """State weights w (K,) for x_t = 1 and transition log-potentials W (2, 2) [from, to]."""
+
+    state_weights: FloatArray
+    transition: FloatArray
+
+    def __post_init__(self) -> None:
+        if self.state_weights.ndim != 1:
+            raise ValueError(f"state_weights must be 1-D, got shape {self.state_weights.shape}")
+        if self.transition.shape != (N_STATES, N_STATES):
+            raise ValueError(f"transition must be 2x2, got shape {self.transition.shape}")
+
+    @property
+    def n_features(self) -> int:
+        return int(self.state_weights.shape[0])
+
+    def to_vector(self) -> FloatArray:
+        return np.concatenate([self.state_weights, self.transition.ravel()])
+
+    @classmethod
+    def from_vector(cls, theta: FloatArray) -> CrfParameters:
+        theta = np.asarray(theta, dtype=np.float64)
+        return cls(theta[:-4].copy(), theta[-4:].reshape(N_STATES, N_STATES).copy())
+
+    def unary(self, features: FloatArray) -> FloatArray:
+        """Log-potentials (..., T, 2) of both states: [0, w . phi_t]."""
+        score = features @ self.state_weights
+        return np.stack([np.zeros_like(score), score], axis=-1)
+
+
+# --------------------------------------------------------------------------- exact inference
+
+
+def logsumexp(values: FloatArray, axis: int = -1, keepdims: bool = False) -> FloatArray:
+    """log sum exp along an axis; two states go through np.logaddexp (a ufunc, ~100x faster
+    than scipy's general logsumexp on the small arrays of a per-frame update)."""
+    if values.shape[axis] == 2:
+        first = np.take(values, 0, axis=axis)
+        second = np.take(values, 1, axis=axis)
+        out = np.logaddexp(first, second)
+        return np.expand_dims(out, axis) if keepdims else out
+    return np.asarray(_scipy_logsumexp(values, axis=axis, keepdims=keepdims))
+
+
+@dataclass(frozen=True)
+class ForwardBackward:
+    """Exact posteriors of one or more equal-length sequences (leading axes kept)."""
+
+    log_z: FloatArray  # (...)
+    marginals: FloatArray  # (..., T, 2) p(x_t | y_1..T)
+    pairwise: FloatArray  # (..., T-1, 2, 2) p(x_t, x_{t+1} | y_1..T)
+    log_alpha: FloatArray  # (..., T, 2) unnormalised forward messages
+
+
+def forward_backward(unary: FloatArray, transition: FloatArray) -> ForwardBackward:
+    """Log-space forward-backward for unary log-potentials (..., T, S) and transition (S, S)."""
+    n_frames = unary.shape[-2]
+    log_alpha = np.empty_like(unary)
+    log_beta = np.empty_like(unary)
+    log_alpha[..., 0, :] = unary[..., 0, :]
+    for t in range(1, n_frames):
+        log_alpha[..., t, :] = unary[..., t, :] + logsumexp(
+            log_alpha[..., t - 1, :, None] + transition, axis=-2
+        )
+    log_beta[..., -1, :] = 0.0
+    for t in range(n_frames - 2, -1, -1):
+        log_beta[..., t, :] = logsumexp(
+            transition + (unary[..., t + 1, :] + log_beta[..., t + 1, :])[..., None, :], axis=-1
+        )
+    log_z = logsumexp(log_alpha[..., -1, :], axis=-1)
+    marginals = np.exp(log_alpha + log_beta - log_z[..., None, None])
+    pairwise = np.exp(
+        log_alpha[..., :-1, :, None]
+        + transition
+        + (unary[..., 1:, :] + log_beta[..., 1:, :])[..., None, :]
+        - log_z[..., None, None, None]
+    )
+    return ForwardBackward(np.asarray(log_z), marginals, pairwise, log_alpha)
+
+
+def forward_filter(unary: FloatArray, transition: FloatArray) -> FloatArray:
+    """Filtered marginals p(x_t | y_1..t), (..., T, S), by the log-space forward recursion."""
+    log_alpha = np.empty_like(unary)
+    log_alpha[..., 0, :] = unary[..., 0, :]
+    for t in range(1, unary.shape[-2]):
+        log_alpha[..., t, :] = unary[..., t, :] + logsumexp(
+            log_alpha[..., t - 1, :, None] + transition, axis=-2
+        )
+    return np.exp(log_alpha - logsumexp(log_alpha, axis=-1, keepdims=True))
+
+
+def viterbi(unary: FloatArray, transition: FloatArray) -> IntArray:
+    """Most probable label sequences (..., T) for unary (..., T, S)."""
+    n_frames = unary.shape[-2]
+    best = unary[..., 0, :].copy()
+    back = np.zeros((*unary.shape[:-1],), dtype=np.int64)
+    backpointers = np.zeros((*unary.shape[:-2], n_frames, unary.shape[-1]), dtype=np.int64)
+    for t in range(1, n_frames):
+        candidates = best[..., :, None] + transition  # (..., from, to)
+        backpointers[..., t, :] = np.argmax(candidates, axis=-2)
+        best = unary[..., t, :] + np.max(candidates, axis=-2)
+    back[..., -1] = np.argmax(best, axis=-1)
+    for t in range(n_frames - 1, 0, -1):
+        back[..., t - 1] = np.take_along_axis(backpointers[..., t, :], back[..., t, None], axis=-1)[
+            ..., 0
+        ]
+    return back
+
+
+def sequence_score(unary: FloatArray, transition: FloatArray, labels: IntArray) -> FloatArray:
+    """Unnormalised log-score of label sequences (..., T) under unary (..., T, S)."""
+    state_terms = np.take_along_axis(unary, labels[..., None], axis=-1)[..., 0].sum(axis=-1)
+    transition_terms = transition[labels[..., :-1], labels[..., 1:]].sum(axis=-1)
+    return np.asarray(state_terms + transition_terms)
+
+
+# --------------------------------------------------------------------------- online inference
+
+
+# Fixed-lag smoothing needs, for the decided frame s = t - L, the backward message
+#     beta_s = M_{s+1} M_{s+2} ... M_{s+L} 1,   M_k[i, j] = exp(W[i, j]) exp(u_k[j])
+# (probability space, each product rescaled: only beta's direction matters). A sliding window
+# product of L matrices costs O(L) per frame done naively; cut time into blocks of L frames
+# instead. The window (s, s+L] is then a suffix of one block times a prefix of the next, so it
+# takes one running prefix product per frame plus, once per block, the L suffix products of the
+# block just completed: O(1) amortised per frame, live (`OnlineFilter`) and offline
+# (`filter_and_smooth`) with the same blocks and the same products.
+#
+# Layout: 2x2 matrices as arrays m[i, j, ...] and vectors as v[i, ...], the entry axes first,
+# so that each entry is one contiguous array and a product of millions of stacked 2x2
+# matrices is a handful of vectorised operations (numpy's matmul / einsum run a generic
+# inner loop per tiny matrix, an order of magnitude slower here).
+
+
+def _state_potentials(score: FloatArray) -> FloatArray:
+    """exp of the unary log-potentials [0, score] as (2, ...), rescaled to a largest entry 1."""
+    smaller = np.exp(-np.abs(score))
+    positive = score > 0
+    return np.stack([np.where(positive, smaller, 1.0), np.where(positive, 1.0, smaller)])
+
+
+def transfer_matrices(score: FloatArray, transition: FloatArray) -> FloatArray:
+    """M_t as (2, 2, *score.shape) for unary scores of state 1 (rescaled per frame)."""
+    weights = np.exp(transition - transition.max())
+    psi = _state_potentials(score)
+    out = np.empty((2, 2, *np.shape(score)))
+    for i in range(2):
+        for j in range(2):
+            np.multiply(psi[j], weights[i, j], out=out[i, j])
+    return out
+
+
+def _matmul(a: FloatArray, b: FloatArray) -> FloatArray:
+    """a @ b for matrices in the (2, 2, ...) layout, rescaled to entries summing to 1."""
+    out = np.stack(
+        [
+            np.stack([a[i, 0] * b[0, 0] + a[i, 1] * b[1, 0], a[i, 0] * b[0, 1] + a[i, 1] * b[1, 1]])
+            for i in range(2)
+        ]
+    )
+    return np.asarray(out / (out[0, 0] + out[0, 1] + out[1, 0] + out[1, 1]))
+
+
+def _matvec(a: FloatArray, v: FloatArray) -> FloatArray:
+    """a @ v, matrices (2, 2, ...) and vectors (2, ...)."""
+    return np.stack([a[0, 0] * v[0] + a[0, 1] * v[1], a[1, 0] * v[0] + a[1, 1] * v[1]])
+
+
+def _vecmat(v: FloatArray, a: FloatArray) -> FloatArray:
+    """v @ a, vectors (2, ...) and matrices (2, 2, ...), rescaled to entries summing to 1."""
+    out = np.stack([v[0] * a[0, 0] + v[1] * a[1, 0], v[0] * a[0, 1] + v[1] * a[1, 1]])
+    return np.asarray(out / (out[0] + out[1]))
+
+
+def _identity(shape: tuple[int, ...]) -> FloatArray:
+    out = np.zeros((2, 2, *shape))
+    out[0, 0] = out[1, 1] = 1.0
+    return out
+
+
+def _suffix_products(block: FloatArray) -> FloatArray:
+    """S[r] = M_r M_{r+1} ... M_{B-1} for r = 0..B (S[B] = I): block (2, 2, B, ...) ->
+    (2, 2, B + 1, ...)."""
+    n = block.shape[2]
+    out = np.empty((2, 2, n + 1, *block.shape[3:]))
+    out[:, :, n] = _identity(block.shape[3:])
+    for r in range(n - 1, -1, -1):
+        out[:, :, r] = _matmul(block[:, :, r], out[:, :, r + 1])
+    return out
+
+
+def _posterior_one(alpha: FloatArray, beta: FloatArray) -> FloatArray:
+    """p(x = 1) from filtered probabilities and backward messages, both (2, ...)."""
+    one = alpha[1] * beta[1]
+    return np.asarray(one / (alpha[0] * beta[0] + one))
+
+
+class OnlineFilter:
+    """p(x_t | y_1..t) for many pairs at once, one frame per `step`, in O(pairs) per frame.
+
+    With `lag` = L > 0 it also gives the fixed-lag smoothed p(x_{t-L} | y_1..t) (`smoothed`),
+    O(pairs) per frame amortised (blocks of L frames, see above): once every L frames a step
+    also computes the L suffix products of the block just completed.
+    """
+
+    def __init__(self, n_pairs: int, transition: FloatArray, lag: int = 0):
+        if lag < 0:
+            raise ValueError(f"lag must be >= 0, got {lag}")
+        self.transition = np.asarray(transition, dtype=np.float64)
+        self.lag = lag
+        self.n_pairs = n_pairs
+        self.log_alpha = np.zeros((n_pairs, N_STATES))  # normalised (log-probabilities)
+        self.frames = 0
+        block = max(lag, 1)
+        self.history_alpha = np.zeros((lag + 1, 2, n_pairs))  # filtered probabilities
+        self._block = np.zeros((2, 2, block, n_pairs))  # M of the current block's frames
+        self._prefix = _identity((n_pairs,))  # their product so far
+        self._previous_suffixes = _identity((block + 1, n_pairs))
+        self._beta = np.ones((2, n_pairs))
+        self._early = _identity((n_pairs,))  # M_1 ... M_t while t < lag
+
+    def step(self, unary: FloatArray) -> FloatArray:
+        """Add one frame of unary log-potentials (P, 2); returns the filtered p(x_t = 1) (P,)."""
+        if self.frames == 0:
+            log_alpha = unary.copy()
+        else:
+            log_alpha = unary + logsumexp(self.log_alpha[:, :, None] + self.transition, axis=1)
+        self.log_alpha = log_alpha - logsumexp(log_alpha, axis=1, keepdims=True)
+        filtered = np.exp(self.log_alpha)
+        if self.lag:
+            self.history_alpha[self.frames % (self.lag + 1)] = filtered.T
+            self._advance_window(unary[:, 1] - unary[:, 0])
+        self.frames += 1
+        return np.asarray(filtered[:, 1])
+
+    def _advance_window(self, score: FloatArray) -> None:
+        lag, position = self.lag, self.frames % self.lag
+        matrix = transfer_matrices(score, self.transition)
+        self._block[:, :, position] = matrix
+        if 0 < self.frames < lag:
+            self._early = _matmul(self._early, matrix)
+        # The window (t - L, t] = positions position+1.. of the previous block, then 0..position.
+        self._prefix = _matmul(self._prefix, matrix)
+        if position == lag - 1:  # the block is complete: the window is exactly this block
+            self._previous_suffixes = _suffix_products(self._block)
+            self._beta = self._previous_suffixes[:, :, 0].sum(axis=1)
+            self._prefix = _identity((self.n_pairs,))
+        else:
+            head = self._prefix.sum(axis=1)  # the prefix product applied to 1
+            self._beta = _matvec(self._previous_suffixes[:, :, position + 1], head)
+
+    def smoothed(self) -> FloatArray:
+        """p(x_{t-L} = 1 | y_1..t) for the newest frame t and L = min(lag, t)."""
+        if not self.lag:
+            return np.asarray(np.exp(self.log_alpha[:, 1]))
+        if self.frames <= self.lag:  # fewer than L frames after frame 0
+            return _posterior_one(self.history_alpha[0], self._early.sum(axis=1))
+        target = self.history_alpha[(self.frames - 1 - self.lag) % (self.lag + 1)]
+        return _posterior_one(target, self._beta)
+
+
+def filter_and_smooth(
+    score: FloatArray, transition: FloatArray, lag: int
+) -> tuple[FloatArray, FloatArray]:
+    """Filtered p(x_t = 1 | y_1..t) and fixed-lag p(x_s = 1 | y_1..s+lag) for scores (P, T).
+
+    What `OnlineFilter` gives frame by frame, for whole sequences at once. The filter runs as a
+    blocked scan in probability space (block products, a short sequential carry between blocks,
+    then every block's frames in parallel); the smoother uses the same blocks of `lag` frames
+    as `OnlineFilter`. Frames without `lag` successors are undecided (0). Equal to the
+    log-space recursions to rounding (tested).
+    """
+    n_pairs, n_frames = score.shape
+    if n_frames == 0:
+        return np.zeros((n_pairs, 0)), np.zeros((n_pairs, 0))
+    block = lag if lag else max(1, math.isqrt(n_frames))
+    n_blocks = -(-n_frames // block)
+    padded = np.zeros((n_pairs, n_blocks * block))
+    padded[:, :n_frames] = score
+    # Frame k * block + r at [r, pair, k]: one step over r treats every block at once.
+    by_position = np.ascontiguousarray(padded.reshape(n_pairs, n_blocks, block).transpose(2, 0, 1))
+    matrices = transfer_matrices(by_position, transition)  # (2, 2, block, P, K)
+
+    def to_time(values: FloatArray) -> FloatArray:  # (2, block, P, K) -> (2, P, T padded)
+        return values.transpose(0, 2, 3, 1).reshape(2, n_pairs, n_blocks * block)
+
+    # Filtered: alpha_t ~ 1 M_0 M_1 ... M_t with M_0 = diag(psi_0) (no transition into frame 0).
+    first = matrices[:, :, 0, :, 0].copy()
+    psi_0 = _state_potentials(score[:, 0])
+    matrices[:, :, 0, :, 0] = _identity((n_pairs,)) * psi_0[None, :, :]
+    totals = matrices[:, :, 0]
+    for r in range(1, block):
+        totals = _matmul(totals, matrices[:, :, r])
+    carry = np.empty((2, n_pairs, n_blocks))
+    current = np.full((2, n_pairs), 0.5)
+    for k in range(n_blocks):
+        carry[:, :, k] = current
+        current = _vecmat(current, totals[:, :, :, k])
+    alpha = np.empty((2, block, n_pairs, n_blocks))
+    for r in range(block):
+        carry = _vecmat(carry, matrices[:, :, r])
+        alpha[:, r] = carry
+    alpha_time = to_time(alpha)[:, :, :n_frames]
+    filtered = np.ascontiguousarray(alpha_time[1])
+    smoothed = np.zeros((n_pairs, n_frames))
+    if lag == 0:
+        return filtered, filtered.copy()
+    n_decided = n_frames - lag
+    if n_decided <= 0:
+        return filtered, smoothed
+    matrices[:, :, 0, :, 0] = first
+    # Smoothing: for s + 1 = k L + r, beta_s = S_k[r] (P_{k+1}[r] 1), S = suffix products of
+    # block k, P = prefix products of block k + 1 (P[0] = I).
+    heads = np.empty((2, block, n_pairs, n_blocks))  # P_k[r] 1
+    prefix = _identity((n_pairs, n_blocks))
+    for r in range(block):
+        heads[:, r] = prefix.sum(axis=1)
+        prefix = _matmul(prefix, matrices[:, :, r])
+    # beta for s = kL + r - 1, with the suffix products S_k[r] made on the way back. The block
+    # after the last one only lends its P[0] 1 = 1 (to a window that ends at the end).
+    beta = np.empty((2, block, n_pairs, n_blocks))
+    following = np.ones((2, n_pairs, n_blocks))
+    suffix = _identity((n_pairs, n_blocks))
+    for r in range(block - 1, -1, -1):
+        suffix = _matmul(matrices[:, :, r], suffix)
+        following[..., :-1] = heads[:, r, :, 1:]
+        beta[:, r] = _matvec(suffix, following)
+    beta_time = to_time(beta)[:, :, 1 : n_decided + 1]
+    smoothed[:, :n_decided] = _posterior_one(alpha_time[:, :, :n_decided], beta_time)
+    return filtered, smoothed

@@ -1,0 +1,313 @@
+"""Live interaction node: mocap poses in, interaction phases and constraints out.
+
+Subscribes to one geometry_msgs/PoseStamped topic per scene body (sensor-data QoS by
+default), assembles frames on the scene clock (`common.frames.FrameAssembler`: a body
+without a sample in a frame is a missing sample), runs the streaming interaction
+pipeline (`phases.tracker.InteractionTracker`: CRF per finger-object and object-object
+pair, finger vote per hand, constraints) and publishes, per frame:
+
+* `interaction_phases` (InteractionPhaseArray): finger-object and object-object pairs;
+* `hand_phases` (InteractionPhaseArray): hand-object pairs, from the finger vote;
+* `constraints` (ConstraintArray, transient-local: a late subscriber gets the current
+  assembly) whenever a constraint is established or its estimate changes;
+* `/diagnostics` (DiagnosticArray) every `diagnostics_period` seconds: frames, accepted /
+  invalid / out-of-order / late / foreign-frame samples per body, processing time.
+
+The node is thin: all decisions are in the pure modules of phases/, and the messages come
+from the same encoders that `analyze` uses for results.mcap, so a live run and an offline run
+of the same bag agree. A bad message is dropped and counted; it never stops the node.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from collections import deque
+from collections.abc import Sequence
+from functools import partial
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import rclpy
+import rclpy.executors
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import PoseStamped
+from interaction_segmenter_msgs.msg import ConstraintArray, InteractionPhaseArray
+from rclpy.clock import JumpThreshold, TimeJump
+from rclpy.duration import Duration
+from rclpy.node import Node
+from rclpy.qos import (
+    DurabilityPolicy,
+    HistoryPolicy,
+    QoSProfile,
+    ReliabilityPolicy,
+    qos_profile_sensor_data,
+)
+from rclpy.serialization import deserialize_message
+
+from interaction_segmenter.common import paths
+from interaction_segmenter.common.errors import UserFacingError
+from interaction_segmenter.common.frames import Frame, FrameAssembler
+from interaction_segmenter.common.stamps import NS_PER_S, stamp_seconds
+from interaction_segmenter.io.cdr import DecodedPose, decode_pose_stamped
+from interaction_segmenter.io.scene import load_scene
+from interaction_segmenter.phases.constraint_messages import constraint_array_bytes
+from interaction_segmenter.phases.constraint_timeline import PublicationSchedule
+from interaction_segmenter.phases.frame_outputs import PhaseOutputs
+from interaction_segmenter.phases.model_file import default_model_path
+from interaction_segmenter.phases.settings import (
+    DEFAULT_SCENE,
+    NODE_NAME,
+    PARAMETERS,
+    frame_clock,
+    prepare_model,
+)
+from interaction_segmenter.phases.tracker import InteractionTracker
+from interaction_segmenter.ros.parameters import declare_all
+
+LATENCY_WINDOW = 4096
+TIME_JUMP_BACK_S = 1.0  # frames kept for the latency percentiles in /diagnostics
+
+
+class InteractionNode(Node):
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(NODE_NAME, **kwargs)
+        self.config = declare_all(self, PARAMETERS)
+        scene_file = self.config["scene_file"] or str(paths.config_path(DEFAULT_SCENE))
+        model_file = self.config["model_file"] or str(default_model_path())
+        self.scene = load_scene(scene_file)
+        model = prepare_model(Path(model_file), self.config)
+        self.bodies = self.scene.bodies
+        self.tracker = InteractionTracker(self.scene, model)
+        clock = frame_clock(self.scene, self.config)
+        self.assembler = FrameAssembler(self.bodies, clock)
+        self.outputs = PhaseOutputs(self.tracker)
+        self.constraint_schedule = PublicationSchedule(self.config["constraint_period"])
+
+        self.expected_frame_id: str = self.config["expected_frame_id"]
+        self.foreign_frame = [0] * len(self.bodies)
+        self.callback_errors = 0
+        self.latencies_ms: deque[float] = deque(maxlen=LATENCY_WINDOW)
+        self.processing_ms: deque[float] = deque(maxlen=LATENCY_WINDOW)
+        self.started = time.monotonic()
+
+        self.phase_pub = self.create_publisher(InteractionPhaseArray, "interaction_phases", 10)
+        self.hand_pub = self.create_publisher(InteractionPhaseArray, "hand_phases", 10)
+        latched = QoSProfile(
+            depth=1,
+            history=HistoryPolicy.KEEP_LAST,
+            reliability=ReliabilityPolicy.RELIABLE,
+            durability=DurabilityPolicy.TRANSIENT_LOCAL,
+        )
+        self.constraint_pub = self.create_publisher(ConstraintArray, "constraints", latched)
+        self.diagnostics_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+
+        input_qos = self._input_qos(self.config["reliability"])
+        # Raw subscriptions: the poses are decoded straight from their CDR bytes (io.cdr), which
+        # costs a fraction of building a Python message object for each of thousands per second.
+        for index, body in enumerate(self.bodies):
+            self.create_subscription(
+                PoseStamped,
+                self.scene.topic_of(body),
+                partial(self.on_pose, index),
+                input_qos,
+                raw=True,
+            )
+        self.create_timer(self.config["diagnostics_period"], self.publish_diagnostics)
+        # A jump back of the ROS clock (a looped replay, a restarted recording with
+        # use_sim_time) would make every later sample look out of order: start afresh then.
+        self.reset_pending = False
+        self.resets = 0
+        self._jump_handle = self.get_clock().create_jump_callback(
+            JumpThreshold(min_forward=None, min_backward=Duration(seconds=-TIME_JUMP_BACK_S)),
+            post_callback=self._on_time_jump,
+        )
+        self.get_logger().info(
+            f"tracking {len(self.bodies)} bodies ({len(self.tracker.layout.names)} pairs, "
+            f"{len(self.tracker.layout.hand_pairs)} hand pairs) at {self.scene.rate_hz:g} Hz "
+            f"from {self.scene.topic_of('{body}')}; scene {scene_file}, model {model_file}"
+        )
+
+    @staticmethod
+    def _input_qos(reliability: str) -> QoSProfile:
+        if reliability == "best_effort":
+            return qos_profile_sensor_data
+        return QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+
+    # --- input ----------------------------------------------------------------------
+
+    def on_pose(self, body_index: int, raw: bytes) -> None:
+        arrival = time.perf_counter()
+        try:
+            pose = decode_pose_stamped(raw)
+            if pose is None:  # not the plain little-endian layout: the general deserialiser
+                msg = deserialize_message(raw, PoseStamped)
+                p, q, stamp = msg.pose.position, msg.pose.orientation, msg.header.stamp
+                pose = DecodedPose(
+                    stamp.sec,
+                    stamp.nanosec,
+                    msg.header.frame_id,
+                    (p.x, p.y, p.z),
+                    (q.x, q.y, q.z, q.w),
+                )
+            if not self._frame_id_ok(body_index, pose.frame_id):
+                return
+            if self.reset_pending:
+                self.reset()
+            if self.config["stamp_source"] == "header":
+                if pose.nanosec >= NS_PER_S:  # not a valid builtin_interfaces/Time: as the reader
+                    self.assembler.stats.dropped_invalid[body_index] += 1
+                    return
+                stamp_s = float(stamp_seconds(pose.sec, pose.nanosec))
+            else:
+                stamp_s = self.get_clock().now().nanoseconds * 1e-9
+            frames = self.assembler.push(body_index, stamp_s, pose.position, pose.orientation)
+            for frame in frames:
+                self.process(frame, arrival)
+        except Exception as error:  # one bad message must never stop the node
+            self.callback_errors += 1
+            self.get_logger().error(
+                f"dropped a pose of {self.bodies[body_index]}: {error!r}",
+                throttle_duration_sec=5.0,
+            )
+
+    def _frame_id_ok(self, body_index: int, frame_id: str) -> bool:
+        if not self.expected_frame_id:
+            self.expected_frame_id = frame_id
+            self.get_logger().info(f"poses are expected in frame '{frame_id}'")
+        if frame_id == self.expected_frame_id:
+            return True
+        self.foreign_frame[body_index] += 1
+        self.get_logger().warning(
+            f"dropping poses of {self.bodies[body_index]} in frame '{frame_id}' "
+            f"(expected '{self.expected_frame_id}')",
+            throttle_duration_sec=5.0,
+        )
+        return False
+
+    def _on_time_jump(self, jump: TimeJump) -> None:
+        self.reset_pending = True
+
+    def reset(self) -> None:
+        """Forget all frames and phases: the clock jumped back."""
+        self.reset_pending = False
+        self.resets += 1
+        self.assembler.reset()
+        self.tracker = InteractionTracker(self.scene, self.tracker.model)
+        self.outputs = PhaseOutputs(self.tracker)
+        self.constraint_schedule = PublicationSchedule(self.config["constraint_period"])
+        self.get_logger().warning("time jumped backwards: phases and constraints reset")
+
+    # --- per frame ------------------------------------------------------------------
+
+    def process(self, frame: Frame, arrival: float) -> None:
+        start = time.perf_counter()
+        result = self.tracker.update(frame.positions, frame.quaternions, frame.valid, frame.time)
+        messages = self.outputs.after_update(frame, result)
+        if messages is not None:
+            self.phase_pub.publish(messages.pairs)
+            self.hand_pub.publish(messages.hands)
+        # New constraints go out at once; running estimates at most every constraint_period.
+        if self.constraint_schedule.due(
+            frame.time, bool(result.constraints_established), bool(result.constraints_updated)
+        ):
+            self.publish_constraints(frame.time)
+        done = time.perf_counter()
+        self.processing_ms.append((done - start) * 1e3)
+        self.latencies_ms.append((done - arrival) * 1e3)
+
+    def publish_constraints(self, stamp: float) -> None:
+        self.constraint_pub.publish(
+            constraint_array_bytes(
+                self.tracker.current_constraints(), self.tracker.assembly_order(), stamp
+            )
+        )
+
+    # --- health ---------------------------------------------------------------------
+
+    def publish_diagnostics(self) -> None:
+        stats = self.assembler.stats
+        values: dict[str, float] = {
+            "frames": stats.frames_emitted,
+            "frames_emitted_by_skew": stats.frames_by_skew,
+            "samples_accepted": sum(stats.accepted),
+            "samples_invalid": sum(stats.dropped_invalid),
+            "samples_out_of_order": sum(stats.dropped_out_of_order),
+            "samples_late": sum(stats.late),
+            "samples_foreign_frame": sum(self.foreign_frame),
+            "callback_errors": self.callback_errors,
+            "resets_on_time_jump": self.resets,
+        }
+        values.update(_percentiles("processing_ms", self.processing_ms))
+        values.update(_percentiles("latency_ms", self.latencies_ms))
+        never_seen = [b for i, b in enumerate(self.bodies) if stats.accepted[i] == 0]
+        dropped = sum(stats.dropped_invalid) + sum(stats.dropped_out_of_order)
+        dropped += sum(self.foreign_frame) + self.callback_errors
+        status = DiagnosticStatus(
+            name=f"{self.get_fully_qualified_name()}: input",
+            hardware_id="mocap",
+            level=DiagnosticStatus.WARN if (dropped or never_seen) else DiagnosticStatus.OK,
+            message=_summary(dropped, never_seen),
+            values=[KeyValue(key=k, value=_format(v)) for k, v in values.items()]
+            + [KeyValue(key="bodies_never_seen", value=",".join(never_seen))]
+            + [
+                KeyValue(
+                    key=f"body/{body}",
+                    value=f"accepted={stats.accepted[i]} invalid={stats.dropped_invalid[i]} "
+                    f"out_of_order={stats.dropped_out_of_order[i]} late={stats.late[i]} "
+                    f"foreign_frame={self.foreign_frame[i]}",
+                )
+                for i, body in enumerate(self.bodies)
+            ],
+        )
+        array = DiagnosticArray(status=[status])
+        array.header.stamp = self.get_clock().now().to_msg()
+        self.diagnostics_pub.publish(array)
+
+
+def _percentiles(name: str, samples: Sequence[float]) -> dict[str, float]:
+    if not samples:
+        return {}
+    values = np.asarray(samples)
+    return {
+        f"{name}_mean": float(values.mean()),
+        f"{name}_p99": float(np.percentile(values, 99)),
+        f"{name}_max": float(values.max()),
+    }
+
+
+def _format(value: float | int) -> str:
+    return f"{value:.3f}" if isinstance(value, float) else str(value)
+
+
+def _summary(dropped: int, never_seen: Sequence[str]) -> str:
+    parts = []
+    if dropped:
+        parts.append(f"{dropped} samples dropped")
+    if never_seen:
+        parts.append(f"never seen: {', '.join(never_seen)}")
+    return "; ".join(parts) or "ok"
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    rclpy.init(args=list(sys.argv if argv is None else argv))
+    node = None
+    try:
+        node = InteractionNode()
+        rclpy.spin(node)
+    except (UserFacingError, OSError) as error:
+        print(f"{NODE_NAME}: error: {error}", file=sys.stderr)
+        return 2
+    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

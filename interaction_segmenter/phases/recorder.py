@@ -1,0 +1,82 @@
+"""A node that keeps the interaction node's output as raw CDR bytes (demo, tests, benchmarks).
+
+Subscribes reliably to `interaction_phases`, `hand_phases` and (transient-local)
+`constraints` in its namespace and appends every message, with its arrival time, to lists;
+`phases.live_results` turns them back into per-frame arrays and a `Results`. It also keeps the
+interaction node's latest /diagnostics report (`health`: key -> value).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from typing import Any
+
+from diagnostic_msgs.msg import DiagnosticArray
+from interaction_segmenter_msgs.msg import ConstraintArray, InteractionPhaseArray
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
+OUTPUT_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+LATCHED_QOS = QoSProfile(
+    depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
+)
+
+
+class PhaseRecorder(Node):
+    def __init__(self, name: str = "phase_recorder", **kwargs: Any) -> None:
+        super().__init__(name, **kwargs)
+        self.phases: list[bytes] = []
+        self.hand_phases: list[bytes] = []
+        self.constraints: list[bytes] = []
+        self.arrivals: list[float] = []  # monotonic arrival time of each `phases` message
+        self.health: dict[str, str] = {}
+        self.health_arrival = -math.inf  # monotonic arrival time of `health`
+        self.last_arrival = -math.inf  # of any phase message
+        self.create_subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics, 10)
+        # The node's outputs; `matched` checks that each has found the node's publisher.
+        self._outputs = [
+            self.create_subscription(
+                InteractionPhaseArray, "interaction_phases", self._on_phases, OUTPUT_QOS, raw=True
+            ),
+            self.create_subscription(
+                InteractionPhaseArray, "hand_phases", self._on_hand_phases, OUTPUT_QOS, raw=True
+            ),
+            self.create_subscription(
+                ConstraintArray,
+                "constraints",
+                self._on_constraints,
+                LATCHED_QOS,
+                raw=True,
+            ),
+        ]
+
+    def matched(self) -> bool:
+        """Every output subscription is matched with a publisher (the node is connected)."""
+        return all(sub.get_publisher_count() > 0 for sub in self._outputs)
+
+    def quiet_since(self, seconds: float) -> bool:
+        """No phase message has arrived for `seconds` (and at least one has)."""
+        return time.monotonic() - self.last_arrival >= seconds
+
+    def health_received_after(self, moment: float) -> bool:
+        """A /diagnostics report of the node arrived after monotonic time `moment`."""
+        return self.health_arrival > moment
+
+    def _on_diagnostics(self, report: DiagnosticArray) -> None:
+        for status in report.status:
+            if "interaction_node" in status.name:
+                self.health = {kv.key: kv.value for kv in status.values}
+                self.health_arrival = time.monotonic()
+
+    def _on_constraints(self, raw: bytes) -> None:
+        self.constraints.append(bytes(raw))
+
+    def _on_phases(self, raw: bytes) -> None:
+        self.last_arrival = time.monotonic()
+        self.arrivals.append(self.last_arrival)
+        self.phases.append(bytes(raw))
+
+    def _on_hand_phases(self, raw: bytes) -> None:
+        self.last_arrival = time.monotonic()
+        self.hand_phases.append(bytes(raw))

@@ -1,0 +1,116 @@
+"""Text tables of a run's results, printed by `analyze` and `make demo` alike."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from interaction_segmenter.common.types import Results, Scene
+from interaction_segmenter.phases.scoring import (
+    ConstraintEvaluation,
+    PairEvaluation,
+    TransitionScore,
+    evaluate_results,
+)
+
+SHOWN_INTERVALS = 4
+
+
+def results_table(results: Results, scene: Scene) -> str:
+    """Hand-object and object-object phases, constraints and the assembly order."""
+    lines = [f"{'pair':<36} {'phases':>6} {'time [s]':>9}  intervals [s]"]
+    for phase in results.phases:
+        if not phase.intervals or not (phase.a in scene.hands or phase.a in scene.objects):
+            continue
+        total = sum(t1 - t0 for t0, t1 in phase.intervals)
+        shown = ", ".join(f"{t0:.2f}-{t1:.2f}" for t0, t1 in phase.intervals[:SHOWN_INTERVALS])
+        more = " ..." if len(phase.intervals) > SHOWN_INTERVALS else ""
+        pair = f"{phase.a} – {phase.b}"
+        lines.append(f"{pair:<36} {len(phase.intervals):>6} {total:>9.2f}  {shown}{more}")
+    lines += ["", "constraints (child pose in the parent's frame):"]
+    for c in results.constraints:
+        t = np.asarray(c.translation) * 1000
+        q = ", ".join(f"{v:.3f}" for v in c.rotation)
+        lines.append(
+            f"  {c.parent} → {c.child}: t = ({t[0]:.1f}, {t[1]:.1f}, {t[2]:.1f}) mm, q = ({q}), "
+            f"n = {c.sample_count}, from {c.time_established:.2f} s"
+        )
+    if not results.constraints:
+        lines.append("  (none)")
+    lines += ["", "assembly order: " + (" → ".join(results.assembly_order) or "(none)")]
+    return "\n".join(lines)
+
+
+def evaluation_report(
+    results: Results, labels: Results, scene: Scene, span: tuple[float, float]
+) -> str:
+    """Per-pair transition table, constraint errors and summary (Tables I and II of the paper).
+
+    `span`: the recording's decided time range; phase edges at its ends are not transitions.
+    """
+    pairs, constraints = evaluate_results(results, labels, scene, span)
+    return "\n".join(
+        [
+            "== transitions per pair",
+            *transition_table(pairs),
+            "",
+            "== constraints",
+            *constraint_table(constraints),
+            "",
+            "== summary",
+            *summary_lines(pairs, constraints),
+        ]
+    )
+
+
+def transition_table(pairs: list[PairEvaluation]) -> list[str]:
+    lines = [
+        f"{'pair':34s} {'TP':>4s} {'FP':>4s} {'FN':>4s} {'prec':>6s} {'recall':>6s} "
+        f"{'mean ms':>8s} {'std ms':>7s}"
+    ]
+    for pair in pairs:
+        s = pair.score
+        lines.append(
+            f"{pair.a + ' / ' + pair.b:34s} {s.true_positives:4d} {s.false_positives:4d} "
+            f"{s.false_negatives:4d} {s.precision:6.2f} {s.recall:6.2f} "
+            f"{s.timing_mean_ms:8.1f} {s.timing_std_ms:7.1f}"
+        )
+    return lines
+
+
+def constraint_table(constraints: list[ConstraintEvaluation]) -> list[str]:
+    lines = [f"{'parent / child':34s} {'found':>5s} {'trans mm':>9s} {'rot deg':>8s}"]
+    for c in constraints:
+        if c.found:
+            lines.append(
+                f"{c.parent + ' / ' + c.child:34s} {'yes':>5s} {c.translation_error * 1e3:9.2f} "
+                f"{np.degrees(c.rotation_error):8.2f}"
+            )
+        else:
+            lines.append(f"{c.parent + ' / ' + c.child:34s} {'no':>5s} {'-':>9s} {'-':>8s}")
+    return lines
+
+
+def summary_lines(
+    pairs: list[PairEvaluation], constraints: list[ConstraintEvaluation]
+) -> list[str]:
+    lines = []
+    for kind in ("hand", "finger", "object"):
+        total = sum((p.score for p in pairs if p.kind == kind), TransitionScore())
+        lines.append(
+            f"{kind + '-object' if kind != 'object' else 'object-object':14s} "
+            f"TP {total.true_positives:4d} FP {total.false_positives:4d} "
+            f"FN {total.false_negatives:4d}  precision {total.precision:.3f}  "
+            f"recall {total.recall:.3f}  timing std {total.timing_std_ms:.1f} ms"
+        )
+    found = [c for c in constraints if c.found]
+    if found:
+        t = np.array([c.translation_error for c in found]) * 1e3
+        r = np.degrees([c.rotation_error for c in found])
+        lines.append(
+            f"constraints    {len(found)}/{len(constraints)} found  translation mm median "
+            f"{np.median(t):.2f} max {t.max():.2f}  rotation deg median {np.median(r):.2f} "
+            f"max {r.max():.2f}"
+        )
+    else:
+        lines.append(f"constraints    0/{len(constraints)} found")
+    return lines

@@ -1,1 +1,0 @@
-"""Plots for a quick look at simulated demonstrations and analysis results (matplotlib, Agg)."""

@@ -1,0 +1,351 @@
+"""Data-glove demonstrations: a hand picks up two objects in turn, carries and puts them down.
+
+Recorded at about 30 Hz: 22 joint angles of a CyberGlove-like data glove
+(`sensor_msgs/JointState`, radians), the hand's pose and both objects' poses (motion
+capture). The hand reaches an object (fingers preshape), closes on it (the joint angles
+flex to the object's grasp posture: a power grasp for the cup, a precision pinch for the
+box), carries it (the object moves rigidly with the hand), puts it down, opens and goes back
+to rest. Each object is picked 1-2 times; the order and the timing vary per seed.
+
+Ground truth, per glove frame (one label per JointState message): "" (empty hand) or the name
+of the held object, from the moment the hand has closed on it until it starts opening.
+An object moves only while it is held.
+
+Ground-truth JSON (``<name>.truth.json``)::
+
+    {"family": "glove", "rate_hz": 30.0, "hand": "hand", "objects": ["cup", "box"],
+     "joint_names": ["thumb_rotation", ...],
+     "frames": {"times": [0.013, 0.046, ...], "label": ["", "", "cup", ...]},
+     "phases": [{"a": "hand", "b": "cup", "intervals": [[t0, t1], ...]}, ...]}
+
+``frames.times`` are the JointState header stamps; ``phases`` is the same truth in the
+labels format of DESIGN.md (hand-object intervals from the first to the last held frame).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from interaction_segmenter.common.types import (
+    BodySamples,
+    PairPhases,
+    PoseTracks,
+    Scene,
+    StreamSamples,
+)
+from interaction_segmenter.sim.keyframes import KeyframeTrajectory
+from interaction_segmenter.sim.motion import (
+    FloatArray,
+    minimum_jerk,
+    sign_continuous,
+    smooth_noise,
+)
+from interaction_segmenter.sim.tracker import TrackerStyle, quantized_stamps, track_body
+
+HAND, CUP, BOX = "hand", "cup", "box"
+JOINT_STATE_TOPIC = "/glove/joint_states"
+JOINT_NAMES = (
+    "thumb_rotation",
+    "thumb_mcp",
+    "thumb_ip",
+    "thumb_index_abduction",
+    "index_mcp",
+    "index_pip",
+    "index_dip",
+    "middle_mcp",
+    "middle_pip",
+    "middle_dip",
+    "middle_index_abduction",
+    "ring_mcp",
+    "ring_pip",
+    "ring_dip",
+    "ring_middle_abduction",
+    "pinky_mcp",
+    "pinky_pip",
+    "pinky_dip",
+    "pinky_ring_abduction",
+    "palm_arch",
+    "wrist_pitch",
+    "wrist_yaw",
+)
+# Joint angles (rad) of a relaxed open hand and of each object's grasp, in JOINT_NAMES order.
+# fmt: off
+OPEN_POSTURE = np.array([
+    0.3, 0.1, 0.1, 0.3, 0.15, 0.2, 0.1, 0.15, 0.2, 0.1, 0.1,
+    0.15, 0.2, 0.1, 0.1, 0.15, 0.2, 0.1, 0.15, 0.05, 0.0, 0.0,
+])
+GRASP_POSTURE = {
+    CUP: np.array([  # power grasp around a cylinder
+        0.9, 0.6, 0.5, 0.5, 0.9, 1.1, 0.6, 0.95, 1.15, 0.65, 0.05,
+        1.0, 1.2, 0.7, 0.05, 1.05, 1.2, 0.7, 0.05, 0.4, 0.1, 0.05,
+    ]),
+    BOX: np.array([  # precision pinch between thumb, index and middle
+        1.1, 0.4, 0.3, 0.7, 0.7, 0.6, 0.3, 0.65, 0.55, 0.3, 0.15,
+        0.4, 0.5, 0.3, 0.1, 0.35, 0.45, 0.25, 0.1, 0.2, -0.1, 0.1,
+    ]),
+}
+# fmt: on
+OBJECT_HEIGHT = {CUP: 0.05, BOX: 0.03}
+
+
+@dataclass(frozen=True)
+class GloveStyle:
+    rate_hz: float = 30.0
+    internal_rate_hz: float = 120.0  # the simulation's own clock (truth is decimated)
+    picks_per_object: tuple[int, int] = (1, 2)
+    reach_s: tuple[float, float] = (0.9, 1.6)
+    close_s: tuple[float, float] = (0.35, 0.6)
+    carry_s: tuple[float, float] = (1.0, 2.0)
+    hold_s: tuple[float, float] = (0.2, 1.2)  # held still before putting down / after
+    open_s: tuple[float, float] = (0.3, 0.5)
+    idle_s: tuple[float, float] = (0.8, 3.0)
+    joint_noise_rad: float = 0.02
+    posture_spread_rad: float = 0.05  # grasps differ a little each time
+    hand_drift_m: float = 0.003
+    min_frames: int = 350
+    max_frames: int = 2000
+    tracker: TrackerStyle = field(
+        default_factory=lambda: TrackerStyle(
+            occlusions_per_minute=1.0, single_flip_probability=0.02
+        )
+    )
+
+
+@dataclass
+class SimulatedGlove:
+    seed: int
+    style: GloveStyle
+    scene: Scene
+    truth: PoseTracks  # hand, cup, box at the nominal rate (ideal)
+    samples: dict[str, BodySamples]
+    streams: dict[str, StreamSamples]  # JOINT_STATE_TOPIC -> (N, 22) joint angles
+    frame_labels: list[str]  # per JointState message: "" or the held object
+    phases: list[PairPhases]
+
+    def truth_dict(self) -> dict[str, Any]:
+        joint = self.streams[JOINT_STATE_TOPIC]
+        return {
+            "family": "glove",
+            "rate_hz": self.style.rate_hz,
+            "hand": HAND,
+            "objects": [CUP, BOX],
+            "joint_names": list(JOINT_NAMES),
+            "frames": {"times": joint.stamps.tolist(), "label": list(self.frame_labels)},
+            "phases": [
+                {"a": p.a, "b": p.b, "intervals": [list(i) for i in p.intervals]}
+                for p in self.phases
+            ],
+        }
+
+
+def glove_scene(style: GloveStyle) -> Scene:
+    return Scene(
+        rate_hz=style.rate_hz,
+        pose_topic="/mocap/{body}/pose",
+        hands={},
+        objects=(HAND, CUP, BOX),
+        joint_state_topic=JOINT_STATE_TOPIC,
+    )
+
+
+@dataclass(frozen=True)
+class _Pick:
+    obj: str
+    closed: float  # hand closed on the object: held from here
+    opening: float  # starts opening: held until here
+
+
+def simulate_glove(seed: int, style: GloveStyle | None = None) -> SimulatedGlove:
+    """One glove demonstration, deterministic per (seed, style); 350-2000 glove frames."""
+    style = style or GloveStyle()
+    rng = np.random.default_rng(seed)
+    picks_of = {
+        obj: int(rng.integers(style.picks_per_object[0], style.picks_per_object[1] + 1))
+        for obj in (CUP, BOX)
+    }
+    order = [obj for obj in (CUP, BOX) for _ in range(picks_of[obj])]
+    rng.shuffle(order)
+    # Objects lie on the table in front of the hand; spots alternate as they are moved.
+    spots = {
+        CUP: [np.array([0.35, 0.15]), np.array([0.45, 0.30])],
+        BOX: [np.array([0.40, -0.15]), np.array([0.50, -0.02])],
+    }
+    object_rest = {
+        obj: (
+            np.append(spots[obj][0] + rng.normal(0, 0.02, 2), OBJECT_HEIGHT[obj] / 2),
+            Rotation.from_euler("z", rng.uniform(-0.6, 0.6)),
+        )
+        for obj in (CUP, BOX)
+    }
+    initial_pose = dict(object_rest)
+    rest_position = np.array([0.15, 0.0, 0.12])
+    palm_down = Rotation.from_euler("x", np.pi)
+    grasp_height = {CUP: 0.05, BOX: 0.06}  # hand frame above the object's centre
+
+    # Hand keyframes and grasp events.
+    key_times = [0.0]
+    key_positions = [rest_position]
+    key_rotations = [palm_down]
+    picks: list[_Pick] = []
+    lifts: list[tuple[float, float, float]] = []  # carry start, end, lift height
+    postures: list[tuple[float, float, FloatArray, FloatArray]] = []  # t0, t1, from, to
+    where = {obj: 0 for obj in (CUP, BOX)}
+    t = rng.uniform(*style.idle_s)
+    key_times.append(t)
+    key_positions.append(rest_position)
+    key_rotations.append(palm_down)
+    posture = OPEN_POSTURE
+    for obj in order:
+        position, rotation = object_rest[obj]
+        grasp_rotation = rotation * palm_down
+        at_object = position + np.array([0.0, 0.0, grasp_height[obj]])
+        t += rng.uniform(*style.reach_s)
+        key_times.append(t)
+        key_positions.append(at_object)
+        key_rotations.append(grasp_rotation)
+        grasp = GRASP_POSTURE[obj] + rng.normal(0.0, style.posture_spread_rad, len(JOINT_NAMES))
+        closing = rng.uniform(*style.close_s)
+        postures.append((t - 0.3 * closing, t + 0.7 * closing, posture, grasp))
+        closed = t + 0.7 * closing
+        t = closed + rng.uniform(*style.hold_s) * 0.3
+        key_times.append(t)
+        key_positions.append(at_object)
+        key_rotations.append(grasp_rotation)
+        # Carry to the object's other spot, turning it on the way.
+        where[obj] = 1 - where[obj]
+        target_xy = spots[obj][where[obj]] + rng.normal(0, 0.02, 2)
+        new_rotation = Rotation.from_euler("z", rng.uniform(-0.6, 0.6))
+        new_position = np.append(target_xy, OBJECT_HEIGHT[obj] / 2)
+        carry_start = t
+        t += rng.uniform(*style.carry_s)
+        lifts.append((carry_start, t, rng.uniform(0.08, 0.15)))
+        key_times.append(t)
+        key_positions.append(new_position + np.array([0.0, 0.0, grasp_height[obj]]))
+        key_rotations.append(new_rotation * palm_down)
+        t += rng.uniform(*style.hold_s)
+        key_times.append(t)
+        key_positions.append(key_positions[-1])
+        key_rotations.append(key_rotations[-1])
+        opening = rng.uniform(*style.open_s)
+        picks.append(_Pick(obj, float(closed), float(t)))
+        postures.append((t, t + opening, grasp, OPEN_POSTURE))
+        posture = OPEN_POSTURE
+        object_rest[obj] = (new_position, new_rotation)
+        t += opening + 0.1
+        key_times.append(t)
+        key_positions.append(key_positions[-1])
+        key_rotations.append(key_rotations[-1])
+        t += rng.uniform(*style.reach_s)
+        key_times.append(t)
+        key_positions.append(rest_position + rng.normal(0, 0.01, 3))
+        key_rotations.append(palm_down)
+        t += rng.uniform(*style.idle_s)
+        key_times.append(t)
+        key_positions.append(key_positions[-1])
+        key_rotations.append(palm_down)
+    duration = float(
+        np.clip(t, style.min_frames / style.rate_hz + 0.5, style.max_frames / style.rate_hz - 0.5)
+    )
+    if duration > t:
+        key_times.append(duration)
+        key_positions.append(key_positions[-1])
+        key_rotations.append(palm_down)
+    hand_path = KeyframeTrajectory(
+        np.array(key_times), np.stack(key_positions), Rotation.concatenate(key_rotations)
+    )
+
+    # Simulate on a fine clock, then decimate to the nominal rate for the ideal tracks.
+    fine = np.arange(0.0, duration, 1.0 / style.internal_rate_hz)
+    n = len(fine)
+    hand_positions = hand_path.positions_at(fine)
+    for start, end, height in lifts:  # objects are lifted while carried
+        progress = np.clip((fine - start) / (end - start), 0.0, 1.0)
+        hand_positions[:, 2] += height * 16.0 * progress**2 * (1.0 - progress) ** 2
+    hand_positions += smooth_noise(rng, n, 3, style.internal_rate_hz, 0.4, style.hand_drift_m)
+    hand_rotations = hand_path.rotations_at(fine)
+    body_positions = {HAND: hand_positions}
+    body_quaternions = {HAND: hand_rotations.as_quat()}
+    held = {obj: np.zeros(n, dtype=bool) for obj in (CUP, BOX)}
+    for obj in (CUP, BOX):
+        first_position, first_rotation = initial_pose[obj]
+        positions = np.tile(first_position, (n, 1))
+        rotations = np.tile(first_rotation.as_quat(), (n, 1))
+        current_position, current_rotation = first_position, first_rotation
+        for pick in (p for p in picks if p.obj == obj):
+            start = int(np.searchsorted(fine, pick.closed))
+            end = int(np.searchsorted(fine, pick.opening))
+            positions[start:] = current_position
+            rotations[start:] = current_rotation.as_quat()
+            # Rigid with the hand from the closing on: offset fixed at the first held frame.
+            in_hand_rotation = hand_rotations[start].inv() * current_rotation
+            in_hand_position = (
+                hand_rotations[start].inv().apply(current_position - hand_positions[start])
+            )
+            span = slice(start, end + 1)
+            carried_rotation = hand_rotations[span] * in_hand_rotation
+            positions[span] = hand_positions[span] + hand_rotations[span].apply(in_hand_position)
+            rotations[span] = carried_rotation.as_quat()
+            held[obj][span] = True
+            current_position = positions[end].copy()
+            current_rotation = Rotation.from_quat(rotations[end])
+            positions[end:] = current_position
+            rotations[end:] = current_rotation.as_quat()
+        body_positions[obj] = positions
+        body_quaternions[obj] = rotations
+
+    step = round(style.internal_rate_hz / style.rate_hz)
+    coarse = fine[::step]
+    bodies = (HAND, CUP, BOX)
+    truth = PoseTracks(
+        bodies=bodies,
+        times=coarse,
+        positions=np.stack([body_positions[b][::step] for b in bodies]),
+        quaternions=np.stack([sign_continuous(body_quaternions[b][::step]) for b in bodies]),
+        valid=np.ones((3, len(coarse)), dtype=bool),
+    )
+    samples = {
+        body: track_body(
+            rng,
+            fine,
+            body_positions[body],
+            sign_continuous(body_quaternions[body]),
+            style.rate_hz,
+            style.tracker,
+        )
+        for body in bodies
+    }
+
+    # The glove's own clock: about 30 Hz with jitter, no dropouts (wired).
+    glove_times = quantized_stamps(
+        np.cumsum(np.full(int(duration * style.rate_hz) + 2, 1.0 / style.rate_hz))
+        - 1.0 / style.rate_hz
+        + rng.uniform(0.0, 0.5 / style.rate_hz)
+        + rng.normal(0.0, 0.002, int(duration * style.rate_hz) + 2)
+    )
+    glove_times = np.sort(glove_times[(glove_times >= 0.0) & (glove_times < fine[-1])])
+    joints = np.tile(OPEN_POSTURE, (len(glove_times), 1))
+    for t0, t1, start_posture, end_posture in postures:
+        s = minimum_jerk((glove_times - t0) / (t1 - t0))[:, None]
+        inside = glove_times >= t0
+        joints[inside] = (start_posture + s * (end_posture - start_posture))[inside]
+    joints += smooth_noise(
+        rng, len(glove_times), len(JOINT_NAMES), style.rate_hz, 3.0, style.joint_noise_rad
+    )
+    labels = [""] * len(glove_times)
+    for pick in picks:
+        for i in np.flatnonzero((glove_times >= pick.closed) & (glove_times <= pick.opening)):
+            labels[i] = pick.obj
+    phases = [
+        PairPhases(
+            HAND,
+            obj,
+            [(p.closed, p.opening) for p in picks if p.obj == obj],
+        )
+        for obj in (CUP, BOX)
+    ]
+    streams = {JOINT_STATE_TOPIC: StreamSamples(glove_times, joints, JOINT_NAMES)}
+    return SimulatedGlove(seed, style, glove_scene(style), truth, samples, streams, labels, phases)

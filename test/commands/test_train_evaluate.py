@@ -1,0 +1,78 @@
+"""`interaction-segmenter train` and `evaluate` end to end on simulated bags, and their errors."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from interaction_segmenter.cli import main
+from interaction_segmenter.phases.model_file import load_model
+
+
+@pytest.fixture(scope="module")
+def demos(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    out = tmp_path_factory.mktemp("demos")
+    for seed in (51, 52):
+        args = ["simulate", "--family", "assembly", "--seed", str(seed), "--style", "brisk"]
+        assert main([*args, "--parts", "3", "--out", str(out)]) == 0
+    return out
+
+
+def triple(folder: Path, seed: int) -> list[str]:
+    name = folder / f"assembly_s{seed}"
+    return ["--scene", f"{name}.scene.yaml", "--bag", str(name), "--labels", f"{name}.labels.json"]
+
+
+def test_train_then_evaluate_on_an_unseen_bag(
+    demos: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    model_path = tmp_path / "model.json"
+    options = ["--window", "0.1", "--lag", "1.0", "--threshold", "0.6"]
+    options += ["--release-threshold", "0.2", "--max-iterations", "60"]
+    assert main(["train", *triple(demos, 51), *options, "--out", str(model_path)]) == 0
+    model = load_model(model_path)
+    assert model.windows_s == (0.1,) and model.smoothing_lag_s == 1.0
+    assert model.threshold == 0.6 and model.release_threshold == 0.2
+    assert model.object_phases == "rigid"
+    assert "assembly_s51" in model.metadata["command"]
+    assert model.metadata["training"]["finger_object"]["frames"] > 0
+    capsys.readouterr()
+
+    assert main(["evaluate", *triple(demos, 52), "--model", str(model_path)]) == 0
+    out = capsys.readouterr().out
+    summary = out.split("== summary", 1)[1]
+    hand = next(line for line in summary.splitlines() if line.startswith("hand-object"))
+    fields = hand.split()
+    precision = float(fields[fields.index("precision") + 1])
+    recall = float(fields[fields.index("recall") + 1])
+    # one 3-part training demo: a working model, not the accuracy targets (test_accuracy.py)
+    assert precision >= 0.7 and recall >= 0.9, hand
+    assert "constraints" in summary
+
+
+@pytest.mark.parametrize(
+    ("extra", "message"),
+    [
+        (["--threshold", "1.5"], "--threshold"),
+        (["--window", "0"], "--window"),
+        (["--lag", "0.5", "--decimation", "2"], "--lag needs --decimation 1"),
+    ],
+)
+def test_bad_training_options_are_one_line_errors(
+    demos: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str], extra: list[str], message: str
+) -> None:
+    args = ["train", *triple(demos, 51), *extra, "--out", str(tmp_path / "m.json")]
+    assert main(args) == 2
+    err = capsys.readouterr().err
+    assert message in err and "Traceback" not in err
+    assert not (tmp_path / "m.json").exists()
+
+
+def test_labels_count_must_match_the_bags(
+    demos: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    first = triple(demos, 51)
+    second = triple(demos, 52)[:4]  # scene and bag, no labels
+    assert main(["evaluate", *first, *second]) == 2
+    assert "2 --bag but 1 --labels" in capsys.readouterr().err

@@ -1,0 +1,108 @@
+"""A shipped bag replayed through the live node graph gives what `analyze` gives.
+
+The live side is the real thing: `interaction-segmenter run --bag` starts the interaction
+node and a replay in separate processes on a (test-isolated) DDS graph; this process
+records what the node publishes. The offline side is `analyze` on the same bag with the
+same parameter file.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+from scipy.spatial.transform import Rotation
+from support.ros_env import isolated_ros_env
+
+from interaction_segmenter.commands.analyze import analyze_bag
+from interaction_segmenter.commands.demo import bag_companions, record_live_run
+from interaction_segmenter.common import paths
+from interaction_segmenter.phases.live_results import (
+    decode_constraint_array,
+    decode_phase_arrays,
+    live_results,
+)
+from interaction_segmenter.phases.settings import NODE_NAME
+
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
+
+EQUALITY_BAG = "assembly_s5_brisk"  # the shortest shipped assembly bag (29 s)
+
+
+def transitions(states: np.ndarray) -> np.ndarray:
+    """Frame positions where a pair's state changes (P, T) -> list per pair."""
+    return [np.flatnonzero(np.diff(row.astype(np.int8))) + 1 for row in states]
+
+
+def test_live_run_equals_offline_analysis(tmp_path: Path) -> None:
+    bag = paths.bags_dir() / EQUALITY_BAG
+    scene, _labels = bag_companions(bag)
+    params = tmp_path / "params.yaml"
+    # Reliable input: a replay on one machine loses nothing, so both sides see every sample.
+    params.write_text(yaml.safe_dump({NODE_NAME: {"ros__parameters": {"reliability": "reliable"}}}))
+
+    recorder = record_live_run(bag, scene, 1.0, isolated_ros_env(), params, timeout_s=300)
+    live = decode_phase_arrays(recorder.phases)
+    offline = analyze_bag(scene, bag, params_file=params)
+
+    # The node publishes a frame once it is complete and decided: all but the last
+    # max_frame_skew (0.1 s) and smoothing lag of frames.
+    common, live_at, offline_at = np.intersect1d(
+        live.frame_indices, offline.frame_indices, return_indices=True
+    )
+    rate = offline.scene.rate_hz
+    undecided = offline.model.lag_frames(rate) + round(0.1 * rate) + 2
+    assert len(common) == len(live.frame_indices)
+    assert len(common) >= len(offline.frame_indices) - undecided
+    assert live.pairs == offline.trace.pairs
+    live_changes = transitions(live.states[:, live_at])
+    offline_changes = transitions(offline.trace.states[:, offline_at])
+    for pair, got, want in zip(live.pairs, live_changes, offline_changes, strict=True):
+        assert len(got) == len(want), pair
+        assert np.all(np.abs(got - want) <= 1), pair
+
+    assert recorder.constraints, "the node published no constraints"
+    live_constraints, live_order = decode_constraint_array(recorder.constraints[-1])
+    stamp = max(c.time_established for c in live_constraints)
+    last_live_stamp = _stamp_of(recorder.constraints[-1])
+    same_frame = [raw for t, raw in offline.constraint_messages if abs(t - last_live_stamp) < 1e-6]
+    assert same_frame, "the node published constraints at a frame analyze did not"
+    offline_constraints, offline_order = decode_constraint_array(same_frame[0])
+    assert live_order == offline_order
+    assert [(c.parent, c.child) for c in live_constraints] == [
+        (c.parent, c.child) for c in offline_constraints
+    ]
+    for got, want in zip(live_constraints, offline_constraints, strict=True):
+        assert np.linalg.norm(got.translation - want.translation) <= 1e-4
+        angle = (
+            Rotation.from_quat(got.rotation) * Rotation.from_quat(want.rotation).inv()
+        ).magnitude()
+        assert np.degrees(angle) <= 0.01
+    assert stamp <= last_live_stamp
+
+    # Object-object phases rebuilt from the messages: the same starts (dated back to the
+    # attachment), ends within the attachment patience (a run ends when it breaks).
+    hands = decode_phase_arrays(recorder.hand_phases)
+    rebuilt = live_results(live, hands, recorder.constraints)
+    patience = offline.model.attachment.patience_s + 2 / rate
+    live_phases = {(q.a, q.b): q.intervals for q in rebuilt.phases}
+    object_pairs = [tuple(offline.trace.pairs[k]) for k in offline.layout.object_pairs]
+    for phase in offline.results.phases:
+        if (phase.a, phase.b) not in object_pairs:
+            continue
+        got = live_phases[phase.a, phase.b]
+        ended = [iv for iv in phase.intervals if iv[1] < live.times[-1] - patience]
+        assert len(got) >= len(ended), (phase.a, phase.b)
+        for (got_start, got_end), (start, end) in zip(got, phase.intervals, strict=False):
+            assert abs(got_start - start) < 1e-6, (phase.a, phase.b)
+            assert got_end == pytest.approx(end, abs=patience) or got_end >= live.times[-1] - 1e-6
+
+
+def _stamp_of(raw: bytes) -> float:
+    from interaction_segmenter.io.typestore import project_typestore
+    from interaction_segmenter.phases.constraint_messages import CONSTRAINT_ARRAY_TYPE
+
+    header = project_typestore().deserialize_cdr(raw, CONSTRAINT_ARRAY_TYPE).header.stamp
+    return header.sec + header.nanosec * 1e-9

@@ -1,0 +1,218 @@
+"""The live interaction node against bad input, on a real DDS graph (node in its own process).
+
+The truth is the same pipeline run in this process (frame assembler + tracker + encoder)
+on the messages the node should keep: a node that drops exactly the bad messages publishes
+exactly those bytes, for every pair — the pairs of the bodies that got bad messages included.
+"""
+
+from __future__ import annotations
+
+import math
+import subprocess
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import rclpy
+import rclpy.executors
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import PoseStamped
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from support.ros_env import VENV_PYTHON, isolated_ros_env, joined_context
+
+from interaction_segmenter.common.frames import FrameAssembler, FrameClock
+from interaction_segmenter.common.stamps import stamp_seconds
+from interaction_segmenter.common.types import Scene
+from interaction_segmenter.io.scene import save_scene
+from interaction_segmenter.phases.frame_outputs import PhaseOutputs
+from interaction_segmenter.phases.live_results import decode_phase_arrays
+from interaction_segmenter.phases.model_file import default_model_path, load_model
+from interaction_segmenter.phases.recorder import PhaseRecorder
+from interaction_segmenter.phases.tracker import InteractionTracker
+
+pytestmark = pytest.mark.ros
+
+RATE = 120.0
+SCENE = Scene(
+    rate_hz=RATE,
+    pose_topic="/robust/{body}/pose",
+    hands={"hand": ("f1", "f2", "f3")},
+    objects=("box", "plate", "ghost"),  # ghost never appears
+)
+PUBLISHED = ("f1", "f2", "f3", "box", "plate")
+
+
+def motion(seconds: float = 4.0) -> dict[str, list[tuple[float, tuple, tuple]]]:
+    """Per body (stamp, position, quaternion): the fingers carry the box during [1, 2.5] s."""
+    stamps = np.arange(int(seconds * RATE)) / RATE + 100.0
+    hand = np.stack([0.3 * np.sin(stamps), 0.2 * np.cos(0.7 * stamps), 0.1 + 0.0 * stamps], 1)
+    carried = (stamps >= 101.0) & (stamps < 102.5)
+    box = np.where(carried[:, None], hand + np.array([0.05, 0.0, 0.0]), np.array([0.35, 0.0, 0.1]))
+    box[stamps >= 102.5] = box[carried][-1]
+    unit = (0.0, 0.0, 0.0, 1.0)
+    samples: dict[str, list[tuple[float, tuple, tuple]]] = {}
+    for i, finger in enumerate(("f1", "f2", "f3")):
+        offset = np.array([0.0, 0.01 * (i - 1), 0.02])
+        samples[finger] = [(t, tuple(p + offset), unit) for t, p in zip(stamps, hand, strict=True)]
+    samples["box"] = [(t, tuple(p), unit) for t, p in zip(stamps, box, strict=True)]
+    samples["plate"] = [(t, (0.0, 0.5, 0.0), unit) for t in stamps]
+    return samples
+
+
+GARBAGE = "<raw bytes that are not a PoseStamped>"
+
+
+def message_stream() -> tuple[list[tuple[str, float, tuple, tuple, str]], list[int]]:
+    """All messages in send order, with the bad ones, and the indices of the bad ones."""
+    clean = motion()
+    stream: list[tuple[str, float, tuple, tuple, str]] = []
+    bad: list[int] = []
+    n = len(clean["box"])
+    for k in range(n):
+        for body in PUBLISHED:
+            stamp, position, quat = clean[body][k]
+            stream.append((body, stamp, position, quat, "world"))
+            if body == "f3" and 200 <= k < 260:  # a burst at 10x the rate: valid, kept
+                for j in range(1, 10):
+                    stream.append((body, stamp + j / (10 * RATE), position, quat, "world"))
+        if k == 150:
+            for sample in [
+                ("plate", stamp + 1e-4, (math.nan, 0.0, 0.0), quat, "world"),  # NaN
+                ("plate", stamp + 2e-4, (0.0, 0.5, 0.0), (0.0, 0.0, 0.0, 0.0), "world"),  # zero q
+                ("plate", stamp, (0.0, 0.5, 0.0), quat, "world"),  # duplicate stamp
+                ("plate", stamp - 0.5, (0.0, 0.5, 0.0), quat, "world"),  # out of order
+                ("box", stamp + 3e-4, (9.0, 9.0, 9.0), quat, "camera"),  # unexpected frame_id
+                ("box", stamp + 4e-4, (9.0, 9.0, 9.0), quat, GARBAGE),  # not a PoseStamped
+            ]:
+                bad.append(len(stream))
+                stream.append(sample)
+    return stream, bad
+
+
+def to_time(stamp: float) -> tuple[int, int]:
+    total = round(stamp * 1e9)
+    return total // 1_000_000_000, total % 1_000_000_000
+
+
+def expected_messages(stream, bad) -> dict[int, bytes]:
+    model = load_model(default_model_path())
+    tracker = InteractionTracker(SCENE, model)
+    assembler = FrameAssembler(SCENE.bodies, FrameClock(RATE))
+    outputs = PhaseOutputs(tracker)
+    index = {body: i for i, body in enumerate(SCENE.bodies)}
+    out = {}
+    skip = set(bad)
+    for i, (body, stamp, position, quat, _frame) in enumerate(stream):
+        if i in skip:
+            continue
+        seconds = float(stamp_seconds(*to_time(stamp)))  # as the node reads the header
+        for frame in assembler.push(index[body], seconds, position, quat):
+            result = tracker.update(frame.positions, frame.quaternions, frame.valid, frame.time)
+            messages = outputs.after_update(frame, result)
+            if messages is not None:
+                out[messages.frame_index] = messages.pairs
+    return out
+
+
+def start_node(env: dict[str, str], scene_file: Path, *extra: str) -> subprocess.Popen:
+    command = [VENV_PYTHON, "-m", "interaction_segmenter.phases.node", "--ros-args"]
+    command += ["-p", f"scene_file:={scene_file}", "-p", "reliability:=reliable", *extra]
+    return subprocess.Popen(command, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+
+
+def test_node_survives_bad_input_and_keeps_every_pair_correct(tmp_path: Path) -> None:
+    scene_file = tmp_path / "scene.yaml"
+    save_scene(SCENE, scene_file)
+    stream, bad = message_stream()
+    expected = expected_messages(stream, bad)
+
+    env = isolated_ros_env()
+    node = start_node(env, scene_file, "-p", "diagnostics_period:=0.5")
+    context = joined_context(env)
+    try:
+        recorder = PhaseRecorder("robust_recorder", context=context)
+        diagnostics: list[DiagnosticArray] = []
+        recorder.create_subscription(DiagnosticArray, "/diagnostics", diagnostics.append, 10)
+        qos = QoSProfile(
+            depth=2000, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE
+        )
+        publishers = {
+            b: recorder.create_publisher(PoseStamped, SCENE.topic_of(b), qos) for b in PUBLISHED
+        }
+        executor = rclpy.executors.SingleThreadedExecutor(context=context)
+        executor.add_node(recorder)
+        spinner = threading.Thread(target=executor.spin, daemon=True)
+        spinner.start()
+        deadline = time.monotonic() + 30
+        while any(p.get_subscription_count() == 0 for p in publishers.values()):
+            assert time.monotonic() < deadline, "the node never subscribed"
+            assert node.poll() is None, node.stdout.read().decode()
+            time.sleep(0.1)
+        # The publishers see the node's readers; give the readers the same moment to see the
+        # publishers (discovery runs both ways), or the first samples may be lost.
+        time.sleep(1.0)
+        per_frame = len(PUBLISHED)
+        for i, (body, stamp, position, quat, frame_id) in enumerate(stream):
+            msg = PoseStamped()
+            msg.header.frame_id = frame_id
+            msg.header.stamp.sec, msg.header.stamp.nanosec = to_time(stamp)
+            msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = position
+            (
+                msg.pose.orientation.x,
+                msg.pose.orientation.y,
+                msg.pose.orientation.z,
+                msg.pose.orientation.w,
+            ) = quat
+            publishers[body].publish(msg if frame_id != GARBAGE else b"\x00\x01\x00\x00junk")
+            if i % per_frame == 0:
+                time.sleep(1.0 / (2 * RATE))  # twice real time
+        time.sleep(2.0)
+        assert node.poll() is None, "the node died"
+        received = {}
+        for raw in recorder.phases:
+            received.setdefault(_frame_index(raw), raw)
+        status = {kv.key: kv.value for kv in diagnostics[-1].status[0].values}
+    finally:
+        executor.shutdown(timeout_sec=2)
+        context.try_shutdown()
+        node.terminate()
+        node.wait(timeout=20)
+
+    # Compared decoded: DDS pads serialized messages to 4 bytes, rosbags does not.
+    got = decode_phase_arrays(list(received.values()))
+    want = decode_phase_arrays(list(expected.values()))
+    # Every decided frame but the last max_frame_skew (not complete when the input stopped).
+    assert len(got.frame_indices) >= len(want.frame_indices) - int(0.1 * RATE) - 2
+    n = len(got.frame_indices)
+    np.testing.assert_array_equal(got.frame_indices, want.frame_indices[:n])
+    np.testing.assert_array_equal(got.times, want.times[:n])
+    assert got.pairs == want.pairs
+    np.testing.assert_array_equal(got.probabilities, want.probabilities[:, :n])
+    np.testing.assert_array_equal(got.states, want.states[:, :n])
+    np.testing.assert_array_equal(got.observed, want.observed[:, :n])
+    assert want.states.any(), "the scenario must contain interaction phases"
+    assert status["samples_invalid"] == "2"
+    assert status["samples_out_of_order"] == "2"
+    assert status["samples_foreign_frame"] == "1"
+    assert status["bodies_never_seen"] == "ghost"
+    assert status["callback_errors"] == "1"  # the bytes that are not a PoseStamped
+
+
+def _frame_index(raw: bytes) -> int:
+    return int(decode_phase_arrays([raw]).frame_indices[0])
+
+
+@pytest.mark.parametrize("content", [None, "{not json", '{"format_version": 999}'])
+def test_missing_or_malformed_model_is_a_clear_error_at_start(tmp_path: Path, content) -> None:
+    scene_file = tmp_path / "scene.yaml"
+    save_scene(SCENE, scene_file)
+    model = tmp_path / "model.json"
+    if content is not None:
+        model.write_text(content)
+    node = start_node(isolated_ros_env(), scene_file, "-p", f"model_file:={model}")
+    output = node.communicate(timeout=30)[0].decode()
+    assert node.returncode == 2, output
+    assert "error" in output and str(model) in output, output
+    assert "Traceback" not in output, output

@@ -32,5 +32,11 @@ interaction_node:
     # Constraints are published when established, and their running estimates (which improve
     # with every frame of the phase) at most once per this period (s), on `constraints`.
     constraint_period: 1.0
-    # Period (s) of the /diagnostics report.
+    # Period (s) of the /diagnostics report (wall clock, also with use_sim_time).
     diagnostics_period: 1.0
+    # A pose stamped more than this (s) away from the recent stamps is an outlier: dropped and
+    # counted (samples_outlier_stamp). Ten agreeing outliers in a row are a time jump: the
+    # node starts a new segment (phases and constraints reset, counted in time_jumps).
+    max_stamp_jump: 5.0
+    # Health is ERROR when a body that was delivering has been silent this long (s).
+    input_timeout: 2.0

@@ -101,7 +101,11 @@ def analyze_bag(
 
     step("reading the bag")
     tracks, report = read_tracks(
-        bag, scene, stamps=settings["stamp_source"], clock=frame_clock(scene, settings)
+        bag,
+        scene,
+        stamps=settings["stamp_source"],
+        clock=frame_clock(scene, settings),
+        max_stamp_jump_s=settings["max_stamp_jump"],
     )
     if tracks.n_frames == 0:
         raise UserFacingError(f"{bag}: no frame could be formed from the scene's pose topics")

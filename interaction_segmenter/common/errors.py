@@ -14,6 +14,8 @@ know about, e.g. unknown keys in a scene file shared with other tools.
 from __future__ import annotations
 
 import json
+import warnings
+from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
@@ -56,3 +58,9 @@ def load_json_file(path: str | Path) -> Any:
         raise FileFormatError(
             f"{path}: malformed JSON: line {error.lineno}, column {error.colno}: {error.msg}"
         ) from error
+
+
+def issue_warnings(notes: Iterable[str], stacklevel: int = 3) -> None:
+    """Issue each note as a `FileFormatWarning` (readers collect them, then warn once each)."""
+    for note in notes:
+        warnings.warn(note, FileFormatWarning, stacklevel=stacklevel)

@@ -79,11 +79,23 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from interaction_segmenter.common.stamps import (
+    DEFAULT_JUMP_CONFIRMATION,
+    DEFAULT_MAX_STAMP_JUMP_S,
+    StampGate,
+)
 from interaction_segmenter.common.types import BodySamples, BoolArray, FloatArray, PoseTracks
 
 DEFAULT_MAX_GAP = 0.05
 UNIT_TOLERANCE = 1e-6  # |norm - 1| accepted as "unit" by the batch clock
 DEFAULT_MIN_SKEW = 0.1
+# The most body-frames (bodies x frames) a recording may put on the clock: 56 bytes each, about
+# 2.8 GB; 16 bodies at 120 Hz for 7 hours. Past it the data, not the clock, is at fault.
+MAX_BODY_FRAMES = 50_000_000
+
+
+class FrameSpanError(ValueError):
+    """The samples span more frames than `MAX_BODY_FRAMES` allows."""
 
 
 @dataclass(frozen=True)
@@ -153,6 +165,7 @@ class Frame:
     positions: FloatArray  # (B, 3)
     quaternions: FloatArray  # (B, 4) x, y, z, w
     valid: BoolArray  # (B,)
+    segment: int = 0  # counts the time jumps before this frame (`StampGate`)
 
 
 @dataclass
@@ -163,12 +176,21 @@ class AssemblerStats:
     dropped_invalid: list[int]  # non-finite value or zero-norm quaternion
     dropped_out_of_order: list[int]  # stamp not newer than the body's previous sample
     late: list[int]  # accepted, but older than a frame already emitted
+    dropped_outlier: list[int]  # stamp far from the recent ones (`StampGate`)
     frames_emitted: int = 0
     frames_by_skew: int = 0  # emitted because a body stayed silent longer than max_skew
+    time_jumps: int = 0  # confirmed jumps of the stamps (each starts a new segment)
 
     @classmethod
     def for_bodies(cls, n_bodies: int) -> AssemblerStats:
-        return cls([0] * n_bodies, [0] * n_bodies, [0] * n_bodies, [0] * n_bodies)
+        zeros = [0] * n_bodies
+        return cls(list(zeros), list(zeros), list(zeros), list(zeros), list(zeros))
+
+    @property
+    def dropped(self) -> int:
+        return (
+            sum(self.dropped_invalid) + sum(self.dropped_out_of_order) + sum(self.dropped_outlier)
+        )
 
 
 def _quaternion_norm(q: FloatArray) -> FloatArray:
@@ -190,7 +212,8 @@ def clean_pose_samples(
     Returns `(keep, unit)`: `unit[keep]` are the normalised quaternions of the kept samples
     (rows not kept hold unspecified values).
     """
-    norms = _quaternion_norm(quaternions)
+    with np.errstate(over="ignore"):  # garbage values overflow to inf: dropped just below
+        norms = _quaternion_norm(quaternions)
     keep = (
         np.isfinite(stamps)
         & np.isfinite(positions).all(axis=-1)
@@ -211,6 +234,8 @@ def _quaternion_dot(a: FloatArray, b: FloatArray) -> FloatArray:
 
 
 Quaternion = tuple[float, float, float, float]
+Position = tuple[float, float, float]
+_Pending = tuple[int, float, Position, Quaternion]  # body index, stamp, position, unit quaternion
 
 
 def slerp_one(start: Quaternion, end: Quaternion, weight: float) -> Quaternion:
@@ -300,6 +325,12 @@ def tracks_from_samples(
         )
     first = clock.first_index(min(float(s[0]) for s in stamp_arrays))
     last = clock.last_index(max(float(s[-1]) for s in stamp_arrays))
+    if (last - first + 1) * max(len(names), 1) > MAX_BODY_FRAMES:
+        raise FrameSpanError(
+            f"the samples span {(last - first + 1) / clock.rate_hz:.0f} s "
+            f"({last - first + 1} frames of {len(names)} bodies at {clock.rate_hz:g} Hz), more "
+            f"than the {MAX_BODY_FRAMES:.0e} body-frames one recording may hold: split the bag"
+        )
     indices = np.arange(first, last + 1)
     times = indices / clock.rate_hz  # same division as FrameClock.time_of
     n_frames = times.size
@@ -369,10 +400,18 @@ class FrameAssembler:
     Same rules and results as `tracks_from_samples` (see the module docstring).
     """
 
-    def __init__(self, bodies: Sequence[str], clock: FrameClock) -> None:
+    def __init__(
+        self,
+        bodies: Sequence[str],
+        clock: FrameClock,
+        max_stamp_jump_s: float = DEFAULT_MAX_STAMP_JUMP_S,
+        jump_confirmation: int = DEFAULT_JUMP_CONFIRMATION,
+    ) -> None:
         self.bodies = tuple(bodies)
         self.clock = clock
         self.stats = AssemblerStats.for_bodies(len(self.bodies))
+        self._gate_settings = (max_stamp_jump_s, jump_confirmation)
+        self.segment = 0
         self.reset()
 
     def reset(self) -> None:
@@ -383,6 +422,7 @@ class FrameAssembler:
         Frames not yet emitted are discarded; call `flush` first to keep them.
         """
         self._states = [_BodyState() for _ in self.bodies]
+        self._gate: StampGate[_Pending] = StampGate(*self._gate_settings)
         self._next_index: int | None = None  # next frame to emit; None until the first sample
         self._newest = -math.inf  # newest accepted stamp of any body
         self._last_emitted_time = -math.inf
@@ -396,7 +436,6 @@ class FrameAssembler:
         quaternion: Sequence[float] | FloatArray,
     ) -> list[Frame]:
         """Add one sample of body `body_index`; return the frames that became complete."""
-        state = self._states[body_index]
         stamp = float(stamp)
         x, y, z = (float(v) for v in position)
         qx, qy, qz, qw = (float(v) for v in quaternion)
@@ -407,13 +446,33 @@ class FrameAssembler:
             self.stats.dropped_invalid[body_index] += 1
             return []
         unit = (qx / norm, qy / norm, qz / norm, qw / norm)
+        verdict = self._gate.offer(stamp, (body_index, stamp, (x, y, z), unit))
+        for dropped in verdict.dropped:
+            self.stats.dropped_outlier[dropped[0]] += 1
+        if verdict.kind == "hold":
+            return []
+        if verdict.kind == "jump":
+            # The old segment ends with what it has; the held samples start the new one.
+            frames = self.flush()
+            self.reset()
+            self.segment += 1
+            self.stats.time_jumps += 1
+            for pending in verdict.segment:
+                frames += self._accept(*pending)
+            return frames
+        return self._accept(body_index, stamp, (x, y, z), unit)
+
+    def _accept(
+        self, body_index: int, stamp: float, position: Position, unit: Quaternion
+    ) -> list[Frame]:
+        state = self._states[body_index]
         if stamp <= state.newest:
             self.stats.dropped_out_of_order[body_index] += 1
             return []
         if stamp < self._last_emitted_time:
             self.stats.late[body_index] += 1
         self.stats.accepted[body_index] += 1
-        state.samples.append(_Sample(stamp, (x, y, z), unit))
+        state.samples.append(_Sample(stamp, position, unit))
         state.newest = stamp
         self._newest = max(self._newest, stamp)
         if self._next_index is None:
@@ -512,7 +571,7 @@ class FrameAssembler:
                 sign = state.last_sign if dot >= 0.0 else -state.last_sign
             quaternions[b] = [sign * v for v in raw]
             state.last_raw, state.last_sign = raw, sign
-        return Frame(index, time, positions, quaternions, valid)
+        return Frame(index, time, positions, quaternions, valid, self.segment)
 
 
 def tracks_from_frames(bodies: Sequence[str], frames: Sequence[Frame]) -> PoseTracks:

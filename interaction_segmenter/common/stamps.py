@@ -7,6 +7,10 @@ nearest integer; ``nanosec`` is always in [0, 1e9), also for negative times.
 
 from __future__ import annotations
 
+import math
+from dataclasses import dataclass, field
+from typing import Generic, Literal, TypeVar
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -38,3 +42,71 @@ def scalar_stamp(seconds: float) -> tuple[int, int]:
     """One float second value -> (sec, nanosec) as Python ints (for a message's header)."""
     sec, nanosec = seconds_to_stamp(seconds)
     return int(sec), int(nanosec)
+
+
+DEFAULT_MAX_STAMP_JUMP_S = 5.0
+DEFAULT_JUMP_CONFIRMATION = 10
+Item = TypeVar("Item")
+
+
+@dataclass
+class GateVerdict(Generic[Item]):
+    """What `StampGate.offer` decided about one stamped item."""
+
+    kind: Literal["accept", "hold", "jump"]
+    dropped: list[Item] = field(default_factory=list)  # held outliers given up now
+    segment: list[Item] = field(default_factory=list)  # "jump": the new segment's first items
+
+
+class StampGate(Generic[Item]):
+    """Keeps one stream of stamps (all bodies of a recording, in arrival order) coherent.
+
+    A stamp more than `max_jump_s` away from the newest accepted stamp is an *outlier*: its item
+    is held back, not accepted. One outlier (a pose stamped a day ahead, a sensor's bogus stamp)
+    is dropped as soon as a coherent stamp arrives again. But `confirmation` outliers in a row
+    that agree with each other (all within `max_jump_s` of the first of them) are a real *time
+    jump* (a replay looping back, a tracker restarted with another clock): the gate moves to
+    the new time and hands back the held items, in order, as the start of a new segment.
+
+    The first stamp is accepted as it is; if it was the outlier, the stamps that follow confirm
+    a jump away from it. Without this gate one stamp far ahead makes a frame clock span the
+    distance (a day at 120 Hz is ten million frames).
+    """
+
+    def __init__(
+        self,
+        max_jump_s: float = DEFAULT_MAX_STAMP_JUMP_S,
+        confirmation: int = DEFAULT_JUMP_CONFIRMATION,
+    ) -> None:
+        if not (math.isfinite(max_jump_s) and max_jump_s > 0):
+            raise ValueError(f"max_jump_s must be a positive number of seconds, got {max_jump_s}")
+        if confirmation < 1:
+            raise ValueError(f"confirmation must be >= 1, got {confirmation}")
+        self.max_jump_s = float(max_jump_s)
+        self.confirmation = int(confirmation)
+        self.newest: float | None = None
+        self._held: list[tuple[float, Item]] = []
+
+    def offer(self, stamp: float, item: Item) -> GateVerdict[Item]:
+        if self.newest is None or abs(stamp - self.newest) <= self.max_jump_s:
+            self.newest = stamp if self.newest is None else max(self.newest, stamp)
+            dropped = [held for _, held in self._held]
+            self._held = []
+            return GateVerdict("accept", dropped=dropped)
+        dropped = []
+        if self._held and abs(stamp - self._held[0][0]) > self.max_jump_s:
+            dropped = [held for _, held in self._held]  # not coherent with this one
+            self._held = []
+        self._held.append((stamp, item))
+        if len(self._held) < self.confirmation:
+            return GateVerdict("hold", dropped=dropped)
+        self.newest = max(s for s, _ in self._held)
+        segment = [held for _, held in self._held]
+        self._held = []
+        return GateVerdict("jump", dropped=dropped, segment=segment)
+
+    def flush(self) -> list[Item]:
+        """End of the stream: the items still held are outliers (dropped)."""
+        dropped = [held for _, held in self._held]
+        self._held = []
+        return dropped

@@ -43,7 +43,14 @@ Robustness
 * a bag lacking some of the scene's topics gives a warning naming them; those bodies have no
   sample (N = 0, all-invalid on the frame clock). Lacking every pose topic is an error;
 * a scene topic with another message type, a missing, truncated or corrupt bag is a
-  `FileFormatError` naming the bag.
+  `FileFormatError` naming the bag; so is a *damaged* bag, whose chunks yield fewer messages
+  than its index announces (rosbags skips an unreadable chunk without a word): with
+  ``allow_damaged=True`` the rest is read and the loss counted in ``report.lost_messages``;
+* pose stamps pass the live node's `common.stamps.StampGate` in arrival order: a stamp more
+  than ``max_stamp_jump_s`` (default 5 s) from the recent ones is dropped (``dropped_outlier``),
+  and ten such stamps in a row that agree are a *time jump* (listed in ``time_jumps``). A
+  bag with a time jump is an error for `read_recording`; `read_segments` returns one
+  `Recording` per segment between the jumps (streams split by arrival time).
 
 Warnings are collected in ``report.warnings`` and, with ``warn=True``, also issued as
 `FileFormatWarning`.
@@ -54,7 +61,6 @@ bytes and decodes the variable-layout types and anything the bulk decoder declin
 
 from __future__ import annotations
 
-import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -64,9 +70,19 @@ import numpy as np
 from rosbags.rosbag2 import Reader
 from rosbags.typesys.store import Typestore
 
-from interaction_segmenter.common.errors import FileFormatError, FileFormatWarning
-from interaction_segmenter.common.frames import FrameClock, clean_pose_samples, tracks_from_samples
-from interaction_segmenter.common.stamps import NS_PER_S, stamp_seconds
+from interaction_segmenter.common.errors import FileFormatError, issue_warnings
+from interaction_segmenter.common.frames import (
+    FrameClock,
+    FrameSpanError,
+    clean_pose_samples,
+    tracks_from_samples,
+)
+from interaction_segmenter.common.stamps import (
+    DEFAULT_MAX_STAMP_JUMP_S,
+    NS_PER_S,
+    StampGate,
+    stamp_seconds,
+)
 from interaction_segmenter.common.types import (
     BodySamples,
     BoolArray,
@@ -104,10 +120,13 @@ class TopicCounts:
     dropped_duplicate: int = 0  # same stamp as an earlier message
     dropped_invalid: int = 0  # non-finite value, zero-norm quaternion, bad stamp or width
     undecodable: int = 0  # bytes that are not a message of the topic's type
+    dropped_outlier: int = 0  # stamp far from the recording's recent stamps (`StampGate`)
 
     @property
     def dropped(self) -> int:
-        return self.dropped_duplicate + self.dropped_invalid + self.undecodable
+        return (
+            self.dropped_duplicate + self.dropped_invalid + self.undecodable + self.dropped_outlier
+        )
 
 
 @dataclass
@@ -122,6 +141,10 @@ class ReadReport:
     never_seen: list[str] = field(default_factory=list)  # scene bodies without any sample
     ignored_topics: dict[str, int] = field(default_factory=dict)  # topic -> message count
     ignored_frames: dict[str, int] = field(default_factory=dict)  # TF child frame -> count
+    # Confirmed jumps of the pose stamps: (last stamp before, first stamp after), seconds.
+    time_jumps: list[tuple[float, float]] = field(default_factory=list)
+    # Messages the bag's index announces that could not be read (damaged chunks), per topic.
+    lost_messages: dict[str, int] = field(default_factory=dict)
     warnings: list[str] = field(default_factory=list)
 
     @property
@@ -139,8 +162,14 @@ class ReadReport:
                 lines.append(
                     f"  {name}: kept {counts.kept} of {counts.messages}, reordered "
                     f"{counts.reordered}, duplicates {counts.dropped_duplicate}, invalid "
-                    f"{counts.dropped_invalid}, undecodable {counts.undecodable}"
+                    f"{counts.dropped_invalid}, undecodable {counts.undecodable}, outlier "
+                    f"stamps {counts.dropped_outlier}"
                 )
+        for before, after in self.time_jumps:
+            lines.append(f"  time jump: stamps go from {before:.3f} s to {after:.3f} s")
+        if self.lost_messages:
+            lost = ", ".join(f"{t} ({n})" for t, n in self.lost_messages.items())
+            lines.append(f"  LOST (damaged bag): {lost}")
         if self.never_seen:
             lines.append(f"  never seen: {', '.join(self.never_seen)}")
         if self.missing_topics:
@@ -229,13 +258,84 @@ def _wrench_doubles(message: Any) -> list[float]:
     return [f.x, f.y, f.z, t.x, t.y, t.z]
 
 
-def _body_samples(
-    times: FloatArray, poses: FloatArray, usable: BoolArray, counts: TopicCounts
-) -> BodySamples:
+@dataclass
+class _PoseCandidates:
+    """One body's decoded, clean pose samples in bag order, before the gate and sorting."""
+
+    times: FloatArray
+    positions: FloatArray
+    unit: FloatArray
+    usable: BoolArray
+    receive_ns: NDArrayInt
+    segment: NDArrayInt  # set by `_gate_stamps`
+
+
+def _pose_candidates(
+    times: FloatArray,
+    poses: FloatArray,
+    usable: BoolArray,
+    receive_ns: Sequence[int] | NDArrayInt,
+    counts: TopicCounts,
+) -> _PoseCandidates:
     keep, unit = clean_pose_samples(times, poses[:, :3], poses[:, 3:7])
     counts.dropped_invalid += int(np.count_nonzero(usable & ~keep))
-    order = _order(times, usable & keep, counts)
-    return BodySamples(times[order], poses[order, :3], unit[order])
+    receive = np.asarray(receive_ns, dtype=np.int64)
+    segment = np.zeros(times.shape[0], dtype=np.intp)
+    return _PoseCandidates(times, poses[:, :3], unit, usable & keep, receive, segment)
+
+
+def _gate_stamps(
+    candidates: dict[str, _PoseCandidates],
+    counts: dict[str, TopicCounts],
+    max_jump_s: float,
+    report: ReadReport,
+) -> int:
+    """The live node's `StampGate` over every body's samples in arrival (bag) order: outlier
+    stamps are dropped and counted, confirmed jumps split the recording into segments (their
+    number is returned; each candidate's `segment` says where it belongs)."""
+    names = list(candidates)
+    rows = [np.flatnonzero(candidates[n].usable) for n in names]
+    if not any(r.size for r in rows):
+        return 1
+    body = np.concatenate([np.full(r.size, b, dtype=np.intp) for b, r in enumerate(rows)])
+    index = np.concatenate(rows)
+    stamp = np.concatenate([candidates[n].times[r] for n, r in zip(names, rows, strict=True)])
+    receive = np.concatenate(
+        [candidates[n].receive_ns[r] for n, r in zip(names, rows, strict=True)]
+    )
+    order = np.argsort(receive, kind="stable")
+    body, index, stamp = body[order], index[order], stamp[order]
+    newest = np.maximum.accumulate(stamp)
+    if np.all(np.abs(stamp[1:] - newest[:-1]) <= max_jump_s):
+        return 1  # the common case, checked in bulk: nothing to gate
+    gate: StampGate[int] = StampGate(max_jump_s)
+    segment = np.zeros(stamp.size, dtype=np.intp)
+    dropped = np.zeros(stamp.size, dtype=bool)
+    current, last_accepted = 0, float(stamp[0])
+    for k, value in enumerate(stamp.tolist()):
+        verdict = gate.offer(value, k)
+        dropped[verdict.dropped] = True
+        if verdict.kind == "accept":
+            segment[k], last_accepted = current, max(last_accepted, value)
+        elif verdict.kind == "jump":
+            current += 1
+            segment[verdict.segment] = current
+            report.time_jumps.append((last_accepted, float(stamp[verdict.segment[0]])))
+            last_accepted = max(float(stamp[i]) for i in verdict.segment)
+    dropped[gate.flush()] = True
+    for b, name in enumerate(names):
+        mine = body == b
+        candidate = candidates[name]
+        candidate.segment[index[mine]] = segment[mine]
+        lost = index[mine & dropped]
+        candidate.usable[lost] = False
+        counts[name].dropped_outlier += int(lost.size)
+    return current + 1
+
+
+def _body_samples(candidate: _PoseCandidates, counts: TopicCounts, segment: int = 0) -> BodySamples:
+    order = _order(candidate.times, candidate.usable & (candidate.segment == segment), counts)
+    return BodySamples(candidate.times[order], candidate.positions[order], candidate.unit[order])
 
 
 def _stream_samples(
@@ -244,11 +344,14 @@ def _stream_samples(
     usable: BoolArray,
     counts: TopicCounts,
     names: tuple[str, ...],
-) -> StreamSamples:
+    receive_ns: Sequence[int],
+) -> tuple[StreamSamples, NDArrayInt]:
+    """The stream's kept samples sorted by stamp, and their receive times (ns)."""
     finite = np.isfinite(times) & np.isfinite(values).all(axis=1)
     counts.dropped_invalid += int(np.count_nonzero(usable & ~finite))
     order = _order(times, usable & finite, counts)
-    return StreamSamples(times[order], values[order], names)
+    receive = np.asarray(receive_ns, dtype=np.int64)[order]
+    return StreamSamples(times[order], values[order], names), receive
 
 
 def _variable_stream(
@@ -257,7 +360,7 @@ def _variable_stream(
     stamps: StampSource,
     counts: TopicCounts,
     extract: Callable[[Any], tuple[tuple[str, ...], FloatArray, float | None]],
-) -> StreamSamples:
+) -> tuple[StreamSamples, NDArrayInt]:
     """Streams whose messages vary in layout: rosbags decodes each message.
 
     `extract(message)` returns (channel names, values, header stamp or None). Every message
@@ -291,7 +394,7 @@ def _variable_stream(
             values_2d[row_index] = row
     has_header = bool(np.isfinite(header_times[usable]).any())
     times = header_times if stamps == "header" and has_header else _receive_seconds(raw.receive_ns)
-    return _stream_samples(times, values_2d, usable, counts, names or ())
+    return _stream_samples(times, values_2d, usable, counts, names or (), raw.receive_ns)
 
 
 def _tactile(message: Any) -> tuple[tuple[str, ...], FloatArray, float | None]:
@@ -312,10 +415,11 @@ def _tf_bodies(
     typestore: Typestore,
     stamps: StampSource,
     report: ReadReport,
-) -> dict[str, BodySamples]:
+) -> dict[str, _PoseCandidates]:
     """Per-body samples from TFMessage (one message may carry many bodies' transforms)."""
     body_names = set(scene.tracked_bodies)
     columns: dict[str, list[list[float]]] = {b: [] for b in scene.tracked_bodies}
+    receive_of: dict[str, list[int]] = {b: [] for b in scene.tracked_bodies}
     receive = _receive_seconds(raw.receive_ns)
     undecodable = 0
     for i, data in enumerate(raw.data):
@@ -338,6 +442,7 @@ def _tf_bodies(
                 seconds = np.nan  # dropped as invalid below
             t, r = transform.transform.translation, transform.transform.rotation
             columns[frame].append([seconds, t.x, t.y, t.z, r.x, r.y, r.z, r.w])
+            receive_of[frame].append(raw.receive_ns[i])
     if undecodable:
         report.warnings.append(
             f"{report.bag}: {scene.tf_topic}: {undecodable} undecodable messages dropped"
@@ -348,7 +453,9 @@ def _tf_bodies(
         table = np.array(rows, dtype=np.float64).reshape(-1, 8)
         counts.messages += len(rows)
         usable = np.ones(len(rows), dtype=bool)
-        bodies[name] = _body_samples(table[:, 0].copy(), table[:, 1:], usable, counts)
+        bodies[name] = _pose_candidates(
+            table[:, 0].copy(), table[:, 1:], usable, receive_of[name], counts
+        )
     return bodies
 
 
@@ -360,10 +467,14 @@ def _open_error(source: str, error: Exception) -> FileFormatError:
 
 
 def _read_raw(
-    bag_path: Path, source: str, wanted: dict[str, str]
+    bag_path: Path, source: str, wanted: dict[str, str], report: ReadReport, allow_damaged: bool
 ) -> tuple[dict[str, _Raw], dict[str, str], dict[str, int]]:
     """Raw messages of the `wanted` topics (topic -> expected type), the bag's topic types,
-    and the message counts of the topics we do not read."""
+    and the message counts of the topics we do not read.
+
+    A bag whose chunks yield fewer messages than its index announces is damaged (rosbags skips
+    what it cannot read without a word): a `FileFormatError`, or with `allow_damaged` a
+    warning and the loss counted in `report.lost_messages`."""
     if not bag_path.exists():
         raise FileFormatError(f"{source}: no such bag (file or directory)")
     try:
@@ -393,17 +504,41 @@ def _read_raw(
                 for connection, receive_ns, data in reader.messages(connections=connections):
                     append_data[connection.id](data)
                     append_stamp[connection.id](receive_ns)
+            announced: dict[str, int] = {}
+            for connection in connections:
+                announced[connection.topic] = (
+                    announced.get(connection.topic, 0) + connection.msgcount
+                )
     except FileFormatError:
         raise
     except Exception as error:  # rosbags / sqlite / struct raise assorted errors on bad bags
         raise _open_error(source, error) from error
+    lost = {
+        topic: count - len(raw[topic].data)
+        for topic, count in announced.items()
+        if count > len(raw[topic].data)
+    }
+    if lost:
+        total, listed = sum(lost.values()), ", ".join(f"{t} ({n})" for t, n in lost.items())
+        if not allow_damaged:
+            raise FileFormatError(
+                f"{source}: damaged bag: {total} of the messages its index announces could not "
+                f"be read ({listed}); --allow-damaged reads the rest and counts the loss"
+            )
+        report.lost_messages = lost
+        report.warnings.append(f"{source}: damaged bag: {total} messages lost ({listed})")
     return raw, bag_types, other_counts
 
 
-def read_recording(
-    bag_path: str | Path, scene: Scene, *, stamps: StampSource = "header", warn: bool = True
-) -> tuple[Recording, ReadReport]:
-    """Read `bag_path` for `scene` (see the module docstring)."""
+def _read(
+    bag_path: str | Path,
+    scene: Scene,
+    stamps: StampSource,
+    warn: bool,
+    allow_damaged: bool,
+    max_stamp_jump_s: float,
+    split: bool,
+) -> tuple[list[Recording], ReadReport]:
     if stamps not in ("header", "receive"):
         raise ValueError(f"stamps must be 'header' or 'receive', got {stamps!r}")
     source = str(bag_path)
@@ -425,7 +560,7 @@ def read_recording(
         if topic
     }
     wanted = {**pose_topics, **stream_topics}
-    raw, bag_types, other_counts = _read_raw(Path(bag_path), source, wanted)
+    raw, bag_types, other_counts = _read_raw(Path(bag_path), source, wanted, report, allow_damaged)
     report.ignored_topics = other_counts
 
     present_pose_topics = [t for t in pose_topics if t in bag_types]
@@ -443,22 +578,34 @@ def read_recording(
 
     typestore = project_typestore()
     if scene.tf_topic:
-        bodies = _tf_bodies(raw[scene.tf_topic], scene, typestore, stamps, report)
+        candidates = _tf_bodies(raw[scene.tf_topic], scene, typestore, stamps, report)
     else:
-        bodies = {}
+        candidates = {}
         for name in scene.tracked_bodies:
             counts = report.bodies[name]
+            body_raw = raw[scene.topic_of(name)]
             times, poses, usable = _stamped_doubles(
-                raw[scene.topic_of(name)],
-                POSE_STAMPED_DOUBLES,
-                _pose_doubles,
-                typestore,
-                stamps,
-                counts,
+                body_raw, POSE_STAMPED_DOUBLES, _pose_doubles, typestore, stamps, counts
             )
-            bodies[name] = _body_samples(times, poses, usable, counts)
+            candidates[name] = _pose_candidates(times, poses, usable, body_raw.receive_ns, counts)
+    n_segments = _gate_stamps(candidates, report.bodies, max_stamp_jump_s, report)
+    if n_segments > 1 and not split:
+        before, after = report.time_jumps[0]
+        raise FileFormatError(
+            f"{source}: the header stamps jump from {before:.3f} s to {after:.3f} s "
+            f"({n_segments - 1} time jump(s) of more than {max_stamp_jump_s:g} s): analyse "
+            "the parts separately with --split-on-time-jump, or use --stamps receive"
+        )
+    # Where each segment starts in arrival order, for the streams' samples.
+    segment_starts = [
+        min(
+            int(c.receive_ns[c.usable & (c.segment == k)].min(initial=np.iinfo(np.int64).max))
+            for c in candidates.values()
+        )
+        for k in range(n_segments)
+    ]
 
-    streams: dict[str, StreamSamples] = {}
+    streams: dict[str, tuple[StreamSamples, NDArrayInt]] = {}
     for topic, msgtype in stream_topics.items():
         if topic not in bag_types:
             continue
@@ -467,13 +614,28 @@ def read_recording(
             times, values, usable = _stamped_doubles(
                 raw[topic], WRENCH_STAMPED_DOUBLES, _wrench_doubles, typestore, stamps, counts
             )
-            streams[topic] = _stream_samples(times, values, usable, counts, WRENCH_NAMES)
+            stream = _stream_samples(
+                times, values, usable, counts, WRENCH_NAMES, raw[topic].receive_ns
+            )
         elif msgtype == FLOAT32_MULTI_ARRAY:
-            streams[topic] = _variable_stream(raw[topic], typestore, stamps, counts, _tactile)
+            stream = _variable_stream(raw[topic], typestore, stamps, counts, _tactile)
         else:
-            streams[topic] = _variable_stream(raw[topic], typestore, stamps, counts, _joint_state)
+            stream = _variable_stream(raw[topic], typestore, stamps, counts, _joint_state)
+        streams[topic] = stream
 
-    report.never_seen = [name for name in scene.tracked_bodies if bodies[name].stamps.size == 0]
+    recordings = []
+    for k in range(n_segments):
+        bodies = {
+            name: _body_samples(candidate, report.bodies[name], k)
+            for name, candidate in candidates.items()
+        }
+        segment_streams = _segment_streams(streams, segment_starts, k)
+        recordings.append(Recording(scene=scene, bodies=bodies, streams=segment_streams))
+    report.never_seen = [
+        name
+        for name in scene.tracked_bodies
+        if all(r.bodies[name].stamps.size == 0 for r in recordings)
+    ]
     if report.never_seen:
         report.warnings.append(
             f"{source}: no sample of {', '.join(report.never_seen)} (missing in every frame)"
@@ -483,12 +645,59 @@ def read_recording(
             report.warnings.append(
                 f"{source}: {name}: dropped {counts.dropped} of {counts.messages} messages "
                 f"({counts.dropped_invalid} invalid, {counts.dropped_duplicate} duplicate "
-                f"stamps, {counts.undecodable} undecodable)"
+                f"stamps, {counts.undecodable} undecodable, {counts.dropped_outlier} outlier "
+                "stamps)"
             )
     if warn:
-        for message in report.warnings:
-            warnings.warn(message, FileFormatWarning, stacklevel=2)
-    return Recording(scene=scene, bodies=bodies, streams=streams), report
+        issue_warnings(report.warnings, stacklevel=4)
+    return recordings, report
+
+
+def read_recording(
+    bag_path: str | Path,
+    scene: Scene,
+    *,
+    stamps: StampSource = "header",
+    warn: bool = True,
+    allow_damaged: bool = False,
+    max_stamp_jump_s: float = DEFAULT_MAX_STAMP_JUMP_S,
+) -> tuple[Recording, ReadReport]:
+    """Read `bag_path` for `scene` (see the module docstring); a time jump is an error."""
+    recordings, report = _read(
+        bag_path, scene, stamps, warn, allow_damaged, max_stamp_jump_s, split=False
+    )
+    return recordings[0], report
+
+
+def read_segments(
+    bag_path: str | Path,
+    scene: Scene,
+    *,
+    stamps: StampSource = "header",
+    warn: bool = True,
+    allow_damaged: bool = False,
+    max_stamp_jump_s: float = DEFAULT_MAX_STAMP_JUMP_S,
+) -> tuple[list[Recording], ReadReport]:
+    """`read_recording`, but a bag whose stamps jump gives one `Recording` per segment
+    between the jumps (in arrival order) instead of an error."""
+    return _read(bag_path, scene, stamps, warn, allow_damaged, max_stamp_jump_s, split=True)
+
+
+def _segment_streams(
+    streams: dict[str, tuple[StreamSamples, NDArrayInt]],
+    segment_starts: list[int],
+    segment: int,
+) -> dict[str, StreamSamples]:
+    """The streams' samples of one segment. Streams have no gate of their own: a sample
+    belongs to the pose segment under way when it arrived (bag receive time)."""
+    if len(segment_starts) == 1:
+        return {topic: samples for topic, (samples, _) in streams.items()}
+    bounds = np.asarray(segment_starts[1:], dtype=np.int64)
+    out = {}
+    for topic, (samples, receive) in streams.items():
+        mine = np.searchsorted(bounds, receive, side="right") == segment
+        out[topic] = StreamSamples(samples.stamps[mine], samples.values[mine], samples.names)
+    return out
 
 
 def read_tracks(
@@ -498,8 +707,21 @@ def read_tracks(
     stamps: StampSource = "header",
     clock: FrameClock | None = None,
     warn: bool = True,
+    allow_damaged: bool = False,
+    max_stamp_jump_s: float = DEFAULT_MAX_STAMP_JUMP_S,
 ) -> tuple[PoseTracks, ReadReport]:
     """`read_recording` followed by the frame clock (default `FrameClock(scene.rate_hz)`)."""
-    recording, report = read_recording(bag_path, scene, stamps=stamps, warn=warn)
+    recording, report = read_recording(
+        bag_path,
+        scene,
+        stamps=stamps,
+        warn=warn,
+        allow_damaged=allow_damaged,
+        max_stamp_jump_s=max_stamp_jump_s,
+    )
     frame_clock = clock if clock is not None else FrameClock(rate_hz=scene.rate_hz)
-    return tracks_from_samples(scene.tracked_bodies, recording.bodies, frame_clock), report
+    try:
+        tracks = tracks_from_samples(scene.tracked_bodies, recording.bodies, frame_clock)
+    except FrameSpanError as error:
+        raise FileFormatError(f"{bag_path}: {error}") from error
+    return tracks, report

@@ -41,7 +41,6 @@ from __future__ import annotations
 
 import json
 import math
-import warnings
 from pathlib import Path
 from typing import Any
 
@@ -49,8 +48,8 @@ import numpy as np
 
 from interaction_segmenter.common.errors import (
     FileFormatError,
-    FileFormatWarning,
     field_error,
+    issue_warnings,
     load_json_file,
 )
 from interaction_segmenter.common.types import ConstraintEstimate, PairPhases, Results, Scene
@@ -257,8 +256,7 @@ def read_results(path: str | Path) -> tuple[Results, list[str]]:
 def load_results(path: str | Path) -> Results:
     """Load and validate a labels / results file; unknown keys issue a warning each."""
     results, notes = read_results(path)
-    for note in notes:
-        warnings.warn(note, FileFormatWarning, stacklevel=2)
+    issue_warnings(notes)
     return results
 
 

@@ -41,7 +41,6 @@ bodies and hands by name, so a duplicate would be ambiguous.
 from __future__ import annotations
 
 import math
-import warnings
 from collections.abc import Hashable, Mapping
 from pathlib import Path
 from typing import Any
@@ -50,8 +49,8 @@ import yaml
 
 from interaction_segmenter.common.errors import (
     FileFormatError,
-    FileFormatWarning,
     field_error,
+    issue_warnings,
     read_text_file,
 )
 from interaction_segmenter.common.types import Scene
@@ -246,8 +245,7 @@ def read_scene(path: str | Path) -> tuple[Scene, list[str]]:
 def load_scene(path: str | Path) -> Scene:
     """Load and validate a scene file; unknown keys issue a `FileFormatWarning` each."""
     scene, notes = read_scene(path)
-    for note in notes:
-        warnings.warn(note, FileFormatWarning, stacklevel=2)
+    issue_warnings(notes)
     return scene
 
 

@@ -34,7 +34,7 @@ import rclpy.executors
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped
 from interaction_segmenter_msgs.msg import ConstraintArray, InteractionPhaseArray
-from rclpy.clock import JumpThreshold, TimeJump
+from rclpy.clock import Clock, ClockType, JumpThreshold, TimeJump
 from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.qos import (
@@ -49,6 +49,12 @@ from rclpy.serialization import deserialize_message
 from interaction_segmenter.common import paths
 from interaction_segmenter.common.errors import UserFacingError
 from interaction_segmenter.common.frames import Frame, FrameAssembler
+from interaction_segmenter.common.health import (
+    HealthThresholds,
+    PeriodCounts,
+    StreamHealth,
+    assess,
+)
 from interaction_segmenter.common.stamps import NS_PER_S, stamp_seconds
 from interaction_segmenter.io.cdr import DecodedPose, decode_pose_stamped
 from interaction_segmenter.io.scene import load_scene
@@ -66,6 +72,12 @@ from interaction_segmenter.phases.settings import (
 from interaction_segmenter.phases.tracker import InteractionTracker
 from interaction_segmenter.ros.parameters import declare_all
 
+LEVELS = {
+    "OK": DiagnosticStatus.OK,
+    "WARN": DiagnosticStatus.WARN,
+    "ERROR": DiagnosticStatus.ERROR,
+    "STALE": DiagnosticStatus.STALE,
+}
 LATENCY_WINDOW = 4096
 TIME_JUMP_BACK_S = 1.0  # frames kept for the latency percentiles in /diagnostics
 
@@ -81,7 +93,13 @@ class InteractionNode(Node):
         self.bodies = self.scene.bodies
         self.tracker = InteractionTracker(self.scene, model)
         clock = frame_clock(self.scene, self.config)
-        self.assembler = FrameAssembler(self.bodies, clock)
+        self.assembler = FrameAssembler(
+            self.bodies, clock, max_stamp_jump_s=self.config["max_stamp_jump"]
+        )
+        self.segment = 0  # the assembler's segment the tracker is on (a stamp jump: new one)
+        self.health_limits = HealthThresholds(input_timeout_s=self.config["input_timeout"])
+        self.last_arrival: list[float | None] = [None] * len(self.bodies)
+        self._reported = PeriodCounts()  # totals at the previous report
         self.outputs = PhaseOutputs(self.tracker)
         self.constraint_schedule = PublicationSchedule(self.config["constraint_period"])
 
@@ -114,7 +132,12 @@ class InteractionNode(Node):
                 input_qos,
                 raw=True,
             )
-        self.create_timer(self.config["diagnostics_period"], self.publish_diagnostics)
+        # Wall clock, not /clock: a replay that stops or dies must still be reported.
+        self.create_timer(
+            self.config["diagnostics_period"],
+            self.publish_diagnostics,
+            clock=Clock(clock_type=ClockType.STEADY_TIME),
+        )
         # A jump back of the ROS clock (a looped replay, a restarted recording with
         # use_sim_time) would make every later sample look out of order: start afresh then.
         self.reset_pending = False
@@ -139,6 +162,7 @@ class InteractionNode(Node):
 
     def on_pose(self, body_index: int, raw: bytes) -> None:
         arrival = time.perf_counter()
+        self.last_arrival[body_index] = time.monotonic()
         try:
             pose = decode_pose_stamped(raw)
             if pose is None:  # not the plain little-endian layout: the general deserialiser
@@ -164,6 +188,9 @@ class InteractionNode(Node):
                 stamp_s = self.get_clock().now().nanoseconds * 1e-9
             frames = self.assembler.push(body_index, stamp_s, pose.position, pose.orientation)
             for frame in frames:
+                if frame.segment != self.segment:
+                    self.segment = frame.segment
+                    self.restart_tracker(f"the header stamps jumped to {frame.time:.3f} s")
                 self.process(frame, arrival)
         except Exception as error:  # one bad message must never stop the node
             self.callback_errors += 1
@@ -192,12 +219,16 @@ class InteractionNode(Node):
     def reset(self) -> None:
         """Forget all frames and phases: the clock jumped back."""
         self.reset_pending = False
-        self.resets += 1
         self.assembler.reset()
+        self.restart_tracker("time jumped backwards")
+
+    def restart_tracker(self, reason: str) -> None:
+        """Phases and constraints start afresh (a new segment of the recording)."""
+        self.resets += 1
         self.tracker = InteractionTracker(self.scene, self.tracker.model)
         self.outputs = PhaseOutputs(self.tracker)
         self.constraint_schedule = PublicationSchedule(self.config["constraint_period"])
-        self.get_logger().warning("time jumped backwards: phases and constraints reset")
+        self.get_logger().warning(f"{reason}: phases and constraints reset")
 
     # --- per frame ------------------------------------------------------------------
 
@@ -228,37 +259,73 @@ class InteractionNode(Node):
 
     def publish_diagnostics(self) -> None:
         stats = self.assembler.stats
+        now = time.monotonic()
+        dropped_per_body = [
+            stats.dropped_invalid[i]
+            + stats.dropped_out_of_order[i]
+            + stats.dropped_outlier[i]
+            + self.foreign_frame[i]
+            for i in range(len(self.bodies))
+        ]
         values: dict[str, float] = {
             "frames": stats.frames_emitted,
             "frames_emitted_by_skew": stats.frames_by_skew,
             "samples_accepted": sum(stats.accepted),
             "samples_invalid": sum(stats.dropped_invalid),
             "samples_out_of_order": sum(stats.dropped_out_of_order),
+            "samples_outlier_stamp": sum(stats.dropped_outlier),
             "samples_late": sum(stats.late),
             "samples_foreign_frame": sum(self.foreign_frame),
             "callback_errors": self.callback_errors,
+            "time_jumps": stats.time_jumps,
             "resets_on_time_jump": self.resets,
         }
         values.update(_percentiles("processing_ms", self.processing_ms))
         values.update(_percentiles("latency_ms", self.latencies_ms))
+        totals = PeriodCounts(
+            samples=sum(stats.accepted) + sum(dropped_per_body) + self.callback_errors,
+            dropped=sum(dropped_per_body) + self.callback_errors,
+            frames=stats.frames_emitted,
+            frames_by_skew=stats.frames_by_skew,
+            time_jumps=stats.time_jumps + self.resets,
+        )
+        last = self._reported
+        period = PeriodCounts(
+            samples=totals.samples - last.samples,
+            dropped=totals.dropped - last.dropped,
+            frames=totals.frames - last.frames,
+            frames_by_skew=totals.frames_by_skew - last.frames_by_skew,
+            time_jumps=totals.time_jumps - last.time_jumps,
+            latency_p99_ms=values.get("latency_ms_p99"),
+        )
+        self._reported = totals
+        streams = [
+            StreamHealth(
+                body,
+                stats.accepted[i] + dropped_per_body[i],
+                None if arrived is None else now - arrived,
+            )
+            for i, (body, arrived) in enumerate(zip(self.bodies, self.last_arrival, strict=True))
+        ]
+        level, message = assess(streams, period, self.health_limits)
         never_seen = [b for i, b in enumerate(self.bodies) if stats.accepted[i] == 0]
-        dropped = sum(stats.dropped_invalid) + sum(stats.dropped_out_of_order)
-        dropped += sum(self.foreign_frame) + self.callback_errors
         status = DiagnosticStatus(
             name=f"{self.get_fully_qualified_name()}: input",
             hardware_id="mocap",
-            level=DiagnosticStatus.WARN if (dropped or never_seen) else DiagnosticStatus.OK,
-            message=_summary(dropped, never_seen),
+            level=LEVELS[level],
+            message=message,
             values=[KeyValue(key=k, value=_format(v)) for k, v in values.items()]
             + [KeyValue(key="bodies_never_seen", value=",".join(never_seen))]
             + [
                 KeyValue(
                     key=f"body/{body}",
                     value=f"accepted={stats.accepted[i]} invalid={stats.dropped_invalid[i]} "
-                    f"out_of_order={stats.dropped_out_of_order[i]} late={stats.late[i]} "
-                    f"foreign_frame={self.foreign_frame[i]}",
+                    f"out_of_order={stats.dropped_out_of_order[i]} "
+                    f"outlier_stamp={stats.dropped_outlier[i]} late={stats.late[i]} "
+                    f"foreign_frame={self.foreign_frame[i]} silent_s="
+                    + ("never" if stream.silent_s is None else f"{stream.silent_s:.2f}"),
                 )
-                for i, body in enumerate(self.bodies)
+                for i, (body, stream) in enumerate(zip(self.bodies, streams, strict=True))
             ],
         )
         array = DiagnosticArray(status=[status])
@@ -279,15 +346,6 @@ def _percentiles(name: str, samples: Sequence[float]) -> dict[str, float]:
 
 def _format(value: float | int) -> str:
     return f"{value:.3f}" if isinstance(value, float) else str(value)
-
-
-def _summary(dropped: int, never_seen: Sequence[str]) -> str:
-    parts = []
-    if dropped:
-        parts.append(f"{dropped} samples dropped")
-    if never_seen:
-        parts.append(f"never seen: {', '.join(never_seen)}")
-    return "; ".join(parts) or "ok"
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -44,17 +44,35 @@ PARAMETERS = (
     Param("expected_frame_id", "", "poses must be in this frame; empty: the first one seen"),
     Param("constraint_period", 1.0, "s between updates of running constraint estimates", positive),
     Param("diagnostics_period", 1.0, "s between /diagnostics reports", positive),
+    Param(
+        "max_stamp_jump",
+        5.0,
+        "s: a stamp this far from the recent ones is an outlier (dropped); ten agreeing in a "
+        "row are a time jump (state reset)",
+        positive,
+    ),
+    Param(
+        "input_timeout", 2.0, "s of silence of a delivering body before health is ERROR", positive
+    ),
 )
 
 
 def frame_clock(scene: Scene, settings: dict[str, Any]) -> FrameClock:
-    """The frame clock the live node builds from the same settings."""
-    return FrameClock(
-        rate_hz=scene.rate_hz,
-        tolerance=settings["frame_tolerance"] or None,
-        max_gap=settings["max_gap"],
-        max_skew=settings["max_frame_skew"],
-    )
+    """The frame clock the live node builds from the same settings (checked: a clear error
+    names the parameters when they do not fit the scene's rate)."""
+    try:
+        return FrameClock(
+            rate_hz=scene.rate_hz,
+            tolerance=settings["frame_tolerance"] or None,
+            max_gap=settings["max_gap"],
+            max_skew=settings["max_frame_skew"],
+        )
+    except ValueError as error:
+        raise ParameterError(
+            f"{NODE_NAME}: max_frame_skew = {settings['max_frame_skew']} s, frame_tolerance = "
+            f"{settings['frame_tolerance']} s, max_gap = {settings['max_gap']} s at the scene's "
+            f"{scene.rate_hz:g} Hz: {error}"
+        ) from error
 
 
 def prepare_model(model_path: Path | None, settings: dict[str, Any]) -> InteractionModel:

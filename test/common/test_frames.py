@@ -264,13 +264,16 @@ def test_streaming_drops_and_counts_bad_samples_and_keeps_memory_bounded() -> No
     q = [0, 0, 0, 2.0]
     for i in range(2000):
         assembler.push(0, i / 100, [i, 0, 0], q)
-    assembler.push(0, 5.0, [0, 0, 0], q)  # older than the previous sample
+    assembler.push(0, 19.0, [0, 0, 0], q)  # older than the previous sample
+    assembler.push(0, 5.0, [0, 0, 0], q)  # 15 s back: an outlier stamp, held
     assembler.push(0, 20.5, [math.nan, 0, 0], q)
     assembler.push(0, 20.6, [0, 0, 0], [0, 0, 0, 0])
     assembler.push(0, 20.7, [0, 0, 0], [0, 0, math.inf, 1])
+    assembler.push(0, 20.0, [0, 0, 0], q)  # coherent again: the held outlier is dropped
     stats = assembler.stats
-    assert (stats.accepted, stats.dropped_out_of_order, stats.dropped_invalid) == ([2000], [1], [3])
-    assert stats.frames_emitted == 2000  # each frame emitted as soon as its sample arrived
+    assert (stats.accepted, stats.dropped_out_of_order, stats.dropped_invalid) == ([2001], [1], [3])
+    assert stats.dropped_outlier == [1] and stats.time_jumps == 0
+    assert stats.frames_emitted == 2001  # each frame emitted as soon as its sample arrived
     assert len(assembler._states[0].samples) <= 2
 
 
@@ -382,3 +385,49 @@ def test_slerp_one_matches_scipy_slerp() -> None:
         assert abs(np.linalg.norm(got) - 1.0) < 1e-14
     q = (0.0, 0.0, 0.0, 1.0)
     assert slerp_one(q, q, 0.3) == q
+
+
+def test_one_stamp_far_ahead_is_dropped_and_the_next_frame_follows() -> None:
+    """A pose stamped a day ahead must not make the assembler emit a day of frames."""
+    clock = FrameClock(rate_hz=100)
+    assembler = FrameAssembler(("a", "b"), clock)
+    q = [0, 0, 0, 1]
+    for i in range(50):
+        assembler.push(0, i / 100, [0, 0, 0], q)
+        assembler.push(1, i / 100 + 0.001, [0, 0, 0], q)
+    emitted = assembler.stats.frames_emitted
+    assert assembler.push(0, 0.5 + 86400.0, [0, 0, 0], q) == []  # held, nothing emitted
+    frames = assembler.push(0, 0.5, [0, 0, 0], q) + assembler.push(1, 0.501, [0, 0, 0], q)
+    assert [f.index for f in frames] == [50]  # the very next frame, no skipped clock
+    assert assembler.stats.dropped_outlier == [1, 0]
+    assert assembler.stats.frames_emitted == emitted + 1 and assembler.stats.time_jumps == 0
+
+
+def test_a_confirmed_time_jump_starts_a_new_segment() -> None:
+    clock = FrameClock(rate_hz=100)
+    assembler = FrameAssembler(("a",), clock, max_stamp_jump_s=1.0, jump_confirmation=5)
+    q = [0, 0, 0, 1]
+    frames = []
+    for i in range(100):
+        frames += assembler.push(0, 30.0 + i / 100, [i, 0, 0], q)
+    for i in range(4):  # the clock went back 20 s: held until confirmed
+        assert assembler.push(0, 10.0 + i / 100, [0, 0, 0], q) == []
+    frames += assembler.push(0, 10.04, [0, 0, 0], q)  # the fifth confirms the jump
+    frames += assembler.flush()
+    assert assembler.stats.time_jumps == 1 and assembler.stats.dropped_outlier == [0]
+    old = [f for f in frames if f.segment == 0]
+    new = [f for f in frames if f.segment == 1]
+    assert old[-1].time == pytest.approx(30.99) and len(old) == 100
+    assert [round(f.time, 2) for f in new] == [10.0, 10.01, 10.02, 10.03, 10.04]  # none lost
+
+
+def test_a_first_sample_far_off_is_left_behind_by_a_jump() -> None:
+    clock = FrameClock(rate_hz=100)
+    assembler = FrameAssembler(("a",), clock, jump_confirmation=3)
+    q = [0, 0, 0, 1]
+    frames = assembler.push(0, 1e9, [0, 0, 0], q)  # bogus first stamp
+    for i in range(20):
+        frames += assembler.push(0, 5.0 + i / 100, [0, 0, 0], q)
+    assert assembler.stats.time_jumps == 1
+    real = [f for f in frames if f.segment == 1]
+    assert len(frames) < 25 and len(real) >= 17 and real[0].time == pytest.approx(5.0)

@@ -19,13 +19,15 @@ from interaction_segmenter.common.errors import FileFormatError, FileFormatWarni
 from interaction_segmenter.common.frames import FrameAssembler, FrameClock, tracks_from_frames
 from interaction_segmenter.common.stamps import stamp_seconds
 from interaction_segmenter.common.types import Scene
-from interaction_segmenter.io.bag_reader import read_recording, read_tracks
+from interaction_segmenter.io.bag_reader import read_recording, read_segments, read_tracks
 from interaction_segmenter.io.cdr import decode_pose_stamped, decode_stamped_doubles
+from interaction_segmenter.io.scene import load_scene
 
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 T = TYPESTORE.types
 POSE = "geometry_msgs/msg/PoseStamped"
 BASE_SEC = 1_700_000_000
+REPO = Path(__file__).resolve().parents[2]
 
 
 @dataclass
@@ -646,3 +648,65 @@ def test_a_file_that_is_not_a_bag_is_a_clear_error(tmp_path: Path) -> None:
     empty_dir.mkdir()
     with pytest.raises(FileFormatError, match=r"empty: not a readable rosbag2"):
         read_recording(empty_dir, SCENE)
+
+
+def test_an_outlier_stamp_is_dropped_and_counted_not_spanned(tmp_path: Path) -> None:
+    """One pose stamped ~1.7e9 s off (sec = 0) must not make a clock of 1.7e9 s (TiBs)."""
+    truth = make_truth(seed=5)
+    messages = pose_messages(truth)
+    good = messages[40]
+    bogus = pose_message(-BASE_SEC, [0, 0, 0], [0, 0, 0, 1])  # header sec 0
+    messages.insert(41, Out(good.topic, POSE, good.receive_ns + 1, bogus))
+    bag = write_bag(tmp_path / "bag", messages)
+    tracks, report = read_tracks(bag, SCENE, warn=False)
+    body = next(b for b in SCENE.bodies if SCENE.topic_of(b) == good.topic)
+    assert report.bodies[body].dropped_outlier == 1
+    assert report.time_jumps == [] and tracks.n_frames < 100  # ~0.6 s of data at 100 Hz
+    assert any("1 outlier stamps" in w for w in report.warnings)
+
+
+def jumped_messages(seed: int, back_s: float) -> list[Out]:
+    """60 frames, then the header clock jumps back by `back_s` for 60 more (arrival keeps on)."""
+    first, second = make_truth(seed=seed), make_truth(seed=seed + 1)
+    messages = pose_messages(first)
+    end_ns = max(m.receive_ns for m in messages)
+    shifted = []
+    for out in pose_messages(second):
+        out.message.header.stamp.sec -= int(back_s)  # stamps 0.5..1.1 s - back_s
+        shifted.append(Out(out.topic, POSE, out.receive_ns + end_ns - receive_ns(0.5), out.message))
+    return messages + shifted
+
+
+def test_a_time_jump_is_an_error_and_read_segments_splits_there(tmp_path: Path) -> None:
+    messages = jumped_messages(seed=6, back_s=10)
+    bag = write_bag(tmp_path / "bag", messages)
+    with pytest.raises(FileFormatError, match=r"jump from .* --split-on-time-jump"):
+        read_recording(bag, SCENE, warn=False)
+    recordings, report = read_segments(bag, SCENE, warn=False)
+    assert len(recordings) == 2 and len(report.time_jumps) == 1
+    before, after = report.time_jumps[0]
+    assert before - after == pytest.approx(10 + 0.6, abs=0.05)  # ~1.1 s, then ~0.5 - 10 s
+    for recording in recordings:  # each segment holds its own 60 samples per body, none lost
+        assert all(s.stamps.size == 60 for s in recording.bodies.values())
+    assert recordings[1].bodies["handle"].stamps.max() < recordings[0].bodies["handle"].stamps.min()
+    assert sum(c.dropped for c in report.bodies.values()) == 0
+
+
+def test_a_damaged_bag_is_an_error_unless_allowed(tmp_path: Path) -> None:
+    """4 KB flipped at a third of the shipped demo bag: rosbags skips the damaged part without
+    a word (it yields 71 130 of 71 256 messages), so the reader checks the index's counts."""
+    bag = tmp_path / "bag"
+    shutil.copytree(REPO / "bags" / "assembly_demo", bag)
+    mcap = next(bag.glob("*.mcap"))
+    data = bytearray(mcap.read_bytes())
+    middle = len(data) // 3
+    data[middle : middle + 4096] = bytes(b ^ 0xFF for b in data[middle : middle + 4096])
+    mcap.write_bytes(bytes(data))
+    scene = load_scene(REPO / "bags" / "assembly_demo.scene.yaml")
+    with pytest.raises(FileFormatError, match=r"damaged bag: \d+ of the messages"):
+        read_recording(bag, scene, warn=False)
+    _, report = read_recording(bag, scene, warn=False, allow_damaged=True)
+    lost = sum(report.lost_messages.values())
+    read = sum(c.messages for c in report.bodies.values())
+    assert lost > 0 and "LOST (damaged bag)" in report.summary()
+    assert read + lost == 71256  # every announced message is either read or counted lost

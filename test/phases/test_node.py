@@ -7,6 +7,7 @@ exactly those bytes, for every pair — the pairs of the bodies that got bad mes
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import subprocess
 import threading
@@ -31,6 +32,7 @@ from interaction_segmenter.phases.live_results import decode_phase_arrays
 from interaction_segmenter.phases.model_file import default_model_path, load_model
 from interaction_segmenter.phases.recorder import PhaseRecorder
 from interaction_segmenter.phases.tracker import InteractionTracker
+from interaction_segmenter.ros.graph import BackgroundSpinner
 
 pytestmark = pytest.mark.ros
 
@@ -216,3 +218,90 @@ def test_missing_or_malformed_model_is_a_clear_error_at_start(tmp_path: Path, co
     assert node.returncode == 2, output
     assert "error" in output and str(model) in output, output
     assert "Traceback" not in output, output
+
+
+# A pose stamped a day ahead (issue 13, item 1). Before the stamp gate, that one sample made the
+# frame assembler emit every frame up to it inside one callback: RSS went from 119 MB to 5 GB in
+# 35 s and nothing else was published.
+DAY_S = 86400.0
+
+
+def rss_mb(pid: int) -> float:
+    for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+        if line.startswith("VmRSS:"):
+            return int(line.split()[1]) / 1024
+    raise AssertionError("no VmRSS")
+
+
+def test_a_pose_stamped_a_day_ahead_is_dropped_and_the_node_goes_on(tmp_path: Path) -> None:
+    scene_file = tmp_path / "scene.yaml"
+    # Without the never-seen body every frame is complete (and published) when its last
+    # sample arrives, instead of max_frame_skew later.
+    save_scene(dataclasses.replace(SCENE, objects=("box", "plate")), scene_file)
+    samples = motion(seconds=4.0)
+    env = isolated_ros_env()
+    node = start_node(env, scene_file, "-p", "diagnostics_period:=0.25")
+    context = joined_context(env)
+    spinner = None
+    try:
+        recorder = PhaseRecorder("outlier_recorder", context=context)
+        reports: list[DiagnosticArray] = []
+        recorder.create_subscription(DiagnosticArray, "/diagnostics", reports.append, 10)
+        qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+        publishers = {
+            b: recorder.create_publisher(PoseStamped, SCENE.topic_of(b), qos) for b in PUBLISHED
+        }
+        spinner = BackgroundSpinner(recorder, context)
+        deadline = time.monotonic() + 30
+        while any(p.get_subscription_count() == 0 for p in publishers.values()):
+            assert time.monotonic() < deadline and node.poll() is None, "the node never subscribed"
+            time.sleep(0.1)
+        time.sleep(1.0)  # discovery both ways
+
+        def send(body: str, stamp: float, position: tuple, quat: tuple) -> None:
+            msg = PoseStamped()
+            msg.header.frame_id = "world"
+            msg.header.stamp.sec, msg.header.stamp.nanosec = to_time(stamp)
+            msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = position
+            q = msg.pose.orientation
+            q.x, q.y, q.z, q.w = quat
+            publishers[body].publish(msg)
+
+        n_frames = len(samples["box"])
+        outlier_at = n_frames // 2
+        rss_before = delay = None
+        for k in range(n_frames):
+            if k == outlier_at:
+                time.sleep(0.5)
+                rss_before = rss_mb(node.pid)
+                stamp, position, quat = samples["box"][k]
+                send("box", stamp + DAY_S, position, quat)  # the outlier
+                seen = len(recorder.phases)
+            for body in PUBLISHED:
+                send(body, *samples[body][k])
+            if k == outlier_at:
+                sent = time.monotonic()
+                while len(recorder.phases) == seen and time.monotonic() < sent + 5.0:
+                    time.sleep(0.0005)
+                delay = recorder.arrivals[seen] - sent if len(recorder.phases) > seen else None
+            time.sleep(1.0 / (2 * RATE))  # twice real time
+        time.sleep(1.0)
+        assert node.poll() is None, "the node died"
+        rss_after = rss_mb(node.pid)
+        status = {kv.key: kv.value for kv in reports[-1].status[0].values}
+    finally:
+        if spinner is not None:
+            spinner.stop()
+        context.try_shutdown()
+        node.terminate()
+        node.wait(timeout=20)
+    print(
+        f"\nnext frame published {1e3 * (delay or math.nan):.1f} ms after its samples; "
+        f"RSS {rss_before:.1f} -> {rss_after:.1f} MB"
+    )
+    assert status["samples_outlier_stamp"] == "1"
+    assert status["time_jumps"] == "0"
+    assert delay is not None
+    assert delay < 0.25  # published at once, not after a day of frames
+    assert rss_after - rss_before < 5.0
+    assert int(status["frames"]) >= n_frames - 20

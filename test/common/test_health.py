@@ -1,0 +1,47 @@
+"""The health rule every node's /diagnostics uses (common.health.assess), case by case."""
+
+from __future__ import annotations
+
+import pytest
+
+from interaction_segmenter.common.health import (
+    HealthThresholds,
+    PeriodCounts,
+    StreamHealth,
+    assess,
+)
+
+LIMITS = HealthThresholds(input_timeout_s=2.0)
+FLOWING = [StreamHealth("a", 100, 0.01), StreamHealth("b", 100, 0.02)]
+CALM = PeriodCounts(samples=200, dropped=0, frames=100, frames_by_skew=0, latency_p99_ms=3.0)
+
+
+@pytest.mark.parametrize(
+    ("streams", "period", "level", "words"),
+    [
+        (
+            [StreamHealth("a", 0, None), StreamHealth("b", 0, None)],
+            PeriodCounts(),
+            "STALE",
+            "no input",
+        ),
+        (FLOWING, CALM, "OK", "ok"),
+        ([StreamHealth("a", 100, 0.01), StreamHealth("b", 100, 3.5)], CALM, "ERROR", "stopped"),
+        (
+            FLOWING,
+            PeriodCounts(samples=200, dropped=5, frames=100),
+            "WARN",
+            "5 of 200 samples dropped",
+        ),
+        (FLOWING, PeriodCounts(samples=200, dropped=1, frames=100), "OK", "ok"),  # 0.5 % < 1 %
+        (FLOWING, PeriodCounts(samples=50, frames=100, frames_by_skew=60), "WARN", "late or lost"),
+        ([*FLOWING, StreamHealth("c", 0, None)], CALM, "WARN", "never seen: c"),
+        (FLOWING, PeriodCounts(samples=10, frames=5, time_jumps=1), "WARN", "jumped"),
+        (FLOWING, PeriodCounts(samples=10, frames=5, latency_p99_ms=80.0), "WARN", "latency"),
+        (FLOWING, PeriodCounts(samples=10, frames=5, latency_p99_ms=2000.0), "ERROR", "keep up"),
+    ],
+)
+def test_levels(streams, period, level, words) -> None:
+    got_level, message = assess(streams, period, LIMITS)
+    assert got_level == level
+    assert words in message

@@ -106,6 +106,7 @@ def analyze_bag(
         stamps=settings["stamp_source"],
         clock=frame_clock(scene, settings),
         max_stamp_jump_s=settings["max_stamp_jump"],
+        expected_frame_id=settings["expected_frame_id"],
     )
     if tracks.n_frames == 0:
         raise UserFacingError(f"{bag}: no frame could be formed from the scene's pose topics")

@@ -58,6 +58,11 @@ def configure(parser: argparse.ArgumentParser) -> None:
         help="topics --wait-for-subscribers watches (default: every replayed topic)",
     )
     parser.add_argument("--quiet", action="store_true", help="no progress lines")
+    parser.add_argument(
+        "--allow-damaged",
+        action="store_true",
+        help="play what can be read of a damaged bag (default: refuse it)",
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -68,8 +73,9 @@ def run(args: argparse.Namespace) -> int:
         wait_for_subscribers_s=args.wait_for_subscribers,
         wait_topics=tuple(args.wait_topics) if args.wait_topics else None,
         progress_period_s=0.0 if args.quiet else 1.0,
+        allow_damaged=args.allow_damaged,
     )
-    with opened_selection(args.bag, args.topics) as selection:
+    with opened_selection(args.bag, args.topics, allow_damaged=args.allow_damaged) as selection:
         require_publishable(selection)
         # Only now, with the bag and options checked, do signals become "stop the replay".
         stop = threading.Event()

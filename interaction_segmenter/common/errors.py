@@ -38,11 +38,22 @@ def field_error(source: str, field_path: str, message: str) -> FileFormatError:
     return FileFormatError(where + message)
 
 
-def read_text_file(path: str | Path) -> str:
-    """A UTF-8 text file, or a FileFormatError naming it."""
+MAX_TEXT_FILE_BYTES = 64 * 1024 * 1024  # scenes, labels, models: far below this
+
+
+def read_text_file(path: str | Path, max_bytes: int = MAX_TEXT_FILE_BYTES) -> str:
+    """A UTF-8 text file, or a FileFormatError naming it. Only regular files are read, and at
+    most `max_bytes` (a FIFO would block, /dev/zero would fill the memory)."""
     source = str(path)
     try:
-        return Path(path).read_text(encoding="utf-8")
+        file = Path(path)
+        if file.exists() and not file.is_file():
+            raise FileFormatError(f"{source}: not a regular file")
+        with file.open("rb") as stream:
+            data = stream.read(max_bytes + 1)
+        if len(data) > max_bytes:
+            raise FileFormatError(f"{source}: larger than {max_bytes // 2**20} MiB")
+        return data.decode("utf-8")
     except OSError as error:
         raise FileFormatError(f"{source}: cannot read: {error.strerror or error}") from error
     except UnicodeDecodeError as error:

@@ -28,6 +28,10 @@ Sources
 * ``scene.joint_state_topic``: ``sensor_msgs/msg/JointState`` -> positions (N, D), names from
   the first message.
 
+Poses must all be in one frame, as the live node requires: ``expected_frame_id=""`` (the
+default) expects the frame of the first pose message, a name expects that frame, None checks
+nothing; other frames are dropped (``dropped_foreign_frame``).
+
 ``stamps="header"`` uses the messages' header stamps, ``"receive"`` the bag's receive (log)
 time. Both become float64 seconds through `common.stamps.stamp_seconds`, as the live node does.
 
@@ -95,6 +99,7 @@ from interaction_segmenter.common.types import (
 from interaction_segmenter.io.cdr import (
     POSE_STAMPED_DOUBLES,
     WRENCH_STAMPED_DOUBLES,
+    decode_pose_stamped,
     decode_stamped_doubles,
 )
 from interaction_segmenter.io.typestore import project_typestore
@@ -121,11 +126,16 @@ class TopicCounts:
     dropped_invalid: int = 0  # non-finite value, zero-norm quaternion, bad stamp or width
     undecodable: int = 0  # bytes that are not a message of the topic's type
     dropped_outlier: int = 0  # stamp far from the recording's recent stamps (`StampGate`)
+    dropped_foreign_frame: int = 0  # header.frame_id other than the expected one
 
     @property
     def dropped(self) -> int:
         return (
-            self.dropped_duplicate + self.dropped_invalid + self.undecodable + self.dropped_outlier
+            self.dropped_duplicate
+            + self.dropped_invalid
+            + self.undecodable
+            + self.dropped_outlier
+            + self.dropped_foreign_frame
         )
 
 
@@ -143,6 +153,7 @@ class ReadReport:
     ignored_frames: dict[str, int] = field(default_factory=dict)  # TF child frame -> count
     # Confirmed jumps of the pose stamps: (last stamp before, first stamp after), seconds.
     time_jumps: list[tuple[float, float]] = field(default_factory=list)
+    frame_id: str | None = None  # the frame every pose had to be in (None: not checked)
     # Messages the bag's index announces that could not be read (damaged chunks), per topic.
     lost_messages: dict[str, int] = field(default_factory=dict)
     warnings: list[str] = field(default_factory=list)
@@ -219,15 +230,19 @@ def _stamped_doubles(
     typestore: Typestore,
     stamps: StampSource,
     counts: TopicCounts,
+    frame_id: str | None = None,
 ) -> tuple[FloatArray, FloatArray, BoolArray]:
     """Stamps (N,), values (N, n_doubles) and a usable mask of fixed-layout stamped messages.
 
     The bulk decoder handles the common case; anything it declines (big-endian CDR, odd
-    sizes) goes through rosbags, and what rosbags cannot decode either is undecodable.
+    sizes) goes through rosbags, and what rosbags cannot decode either is undecodable. With
+    `frame_id`, messages in another frame are dropped (`dropped_foreign_frame`), as the live
+    node drops them.
     """
     counts.messages += len(raw.data)
-    decoded = decode_stamped_doubles(raw.data, n_doubles)
+    decoded = decode_stamped_doubles(raw.data, n_doubles, frame_id)
     usable = decoded.decoded.copy()
+    in_frame = decoded.frame_matches
     for i in np.flatnonzero(~decoded.decoded):
         try:
             message: Any = typestore.deserialize_cdr(raw.data[i], raw.msgtype)
@@ -238,6 +253,12 @@ def _stamped_doubles(
         decoded.nanosec[i] = message.header.stamp.nanosec
         decoded.values[i] = to_doubles(message)
         usable[i] = True
+        if in_frame is not None:
+            in_frame[i] = message.header.frame_id == frame_id
+    if in_frame is not None:
+        foreign = usable & ~in_frame
+        counts.dropped_foreign_frame += int(np.count_nonzero(foreign))
+        usable &= in_frame
     if stamps == "header":
         bad_stamp = usable & ((decoded.nanosec < 0) | (decoded.nanosec >= NS_PER_S))
         counts.dropped_invalid += int(np.count_nonzero(bad_stamp))
@@ -246,6 +267,28 @@ def _stamped_doubles(
     else:
         times = _receive_seconds(raw.receive_ns)
     return times, decoded.values, usable
+
+
+def _first_frame_id(pose_raw: Sequence[_Raw], typestore: Typestore) -> str | None:
+    """The frame_id of the first pose message in arrival order that decodes (the frame the
+    live node then expects), or None when none does."""
+    # Bag order is arrival order within a topic: the first few of each topic decide.
+    arrivals = sorted(
+        (receive, topic, i)
+        for topic, body in enumerate(pose_raw)
+        for i, receive in enumerate(body.receive_ns[:8])
+    )
+    for _, topic, i in arrivals:
+        data = pose_raw[topic].data[i]
+        pose = decode_pose_stamped(data)
+        if pose is not None:
+            return pose.frame_id
+        try:
+            message: Any = typestore.deserialize_cdr(data, POSE_STAMPED)
+            return str(message.header.frame_id)
+        except Exception:  # garbage bytes: the next message decides
+            continue
+    return None
 
 
 def _pose_doubles(message: Any) -> list[float]:
@@ -538,6 +581,7 @@ def _read(
     allow_damaged: bool,
     max_stamp_jump_s: float,
     split: bool,
+    expected_frame_id: str | None,
 ) -> tuple[list[Recording], ReadReport]:
     if stamps not in ("header", "receive"):
         raise ValueError(f"stamps must be 'header' or 'receive', got {stamps!r}")
@@ -580,12 +624,20 @@ def _read(
     if scene.tf_topic:
         candidates = _tf_bodies(raw[scene.tf_topic], scene, typestore, stamps, report)
     else:
+        pose_raw = [raw[scene.topic_of(name)] for name in scene.tracked_bodies]
+        frame = _first_frame_id(pose_raw, typestore) if expected_frame_id == "" else None
+        report.frame_id = frame if expected_frame_id == "" else expected_frame_id
         candidates = {}
-        for name in scene.tracked_bodies:
+        for name, body_raw in zip(scene.tracked_bodies, pose_raw, strict=True):
             counts = report.bodies[name]
-            body_raw = raw[scene.topic_of(name)]
             times, poses, usable = _stamped_doubles(
-                body_raw, POSE_STAMPED_DOUBLES, _pose_doubles, typestore, stamps, counts
+                body_raw,
+                POSE_STAMPED_DOUBLES,
+                _pose_doubles,
+                typestore,
+                stamps,
+                counts,
+                report.frame_id,
             )
             candidates[name] = _pose_candidates(times, poses, usable, body_raw.receive_ns, counts)
     n_segments = _gate_stamps(candidates, report.bodies, max_stamp_jump_s, report)
@@ -661,10 +713,18 @@ def read_recording(
     warn: bool = True,
     allow_damaged: bool = False,
     max_stamp_jump_s: float = DEFAULT_MAX_STAMP_JUMP_S,
+    expected_frame_id: str | None = "",
 ) -> tuple[Recording, ReadReport]:
     """Read `bag_path` for `scene` (see the module docstring); a time jump is an error."""
     recordings, report = _read(
-        bag_path, scene, stamps, warn, allow_damaged, max_stamp_jump_s, split=False
+        bag_path,
+        scene,
+        stamps,
+        warn,
+        allow_damaged,
+        max_stamp_jump_s,
+        split=False,
+        expected_frame_id=expected_frame_id,
     )
     return recordings[0], report
 
@@ -677,10 +737,20 @@ def read_segments(
     warn: bool = True,
     allow_damaged: bool = False,
     max_stamp_jump_s: float = DEFAULT_MAX_STAMP_JUMP_S,
+    expected_frame_id: str | None = "",
 ) -> tuple[list[Recording], ReadReport]:
     """`read_recording`, but a bag whose stamps jump gives one `Recording` per segment
     between the jumps (in arrival order) instead of an error."""
-    return _read(bag_path, scene, stamps, warn, allow_damaged, max_stamp_jump_s, split=True)
+    return _read(
+        bag_path,
+        scene,
+        stamps,
+        warn,
+        allow_damaged,
+        max_stamp_jump_s,
+        split=True,
+        expected_frame_id=expected_frame_id,
+    )
 
 
 def _segment_streams(
@@ -709,6 +779,7 @@ def read_tracks(
     warn: bool = True,
     allow_damaged: bool = False,
     max_stamp_jump_s: float = DEFAULT_MAX_STAMP_JUMP_S,
+    expected_frame_id: str | None = "",
 ) -> tuple[PoseTracks, ReadReport]:
     """`read_recording` followed by the frame clock (default `FrameClock(scene.rate_hz)`)."""
     recording, report = read_recording(
@@ -718,6 +789,7 @@ def read_tracks(
         warn=warn,
         allow_damaged=allow_damaged,
         max_stamp_jump_s=max_stamp_jump_s,
+        expected_frame_id=expected_frame_id,
     )
     frame_clock = clock if clock is not None else FrameClock(rate_hz=scene.rate_hz)
     try:

@@ -69,8 +69,8 @@ def open_bag(path: str | Path) -> AnyReader:
     bag = Path(path)
     if not bag.exists():
         raise FileFormatError(f"{bag}: no such bag (expected a rosbag2 folder or an .mcap file)")
-    reader = AnyReader([bag], default_typestore=project_typestore())
     try:
+        reader = AnyReader([bag], default_typestore=project_typestore())
         reader.open()
     except Exception as error:
         # rosbags signals bad bags with several exception types (missing metadata, bad
@@ -129,13 +129,50 @@ def select_topics(info: BagInfo, wanted: Sequence[str] | None) -> tuple[TopicInf
     return tuple(by_name[name] for name in dict.fromkeys(wanted))
 
 
+def count_lost_messages(reader: AnyReader, topics: Sequence[TopicInfo]) -> dict[str, int]:
+    """Per topic, how many of the messages the bag's index announces cannot be read.
+
+    rosbags skips an unreadable chunk without a word, so a damaged bag plays (or reads) with
+    holes unless the counts are checked; this reads the selected topics once (raw, no
+    deserialising: about a tenth of a second per 100 000 messages).
+    """
+    names = {topic.name for topic in topics}
+    connections = [c for c in reader.connections if c.topic in names]
+    read: dict[str, int] = dict.fromkeys(names, 0)
+    try:
+        for connection, _, _ in reader.messages(connections=connections):
+            read[connection.topic] += 1
+    except Exception as error:  # rosbags raises assorted errors on bad chunks
+        raise FileFormatError(f"cannot read the bag: {error}") from error
+    return {
+        t.name: t.message_count - read[t.name] for t in topics if read[t.name] < t.message_count
+    }
+
+
 @contextmanager
-def opened_selection(bag: str | Path, topics: Sequence[str] | None = None) -> Iterator[Selection]:
-    """Open `bag` and pick `topics` (all when None); bad bags and names are `FileFormatError`s."""
+def opened_selection(
+    bag: str | Path, topics: Sequence[str] | None = None, allow_damaged: bool = False
+) -> Iterator[Selection]:
+    """Open `bag` and pick `topics` (all when None); bad bags and names are `FileFormatError`s.
+
+    A damaged bag (fewer readable messages than announced) is refused unless `allow_damaged`.
+    """
     reader = open_bag(bag)
     try:
         info = describe_bag(reader, bag)
-        yield Selection(reader, info, select_topics(info, topics))
+        selected = select_topics(info, topics)
+        if not allow_damaged:
+            try:
+                lost = count_lost_messages(reader, selected)
+            except FileFormatError as error:
+                raise FileFormatError(f"{bag}: {error}") from error
+            if lost:
+                listed = ", ".join(f"{t} ({n})" for t, n in lost.items())
+                raise FileFormatError(
+                    f"{bag}: damaged bag: {sum(lost.values())} announced messages cannot be "
+                    f"read ({listed}); --allow-damaged plays the rest"
+                )
+        yield Selection(reader, info, selected)
     finally:
         reader.close()
 

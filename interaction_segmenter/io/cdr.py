@@ -65,19 +65,24 @@ class StampedDoubles:
     nanosec: NDArray[np.int64]  # (N,)
     values: FloatArray  # (N, n_doubles)
     decoded: BoolArray  # (N,)
+    # (N,) header.frame_id equals the `frame_id` asked for (rows not decoded: False)
+    frame_matches: BoolArray | None = None
 
 
 def decode_stamped_doubles(
-    messages: Sequence[bytes | memoryview], n_doubles: int
+    messages: Sequence[bytes | memoryview], n_doubles: int, frame_id: str | None = None
 ) -> StampedDoubles:
-    """Decode `Header` + `n_doubles` float64 messages in bulk (see the module docstring)."""
+    """Decode `Header` + `n_doubles` float64 messages in bulk (see the module docstring);
+    with `frame_id`, `frame_matches` says which decoded messages carry exactly that frame."""
     count = len(messages)
     result = StampedDoubles(
         sec=np.zeros(count, dtype=np.int64),
         nanosec=np.zeros(count, dtype=np.int64),
         values=np.zeros((count, n_doubles)),
         decoded=np.zeros(count, dtype=bool),
+        frame_matches=None if frame_id is None else np.zeros(count, dtype=bool),
     )
+    wanted = None if frame_id is None else np.frombuffer(frame_id.encode("utf-8"), np.uint8)
     if count == 0:
         return result
     lengths = np.fromiter((len(m) for m in messages), dtype=np.int64, count=count)
@@ -104,6 +109,12 @@ def decode_stamped_doubles(
         result.nanosec[good_rows] = np.ascontiguousarray(block[:, 8:12]).view("<u4")[:, 0]
         result.values[good_rows] = np.ascontiguousarray(block[:, int(length) - tail :]).view("<f8")
         result.decoded[good_rows] = True
+        if wanted is not None and result.frame_matches is not None:
+            size = wanted.size  # the string's bytes, then its NUL
+            same_length = string_length[good] == size + 1
+            if same_length.any() and _HEADER_END + size < length:
+                text = block[:, _HEADER_END : _HEADER_END + size]
+                result.frame_matches[good_rows] = same_length & np.all(text == wanted, axis=1)
     return result
 
 

@@ -40,7 +40,9 @@ bodies and hands by name, so a duplicate would be ambiguous.
 
 from __future__ import annotations
 
+import difflib
 import math
+import re
 from collections.abc import Hashable, Mapping
 from pathlib import Path
 from typing import Any
@@ -55,6 +57,10 @@ from interaction_segmenter.common.errors import (
 )
 from interaction_segmenter.common.types import Scene
 
+ROS_NAME_TOKEN = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
+MIN_RATE_HZ = 1.0
+MAX_RATE_HZ = 10_000.0  # a frame clock beyond this is a typo (1e9 Hz would allocate TiBs)
+MAX_BODIES = 1000
 KNOWN_KEYS = (
     "rate_hz",
     "pose_topic",
@@ -127,6 +133,14 @@ def _body_name(value: object, source: str, field_path: str) -> str:
         raise field_error(source, field_path, f"expected a non-empty body name, got {value!r}")
     if value != value.strip() or any(c.isspace() for c in value):
         raise field_error(source, field_path, f"body name {value!r} contains white space")
+    if not ROS_NAME_TOKEN.fullmatch(value):
+        shown = value if len(value) <= 40 else value[:40] + "..."
+        raise field_error(
+            source,
+            field_path,
+            f"body name {shown!r} is not a valid ROS name token (a letter or _, then letters, "
+            "digits or _): it becomes part of a topic name",
+        )
     return value
 
 
@@ -142,17 +156,43 @@ def _topic(value: object, source: str, field_path: str) -> str:
     return value
 
 
+def _unknown_key_note(source: str, key: object) -> str:
+    close = difflib.get_close_matches(str(key), KNOWN_KEYS, n=1)
+    hint = f" (did you mean {close[0]!r}?)" if close else ""
+    return f"{source}: {key}: unknown key ignored{hint}"
+
+
+def _number(value: object, source: str, field_path: str) -> float:
+    if isinstance(value, str):
+        try:  # YAML 1.1 reads 1.0e9 (no sign in the exponent) as a string
+            float(value)
+        except ValueError:
+            pass
+        else:
+            raise field_error(
+                source,
+                field_path,
+                f"expected a number, got the string {value!r} (YAML 1.1 needs a sign in the "
+                "exponent, e.g. 1.0e+9, or write it without quotes and exponent)",
+            )
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise field_error(source, field_path, f"expected a number, got {value!r}")
+    return float(value)
+
+
 def parse_scene(data: Mapping[str, Any], source: str) -> tuple[Scene, list[str]]:
     """Validate a parsed scene mapping; returns the scene and one warning per unknown key."""
-    notes = [f"{source}: {key}: unknown key ignored" for key in data if key not in KNOWN_KEYS]
+    notes = [_unknown_key_note(source, key) for key in data if key not in KNOWN_KEYS]
 
     if "rate_hz" not in data:
         raise field_error(source, "rate_hz", "missing (the nominal frame rate in Hz)")
-    rate = data["rate_hz"]
-    if isinstance(rate, bool) or not isinstance(rate, int | float):
-        raise field_error(source, "rate_hz", f"expected a number, got {rate!r}")
-    if not math.isfinite(rate) or rate <= 0:
-        raise field_error(source, "rate_hz", f"must be a positive finite number, got {rate!r}")
+    rate = _number(data["rate_hz"], source, "rate_hz")
+    if not math.isfinite(rate) or not MIN_RATE_HZ <= rate <= MAX_RATE_HZ:
+        raise field_error(
+            source,
+            "rate_hz",
+            f"must be between {MIN_RATE_HZ:g} and {MAX_RATE_HZ:g} Hz, got {data['rate_hz']!r}",
+        )
 
     if "pose_topic" not in data:
         raise field_error(source, "pose_topic", 'missing (e.g. "/mocap/{body}/pose")')
@@ -196,6 +236,10 @@ def parse_scene(data: Mapping[str, Any], source: str) -> tuple[Scene, list[str]]
         first_use[name] = field_path
     if not hands and not objects:
         raise field_error(source, "objects", "the scene names no body (no hands, no objects)")
+    if len(first_use) > MAX_BODIES:
+        raise field_error(
+            source, "objects", f"{len(first_use)} names: at most {MAX_BODIES} bodies and hands"
+        )
 
     topics: dict[str, str | None] = {}
     for key in OPTIONAL_TOPIC_KEYS:
@@ -234,6 +278,13 @@ def parse_scene(data: Mapping[str, Any], source: str) -> tuple[Scene, list[str]]
         glove_body=special["glove_body"],
         end_effector=special["end_effector"],
     )
+    for_other_methods = scene.glove_body or scene.end_effector or scene.joint_state_topic
+    no_pairs = not (scene.fingers and scene.objects) and len(scene.objects) < 2
+    if no_pairs and not (for_other_methods or scene.wrench_topic):
+        notes.append(
+            f"{source}: the scene has no pair of bodies for interaction phases (it needs a "
+            "finger and an object, or two objects)"
+        )
     return scene, notes
 
 

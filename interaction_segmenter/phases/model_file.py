@@ -73,6 +73,11 @@ TOP_LEVEL_KEYS = (
     "attachment",
     "metadata",
 )
+# Range limits: beyond them a model is broken, not unusual (a 1e6 s lag holds 1e8 frames of
+# state; 1e308 weights turn every probability into NaN).
+MAX_DECIMATION = 1000
+MAX_SMOOTHING_LAG_S = 60.0
+MAX_WEIGHT = 1e6
 FEATURE_KEYS = ("windows_s", "decimation", "transform", "scale", "names")
 CRF_KEYS = ("state_weights", "transition")
 DECISION_KEYS = (
@@ -193,9 +198,15 @@ def parse_model(data: object, source: str) -> InteractionModel:
     if windows.size == 0 or np.any(windows <= 0):
         raise field_error(source, "features.windows_s", "expected positive window lengths")
     decimation = features.get("decimation", 1)
-    if isinstance(decimation, bool) or not isinstance(decimation, int) or decimation < 1:
+    if (
+        isinstance(decimation, bool)
+        or not isinstance(decimation, int)
+        or not 1 <= decimation <= MAX_DECIMATION
+    ):
         raise field_error(
-            source, "features.decimation", f"expected an integer >= 1, got {decimation!r}"
+            source,
+            "features.decimation",
+            f"expected an integer from 1 to {MAX_DECIMATION}, got {decimation!r}",
         )
     transform = _choice(
         features.get("transform", "identity"), FEATURE_TRANSFORMS, source, "features.transform"
@@ -226,6 +237,13 @@ def parse_model(data: object, source: str) -> InteractionModel:
         transition = np.stack(
             [_numbers(row, 2, source, f"{prefix}.transition[{i}]") for i, row in enumerate(rows)]
         )
+        for name, numbers in (("state_weights", weights), ("transition", transition)):
+            if np.abs(numbers).max(initial=0.0) > MAX_WEIGHT:
+                raise field_error(
+                    source,
+                    f"{prefix}.{name}",
+                    f"weights beyond +-{MAX_WEIGHT:g} (the probabilities would overflow to NaN)",
+                )
         crfs[kind] = CrfParameters(weights, transition)
 
     decision = _mapping(top.get("decision", {}), source, "decision")
@@ -245,8 +263,12 @@ def parse_model(data: object, source: str) -> InteractionModel:
             f"expected 0 <= release_threshold <= threshold ({threshold}), got {release}",
         )
     lag = _number(decision.get("smoothing_lag_s", 0.0), source, "decision.smoothing_lag_s")
-    if lag < 0:
-        raise field_error(source, "decision.smoothing_lag_s", f"expected >= 0, got {lag}")
+    if not 0 <= lag <= MAX_SMOOTHING_LAG_S:
+        raise field_error(
+            source,
+            "decision.smoothing_lag_s",
+            f"expected 0 to {MAX_SMOOTHING_LAG_S:g} s, got {lag}",
+        )
     if lag > 0 and decimation != 1:
         raise field_error(source, "decision.smoothing_lag_s", "needs features.decimation 1")
     vote_rule = _choice(

@@ -202,12 +202,13 @@ class InteractionNode(Node):
     def _frame_id_ok(self, body_index: int, frame_id: str) -> bool:
         if not self.expected_frame_id:
             self.expected_frame_id = frame_id
-            self.get_logger().info(f"poses are expected in frame '{frame_id}'")
+            self.get_logger().info(f"poses are expected in frame '{frame_id[:64]}'")
         if frame_id == self.expected_frame_id:
             return True
         self.foreign_frame[body_index] += 1
+        shown = frame_id if len(frame_id) <= 64 else f"{frame_id[:64]}... ({len(frame_id)} chars)"
         self.get_logger().warning(
-            f"dropping poses of {self.bodies[body_index]} in frame '{frame_id}' "
+            f"dropping poses of {self.bodies[body_index]} in frame '{shown}' "
             f"(expected '{self.expected_frame_id}')",
             throttle_duration_sec=5.0,
         )

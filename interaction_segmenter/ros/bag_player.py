@@ -26,6 +26,8 @@ the graph and runs a `BagPlayer`); `stop_on_signals`; `message_class`.
 from __future__ import annotations
 
 import importlib
+import math
+import re
 import signal
 import sys
 import threading
@@ -64,10 +66,11 @@ class PlaybackOptions:
     wait_for_subscribers_s: float = 0.0
     wait_topics: tuple[str, ...] | None = None  # None: every replayed topic
     progress_period_s: float = 1.0  # 0: no progress lines
+    allow_damaged: bool = False  # play what can be read of a damaged bag
 
     def __post_init__(self) -> None:
-        if not self.rate > 0:
-            raise UserFacingError(f"--rate must be > 0, got {self.rate}")
+        if not (math.isfinite(self.rate) and self.rate > 0):
+            raise UserFacingError(f"--rate must be a positive number, got {self.rate}")
         if self.clock_hz < 0:
             raise UserFacingError(f"--clock-hz must be >= 0, got {self.clock_hz}")
         if self.wait_for_subscribers_s < 0:
@@ -89,12 +92,37 @@ class PlaybackStats:
     LATE_S: ClassVar[float] = 0.010
 
 
+# The message packages the suite knows. A bag names its types, and resolving one imports a
+# Python module of that name: only these packages are ever imported (a bag's `this/msg/Zen`
+# must not run `import this`).
+KNOWN_MESSAGE_PACKAGES = frozenset(
+    {
+        "builtin_interfaces",
+        "diagnostic_msgs",
+        "geometry_msgs",
+        "interaction_segmenter_msgs",
+        "nav_msgs",
+        "rcl_interfaces",
+        "rosgraph_msgs",
+        "sensor_msgs",
+        "std_msgs",
+        "tf2_msgs",
+        "trajectory_msgs",
+        "visualization_msgs",
+    }
+)
+_MESSAGE_NAME = re.compile(r"[A-Z][A-Za-z0-9]*")
+
+
 def message_class(msgtype: str) -> type | None:
-    """The generated rclpy class of `pkg/msg/Name`, or None when it is not installed."""
+    """The generated rclpy class of `pkg/msg/Name` of a known package, or None when the package
+    is not one the suite knows or its classes are not installed."""
     parts = msgtype.split("/")
-    if len(parts) != 3 or not all(parts):
+    if len(parts) != 3 or parts[0] not in KNOWN_MESSAGE_PACKAGES or parts[1] != "msg":
         return None
     package, kind, name = parts
+    if not _MESSAGE_NAME.fullmatch(name):
+        return None
     try:
         module = importlib.import_module(f"{package}.{kind}")
     except ImportError:
@@ -358,7 +386,7 @@ def play_bag(
     rclpy's signal handlers are not installed: the caller decides what stops the replay
     (`stop_on_signals` makes SIGINT and SIGTERM set `stop`).
     """
-    with opened_selection(bag, topics) as selection:
+    with opened_selection(bag, topics, allow_damaged=options.allow_damaged) as selection:
         return play_selection(selection, options, stop, out)
 
 

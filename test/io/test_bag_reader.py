@@ -148,7 +148,7 @@ def test_pose_stamped_round_trip_is_exact(tmp_path: Path, storage: StoragePlugin
     bag = write_bag(tmp_path / "bag", pose_messages(truth, frame_ids=frame_ids), storage)
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # a clean bag must not warn
-        recording, report = read_recording(bag, SCENE)
+        recording, report = read_recording(bag, SCENE, expected_frame_id=None)  # any frame
     assert report.warnings == [] and report.messages_dropped == 0
     for body in SCENE.bodies:
         samples = recording.bodies[body]
@@ -710,3 +710,18 @@ def test_a_damaged_bag_is_an_error_unless_allowed(tmp_path: Path) -> None:
     read = sum(c.messages for c in report.bodies.values())
     assert lost > 0 and "LOST (damaged bag)" in report.summary()
     assert read + lost == 71256  # every announced message is either read or counted lost
+
+
+def test_poses_in_another_frame_are_dropped_as_the_live_node_drops_them(tmp_path: Path) -> None:
+    truth = make_truth(seed=8)
+    # every 7th message of every body in "camera"; the first message decides: "world"
+    messages = pose_messages(truth, frame_ids=["world"] * 6 + ["camera"])
+    bag = write_bag(tmp_path / "bag", messages)
+    recording, report = read_recording(bag, SCENE, warn=False)
+    assert report.frame_id == "world"
+    for body in SCENE.bodies:
+        foreign = len(range(6, 60, 7))
+        assert report.bodies[body].dropped_foreign_frame == foreign
+        assert recording.bodies[body].stamps.size == 60 - foreign
+    _, named = read_recording(bag, SCENE, warn=False, expected_frame_id="camera")
+    assert all(c.kept == len(range(6, 60, 7)) for c in named.bodies.values())

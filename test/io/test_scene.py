@@ -81,8 +81,22 @@ def test_unknown_keys_warn_once_each_and_are_counted(tmp_path: Path) -> None:
         ("pose_topic: '/{body}'\nobjects: [a]\n", r"rate_hz: missing"),
         ("rate_hz: fast\npose_topic: '/{body}'\nobjects: [a]\n", r"rate_hz: expected a number"),
         ("rate_hz: true\npose_topic: '/{body}'\nobjects: [a]\n", r"rate_hz: expected a number"),
-        ("rate_hz: -5\npose_topic: '/{body}'\nobjects: [a]\n", r"rate_hz: must be a positive"),
-        ("rate_hz: .nan\npose_topic: '/{body}'\nobjects: [a]\n", r"rate_hz: must be a positive"),
+        ("rate_hz: -5\npose_topic: '/{body}'\nobjects: [a]\n", r"rate_hz: must be between 1 and"),
+        ("rate_hz: .nan\npose_topic: '/{body}'\nobjects: [a]\n", r"rate_hz: must be between"),
+        (
+            "rate_hz: 1e9\npose_topic: '/{body}'\nobjects: [a]\n",
+            r"rate_hz: expected a number, got the string '1e9' \(YAML 1.1",
+        ),
+        (
+            "rate_hz: 1.0e+9\npose_topic: '/{body}'\nobjects: [a]\n",
+            r"rate_hz: must be between 1 and 10000 Hz",
+        ),
+        ("rate_hz: 0.5\npose_topic: '/{body}'\nobjects: [a]\n", r"rate_hz: must be between"),
+        (
+            "rate_hz: 100\npose_topic: '/{body}'\nobjects: [9lives]\n",
+            r"objects\[0\]: body name '9lives' is not a valid ROS name",
+        ),
+        ("rate_hz: 100\npose_topic: '/{body}'\nobjects: [a-b]\n", r"not a valid ROS name"),
         # pose_topic
         ("rate_hz: 1\nobjects: [a]\n", r"pose_topic: missing"),
         ("rate_hz: 1\npose_topic: /mocap/pose\nobjects: [a]\n", r"pose_topic: .*\{body\}"),
@@ -178,3 +192,20 @@ def test_tracked_bodies_and_per_body_topics(tmp_path: Path) -> None:
     path = tmp_path / "again.yaml"
     save_scene(scene, path)
     assert load_scene(path) == scene
+
+
+def test_too_many_bodies_and_files_that_are_not_scene_files(tmp_path: Path) -> None:
+    names = ", ".join(f"b{i}" for i in range(1500))
+    with pytest.raises(FileFormatError, match="at most 1000 bodies"):
+        load_scene(write(tmp_path, f"rate_hz: 100\npose_topic: '/{{body}}'\nobjects: [{names}]\n"))
+    with pytest.raises(FileFormatError, match="not a regular file"):
+        load_scene("/dev/zero")
+    with pytest.raises(FileFormatError, match="not a regular file"):
+        load_scene(tmp_path)
+
+
+def test_typo_gets_a_suggestion_and_a_scene_without_pairs_warns(tmp_path: Path) -> None:
+    _, notes = read_scene(write(tmp_path, GOOD + "objcts: [x]\n"))
+    assert any("did you mean 'objects'" in n for n in notes)
+    _, notes = read_scene(write(tmp_path, "rate_hz: 100\npose_topic: '/{body}'\nobjects: [a]\n"))
+    assert any("no pair of bodies" in n for n in notes)

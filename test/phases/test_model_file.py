@@ -66,7 +66,23 @@ def write(tmp_path, data) -> str:
         (lambda d: d.update(format="pickle"), "format", "expected"),
         (lambda d: d.update(format_version=2), "format_version", "unsupported"),
         (lambda d: d["features"].update(windows_s=[]), "features.windows_s", "positive"),
-        (lambda d: d["features"].update(decimation=0), "features.decimation", ">= 1"),
+        (lambda d: d["features"].update(decimation=0), "features.decimation", "from 1 to"),
+        (lambda d: d["features"].update(decimation=10**12), "features.decimation", "from 1 to"),
+        (
+            lambda d: d["decision"].update(smoothing_lag_s=1e6),
+            "decision.smoothing_lag_s",
+            "expected 0 to 60 s",
+        ),
+        (
+            lambda d: d["crfs"]["finger_object"]["state_weights"].__setitem__(0, 1e308),
+            "crfs.finger_object.state_weights",
+            "overflow",
+        ),
+        (
+            lambda d: d["crfs"]["object_object"].update(transition=[[-1e308, 0], [0, 0]]),
+            "crfs.object_object.transition",
+            "overflow",
+        ),
         (lambda d: d["features"]["scale"].pop(), "features.scale", "expected 36 numbers"),
         (lambda d: d["features"].update(transform="exp"), "features.transform", "one of"),
         (

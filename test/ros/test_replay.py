@@ -6,6 +6,8 @@ byte-equal and in order, spaced like the recording divided by --rate, with /cloc
 
 from __future__ import annotations
 
+import importlib
+import shutil
 import signal
 import subprocess
 import threading
@@ -26,12 +28,12 @@ from rosbags.interfaces import (
 from rosbags.rosbag2 import StoragePlugin, Writer
 from support.bags import FOREIGN, POSE, STRING, pose_cdr, write_bag
 from support.raw_listener import RawListener
-from support.ros_env import VENV_PYTHON, isolated_ros_env
+from support.ros_env import REPO, VENV_PYTHON, isolated_ros_env
 
 from interaction_segmenter.cli import main
 from interaction_segmenter.io.bag_source import opened_selection
 from interaction_segmenter.io.typestore import project_typestore
-from interaction_segmenter.ros.bag_player import BagPlayer, PlaybackOptions
+from interaction_segmenter.ros.bag_player import BagPlayer, PlaybackOptions, message_class
 
 pytestmark = pytest.mark.ros
 
@@ -294,3 +296,45 @@ def test_publishers_are_reliable_and_latched_topics_stay_transient_local(tmp_pat
         qos.reliability == ReliabilityPolicy.RELIABLE for _cls, qos in node.publishers.values()
     )
     assert node.publishers["/a"][0].__name__ == "PoseStamped"
+
+
+def test_a_damaged_bag_is_refused_before_anything_is_published(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """4 KB flipped at a third of the shipped demo bag (rosbags reads past it silently)."""
+    bag = tmp_path / "bag"
+    shutil.copytree(REPO / "bags" / "assembly_demo", bag)
+    mcap = next(bag.glob("*.mcap"))
+    data = bytearray(mcap.read_bytes())
+    middle = len(data) // 3
+    data[middle : middle + 4096] = bytes(b ^ 0xFF for b in data[middle : middle + 4096])
+    mcap.write_bytes(bytes(data))
+    assert main(["replay", str(bag)]) == 2
+    err = capsys.readouterr().err
+    assert "damaged bag" in err and "--allow-damaged" in err and "Traceback" not in err
+
+
+def test_a_folder_without_metadata_is_a_clear_error(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    (tmp_path / "bag").mkdir()
+    assert main(["replay", str(tmp_path / "bag")]) == 2
+    err = capsys.readouterr().err
+    assert "cannot read the bag" in err and "metadata" in err and "Traceback" not in err
+
+
+def test_a_bag_cannot_choose_what_is_imported(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Resolving a type imports a module: only the message packages the suite knows."""
+    imported: list[str] = []
+    real_import = importlib.import_module
+
+    def spy(name: str, *args: object) -> object:
+        imported.append(name)
+        return real_import(name, *args)
+
+    monkeypatch.setattr(importlib, "import_module", spy)
+    for bad in ("this/msg/Zen", "os/msg/Path", "geometry_msgs/srv/PoseStamped", "std_msgs/msg/x"):
+        assert message_class(bad) is None
+    assert imported == []
+    assert message_class("geometry_msgs/msg/PoseStamped") is not None
+    assert imported == ["geometry_msgs.msg"]

@@ -53,6 +53,7 @@ from interaction_segmenter.common.errors import (
     load_json_file,
 )
 from interaction_segmenter.common.types import ConstraintEstimate, PairPhases, Results, Scene
+from interaction_segmenter.io.outputs import write_text_atomic
 
 TOP_LEVEL_KEYS = ("phases", "constraints", "assembly_order")
 PHASE_KEYS = ("a", "b", "intervals")
@@ -288,7 +289,7 @@ def save_results(results: Results, path: str | Path) -> None:
     """Write `results` as JSON (validated first, so we never write a file we cannot read)."""
     data = results_to_dict(results)
     parse_results(data, str(path))
-    Path(path).write_text(format_results_json(data), encoding="utf-8")
+    write_text_atomic(path, format_results_json(data))
 
 
 def format_results_json(data: dict[str, Any]) -> str:

@@ -56,6 +56,7 @@ from interaction_segmenter.common.errors import (
     read_text_file,
 )
 from interaction_segmenter.common.types import Scene
+from interaction_segmenter.io.outputs import write_text_atomic
 
 ROS_NAME_TOKEN = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
 MIN_RATE_HZ = 1.0
@@ -324,4 +325,4 @@ def save_scene(scene: Scene, path: str | Path) -> None:
     data = scene_to_dict(scene)
     parse_scene(data, str(path))
     text = yaml.safe_dump(data, sort_keys=False, default_flow_style=None, allow_unicode=True)
-    Path(path).write_text(text, encoding="utf-8")
+    write_text_atomic(path, text)

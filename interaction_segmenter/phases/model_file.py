@@ -49,6 +49,7 @@ from interaction_segmenter.common.errors import (
     load_json_file,
 )
 from interaction_segmenter.common.paths import config_path
+from interaction_segmenter.io.outputs import write_text_atomic
 from interaction_segmenter.phases.crf import CrfParameters
 from interaction_segmenter.phases.features import feature_names
 from interaction_segmenter.phases.model import (
@@ -127,7 +128,7 @@ def model_to_dict(model: InteractionModel) -> dict[str, Any]:
 
 def save_model(model: InteractionModel, path: str | Path) -> None:
     text = json.dumps(model_to_dict(model), indent=1)
-    Path(path).write_text(text + "\n", encoding="utf-8")
+    write_text_atomic(path, text + "\n")  # never a half-written model
 
 
 def _mapping(value: object, source: str, field_path: str) -> dict[str, Any]:

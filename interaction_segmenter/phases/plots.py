@@ -21,6 +21,7 @@ import numpy as np
 from matplotlib.collections import PolyCollection
 
 from interaction_segmenter.common.types import ConstraintEstimate, FloatArray, Results, Scene
+from interaction_segmenter.io.outputs import atomic_path
 
 Intervals = Sequence[tuple[float, float]]
 MAX_POINTS = 3000  # per probability row: a figure cannot show more, and drawing costs
@@ -139,7 +140,8 @@ def plot_phases(
         bottom=0.55 / height,
     )
     # zlib level 1 instead of 6: a third less time encoding, for a file about 15 % larger.
-    figure.savefig(path, dpi=110, pil_kwargs={"compress_level": 1})
+    with atomic_path(path) as temporary:
+        figure.savefig(temporary, format="png", dpi=110, pil_kwargs={"compress_level": 1})
     plt.close(figure)
 
 
@@ -190,7 +192,8 @@ def plot_assembly(
         )
     table.text(0, 1, "\n".join(lines), va="top", ha="left", family="monospace", fontsize=7.5)
     figure.tight_layout()
-    figure.savefig(path, dpi=110)
+    with atomic_path(path) as temporary:
+        figure.savefig(temporary, format="png", dpi=110)
     plt.close(figure)
 
 

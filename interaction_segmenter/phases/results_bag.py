@@ -21,6 +21,7 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 
 from interaction_segmenter.common.stamps import seconds_to_nanoseconds
 from interaction_segmenter.common.types import BoolArray, FloatArray
+from interaction_segmenter.io.outputs import build_dir_atomic
 from interaction_segmenter.io.typestore import project_typestore
 from interaction_segmenter.phases.constraint_messages import CONSTRAINT_ARRAY_TYPE
 from interaction_segmenter.phases.messages import PHASE_ARRAY_TYPE, PhaseArrayEncoder
@@ -42,9 +43,27 @@ def write_results_bag(
 ) -> None:
     """Write the bag. `phases` / `hand_phases`: (encoder, states, probabilities, observed),
     each array (pairs, frames). `constraint_messages`: (stamp s, ConstraintArray CDR bytes)."""
-    store = project_typestore()
     if path.exists():
         raise FileExistsError(f"{path} exists; remove it first")
+    # Built under a temporary name and renamed when complete: never a half-written bag.
+    build_dir_atomic(
+        path,
+        lambda staging: _write(
+            staging, frame_indices, times, phases, hand_phases, constraint_messages, progress
+        ),
+    )
+
+
+def _write(
+    path: Path,
+    frame_indices: NDArray[np.int64],
+    times: FloatArray,
+    phases: tuple[PhaseArrayEncoder, BoolArray, FloatArray, BoolArray],
+    hand_phases: tuple[PhaseArrayEncoder, BoolArray, FloatArray, BoolArray],
+    constraint_messages: Sequence[tuple[float, bytes]],
+    progress: Callable[[int], None] | None,
+) -> None:
+    store = project_typestore()
     log_ns = seconds_to_nanoseconds(times)
     with Writer(path, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
         phase_conn = writer.add_connection(PHASES_TOPIC, PHASE_ARRAY_TYPE, typestore=store)

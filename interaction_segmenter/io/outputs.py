@@ -1,0 +1,104 @@
+"""Outputs that are never half-written, and output locations checked before the work.
+
+Every file the suite writes goes to a temporary name in the same folder first and is renamed
+into place when complete (`os.replace` is atomic on one file system), so a full disk, a crash
+or Ctrl-C leaves the previous file or nothing, never a truncated one. Folders (a bag) are
+built under a temporary name and renamed the same way.
+
+`check_output_file` / `check_output_dir` run before any work: an `--out` that cannot be
+written (a file where a folder is needed, a folder under a file, no write permission, an
+existing output without `--force`) is a one-line `UserFacingError` at once, not a traceback
+after minutes of analysis.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import tempfile
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from pathlib import Path
+
+from interaction_segmenter.common.errors import UserFacingError
+
+
+def _writable_parent(path: Path, what: str) -> None:
+    parent = path.parent if str(path.parent) else Path(".")
+    existing = parent
+    while not existing.exists():
+        existing = existing.parent
+    if not existing.is_dir():
+        raise UserFacingError(f"{what} {path}: {existing} is a file, not a folder")
+    if not os.access(existing, os.W_OK | os.X_OK):
+        raise UserFacingError(f"{what} {path}: no permission to write in {existing}")
+
+
+def check_output_file(path: str | Path, force: bool, what: str = "--out") -> Path:
+    """`path` may be written: its folder can be made and written, and an existing file is only
+    replaced with `force` (a folder is never replaced)."""
+    out = Path(path)
+    if out.is_dir():
+        raise UserFacingError(f"{what} {out}: is a folder; give a file name")
+    if out.exists() and not force:
+        raise UserFacingError(f"{what} {out}: exists; --force replaces it")
+    _writable_parent(out, what)
+    return out
+
+
+def check_output_dir(path: str | Path, force: bool, what: str = "--out") -> Path:
+    """`path` may be used as an output folder: not a file, creatable and writable, and, when
+    it exists and is not empty, only with `force`."""
+    out = Path(path)
+    if out.exists() and not out.is_dir():
+        raise UserFacingError(f"{what} {out}: is a file, not a folder")
+    if out.is_dir():
+        if any(out.iterdir()) and not force:
+            raise UserFacingError(f"{what} {out}: exists and is not empty; --force writes into it")
+        if not os.access(out, os.W_OK | os.X_OK):
+            raise UserFacingError(f"{what} {out}: no permission to write in it")
+    else:
+        _writable_parent(out, what)
+    return out
+
+
+@contextmanager
+def atomic_path(path: str | Path) -> Iterator[Path]:
+    """A temporary file name beside `path`; renamed to `path` when the block ends normally,
+    removed when it raises."""
+    target = Path(path)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    handle, temporary = tempfile.mkstemp(prefix=f".{target.name}.", dir=target.parent)
+    os.close(handle)
+    try:
+        yield Path(temporary)
+        os.replace(temporary, target)
+    except BaseException:
+        Path(temporary).unlink(missing_ok=True)
+        raise
+
+
+def write_text_atomic(path: str | Path, text: str) -> None:
+    with atomic_path(path) as temporary:
+        temporary.write_text(text, encoding="utf-8")
+
+
+def write_bytes_atomic(path: str | Path, data: bytes) -> None:
+    with atomic_path(path) as temporary:
+        temporary.write_bytes(data)
+
+
+def build_dir_atomic(path: str | Path, build: Callable[[Path], object]) -> None:
+    """`build(folder)` fills a fresh temporary folder (it must not exist yet, as rosbags'
+    Writer wants); on success the folder replaces `path`."""
+    target = Path(path)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    workspace = Path(tempfile.mkdtemp(prefix=f".{target.name}.", dir=target.parent))
+    staging = workspace / target.name
+    try:
+        build(staging)
+        if target.exists():
+            shutil.rmtree(target) if target.is_dir() else target.unlink()
+        os.replace(staging, target)
+    finally:
+        shutil.rmtree(workspace, ignore_errors=True)

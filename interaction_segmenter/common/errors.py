@@ -32,10 +32,16 @@ class FileFormatWarning(UserWarning):
     """An input file holds something we ignore (unknown key, dropped sample, ...)."""
 
 
+def printable(text: str, limit: int = 80) -> str:
+    """`text` for a one-line message: control characters escaped, cut after `limit`."""
+    shown = "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)
+    return shown if len(shown) <= limit else f"{shown[:limit]}... ({len(shown)} chars)"
+
+
 def field_error(source: str, field_path: str, message: str) -> FileFormatError:
-    """`source: field_path: message` (the field path is left out when empty)."""
-    where = f"{source}: {field_path}: " if field_path else f"{source}: "
-    return FileFormatError(where + message)
+    """`source: field_path: message` on one line (the field path is left out when empty)."""
+    where = f"{source}: {printable(field_path)}: " if field_path else f"{source}: "
+    return FileFormatError(where + printable(message, limit=400))
 
 
 MAX_TEXT_FILE_BYTES = 64 * 1024 * 1024  # scenes, labels, models: far below this

@@ -105,6 +105,7 @@ class InteractionNode(Node):
 
         self.expected_frame_id: str = self.config["expected_frame_id"]
         self.foreign_frame = [0] * len(self.bodies)
+        self.undecodable = [0] * len(self.bodies)
         self.callback_errors = 0
         self.latencies_ms: deque[float] = deque(maxlen=LATENCY_WINDOW)
         self.processing_ms: deque[float] = deque(maxlen=LATENCY_WINDOW)
@@ -166,7 +167,11 @@ class InteractionNode(Node):
         try:
             pose = decode_pose_stamped(raw)
             if pose is None:  # not the plain little-endian layout: the general deserialiser
-                msg = deserialize_message(raw, PoseStamped)
+                try:
+                    msg = deserialize_message(raw, PoseStamped)
+                except Exception:  # bytes that are not a PoseStamped: a counted drop
+                    self.undecodable[body_index] += 1
+                    return
                 p, q, stamp = msg.pose.position, msg.pose.orientation, msg.header.stamp
                 pose = DecodedPose(
                     stamp.sec,
@@ -266,6 +271,7 @@ class InteractionNode(Node):
             + stats.dropped_out_of_order[i]
             + stats.dropped_outlier[i]
             + self.foreign_frame[i]
+            + self.undecodable[i]
             for i in range(len(self.bodies))
         ]
         values: dict[str, float] = {
@@ -277,6 +283,7 @@ class InteractionNode(Node):
             "samples_outlier_stamp": sum(stats.dropped_outlier),
             "samples_late": sum(stats.late),
             "samples_foreign_frame": sum(self.foreign_frame),
+            "samples_undecodable": sum(self.undecodable),
             "callback_errors": self.callback_errors,
             "time_jumps": stats.time_jumps,
             "resets_on_time_jump": self.resets,
@@ -323,7 +330,8 @@ class InteractionNode(Node):
                     value=f"accepted={stats.accepted[i]} invalid={stats.dropped_invalid[i]} "
                     f"out_of_order={stats.dropped_out_of_order[i]} "
                     f"outlier_stamp={stats.dropped_outlier[i]} late={stats.late[i]} "
-                    f"foreign_frame={self.foreign_frame[i]} silent_s="
+                    f"foreign_frame={self.foreign_frame[i]} "
+                    f"undecodable={self.undecodable[i]} silent_s="
                     + ("never" if stream.silent_s is None else f"{stream.silent_s:.2f}"),
                 )
                 for i, (body, stream) in enumerate(zip(self.bodies, streams, strict=True))

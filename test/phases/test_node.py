@@ -199,7 +199,8 @@ def test_node_survives_bad_input_and_keeps_every_pair_correct(tmp_path: Path) ->
     assert status["samples_out_of_order"] == "2"
     assert status["samples_foreign_frame"] == "1"
     assert status["bodies_never_seen"] == "ghost"
-    assert status["callback_errors"] == "1"  # the bytes that are not a PoseStamped
+    assert status["samples_undecodable"] == "1"  # the bytes that are not a PoseStamped
+    assert status["callback_errors"] == "0"
 
 
 def _frame_index(raw: bytes) -> int:

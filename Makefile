@@ -12,7 +12,7 @@ SOURCES := requirements.txt constraints.txt setup.py setup.cfg package.xml \
            msg_defs/CMakeLists.txt msg_defs/package.xml $(wildcard msg_defs/msg/*.msg)
 LINTED  := interaction_segmenter test tools setup.py $(wildcard launch/*.py)
 
-.PHONY: setup test lint pytest demo bench bags constraints clean distclean
+.PHONY: setup test lint pytest demo bench soak bags constraints clean distclean
 
 setup: $(STAMP)
 
@@ -37,6 +37,11 @@ demo: $(STAMP)
 bench: $(STAMP)
 	$(PY) -m pip install --quiet python-crfsuite==0.9.12
 	$(PY) -m pytest test/bench -s -p no:cacheprovider -o addopts="--import-mode=importlib"
+
+# The long run with injected faults (15 min; SOAK_MINUTES=2 for a short one): not in make test.
+SOAK_MINUTES ?= 15
+soak: $(STAMP)
+	$(PY) test/bench/soak.py --minutes $(SOAK_MINUTES)
 
 bags: $(STAMP)
 	$(VENV)/bin/interaction-segmenter simulate --shipped-set --out bags

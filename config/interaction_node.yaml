@@ -1,9 +1,9 @@
-# Parameters of the live interaction node (interaction_segmenter/nodes/interaction_node.py).
+# Parameters of the live interaction node (interaction_segmenter/phases/node.py).
 # Load with:  interaction_node --ros-args --params-file config/interaction_node.yaml
 # Every parameter is read once at start and validated; `ros2 param describe` shows its meaning.
 interaction_node:
   ros__parameters:
-    # Scene YAML (bodies, hands, pose topic pattern). Empty: the shipped demo scene.
+    # Scene YAML (bodies, hands, pose topic pattern). Required (`run --scene` sets it).
     scene_file: ""
     # CRF model JSON. Empty: config/default_model.json.
     model_file: ""

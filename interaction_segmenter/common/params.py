@@ -8,6 +8,7 @@ validation at start). Offline commands read the same table from the same
 
 from __future__ import annotations
 
+import difflib
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -71,8 +72,27 @@ def validate(owner: str, params: Sequence[Param], values: Mapping[str, Any]) -> 
     return checked
 
 
+def unknown_names_error(owner: str, unknown: Sequence[str], known: Sequence[str]) -> ParameterError:
+    """One error naming every unknown parameter, with the closest known name for each."""
+    parts = []
+    for name in sorted(unknown):
+        close = difflib.get_close_matches(name, known, n=1)
+        parts.append(f"{name} (did you mean {close[0]}?)" if close else name)
+    return ParameterError(f"{owner}: unknown parameters: {', '.join(parts)}")
+
+
+# Parameters rclpy itself gives every node; a params file may set them for any node.
+ROS_OWN_PARAMETERS = ("use_sim_time", "start_type_description_service")
+
+
 def load_params_file(path: str | Path, node_name: str, params: Sequence[Param]) -> dict[str, Any]:
-    """The node's parameters from a ROS params file, defaults for the missing ones."""
+    """The node's parameters from a ROS params file, defaults for the missing ones.
+
+    Read as a node reads it: the wildcard sections (``/**:``, ``**:``) apply to every node and
+    the node's own section (``node_name:`` or ``/node_name:``) overrides them. A name the node
+    does not have is an error in its own section (with the closest name), and ignored in a
+    wildcard section (it may be another node's).
+    """
     source = Path(path)
     try:
         data = yaml.safe_load(source.read_text(encoding="utf-8")) or {}
@@ -80,14 +100,24 @@ def load_params_file(path: str | Path, node_name: str, params: Sequence[Param]) 
         raise ParameterError(f"{source}: cannot read parameters file: {error}") from error
     except yaml.YAMLError as error:
         raise ParameterError(f"{source}: malformed YAML: {error}") from error
-    section = data.get(node_name, data.get(f"/{node_name}", {})) if isinstance(data, dict) else None
-    if not isinstance(section, dict):
-        raise ParameterError(f"{source}: {node_name}: expected a mapping")
-    values = section.get("ros__parameters", {})
-    if not isinstance(values, dict):
-        raise ParameterError(f"{source}: {node_name}.ros__parameters: expected a mapping")
-    known = {p.name for p in params} | {"use_sim_time"}
-    unknown = sorted(set(values) - known)
-    if unknown:
-        raise ParameterError(f"{source}: {node_name}: unknown parameters: {', '.join(unknown)}")
+    if not isinstance(data, dict):
+        raise ParameterError(f"{source}: expected a mapping of node names")
+    known = [p.name for p in params]
+    values: dict[str, Any] = {}
+    for section_name in ("/**", "**", node_name, f"/{node_name}"):
+        if section_name not in data:
+            continue
+        section = data[section_name]
+        if not isinstance(section, dict) or not isinstance(
+            section.get("ros__parameters", {}), dict
+        ):
+            raise ParameterError(f"{source}: {section_name}.ros__parameters: expected a mapping")
+        section_values = section.get("ros__parameters", {})
+        if section_name.endswith("**"):
+            section_values = {k: v for k, v in section_values.items() if k in known}
+        else:
+            unknown = set(section_values) - set(known) - set(ROS_OWN_PARAMETERS)
+            if unknown:
+                raise unknown_names_error(f"{source}: {section_name}", sorted(unknown), known)
+        values.update(section_values)
     return validate(f"{source}: {node_name}", params, values)

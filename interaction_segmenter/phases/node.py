@@ -46,7 +46,6 @@ from rclpy.qos import (
 )
 from rclpy.serialization import deserialize_message
 
-from interaction_segmenter.common import paths
 from interaction_segmenter.common.errors import UserFacingError
 from interaction_segmenter.common.frames import Frame, FrameAssembler
 from interaction_segmenter.common.health import (
@@ -55,6 +54,7 @@ from interaction_segmenter.common.health import (
     StreamHealth,
     assess,
 )
+from interaction_segmenter.common.params import ParameterError
 from interaction_segmenter.common.stamps import NS_PER_S, stamp_seconds
 from interaction_segmenter.io.cdr import DecodedPose, decode_pose_stamped
 from interaction_segmenter.io.scene import load_scene
@@ -63,7 +63,6 @@ from interaction_segmenter.phases.constraint_timeline import PublicationSchedule
 from interaction_segmenter.phases.frame_outputs import PhaseOutputs
 from interaction_segmenter.phases.model_file import default_model_path
 from interaction_segmenter.phases.settings import (
-    DEFAULT_SCENE,
     NODE_NAME,
     PARAMETERS,
     frame_clock,
@@ -86,7 +85,13 @@ class InteractionNode(Node):
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(NODE_NAME, **kwargs)
         self.config = declare_all(self, PARAMETERS)
-        scene_file = self.config["scene_file"] or str(paths.config_path(DEFAULT_SCENE))
+        scene_file = self.config["scene_file"]
+        if not scene_file:
+            raise ParameterError(
+                f"{NODE_NAME}: scene_file is required: the scene YAML of the recording, e.g. "
+                "-p scene_file:=bags/assembly_demo.scene.yaml (interaction-segmenter run "
+                "--scene S.yaml sets it)"
+            )
         model_file = self.config["model_file"] or str(default_model_path())
         self.scene = load_scene(scene_file)
         model = prepare_model(Path(model_file), self.config)
@@ -109,6 +114,7 @@ class InteractionNode(Node):
         self.callback_errors = 0
         self.latencies_ms: deque[float] = deque(maxlen=LATENCY_WINDOW)
         self.processing_ms: deque[float] = deque(maxlen=LATENCY_WINDOW)
+        self.callback_ms: deque[float] = deque(maxlen=LATENCY_WINDOW)  # whole pose callbacks
         self.started = time.monotonic()
 
         self.phase_pub = self.create_publisher(InteractionPhaseArray, "interaction_phases", 10)
@@ -200,9 +206,11 @@ class InteractionNode(Node):
         except Exception as error:  # one bad message must never stop the node
             self.callback_errors += 1
             self.get_logger().error(
-                f"dropped a pose of {self.bodies[body_index]}: {error!r}",
+                f"dropped a pose of {self.bodies[body_index]}: {error!r}"[:300],
                 throttle_duration_sec=5.0,
             )
+        finally:
+            self.callback_ms.append((time.perf_counter() - arrival) * 1e3)
 
     def _frame_id_ok(self, body_index: int, frame_id: str) -> bool:
         if not self.expected_frame_id:
@@ -290,6 +298,7 @@ class InteractionNode(Node):
         }
         values.update(_percentiles("processing_ms", self.processing_ms))
         values.update(_percentiles("latency_ms", self.latencies_ms))
+        values.update(_percentiles("callback_ms", self.callback_ms))
         totals = PeriodCounts(
             samples=sum(stats.accepted) + sum(dropped_per_body) + self.callback_errors,
             dropped=sum(dropped_per_body) + self.callback_errors,

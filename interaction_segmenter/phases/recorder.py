@@ -17,6 +17,7 @@ from interaction_segmenter_msgs.msg import ConstraintArray, InteractionPhaseArra
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
+LEVEL_NAMES = {0: "OK", 1: "WARN", 2: "ERROR", 3: "STALE"}
 OUTPUT_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
 LATCHED_QOS = QoSProfile(
     depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
@@ -31,6 +32,8 @@ class PhaseRecorder(Node):
         self.constraints: list[bytes] = []
         self.arrivals: list[float] = []  # monotonic arrival time of each `phases` message
         self.health: dict[str, str] = {}
+        self.health_level = ""  # OK, WARN, ERROR or STALE of the latest report
+        self.health_message = ""
         self.health_arrival = -math.inf  # monotonic arrival time of `health`
         self.last_arrival = -math.inf  # of any phase message
         self.create_subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics, 10)
@@ -67,6 +70,8 @@ class PhaseRecorder(Node):
         for status in report.status:
             if "interaction_node" in status.name:
                 self.health = {kv.key: kv.value for kv in status.values}
+                self.health_level = LEVEL_NAMES.get(int.from_bytes(status.level), "?")
+                self.health_message = status.message
                 self.health_arrival = time.monotonic()
 
     def _on_constraints(self, raw: bytes) -> None:

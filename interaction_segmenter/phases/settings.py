@@ -20,10 +20,9 @@ from interaction_segmenter.phases.model_file import default_model_path, load_mod
 from interaction_segmenter.phases.voting import VOTE_RULES
 
 NODE_NAME = "interaction_node"
-DEFAULT_SCENE = "scene.yaml"
 
 PARAMETERS = (
-    Param("scene_file", "", "scene YAML (bodies, hands, topic pattern); empty: shipped demo scene"),
+    Param("scene_file", "", "scene YAML (bodies, hands, topic pattern); required"),
     Param("model_file", "", "CRF model JSON; empty: config/default_model.json"),
     Param(
         "window_s",

@@ -7,6 +7,7 @@ start with one clear message instead of misbehaving later.
 
 from __future__ import annotations
 
+import difflib
 from collections.abc import Sequence
 from typing import Any
 
@@ -14,7 +15,13 @@ from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.exceptions import InvalidParameterTypeException
 from rclpy.node import Node
 
-from interaction_segmenter.common.params import Param, ParameterError, validate
+from interaction_segmenter.common.params import (
+    ROS_OWN_PARAMETERS,
+    Param,
+    ParameterError,
+    unknown_names_error,
+    validate,
+)
 
 
 def declare_all(node: Node, params: Sequence[Param]) -> dict[str, Any]:
@@ -30,4 +37,21 @@ def declare_all(node: Node, params: Sequence[Param]) -> dict[str, Any]:
                 f"(e.g. {param.default!r}): {error}"
             ) from error
         values[param.name] = declared.value
+    # rclpy ignores overrides (--params-file, -p) of names a node never declares: a typo would
+    # silently run with the default. A name close to one of ours is taken for a typo and
+    # refused; others may be meant for another node (a shared `/**` section): a warning.
+    overrides = getattr(node, "_parameter_overrides", {}) or {}
+    known = [p.name for p in params]
+    unknown = [
+        name
+        for name in overrides
+        if name not in values
+        and name not in ROS_OWN_PARAMETERS
+        and not name.startswith("qos_overrides.")
+    ]
+    typos = [name for name in unknown if difflib.get_close_matches(name, known, n=1)]
+    if typos:
+        raise unknown_names_error(node.get_name(), typos, known)
+    for name in unknown:
+        node.get_logger().warning(f"parameter {name} is not one of this node's: ignored")
     return validate(node.get_name(), params, values)

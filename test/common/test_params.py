@@ -75,3 +75,31 @@ def test_model_overrides_come_from_the_parameters() -> None:
     else:
         with pytest.raises(ParameterError, match="single-window"):
             prepare_model(None, {**defaults, "window_s": 0.4})
+
+
+def test_wildcard_sections_apply_as_the_node_reads_them(tmp_path: Path) -> None:
+    """`/**` applies to every node (names of other nodes ignored); the node's own section
+    wins; a misspelled name in it is an error that suggests the right one."""
+    path = tmp_path / "params.yaml"
+    path.write_text(
+        yaml.safe_dump(
+            {
+                "/**": {
+                    "ros__parameters": {
+                        "vote_rule": "bogus",
+                        "max_frame_skew": 0.2,
+                        "other_nodes_param": 1,
+                        "use_sim_time": True,
+                    }
+                },
+                NODE_NAME: {"ros__parameters": {"vote_rule": "any"}},
+            }
+        )
+    )
+    values = load_params_file(path, NODE_NAME, PARAMETERS)
+    assert values["vote_rule"] == "any" and values["max_frame_skew"] == 0.2
+    path.write_text(yaml.safe_dump({"/**": {"ros__parameters": {"vote_rule": "bogus"}}}))
+    with pytest.raises(ParameterError, match="vote_rule = 'bogus'"):
+        load_params_file(path, NODE_NAME, PARAMETERS)  # analyze refuses what the node refuses
+    with pytest.raises(ParameterError, match=r"max_frame_skw \(did you mean max_frame_skew\?\)"):
+        load_params_file(write(tmp_path, {"max_frame_skw": 0.2}), NODE_NAME, PARAMETERS)

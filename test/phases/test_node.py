@@ -221,6 +221,25 @@ def test_missing_or_malformed_model_is_a_clear_error_at_start(tmp_path: Path, co
     assert "Traceback" not in output, output
 
 
+@pytest.mark.parametrize(
+    ("extra", "expected"),
+    [
+        (("-p", "max_frame_skw:=0.2"), "max_frame_skw (did you mean max_frame_skew?)"),
+        (("-p", "scene_file:=''"), "scene_file is required"),
+        (("-p", "max_frame_skew:=0.01"), "max_frame_skew = 0.01 s"),  # below the tolerance
+    ],
+)
+def test_misconfigured_node_stops_at_start_with_one_clear_line(
+    tmp_path: Path, extra: tuple[str, ...], expected: str
+) -> None:
+    scene_file = tmp_path / "scene.yaml"
+    save_scene(dataclasses.replace(SCENE, rate_hz=20.0), scene_file)
+    node = start_node(isolated_ros_env(), scene_file, *extra)
+    output = node.communicate(timeout=30)[0].decode()
+    assert node.returncode == 2, output
+    assert expected in output and "Traceback" not in output, output
+
+
 # A pose stamped a day ahead (issue 13, item 1). Before the stamp gate, that one sample made the
 # frame assembler emit every frame up to it inside one callback: RSS went from 119 MB to 5 GB in
 # 35 s and nothing else was published.

@@ -2,6 +2,7 @@
 
     ros2 launch interaction_segmenter interaction_segmenter.launch.py \\
         [scene_file:=S.yaml] [params_file:=P.yaml] [use_sim_time:=true|false] [bag:=BAG] [rate:=R]
+        [namespace:=NS] [log_level:=info|debug|warn|error] [remappings:=from:=to,from:=to]
 
 The same nodes with the same config as `interaction-segmenter run` (its SUITE; a test checks
 that NODES below matches it): each node gets its shipped config/ file, then `params_file`
@@ -13,6 +14,7 @@ scene defaults to the one next to the bag and use_sim_time to true.
 from __future__ import annotations
 
 import os
+import shutil
 
 from ament_index_python.packages import get_package_share_directory
 from launch import LaunchContext, LaunchDescription
@@ -39,6 +41,31 @@ def scene_next_to(bag: str) -> str:
     return next((c for c in candidates if os.path.isfile(c)), "")
 
 
+def package_executable(name: str) -> str:
+    """A console script of this package: from the install's lib/<package> folder (where colcon
+    and `setup.cfg` put them; not on PATH), else from PATH (a venv install)."""
+    try:
+        from ament_index_python.packages import get_package_prefix
+
+        candidate = os.path.join(get_package_prefix(PACKAGE), "lib", PACKAGE, name)
+        if os.access(candidate, os.X_OK):
+            return candidate
+    except Exception:  # not an ament install: the venv's bin folder is on PATH
+        pass
+    return shutil.which(name) or name
+
+
+def parse_remappings(text: str) -> list[tuple[str, str]]:
+    """`from:=to,from2:=to2` as launch_ros wants them."""
+    pairs = []
+    for item in filter(None, (part.strip() for part in text.split(","))):
+        source, separator, target = item.partition(":=")
+        if not separator or not source or not target:
+            raise ValueError(f"remappings: {item!r} is not from:=to")
+        pairs.append((source, target))
+    return pairs
+
+
 def launch_setup(context: LaunchContext) -> list:
     config_dir = os.path.join(get_package_share_directory(PACKAGE), "config")
     scene_file = LaunchConfiguration("scene_file").perform(context)
@@ -46,6 +73,9 @@ def launch_setup(context: LaunchContext) -> list:
     use_sim_time = LaunchConfiguration("use_sim_time").perform(context)
     bag = LaunchConfiguration("bag").perform(context)
     rate = LaunchConfiguration("rate").perform(context)
+    namespace = LaunchConfiguration("namespace").perform(context)
+    log_level = LaunchConfiguration("log_level").perform(context)
+    remappings = parse_remappings(LaunchConfiguration("remappings").perform(context))
     if bag and not scene_file:
         scene_file = scene_next_to(os.path.abspath(bag))
     if use_sim_time == "auto":
@@ -65,12 +95,16 @@ def launch_setup(context: LaunchContext) -> list:
                 package=PACKAGE,
                 executable=executable,
                 name=name,
+                namespace=namespace,
                 parameters=parameters,
+                remappings=remappings,
+                arguments=["--ros-args", "--log-level", log_level],
                 output="screen",
             )
         )
     if bag:
-        replay = ["interaction-segmenter", "replay", os.path.abspath(bag), "--rate", rate]
+        replay = [package_executable("interaction-segmenter"), "replay", os.path.abspath(bag)]
+        replay += ["--rate", rate]
         replay += ["--wait-for-subscribers", REPLAY_WAIT_S]
         if scene_file:
             # Start playing once the nodes subscribe to the scene's topics (as `run` does).
@@ -108,6 +142,15 @@ def generate_launch_description() -> LaunchDescription:
                 "bag", default_value="", description="replay this bag (rosbag2 folder or .mcap)"
             ),
             DeclareLaunchArgument("rate", default_value="1.0", description="replay speed"),
+            DeclareLaunchArgument(
+                "namespace", default_value="", description="namespace of every node"
+            ),
+            DeclareLaunchArgument(
+                "log_level", default_value="info", description="debug, info, warn or error"
+            ),
+            DeclareLaunchArgument(
+                "remappings", default_value="", description="topic remappings: from:=to,..."
+            ),
             OpaqueFunction(function=launch_setup),
         ]
     )

@@ -23,6 +23,7 @@ import types
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
+from xml.etree import ElementTree
 
 import pytest
 from support.bags import write_bag
@@ -464,7 +465,8 @@ def test_launch_file_starts_the_suite_with_the_same_config_as_run(
     launch_file = load_launch_file(monkeypatch, share=paths.share_dir())
     description = launch_file.generate_launch_description()
     declared = [a.args[0] for a in description.args[0] if a.args]
-    assert declared == ["scene_file", "params_file", "use_sim_time", "bag", "rate"]
+    assert declared[:5] == ["scene_file", "params_file", "use_sim_time", "bag", "rate"]
+    assert declared[5:] == ["namespace", "log_level", "remappings"]
 
     (tmp_path / "scene.yaml").write_text(SCENE)
     write_bag(tmp_path / "bag", ["/mocap/cup/pose"], [START_NS])
@@ -476,6 +478,9 @@ def test_launch_file_starts_the_suite_with_the_same_config_as_run(
         "use_sim_time": "auto",
         "bag": str(tmp_path / "bag"),
         "rate": "2.0",
+        "namespace": "",
+        "log_level": "info",
+        "remappings": "",
     }
     node, replay = launch_file.launch_setup(context)
     expected, _replay = run.build_children(
@@ -491,8 +496,8 @@ def test_launch_file_starts_the_suite_with_the_same_config_as_run(
     ]
     overrides = node.kwargs["parameters"][-1]
     assert overrides == {"use_sim_time": True, "scene_file": str(tmp_path / "scene.yaml")}
-    assert replay.kwargs["cmd"][:5] == [
-        "interaction-segmenter",
+    assert Path(replay.kwargs["cmd"][0]).name == "interaction-segmenter"
+    assert replay.kwargs["cmd"][1:5] == [
         "replay",
         str(tmp_path / "bag"),
         "--rate",
@@ -504,3 +509,69 @@ def test_launch_file_starts_the_suite_with_the_same_config_as_run(
     live = launch_file.launch_setup(dict(context, bag="", params_file=""))
     assert len(live) == len(run.SUITE)
     assert live[0].kwargs["parameters"][-1] == {"use_sim_time": False}
+
+
+def test_launch_file_takes_namespace_remaps_log_level_and_the_install_scripts(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    launch_file = load_launch_file(monkeypatch, share=paths.share_dir())
+    # A colcon install puts console scripts in <prefix>/lib/<package>, not on PATH.
+    script = tmp_path / "lib" / "interaction_segmenter" / "interaction-segmenter"
+    script.parent.mkdir(parents=True)
+    script.write_text("#!/bin/sh\n")
+    script.chmod(0o755)
+    monkeypatch.setattr(
+        sys.modules["ament_index_python.packages"],
+        "get_package_prefix",
+        lambda _pkg: str(tmp_path),
+        raising=False,
+    )
+    assert launch_file.package_executable("interaction-segmenter") == str(script)
+    (tmp_path / "scene.yaml").write_text(SCENE)
+    context = {
+        "scene_file": str(tmp_path / "scene.yaml"),
+        "params_file": "",
+        "use_sim_time": "false",
+        "bag": "",
+        "rate": "1.0",
+        "namespace": "lab1",
+        "log_level": "debug",
+        "remappings": "/mocap/cup/pose:=/vrpn/cup/pose, /diagnostics:=/lab1/diagnostics",
+    }
+    (node,) = launch_file.launch_setup(context)
+    assert node.kwargs["namespace"] == "lab1"
+    assert node.kwargs["remappings"] == [
+        ("/mocap/cup/pose", "/vrpn/cup/pose"),
+        ("/diagnostics", "/lab1/diagnostics"),
+    ]
+    assert node.kwargs["arguments"] == ["--ros-args", "--log-level", "debug"]
+    with pytest.raises(ValueError, match="not from:=to"):
+        launch_file.launch_setup(dict(context, remappings="/a=/b"))
+
+
+def test_package_xml_lists_every_runtime_dependency_the_code_imports() -> None:
+    """Third-party modules imported by the package, mapped to their rosdep keys."""
+    rosdep_key = {
+        "numpy": "python3-numpy",
+        "scipy": "python3-scipy",
+        "yaml": "python3-yaml",
+        "matplotlib": "python3-matplotlib",
+        "tqdm": "python3-tqdm",
+    }
+    no_rosdep_key = {"rosbags"}  # pip-installed, said in package.xml and the README
+    tree = ElementTree.parse(REPO / "package.xml")
+    declared = {e.text for e in tree.getroot() if e.tag in ("exec_depend", "depend")}
+    imported: set[str] = set()
+    for source in (REPO / "interaction_segmenter").rglob("*.py"):
+        for node in ast.walk(ast.parse(source.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.Import):
+                imported |= {alias.name.split(".")[0] for alias in node.names}
+            elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+                imported.add(node.module.split(".")[0])
+    third_party = {
+        name
+        for name in imported - set(sys.stdlib_module_names) - {"interaction_segmenter"}
+        if name not in no_rosdep_key
+    }
+    missing = sorted(name for name in third_party if rosdep_key.get(name, name) not in declared)
+    assert missing == [], f"package.xml lacks exec_depend for: {missing}"

@@ -183,6 +183,7 @@ class BagPlayer:
         self.out = out
         self.skipped: dict[str, str] = {}  # topic -> msgtype without Python classes
         self.publishers: dict[str, Any] = {}
+        self.types = {topic.name: topic.msgtype for topic in selection.topics}
         for topic in selection.topics:
             cls = message_class(topic.msgtype)
             if cls is None:
@@ -248,16 +249,34 @@ class BagPlayer:
         )
         deadline = time.monotonic() + limit
         missing = names
+        mismatched: dict[str, set[str]] = {}
         while not self.stop.is_set():
             missing = [n for n in names if self.publishers[n].get_subscription_count() == 0]
-            if not missing or time.monotonic() >= deadline:
+            mismatched = self._subscribed_with_other_types(missing)
+            if not missing or mismatched or time.monotonic() >= deadline:
                 break
             self.stop.wait(0.05)
+        if mismatched:
+            # A subscriber of another type never matches: say so instead of waiting it out.
+            listed = "; ".join(
+                f"{topic}: the bag has {self.types[topic]}, subscribers want {', '.join(sorted(t))}"
+                for topic, t in mismatched.items()
+            )
+            self.out.write(f"replay: type mismatch, those subscribers get nothing: {listed}\n")
         if missing and not self.stop.is_set():
             self.out.write(f"replay: still no subscriber on {', '.join(missing)}; playing anyway\n")
         elif not self.stop.is_set():
             # The subscriber side matches our writers a moment after we match them.
             self.stop.wait(0.3)
+
+    def _subscribed_with_other_types(self, topics: Sequence[str]) -> dict[str, set[str]]:
+        """Topics whose only subscribers want another message type than the bag's."""
+        found = {}
+        for topic in topics:
+            wanted = {info.topic_type for info in self.node.get_subscriptions_info_by_topic(topic)}
+            if wanted and self.types[topic] not in wanted:
+                found[topic] = wanted
+        return found
 
     # -- playback ----------------------------------------------------------------------------
 

@@ -81,17 +81,6 @@ def rss_mb(pid: int) -> float:
     return float("nan")
 
 
-def children(pid: int) -> list[int]:
-    found = []
-    for task in Path(f"/proc/{pid}/task").iterdir():
-        found += [int(c) for c in (task / "children").read_text().split()]
-    return found
-
-
-def cmdline(pid: int) -> str:
-    return Path(f"/proc/{pid}/cmdline").read_bytes().replace(b"\0", b" ").decode()
-
-
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--minutes", type=float, default=15.0)
@@ -104,22 +93,12 @@ def main() -> int:
         flush=True,
     )
     env = isolated_ros_env()
-    suite = subprocess.Popen(
-        [
-            VENV_PYTHON,
-            "-m",
-            "interaction_segmenter.cli",
-            "run",
-            "--scene",
-            str(scene_file),
-            "--bag",
-            str(bag),
-            "--loop",
-        ],
-        env=env,
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
-    )
+    node_command = [VENV_PYTHON, "-m", "interaction_segmenter.phases.node", "--ros-args"]
+    node_command += ["-p", f"scene_file:={scene_file}", "-p", "use_sim_time:=true"]
+    node = subprocess.Popen(node_command, env=env, stdout=subprocess.DEVNULL)
+    replay_command = [VENV_PYTHON, "-m", "interaction_segmenter.cli", "replay", str(bag)]
+    replay_command += ["--loop", "--quiet", "--wait-for-subscribers", "30"]
+    player = subprocess.Popen(replay_command, env=env, stdout=subprocess.DEVNULL)
     context = joined_context(env)
     recorder = PhaseRecorder("soak_recorder", context=context)
     spinner = BackgroundSpinner(recorder, context)
@@ -127,49 +106,29 @@ def main() -> int:
     started = time.monotonic()
     levels: list[tuple[float, str]] = []
     rss: list[tuple[float, float]] = []
-    node_pid = player_pid = None
     killed_at = restarted = None
-    manual_replay = None
     try:
         while time.monotonic() - started < duration:
             time.sleep(5.0)
             elapsed = time.monotonic() - started
-            if node_pid is None or player_pid is None:
-                for child in children(suite.pid):
-                    line = cmdline(child)
-                    if "phases.node" in line:
-                        node_pid = child
-                    elif " replay " in line:
-                        player_pid = child
-            if node_pid is not None:
-                rss.append((elapsed, rss_mb(node_pid)))
+            if node.poll() is not None:
+                raise SystemExit(f"the node died (exit {node.returncode}) after {elapsed:.0f} s")
+            rss.append((elapsed, rss_mb(node.pid)))
             if recorder.health:
                 levels.append((elapsed, recorder.health_level))
-            if killed_at is None and elapsed > duration / 2 and player_pid is not None:
-                os.kill(player_pid, signal.SIGKILL)
+            if killed_at is None and elapsed > duration / 2:
+                player.kill()  # SIGKILL: the node's input stops without a goodbye
+                player.wait()
                 killed_at = elapsed
             elif killed_at is not None and restarted is None and elapsed > killed_at + 10:
-                manual_replay = subprocess.Popen(
-                    [
-                        VENV_PYTHON,
-                        "-m",
-                        "interaction_segmenter.cli",
-                        "replay",
-                        str(bag),
-                        "--loop",
-                        "--quiet",
-                    ],
-                    env=env,
-                    stdout=subprocess.DEVNULL,
-                )
+                player = subprocess.Popen(replay_command, env=env, stdout=subprocess.DEVNULL)
                 restarted = elapsed
         final = dict(recorder.health)
     finally:
-        if manual_replay is not None:
-            manual_replay.send_signal(signal.SIGINT)
-            manual_replay.wait(timeout=30)
-        suite.send_signal(signal.SIGINT)
-        suite.wait(timeout=60)
+        player.send_signal(signal.SIGINT)
+        player.wait(timeout=30)
+        node.send_signal(signal.SIGINT)
+        node.wait(timeout=60)
         spinner.stop()
         context.try_shutdown()
     warm = [m for t, m in rss if t >= 0.2 * duration]

@@ -325,3 +325,57 @@ def test_a_pose_stamped_a_day_ahead_is_dropped_and_the_node_goes_on(tmp_path: Pa
     assert delay < 0.25  # published at once, not after a day of frames
     assert rss_after - rss_before < 5.0
     assert int(status["frames"]) >= n_frames - 20
+
+
+def test_header_stamps_jumping_back_start_a_new_segment(tmp_path: Path) -> None:
+    """The header clock of the driver jumps 30 s back (no /clock involved): after ten
+    agreeing samples the node resets and goes on from the new time, counted in diagnostics."""
+    scene_file = tmp_path / "scene.yaml"
+    save_scene(dataclasses.replace(SCENE, objects=("box", "plate")), scene_file)
+    samples = motion(seconds=3.0)
+    env = isolated_ros_env()
+    node = start_node(env, scene_file, "-p", "diagnostics_period:=0.25")
+    context = joined_context(env)
+    spinner = None
+    try:
+        recorder = PhaseRecorder("jump_recorder", context=context)
+        reports: list[DiagnosticArray] = []
+        recorder.create_subscription(DiagnosticArray, "/diagnostics", reports.append, 10)
+        qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+        publishers = {
+            b: recorder.create_publisher(PoseStamped, SCENE.topic_of(b), qos) for b in PUBLISHED
+        }
+        spinner = BackgroundSpinner(recorder, context)
+        deadline = time.monotonic() + 30
+        while any(p.get_subscription_count() == 0 for p in publishers.values()):
+            assert time.monotonic() < deadline and node.poll() is None, "the node never subscribed"
+            time.sleep(0.1)
+        time.sleep(1.0)
+        n = len(samples["box"])
+        for k in range(n):
+            shift = -30.0 if k >= n // 2 else 0.0
+            for body in PUBLISHED:
+                stamp, position, quat = samples[body][k]
+                msg = PoseStamped()
+                msg.header.frame_id = "world"
+                msg.header.stamp.sec, msg.header.stamp.nanosec = to_time(stamp + shift)
+                msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = position
+                q = msg.pose.orientation
+                q.x, q.y, q.z, q.w = quat
+                publishers[body].publish(msg)
+            time.sleep(1.0 / (2 * RATE))
+        time.sleep(1.0)
+        assert node.poll() is None, "the node died"
+        status = {kv.key: kv.value for kv in reports[-1].status[0].values}
+        times = decode_phase_arrays(list(recorder.phases)).times
+    finally:
+        if spinner is not None:
+            spinner.stop()
+        context.try_shutdown()
+        node.terminate()
+        output = node.communicate(timeout=20)[0].decode()
+    assert status["time_jumps"] == "1" and status["resets_on_time_jump"] == "1"
+    assert status["samples_outlier_stamp"] == "0"  # the held samples started the new segment
+    assert "header stamps jumped" in output
+    start = samples["box"][0][0]
+    assert times.max() > start + 0.3 and times.min() < start - 25  # both segments published

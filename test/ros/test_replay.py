@@ -338,3 +338,23 @@ def test_a_bag_cannot_choose_what_is_imported(monkeypatch: pytest.MonkeyPatch) -
     assert imported == []
     assert message_class("geometry_msgs/msg/PoseStamped") is not None
     assert imported == ["geometry_msgs.msg"]
+
+
+def test_a_subscriber_of_another_type_is_reported_not_waited_for(tmp_path: Path) -> None:
+    """A node that subscribes a bag topic with another type never matches: the replay says so
+    at once instead of waiting out --wait-for-subscribers."""
+    write_bag(tmp_path / "bag", ["/a"], [START_NS + i * 10_000_000 for i in range(5)])
+    env = isolated_ros_env()
+    with RawListener(env, {"/a": STRING}):
+        started = time.monotonic()
+        result = subprocess.run(
+            replay_command(tmp_path / "bag", "--wait-for-subscribers", "30", "--clock-hz", "0"),
+            env=env,
+            capture_output=True,
+            text=True,
+            timeout=60,
+        )
+        waited = time.monotonic() - started
+    assert result.returncode == 0, result.stderr
+    assert "type mismatch" in result.stderr and "std_msgs/msg/String" in result.stderr
+    assert waited < 20  # not the 30 s wait

@@ -20,7 +20,7 @@ from pathlib import Path
 
 from interaction_segmenter.common import paths
 from interaction_segmenter.phases.recorder import PhaseRecorder
-from interaction_segmenter.ros.graph import BackgroundSpinner, joined_context
+from interaction_segmenter.ros.graph import BackgroundSpinner, isolated_env, joined_context
 
 DEMO_BAG = "assembly_demo"
 DEFAULT_RATE = 2.0
@@ -116,9 +116,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     bag: Path = args.bag
     scene_path, labels_path = bag_companions(bag)
     scene = load_scene(scene_path)
-    env = dict(os.environ)
-    env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    env, note = isolated_env(dict(os.environ))
     print(f"make demo: replaying {bag.name} at {args.rate:g}x through the live interaction node")
+    print(f"make demo: {note}")
     started = time.monotonic()
     recorder = record_live_run(bag, scene_path, args.rate, env)
     phases = decode_phase_arrays(recorder.phases)

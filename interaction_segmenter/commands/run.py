@@ -422,5 +422,13 @@ class Supervisor:
 
 def run(args: argparse.Namespace, suite: Sequence[SuiteNode] = SUITE) -> int:
     children = build_children(args, suite)
+    if args.bag is not None:
+        # A replay into the suite is a graph of its own: keep other replays and nodes on this
+        # machine out of it (live, the suite stays on the caller's domain, with the drivers).
+        from interaction_segmenter.ros.graph import isolated_env
+
+        env, note = isolated_env(dict(os.environ))
+        os.environ.update(env)
+        print(f"run: {note}", file=sys.stderr)
     supervisor = Supervisor(children, args.stop_timeout, args.stop_after_replay)
     return supervisor.run()

@@ -61,3 +61,41 @@ def rmw_identifier() -> str:
     import rclpy
 
     return str(rclpy.get_rmw_implementation_identifier())
+
+
+# Fast DDS (and the RTPS standard's port mapping) puts domain d's discovery on UDP port
+# 7400 + 250 d (multicast) and the first participant's unicast metatraffic on 7410 + 250 d.
+_PORT_BASE, _DOMAIN_GAIN, _UNICAST_OFFSET = 7400, 250, 10
+MAX_DOMAIN_ID = 101  # higher ids collide with the ephemeral port range on Linux
+
+
+def domain_in_use(domain: int) -> bool:
+    """Whether a DDS participant of `domain` already runs on this machine (its first unicast
+    discovery port is taken)."""
+    import socket
+
+    port = _PORT_BASE + _DOMAIN_GAIN * domain + _UNICAST_OFFSET
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as probe:
+        try:
+            probe.bind(("", port))
+        except OSError:
+            return True
+    return False
+
+
+def isolated_env(environ: dict[str, str], seed: int | None = None) -> tuple[dict[str, str], str]:
+    """The environment for a self-contained graph (a replay into the suite, the demo): the
+    caller's ROS_DOMAIN_ID when set, else a domain no participant on this machine uses, and
+    discovery kept on this machine unless the caller chose otherwise. Returns the environment
+    and a sentence saying which domain and why."""
+    import random
+
+    env = dict(environ)
+    env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    if env.get("ROS_DOMAIN_ID"):
+        return env, f"ROS domain {env['ROS_DOMAIN_ID']} (from ROS_DOMAIN_ID)"
+    candidates = list(range(1, MAX_DOMAIN_ID + 1))
+    random.Random(seed).shuffle(candidates)
+    domain = next((d for d in candidates if not domain_in_use(d)), 0)
+    env["ROS_DOMAIN_ID"] = str(domain)
+    return env, f"ROS domain {domain} (free on this machine; set ROS_DOMAIN_ID to choose one)"

@@ -1,6 +1,7 @@
 # Parameters of the live interaction node (interaction_segmenter/phases/node.py).
 # Load with:  interaction_node --ros-args --params-file config/interaction_node.yaml
-# Every parameter is read once at start and validated; `ros2 param describe` shows its meaning.
+# Every parameter is validated at start; `ros2 param describe` shows its meaning. The node
+# also offers `~/reset` (std_srvs/Trigger): forget every frame, phase and constraint.
 interaction_node:
   ros__parameters:
     # Scene YAML (bodies, hands, pose topic pattern). Required (`run --scene` sets it).
@@ -11,10 +12,12 @@ interaction_node:
     # fitted with the model's window, so change it only to study its effect.
     window_s: -1.0
     # Hand phases from the hand's fingers: majority (> half of the fingers), any, all.
+    # Changeable while running (ros2 param set): phases and constraints then start afresh.
     vote_rule: majority
     # Fixed-lag smoothing (s): the state of frame t is decided at t + lag from
     # p(x_t | y_1..t+lag), and published then with frame t's index and stamp. 0: plain online
     # filtering p(x_t | y_1..t); negative: the lag the model was trained and scored with.
+    # Changeable while running, like vote_rule; every other parameter is read-only.
     smoothing_lag_s: -1.0
     # Input QoS: best_effort (sensor data; what vrpn_mocap and most drivers publish) or reliable.
     reliability: best_effort

@@ -32,6 +32,15 @@ class Param:
     default: Any
     description: str
     check: Check | None = None
+    live: bool = False  # may change while the node runs (else read-only: restart to change)
+
+
+def check_value(param: Param, value: Any) -> str | None:
+    """The complaint about one value of `param`, or None when it is fine."""
+    complaint = _type_complaint(param, value)
+    if complaint is None and param.check is not None:
+        complaint = param.check(value)
+    return complaint
 
 
 def one_of(*choices: str) -> Check:
@@ -61,9 +70,7 @@ def validate(owner: str, params: Sequence[Param], values: Mapping[str, Any]) -> 
     checked: dict[str, Any] = {}
     for param in params:
         value = values.get(param.name, param.default)
-        complaint = _type_complaint(param, value)
-        if complaint is None and param.check is not None:
-            complaint = param.check(value)
+        complaint = check_value(param, value)
         if complaint is not None:
             problems.append(f"{param.name} = {value!r}: {complaint}")
         checked[param.name] = float(value) if isinstance(param.default, float) else value

@@ -45,6 +45,7 @@ from rclpy.qos import (
     qos_profile_sensor_data,
 )
 from rclpy.serialization import deserialize_message
+from std_srvs.srv import Trigger
 
 from interaction_segmenter.common.errors import UserFacingError
 from interaction_segmenter.common.frames import Frame, FrameAssembler
@@ -61,6 +62,7 @@ from interaction_segmenter.io.scene import load_scene
 from interaction_segmenter.phases.constraint_messages import constraint_array_bytes
 from interaction_segmenter.phases.constraint_timeline import PublicationSchedule
 from interaction_segmenter.phases.frame_outputs import PhaseOutputs
+from interaction_segmenter.phases.model import InteractionModel
 from interaction_segmenter.phases.model_file import default_model_path
 from interaction_segmenter.phases.settings import (
     NODE_NAME,
@@ -69,7 +71,7 @@ from interaction_segmenter.phases.settings import (
     prepare_model,
 )
 from interaction_segmenter.phases.tracker import InteractionTracker
-from interaction_segmenter.ros.parameters import declare_all
+from interaction_segmenter.ros.parameters import accept_live_changes, declare_all
 
 LEVELS = {
     "OK": DiagnosticStatus.OK,
@@ -127,6 +129,10 @@ class InteractionNode(Node):
         )
         self.constraint_pub = self.create_publisher(ConstraintArray, "constraints", latched)
         self.diagnostics_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+
+        self.model_file = Path(model_file)
+        self.create_service(Trigger, "~/reset", self._on_reset_request)
+        accept_live_changes(self, PARAMETERS, self._apply_live_changes)
 
         input_qos = self._input_qos(self.config["reliability"])
         # Raw subscriptions: the poses are decoded straight from their CDR bytes (io.cdr), which
@@ -236,10 +242,28 @@ class InteractionNode(Node):
         self.assembler.reset()
         self.restart_tracker("time jumped backwards")
 
-    def restart_tracker(self, reason: str) -> None:
+    def _on_reset_request(self, _request: Any, response: Any) -> Any:
+        """`~/reset` (std_srvs/Trigger): forget every frame, phase and constraint."""
+        self.assembler.reset()
+        self.restart_tracker("reset requested on ~/reset")
+        response.success = True
+        response.message = f"phases and constraints reset ({self.resets} resets so far)"
+        return response
+
+    def _apply_live_changes(self, changes: dict[str, Any]) -> str:
+        config = {**self.config, **changes}
+        model = prepare_model(self.model_file, config)  # raises ParameterError on a bad mix
+        self.config = config
+        self.tracker = InteractionTracker(self.scene, model)
+        self.restart_tracker(
+            "parameters changed (" + ", ".join(f"{k} = {v!r}" for k, v in changes.items()) + ")"
+        )
+        return f"now vote_rule = {model.vote_rule}, smoothing lag {model.smoothing_lag_s:g} s"
+
+    def restart_tracker(self, reason: str, model: InteractionModel | None = None) -> None:
         """Phases and constraints start afresh (a new segment of the recording)."""
         self.resets += 1
-        self.tracker = InteractionTracker(self.scene, self.tracker.model)
+        self.tracker = InteractionTracker(self.scene, model or self.tracker.model)
         self.outputs = PhaseOutputs(self.tracker)
         self.constraint_schedule = PublicationSchedule(self.config["constraint_period"])
         self.get_logger().warning(f"{reason}: phases and constraints reset")

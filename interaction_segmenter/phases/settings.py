@@ -29,11 +29,20 @@ PARAMETERS = (
         -1.0,
         "feature window (s) instead of the model's (single-window models); < 0: the model's",
     ),
-    Param("vote_rule", "majority", "hand phase from its fingers", one_of(*VOTE_RULES)),
+    Param(
+        "vote_rule",
+        "majority",
+        "hand phase from its fingers (changeable while running: phases reset)",
+        one_of(*VOTE_RULES),
+        live=True,
+    ),
     Param(
         "smoothing_lag_s",
         -1.0,
-        "fixed-lag smoothing (s): states decided this late; 0: filtering; < 0: the model's",
+        "fixed-lag smoothing (s): states decided this late; 0: filtering; < 0: the model's "
+        "(changeable while running: phases reset)",
+        at_least(-1.0),
+        live=True,
     ),
     Param("reliability", "best_effort", "input QoS", one_of("best_effort", "reliable")),
     Param("stamp_source", "header", "sample time", one_of("header", "receive")),

@@ -8,17 +8,19 @@ start with one clear message instead of misbehaving later.
 from __future__ import annotations
 
 import difflib
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.exceptions import InvalidParameterTypeException
 from rclpy.node import Node
 
+from interaction_segmenter.common.errors import UserFacingError
 from interaction_segmenter.common.params import (
     ROS_OWN_PARAMETERS,
     Param,
     ParameterError,
+    check_value,
     unknown_names_error,
     validate,
 )
@@ -27,7 +29,7 @@ from interaction_segmenter.common.params import (
 def declare_all(node: Node, params: Sequence[Param]) -> dict[str, Any]:
     values = {}
     for param in params:
-        descriptor = ParameterDescriptor(description=param.description, read_only=True)
+        descriptor = ParameterDescriptor(description=param.description, read_only=not param.live)
         try:
             declared = node.declare_parameter(param.name, param.default, descriptor)
         except InvalidParameterTypeException as error:
@@ -55,3 +57,41 @@ def declare_all(node: Node, params: Sequence[Param]) -> dict[str, Any]:
     for name in unknown:
         node.get_logger().warning(f"parameter {name} is not one of this node's: ignored")
     return validate(node.get_name(), params, values)
+
+
+def accept_live_changes(
+    node: Node, params: Sequence[Param], apply: Callable[[dict[str, Any]], str]
+) -> None:
+    """Let `ros2 param set` change the `live` parameters while the node runs.
+
+    A change is checked like a start value (type and range); a valid one is passed to
+    `apply(changes)`, which returns what it did (logged). Read-only parameters are refused by
+    rclpy itself with its own reason; a bad value is refused here, with the parameter's rule.
+    """
+    from rcl_interfaces.msg import SetParametersResult
+
+    table = {p.name: p for p in params}
+
+    def on_set(parameters: list[Any]) -> SetParametersResult:
+        changes = {}
+        for parameter in parameters:
+            param = table.get(parameter.name)
+            if param is None or not param.live:
+                continue
+            complaint = check_value(param, parameter.value)
+            if complaint is not None:
+                return SetParametersResult(
+                    successful=False, reason=f"{parameter.name} = {parameter.value!r}: {complaint}"
+                )
+            changes[parameter.name] = (
+                float(parameter.value) if isinstance(param.default, float) else parameter.value
+            )
+        if changes:
+            try:
+                done = apply(changes)
+            except UserFacingError as error:
+                return SetParametersResult(successful=False, reason=str(error))
+            node.get_logger().warning(done)
+        return SetParametersResult(successful=True)
+
+    node.add_on_set_parameters_callback(on_set)

@@ -15,6 +15,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/ActionSegment.msg"
   "msg/ActionSegmentArray.msg"
   "msg/CartesianStiffness.msg"
+  "msg/PhaseTransition.msg"
   DEPENDENCIES builtin_interfaces geometry_msgs std_msgs
 )
 

@@ -134,6 +134,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     if labels is not None:
         print()
         print(evaluation_report(results, labels, scene, (phases.times[0], phases.times[-1])))
+    print()
+    print(detection_latency_table([raw for _, raw in recorder.transitions]))
     args.out.mkdir(parents=True, exist_ok=True)
     save_results(results, args.out / "results.json")
     written = plot_run(
@@ -141,6 +143,31 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     print("\nmake demo: wrote " + ", ".join(str(p) for p in [args.out / "results.json", *written]))
     return 0
+
+
+def detection_latency_table(transitions: list[bytes]) -> str:
+    """Detection latency (publication - dated time) of the node's transition events, per kind:
+    what the timing scores above do not show (they compare dated times)."""
+    import numpy as np
+
+    from interaction_segmenter.phases.live_results import decode_transitions
+
+    by_kind: dict[tuple[str, str], list[float]] = {}
+    names = {0: "finger-object", 1: "object-object", 2: "hand-object"}
+    for event in decode_transitions(transitions):
+        speed = "confirmed" if event.confirmed else "provisional"
+        by_kind.setdefault((names[event.kind], speed), []).append(event.latency_s)
+    lines = ["== detection latency (s): publication - dated time, per transition event"]
+    lines.append(f"{'pairs':15s} {'events':12s} {'n':>5s} {'median':>7s} {'p95':>7s}")
+    for (kind, speed), values in sorted(by_kind.items()):
+        latency = np.asarray(values)
+        lines.append(
+            f"{kind:15s} {speed:12s} {latency.size:5d} {np.median(latency):7.2f} "
+            f"{np.percentile(latency, 95):7.2f}"
+        )
+    if len(lines) == 2:
+        lines.append("(no transition event received)")
+    return "\n".join(lines)
 
 
 def node_health(health: dict[str, str]) -> str:

@@ -62,3 +62,25 @@ def constraint_array_bytes(
 ) -> bytes:
     message = constraint_array(constraints, assembly_order, stamp_s)
     return bytes(project_typestore().serialize_cdr(message, CONSTRAINT_ARRAY_TYPE))
+
+
+TRANSITION_TYPE = f"{MSG_PACKAGE}/msg/PhaseTransition"
+
+
+def transition_bytes(
+    kind: int, a: str, b: str, start: bool, confirmed: bool, dated_s: float, detected_s: float
+) -> bytes:
+    """A serialized `PhaseTransition` (see its .msg): stamped with the detection time."""
+    store = project_typestore()
+    types = store.types
+    message = types[TRANSITION_TYPE](
+        header=types["std_msgs/msg/Header"](stamp=_time(store, detected_s), frame_id=""),
+        kind=kind,
+        a=a,
+        b=b,
+        start=start,
+        confirmed=confirmed,
+        dated=_time(store, dated_s),
+        latency_s=float(detected_s - dated_s),
+    )
+    return bytes(store.serialize_cdr(message, TRANSITION_TYPE))

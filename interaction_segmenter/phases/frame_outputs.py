@@ -17,6 +17,7 @@ import numpy as np
 
 from interaction_segmenter.common.frames import Frame
 from interaction_segmenter.common.types import BoolArray
+from interaction_segmenter.phases.constraint_messages import transition_bytes
 from interaction_segmenter.phases.messages import (
     PhaseArrayEncoder,
     hand_pair_specs,
@@ -24,6 +25,7 @@ from interaction_segmenter.phases.messages import (
     pair_specs,
 )
 from interaction_segmenter.phases.tracker import FrameResult, InteractionTracker
+from interaction_segmenter.phases.transitions import TransitionDetector
 
 
 @dataclass
@@ -38,9 +40,63 @@ class PhaseMessages:
 class PhaseOutputs:
     def __init__(self, tracker: InteractionTracker) -> None:
         self.tracker = tracker
-        self.pair_encoder = PhaseArrayEncoder(pair_specs(tracker.layout))
-        self.hand_encoder = PhaseArrayEncoder(hand_pair_specs(tracker.layout))
+        self.pair_specs = pair_specs(tracker.layout)
+        self.hand_specs = hand_pair_specs(tracker.layout)
+        self.pair_encoder = PhaseArrayEncoder(self.pair_specs)
+        self.hand_encoder = PhaseArrayEncoder(self.hand_specs)
         self.pending: deque[tuple[int, BoolArray]] = deque()  # frames awaiting a decision
+        self.transitions = TransitionDetector(len(self.pair_specs) + len(self.hand_specs))
+
+    def filtered(self, frame: Frame, result: FrameResult) -> PhaseMessages:
+        """The online (no-lag) states of this very frame: what a robot reacts to."""
+        observed = np.array(self.tracker.features.last_pair_valid)
+        layout = self.tracker.layout
+        return PhaseMessages(
+            frame.index,
+            self.pair_encoder.encode(
+                frame.index, result.stamp, result.filtered_states, result.probabilities, observed
+            ),
+            self.hand_encoder.encode(
+                frame.index,
+                result.stamp,
+                result.filtered_hand_states,
+                layout.hand_probabilities(result.probabilities),
+                hand_pairs_observed(layout, observed),
+            ),
+        )
+
+    def transition_messages(self, result: FrameResult) -> list[bytes]:
+        """`PhaseTransition` events of this frame: provisional (filtered) and confirmed."""
+        n_pairs = len(self.pair_specs)
+        decided = None
+        if result.decided_stamp is not None:
+            decided = np.concatenate([result.states, result.hand_states])
+        events = self.transitions.update(
+            result.stamp,
+            np.concatenate([result.filtered_states, result.filtered_hand_states]),
+            result.decided_stamp,
+            decided,
+            np.concatenate([result.dated_starts, np.full(len(self.hand_specs), np.nan)]),
+        )
+        messages = []
+        for event in events:
+            spec = (
+                self.pair_specs[event.pair]
+                if event.pair < n_pairs
+                else self.hand_specs[event.pair - n_pairs]
+            )
+            messages.append(
+                transition_bytes(
+                    spec.kind,
+                    spec.a,
+                    spec.b,
+                    event.start,
+                    event.confirmed,
+                    event.dated,
+                    event.detected,
+                )
+            )
+        return messages
 
     def after_update(self, frame: Frame, result: FrameResult) -> PhaseMessages | None:
         """Call after `tracker.update(frame)`; the messages of the frame decided now, if any."""

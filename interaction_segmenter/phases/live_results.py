@@ -23,7 +23,10 @@ from interaction_segmenter.common.types import (
     Results,
 )
 from interaction_segmenter.io.typestore import project_typestore
-from interaction_segmenter.phases.constraint_messages import CONSTRAINT_ARRAY_TYPE
+from interaction_segmenter.phases.constraint_messages import (
+    CONSTRAINT_ARRAY_TYPE,
+    TRANSITION_TYPE,
+)
 from interaction_segmenter.phases.messages import PHASE_ARRAY_TYPE
 
 
@@ -135,3 +138,37 @@ def _dated_back(
         earlier = [s for s in starts if s <= begin and (not out or s > out[-1][1])]
         out.append((earlier[-1] if earlier else begin, end))
     return out
+
+
+@dataclass(frozen=True)
+class ReceivedTransition:
+    """One `PhaseTransition` event as received."""
+
+    kind: int  # InteractionPhase.KIND_*
+    a: str
+    b: str
+    start: bool
+    confirmed: bool
+    dated: float  # seconds
+    detected: float  # seconds (header stamp)
+    latency_s: float
+
+
+def decode_transitions(messages: Sequence[bytes]) -> list[ReceivedTransition]:
+    store = project_typestore()
+    events = []
+    for raw in messages:
+        message: Any = store.deserialize_cdr(raw, TRANSITION_TYPE)
+        events.append(
+            ReceivedTransition(
+                kind=int(message.kind),
+                a=str(message.a),
+                b=str(message.b),
+                start=bool(message.start),
+                confirmed=bool(message.confirmed),
+                dated=_seconds(message.dated),
+                detected=_seconds(message.header.stamp),
+                latency_s=float(message.latency_s),
+            )
+        )
+    return events

@@ -33,7 +33,11 @@ import rclpy
 import rclpy.executors
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped
-from interaction_segmenter_msgs.msg import ConstraintArray, InteractionPhaseArray
+from interaction_segmenter_msgs.msg import (
+    ConstraintArray,
+    InteractionPhaseArray,
+    PhaseTransition,
+)
 from rclpy.clock import Clock, ClockType, JumpThreshold, TimeJump
 from rclpy.duration import Duration
 from rclpy.node import Node
@@ -121,6 +125,18 @@ class InteractionNode(Node):
 
         self.phase_pub = self.create_publisher(InteractionPhaseArray, "interaction_phases", 10)
         self.hand_pub = self.create_publisher(InteractionPhaseArray, "hand_phases", 10)
+        # The online states (no smoothing lag) and the transition events at both speeds.
+        self.filtered_pub = self.create_publisher(
+            InteractionPhaseArray, "interaction_phases_filtered", 10
+        )
+        self.filtered_hand_pub = self.create_publisher(
+            InteractionPhaseArray, "hand_phases_filtered", 10
+        )
+        self.transition_pub = self.create_publisher(
+            PhaseTransition,
+            "phase_transitions",
+            QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE),
+        )
         latched = QoSProfile(
             depth=1,
             history=HistoryPolicy.KEEP_LAST,
@@ -273,6 +289,11 @@ class InteractionNode(Node):
     def process(self, frame: Frame, arrival: float) -> None:
         start = time.perf_counter()
         result = self.tracker.update(frame.positions, frame.quaternions, frame.valid, frame.time)
+        online = self.outputs.filtered(frame, result)
+        self.filtered_pub.publish(online.pairs)
+        self.filtered_hand_pub.publish(online.hands)
+        for event in self.outputs.transition_messages(result):
+            self.transition_pub.publish(event)
         messages = self.outputs.after_update(frame, result)
         if messages is not None:
             self.phase_pub.publish(messages.pairs)

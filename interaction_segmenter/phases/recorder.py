@@ -10,10 +10,11 @@ from __future__ import annotations
 
 import math
 import time
+from functools import partial
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray
-from interaction_segmenter_msgs.msg import ConstraintArray, InteractionPhaseArray
+from interaction_segmenter_msgs.msg import ConstraintArray, InteractionPhaseArray, PhaseTransition
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
@@ -31,6 +32,10 @@ class PhaseRecorder(Node):
         self.hand_phases: list[bytes] = []
         self.constraints: list[bytes] = []
         self.arrivals: list[float] = []  # monotonic arrival time of each `phases` message
+        # The online (no-lag) hand states and the transition events, with arrival times.
+        self.filtered_hand_phases: list[tuple[float, bytes]] = []
+        self.hand_arrivals: list[float] = []  # of each `hand_phases` message
+        self.transitions: list[tuple[float, bytes]] = []
         self.health: dict[str, str] = {}
         self.health_level = ""  # OK, WARN, ERROR or STALE of the latest report
         self.health_message = ""
@@ -53,6 +58,20 @@ class PhaseRecorder(Node):
                 raw=True,
             ),
         ]
+        self.create_subscription(
+            InteractionPhaseArray,
+            "hand_phases_filtered",
+            partial(self._keep, self.filtered_hand_phases),
+            OUTPUT_QOS,
+            raw=True,
+        )
+        self.create_subscription(
+            PhaseTransition,
+            "phase_transitions",
+            partial(self._keep, self.transitions),
+            OUTPUT_QOS,
+            raw=True,
+        )
 
     def matched(self) -> bool:
         """Every output subscription is matched with a publisher (the node is connected)."""
@@ -82,6 +101,11 @@ class PhaseRecorder(Node):
         self.arrivals.append(self.last_arrival)
         self.phases.append(bytes(raw))
 
+    @staticmethod
+    def _keep(into: list[tuple[float, bytes]], raw: bytes) -> None:
+        into.append((time.monotonic(), bytes(raw)))
+
     def _on_hand_phases(self, raw: bytes) -> None:
         self.last_arrival = time.monotonic()
+        self.hand_arrivals.append(self.last_arrival)
         self.hand_phases.append(bytes(raw))

@@ -57,6 +57,13 @@ class FrameResult:
     states: BoolArray  # (P,) at decided_stamp
     hand_probabilities: FloatArray  # (H,) mean of the fingers' probabilities (display only)
     hand_states: BoolArray  # (H,) by vote, at decided_stamp
+    # The online truth at `stamp` (no lag): hysteresis on `probabilities`; object pairs in
+    # 'rigid' mode their attachment state as known now. Hands: the vote of those.
+    filtered_states: BoolArray  # (P,)
+    filtered_hand_states: BoolArray  # (H,)
+    # (P,) for object pairs in 'rigid' mode: the back-dated start of a phase under way at the
+    # decided frame (NaN elsewhere), the dated time of its start.
+    dated_starts: FloatArray
     constraints_established: list[ConstraintEstimate]  # first sample this frame
     constraints_updated: list[tuple[str, str]]  # (parent, child) that got a sample this frame
     assembly_order: list[str]
@@ -93,6 +100,7 @@ class InteractionTracker:
         self.decided_probabilities = np.zeros(n_pairs)
         self.states = np.zeros(n_pairs, dtype=bool)
         self._decisions = np.zeros(n_pairs, dtype=bool)  # hysteresis state of the CRF pairs
+        self._filtered_decisions = np.zeros(n_pairs, dtype=bool)  # the same, without the lag
         # Ring of the last lag + 1 frames' stamps and object relative poses, so constraints
         # take the samples of the frame that was decided.
         n_objects = len(layout.object_pairs)
@@ -151,6 +159,12 @@ class InteractionTracker:
                     self.decided_probabilities[pairs] = online.smoothed()
                 else:
                     self.decided_probabilities[pairs] = self.probabilities[pairs]
+            self._filtered_decisions = hysteresis_step(
+                self._filtered_decisions,
+                self.probabilities,
+                self.model.threshold,
+                self.model.release,
+            )
             if self.frames >= self.lag:  # decisions start with the first decided frame
                 self._decisions = hysteresis_step(
                     self._decisions,
@@ -176,6 +190,8 @@ class InteractionTracker:
                     decided_stamp,
                 )
         constraint_source = self.constraints
+        filtered_states = self._filtered_decisions.copy()
+        dated_starts = np.full(len(self.states), np.nan)
         if self.attachments is not None:
             # Object pairs: phases as known now (their starts are retroactive, see
             # RigidAttachmentTracker), independent of the CRF lag.
@@ -193,6 +209,10 @@ class InteractionTracker:
             self._ring_attached[slot] = self.attachments.in_phase
             if decided_stamp is not None:
                 self.states[objects] = self._ring_attached[(slot - self.lag) % (self.lag + 1)]
+            filtered_states[objects] = self.attachments.in_phase
+            dated_starts[objects] = np.where(
+                self.states[objects], self.attachments.run_start, np.nan
+            )
             constraint_source = self.attachments.accumulator
         return FrameResult(
             stamp=float(stamp),
@@ -202,6 +222,9 @@ class InteractionTracker:
             states=self.states.copy(),
             hand_probabilities=self.layout.hand_probabilities(self.decided_probabilities),
             hand_states=self.layout.hand_states(self.states, self.model.vote_rule),
+            filtered_states=filtered_states,
+            filtered_hand_states=self.layout.hand_states(filtered_states, self.model.vote_rule),
+            dated_starts=dated_starts,
             constraints_established=[
                 constraint_source.estimate(int(k)) for k in np.flatnonzero(established)
             ],

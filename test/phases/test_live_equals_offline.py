@@ -22,6 +22,7 @@ from interaction_segmenter.common import paths
 from interaction_segmenter.phases.live_results import (
     decode_constraint_array,
     decode_phase_arrays,
+    decode_transitions,
     live_results,
 )
 from interaction_segmenter.phases.settings import NODE_NAME
@@ -98,6 +99,34 @@ def test_live_run_equals_offline_analysis(tmp_path: Path) -> None:
         for (got_start, got_end), (start, end) in zip(got, phase.intervals, strict=False):
             assert abs(got_start - start) < 1e-6, (phase.a, phase.b)
             assert got_end == pytest.approx(end, abs=patience) or got_end >= live.times[-1] - 1e-6
+
+    # Two speeds of truth (issue 12): the online hand states of frame k arrive one smoothing
+    # lag before the decided ones of frame k, and every confirmed event was provisional first.
+    lag_s = offline.model.smoothing_lag_s
+    filtered = decode_phase_arrays([raw for _, raw in recorder.filtered_hand_phases])
+    filtered_arrival = dict(
+        zip(
+            filtered.frame_indices.tolist(),
+            [t for t, _ in recorder.filtered_hand_phases],
+            strict=True,
+        )
+    )
+    leads = [
+        arrival - filtered_arrival[k]
+        for k, arrival in zip(hands.frame_indices.tolist(), recorder.hand_arrivals, strict=True)
+        if k in filtered_arrival
+    ]
+    assert len(leads) > 100
+    assert np.median(leads) == pytest.approx(lag_s, abs=0.15)  # replayed at rate 1
+    events = decode_transitions([raw for _, raw in recorder.transitions])
+    confirmed = [e for e in events if e.confirmed]
+    assert confirmed and any(e.kind == 2 for e in confirmed)  # hand-object events too
+    for i, event in enumerate(events):
+        if event.confirmed:
+            key = (event.a, event.b, event.start)
+            assert any(not e.confirmed and (e.a, e.b, e.start) == key for e in events[:i]), key
+            if event.kind != 1:  # CRF pairs: detected one lag after the decided frame
+                assert event.latency_s == pytest.approx(lag_s, abs=1.5 / rate)
 
 
 def _stamp_of(raw: bytes) -> float:

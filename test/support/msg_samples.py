@@ -73,6 +73,16 @@ SAMPLES: dict[str, dict[str, Any]] = {
         "axis_mode": [0, 0, 1, 0, 0, 0],
         "segment_index": 2,
     },
+    "PhaseTransition": {
+        "header": HEADER,
+        "kind": 2,
+        "a": "right_hand",
+        "b": "handle",
+        "start": True,
+        "confirmed": True,
+        "dated": {"sec": 1_700_000_099, "nanosec": 125_000_000},
+        "latency_s": 1.0,
+    },
 }
 
 

@@ -26,7 +26,11 @@ trap fail ERR
 step() { STEP="$1"; echo "==> [setup] $1"; }
 
 step "check python (3.11 needed by the ROS 2 Jazzy wheels)"
-"$PYTHON" -c 'import sys; assert sys.version_info[:2] == (3, 11), sys.version'
+"$PYTHON" -c 'import sys; assert sys.version_info[:2] == (3, 11), sys.version' || {
+  echo "make setup: $PYTHON is not Python 3.11, which the ROS 2 Jazzy wheels need;" \
+       "install one and run: make setup PYTHON=python3.11" >&2
+  false
+}
 command -v cmake >/dev/null
 command -v c++ >/dev/null
 

@@ -9,7 +9,8 @@ PY      := $(VENV)/bin/python
 STAMP   := $(VENV)/.setup-complete
 SOURCES := requirements.txt constraints.txt setup.py setup.cfg package.xml \
            tools/setup_venv.sh tools/fix_wheel_cmake_paths.py \
-           msg_defs/CMakeLists.txt msg_defs/package.xml $(wildcard msg_defs/msg/*.msg)
+           msg_defs/CMakeLists.txt msg_defs/package.xml $(wildcard msg_defs/msg/*.msg) \
+           $(wildcard tools/venv_msgs/tf2_msgs/*.* tools/venv_msgs/tf2_msgs/msg/*.msg)
 LINTED  := interaction_segmenter test tools setup.py $(wildcard launch/*.py)
 
 .PHONY: setup test lint pytest demo bench soak bags constraints clean distclean

@@ -49,21 +49,31 @@ quiet_pip install --quiet -r "$ROOT/requirements.txt" -c "$ROOT/constraints.txt"
 step "fix build-machine paths in the wheels' CMake exports"
 "$VENV/bin/python" "$ROOT/tools/fix_wheel_cmake_paths.py" "$VENV"
 
-step "build the interface package msg_defs/ (interaction_segmenter_msgs) with CMake"
 export AMENT_PREFIX_PATH="$VENV" CMAKE_PREFIX_PATH="$VENV" PATH="$VENV/bin:$PATH"
-mkdir -p "$BUILD"
-cmake -S "$ROOT/msg_defs" -B "$BUILD" -DCMAKE_INSTALL_PREFIX="$VENV" \
-  -DPython3_EXECUTABLE="$VENV/bin/python" -DBUILD_TESTING=OFF -DCMAKE_BUILD_TYPE=Release \
-  --log-level=WARNING > "$BUILD/configure.log" 2>&1 || { cat "$BUILD/configure.log"; false; }
-cmake --build "$BUILD" -j "$(nproc)" > "$BUILD/build.log" 2>&1 || { tail -50 "$BUILD/build.log"; false; }
-cmake --install "$BUILD" > "$BUILD/install.log" 2>&1 || { tail -50 "$BUILD/install.log"; false; }
+
+# One ament_cmake interface package: configure, build, install into the venv.
+build_interfaces() {
+  local source="$1" build="$2"
+  mkdir -p "$build"
+  cmake -S "$source" -B "$build" -DCMAKE_INSTALL_PREFIX="$VENV" \
+    -DPython3_EXECUTABLE="$VENV/bin/python" -DBUILD_TESTING=OFF -DCMAKE_BUILD_TYPE=Release \
+    --log-level=WARNING > "$build/configure.log" 2>&1 || { cat "$build/configure.log"; false; }
+  cmake --build "$build" -j "$(nproc)" > "$build/build.log" 2>&1 || { tail -50 "$build/build.log"; false; }
+  cmake --install "$build" > "$build/install.log" 2>&1 || { tail -50 "$build/install.log"; false; }
+}
+
+step "build tf2_msgs (TFMessage) into the venv: the PyPI Jazzy wheels lack it"
+build_interfaces "$ROOT/tools/venv_msgs/tf2_msgs" "$ROOT/build/tf2_msgs"
+
+step "build the interface package msg_defs/ (interaction_segmenter_msgs) with CMake"
+build_interfaces "$ROOT/msg_defs" "$BUILD"
 
 step "install interaction_segmenter (editable)"
 quiet_pip install --quiet --no-deps --no-build-isolation -e "$ROOT"
 
 step "check the installed command and messages"
 env -u AMENT_PREFIX_PATH -u CMAKE_PREFIX_PATH "$VENV/bin/interaction-segmenter" --help > /dev/null
-env -u AMENT_PREFIX_PATH "$VENV/bin/python" -c 'import rclpy, interaction_segmenter_msgs.msg'
+env -u AMENT_PREFIX_PATH "$VENV/bin/python" -c 'import rclpy, interaction_segmenter_msgs.msg, tf2_msgs.msg'
 
 touch "$STAMP"
 trap - ERR

@@ -50,6 +50,7 @@ from rclpy.qos import (
 )
 from rclpy.serialization import deserialize_message
 from std_srvs.srv import Trigger
+from tf2_msgs.msg import TFMessage
 
 from interaction_segmenter.common.errors import UserFacingError
 from interaction_segmenter.common.frames import Frame, FrameAssembler
@@ -153,14 +154,20 @@ class InteractionNode(Node):
         input_qos = self._input_qos(self.config["reliability"])
         # Raw subscriptions: the poses are decoded straight from their CDR bytes (io.cdr), which
         # costs a fraction of building a Python message object for each of thousands per second.
-        for index, body in enumerate(self.bodies):
-            self.create_subscription(
-                PoseStamped,
-                self.scene.topic_of(body),
-                partial(self.on_pose, index),
-                input_qos,
-                raw=True,
-            )
+        self.body_index = {body: index for index, body in enumerate(self.bodies)}
+        self.ignored_tf_frames = 0
+        if self.scene.tf_topic:
+            # One TFMessage topic carries every body (as the offline reader reads it).
+            self.create_subscription(TFMessage, self.scene.tf_topic, self.on_tf, input_qos)
+        else:
+            for index, body in enumerate(self.bodies):
+                self.create_subscription(
+                    PoseStamped,
+                    self.scene.topic_of(body),
+                    partial(self.on_pose, index),
+                    input_qos,
+                    raw=True,
+                )
         # Wall clock, not /clock: a replay that stops or dies must still be reported.
         self.create_timer(
             self.config["diagnostics_period"],
@@ -178,7 +185,8 @@ class InteractionNode(Node):
         self.get_logger().info(
             f"tracking {len(self.bodies)} bodies ({len(self.tracker.layout.names)} pairs, "
             f"{len(self.tracker.layout.hand_pairs)} hand pairs) at {self.scene.rate_hz:g} Hz "
-            f"from {self.scene.topic_of('{body}')}; scene {scene_file}, model {model_file}"
+            f"from {self.scene.tf_topic or self.scene.topic_of('{body}')}; scene {scene_file}, "
+            f"model {model_file}"
         )
 
     @staticmethod
@@ -208,23 +216,7 @@ class InteractionNode(Node):
                     (p.x, p.y, p.z),
                     (q.x, q.y, q.z, q.w),
                 )
-            if not self._frame_id_ok(body_index, pose.frame_id):
-                return
-            if self.reset_pending:
-                self.reset()
-            if self.config["stamp_source"] == "header":
-                if pose.nanosec >= NS_PER_S:  # not a valid builtin_interfaces/Time: as the reader
-                    self.assembler.stats.dropped_invalid[body_index] += 1
-                    return
-                stamp_s = float(stamp_seconds(pose.sec, pose.nanosec))
-            else:
-                stamp_s = self.get_clock().now().nanoseconds * 1e-9
-            frames = self.assembler.push(body_index, stamp_s, pose.position, pose.orientation)
-            for frame in frames:
-                if frame.segment != self.segment:
-                    self.segment = frame.segment
-                    self.restart_tracker(f"the header stamps jumped to {frame.time:.3f} s")
-                self.process(frame, arrival)
+            self.on_sample(body_index, pose, arrival)
         except Exception as error:  # one bad message must never stop the node
             self.callback_errors += 1
             self.get_logger().error(
@@ -233,6 +225,58 @@ class InteractionNode(Node):
             )
         finally:
             self.callback_ms.append((time.perf_counter() - arrival) * 1e3)
+
+    def on_tf(self, message: Any) -> None:
+        """`tf2_msgs/TFMessage` input (scene `tf_topic`): each transform whose child frame is a
+        scene body is one pose sample of it (a leading / is ignored, as offline)."""
+        arrival = time.perf_counter()
+        try:
+            for transform in message.transforms:
+                index = self.body_index.get(transform.child_frame_id.lstrip("/"))
+                if index is None:
+                    self.ignored_tf_frames += 1
+                    continue
+                self.last_arrival[index] = time.monotonic()
+                t, r, stamp = (
+                    transform.transform.translation,
+                    transform.transform.rotation,
+                    transform.header.stamp,
+                )
+                pose = DecodedPose(
+                    stamp.sec,
+                    stamp.nanosec,
+                    transform.header.frame_id,
+                    (t.x, t.y, t.z),
+                    (r.x, r.y, r.z, r.w),
+                )
+                self.on_sample(index, pose, arrival)
+        except Exception as error:  # one bad message must never stop the node
+            self.callback_errors += 1
+            self.get_logger().error(
+                f"dropped a TF message: {error!r}"[:300], throttle_duration_sec=5.0
+            )
+        finally:
+            self.callback_ms.append((time.perf_counter() - arrival) * 1e3)
+
+    def on_sample(self, body_index: int, pose: DecodedPose, arrival: float) -> None:
+        """One decoded pose sample of a body, from any input: checked, gated, framed."""
+        if not self._frame_id_ok(body_index, pose.frame_id):
+            return
+        if self.reset_pending:
+            self.reset()
+        if self.config["stamp_source"] == "header":
+            if pose.nanosec >= NS_PER_S:  # not a valid builtin_interfaces/Time: as the reader
+                self.assembler.stats.dropped_invalid[body_index] += 1
+                return
+            stamp_s = float(stamp_seconds(pose.sec, pose.nanosec))
+        else:
+            stamp_s = self.get_clock().now().nanoseconds * 1e-9
+        frames = self.assembler.push(body_index, stamp_s, pose.position, pose.orientation)
+        for frame in frames:
+            if frame.segment != self.segment:
+                self.segment = frame.segment
+                self.restart_tracker(f"the header stamps jumped to {frame.time:.3f} s")
+            self.process(frame, arrival)
 
     def _frame_id_ok(self, body_index: int, frame_id: str) -> bool:
         if not self.expected_frame_id:
@@ -331,6 +375,7 @@ class InteractionNode(Node):
             "frames": stats.frames_emitted,
             "frames_emitted_by_skew": stats.frames_by_skew,
             "samples_accepted": sum(stats.accepted),
+            "tf_frames_ignored": self.ignored_tf_frames,
             "samples_invalid": sum(stats.dropped_invalid),
             "samples_out_of_order": sum(stats.dropped_out_of_order),
             "samples_outlier_stamp": sum(stats.dropped_outlier),

@@ -19,9 +19,10 @@ import pytest
 import rclpy
 import rclpy.executors
 from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import PoseStamped
+from geometry_msgs.msg import PoseStamped, TransformStamped
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from support.ros_env import VENV_PYTHON, isolated_ros_env, joined_context
+from tf2_msgs.msg import TFMessage
 
 from interaction_segmenter.common.frames import FrameAssembler, FrameClock
 from interaction_segmenter.common.stamps import stamp_seconds
@@ -379,3 +380,91 @@ def test_header_stamps_jumping_back_start_a_new_segment(tmp_path: Path) -> None:
     assert "header stamps jumped" in output
     start = samples["box"][0][0]
     assert times.max() > start + 0.3 and times.min() < start - 25  # both segments published
+
+
+def _run_node_on(tmp_path: Path, scene: Scene, send_frame) -> tuple[object, dict[str, str]]:
+    """Start the node on `scene`, call `send_frame(publishers, k)` for every frame of the
+    motion, return the decoded phases and the last diagnostics."""
+    scene_file = (
+        tmp_path / f"{scene.pose_topic.strip('/').split('/')[0]}_{bool(scene.tf_topic)}.yaml"
+    )
+    save_scene(scene, scene_file)
+    env = isolated_ros_env()
+    node = start_node(env, scene_file, "-p", "diagnostics_period:=0.25")
+    context = joined_context(env)
+    spinner = None
+    try:
+        recorder = PhaseRecorder("input_recorder", context=context)
+        reports: list[DiagnosticArray] = []
+        recorder.create_subscription(DiagnosticArray, "/diagnostics", reports.append, 10)
+        qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+        if scene.tf_topic:
+            publishers = {"tf": recorder.create_publisher(TFMessage, scene.tf_topic, qos)}
+        else:
+            publishers = {
+                b: recorder.create_publisher(PoseStamped, scene.topic_of(b), qos) for b in PUBLISHED
+            }
+        spinner = BackgroundSpinner(recorder, context)
+        deadline = time.monotonic() + 30
+        while any(p.get_subscription_count() == 0 for p in publishers.values()):
+            assert time.monotonic() < deadline and node.poll() is None, "the node never subscribed"
+            time.sleep(0.1)
+        time.sleep(1.0)
+        for k in range(int(3.0 * RATE)):
+            send_frame(publishers, k)
+            time.sleep(1.0 / (2 * RATE))
+        time.sleep(1.5)
+        assert node.poll() is None, "the node died"
+        status = {kv.key: kv.value for kv in reports[-1].status[0].values}
+        return decode_phase_arrays(list(recorder.phases)), status
+    finally:
+        if spinner is not None:
+            spinner.stop()
+        context.try_shutdown()
+        node.terminate()
+        node.wait(timeout=20)
+
+
+def test_tf_input_gives_the_same_phases_as_pose_stamped_input(tmp_path: Path) -> None:
+    samples = motion(seconds=3.0)
+    scene = dataclasses.replace(SCENE, objects=("box", "plate"))
+
+    def pose(body: str, k: int) -> tuple:
+        stamp, position, quat = samples[body][k]
+        return to_time(stamp), position, quat
+
+    def send_poses(publishers, k: int) -> None:
+        for body in PUBLISHED:
+            (sec, nanosec), position, quat = pose(body, k)
+            msg = PoseStamped()
+            msg.header.frame_id = "world"
+            msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nanosec
+            msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = position
+            q = msg.pose.orientation
+            q.x, q.y, q.z, q.w = quat
+            publishers[body].publish(msg)
+
+    def send_tf(publishers, k: int) -> None:
+        message = TFMessage()
+        for body in (*PUBLISHED, "not_in_the_scene"):
+            (sec, nanosec), position, quat = pose(body if body in samples else "box", k)
+            transform = TransformStamped()
+            transform.header.frame_id = "world"
+            transform.header.stamp.sec, transform.header.stamp.nanosec = sec, nanosec
+            transform.child_frame_id = f"/{body}" if body == "box" else body  # leading / too
+            t = transform.transform.translation
+            t.x, t.y, t.z = position
+            r = transform.transform.rotation
+            r.x, r.y, r.z, r.w = quat
+            message.transforms.append(transform)
+        publishers["tf"].publish(message)
+
+    by_pose, pose_status = _run_node_on(tmp_path, scene, send_poses)
+    by_tf, tf_status = _run_node_on(tmp_path, dataclasses.replace(scene, tf_topic="/tf"), send_tf)
+    assert pose_status["samples_accepted"] == tf_status["samples_accepted"] == str(5 * 360)
+    n = min(len(by_pose.frame_indices), len(by_tf.frame_indices))
+    assert n > 200
+    np.testing.assert_array_equal(by_tf.frame_indices[:n], by_pose.frame_indices[:n])
+    np.testing.assert_array_equal(by_tf.states[:, :n], by_pose.states[:, :n])
+    np.testing.assert_array_equal(by_tf.probabilities[:, :n], by_pose.probabilities[:, :n])
+    assert by_pose.states.any()

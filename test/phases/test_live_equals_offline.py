@@ -42,19 +42,22 @@ def test_live_run_equals_offline_analysis(tmp_path: Path) -> None:
     scene, _labels = bag_companions(bag)
     params = tmp_path / "params.yaml"
     # Reliable input: a replay on one machine loses nothing, so both sides see every sample.
-    params.write_text(yaml.safe_dump({NODE_NAME: {"ros__parameters": {"reliability": "reliable"}}}))
+    # A long max_frame_skew: on a loaded machine a sample may arrive late, and a frame
+    # completed without it by the 0.1 s default would differ from the offline one.
+    settings = {"reliability": "reliable", "max_frame_skew": 1.0}
+    params.write_text(yaml.safe_dump({NODE_NAME: {"ros__parameters": settings}}))
 
     recorder = record_live_run(bag, scene, 1.0, isolated_ros_env(), params, timeout_s=300)
     live = decode_phase_arrays(recorder.phases)
     offline = analyze_bag(scene, bag, params_file=params)
 
     # The node publishes a frame once it is complete and decided: all but the last
-    # max_frame_skew (0.1 s) and smoothing lag of frames.
+    # max_frame_skew (1 s here) and smoothing lag of frames.
     common, live_at, offline_at = np.intersect1d(
         live.frame_indices, offline.frame_indices, return_indices=True
     )
     rate = offline.scene.rate_hz
-    undecided = offline.model.lag_frames(rate) + round(0.1 * rate) + 2
+    undecided = offline.model.lag_frames(rate) + round(1.0 * rate) + 2
     assert len(common) == len(live.frame_indices)
     assert len(common) >= len(offline.frame_indices) - undecided
     assert live.pairs == offline.trace.pairs

@@ -12,6 +12,7 @@ from pathlib import Path
 
 import pytest
 from rosbags.rosbag2 import Reader, Writer
+from support.bags import damaged_copy
 
 from interaction_segmenter.common.errors import FileFormatError
 from interaction_segmenter.io.bag_reader import read_recording, read_segments
@@ -45,12 +46,7 @@ def truncated(tmp_path: Path, fraction: float) -> Path:
 
 
 def flipped(tmp_path: Path, fraction: float, size: int) -> Path:
-    bag = copy(tmp_path, f"flipped_{fraction}_{size}")
-    data = bytearray(mcap_of(bag).read_bytes())
-    start = int(len(data) * fraction)
-    data[start : start + size] = bytes(b ^ 0xFF for b in data[start : start + size])
-    mcap_of(bag).write_bytes(bytes(data))
-    return bag
+    return damaged_copy(SOURCE, tmp_path / f"flipped_{fraction}_{size}", fraction, size)
 
 
 def rewritten(tmp_path: Path, name: str, change) -> Path:

@@ -14,6 +14,7 @@ import pytest
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 from scipy.spatial.transform import Rotation
+from support.bags import damaged_copy
 
 from interaction_segmenter.common.errors import FileFormatError, FileFormatWarning
 from interaction_segmenter.common.frames import FrameAssembler, FrameClock, tracks_from_frames
@@ -695,13 +696,7 @@ def test_a_time_jump_is_an_error_and_read_segments_splits_there(tmp_path: Path) 
 def test_a_damaged_bag_is_an_error_unless_allowed(tmp_path: Path) -> None:
     """4 KB flipped at a third of the shipped demo bag: rosbags skips the damaged part without
     a word (it yields 71 130 of 71 256 messages), so the reader checks the index's counts."""
-    bag = tmp_path / "bag"
-    shutil.copytree(REPO / "bags" / "assembly_demo", bag)
-    mcap = next(bag.glob("*.mcap"))
-    data = bytearray(mcap.read_bytes())
-    middle = len(data) // 3
-    data[middle : middle + 4096] = bytes(b ^ 0xFF for b in data[middle : middle + 4096])
-    mcap.write_bytes(bytes(data))
+    bag = damaged_copy(REPO / "bags" / "assembly_demo", tmp_path / "bag")
     scene = load_scene(REPO / "bags" / "assembly_demo.scene.yaml")
     with pytest.raises(FileFormatError, match=r"damaged bag: \d+ of the messages"):
         read_recording(bag, scene, warn=False)

@@ -7,7 +7,6 @@ byte-equal and in order, spaced like the recording divided by --rate, with /cloc
 from __future__ import annotations
 
 import importlib
-import shutil
 import signal
 import subprocess
 import threading
@@ -26,7 +25,7 @@ from rosbags.interfaces import (
     QosTime,
 )
 from rosbags.rosbag2 import StoragePlugin, Writer
-from support.bags import FOREIGN, POSE, STRING, pose_cdr, write_bag
+from support.bags import FOREIGN, POSE, STRING, damaged_copy, pose_cdr, write_bag
 from support.raw_listener import RawListener
 from support.ros_env import REPO, VENV_PYTHON, isolated_ros_env
 
@@ -302,13 +301,7 @@ def test_a_damaged_bag_is_refused_before_anything_is_published(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     """4 KB flipped at a third of the shipped demo bag (rosbags reads past it silently)."""
-    bag = tmp_path / "bag"
-    shutil.copytree(REPO / "bags" / "assembly_demo", bag)
-    mcap = next(bag.glob("*.mcap"))
-    data = bytearray(mcap.read_bytes())
-    middle = len(data) // 3
-    data[middle : middle + 4096] = bytes(b ^ 0xFF for b in data[middle : middle + 4096])
-    mcap.write_bytes(bytes(data))
+    bag = damaged_copy(REPO / "bags" / "assembly_demo", tmp_path / "bag")
     assert main(["replay", str(bag)]) == 2
     err = capsys.readouterr().err
     assert "damaged bag" in err and "--allow-damaged" in err and "Traceback" not in err

@@ -88,3 +88,17 @@ def write_bag(
                 writer.write(connection, record.stamp_ns, record.raw)
                 written.append(record)
     return written
+
+
+def damaged_copy(source: Path, target: Path, at: float = 1 / 3, size: int = 4096) -> Path:
+    """A copy of the bag folder `source` with `size` bytes inverted at fraction `at` of its
+    MCAP file (rosbags reads past such damage without a word)."""
+    import shutil
+
+    shutil.copytree(source, target)
+    mcap = next(target.glob("*.mcap"))
+    data = bytearray(mcap.read_bytes())
+    start = int(len(data) * at)
+    data[start : start + size] = bytes(b ^ 0xFF for b in data[start : start + size])
+    mcap.write_bytes(bytes(data))
+    return target

@@ -1,0 +1,53 @@
+"""The variance criterion over aligned demonstrations (after Ureche et al.).
+
+Given the parameters of N demonstrations warped onto the reference clock, shape (N, T, ...):
+
+* Var_trial(t): the variance across the demonstrations at t;
+* Var_win(t): the variance over a centred sliding window of ``window`` frames, within each
+  demonstration, averaged over the demonstrations;
+* each min-max normalised over time per parameter (a constant parameter normalises to 0), and
+  C = Var*_win - Var*_trial: high where a variable moves a lot within a demonstration but
+  repeats across them — what the robot must reproduce.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.ndimage import uniform_filter1d
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass
+class Criterion:
+    var_trial: FloatArray  # (T, ...) raw
+    var_win: FloatArray  # (T, ...) raw
+    criterion: FloatArray  # (T, ...) Var*_win - Var*_trial, in [-1, 1]
+
+
+def trial_variance(aligned: FloatArray) -> FloatArray:
+    return np.asarray(aligned.var(axis=0))
+
+
+def window_variance(aligned: FloatArray, window: int) -> FloatArray:
+    """Mean over demonstrations of the centred sliding-window variance (edges: nearest)."""
+    mean = uniform_filter1d(aligned, size=window, axis=1, mode="nearest")
+    mean_sq = uniform_filter1d(aligned**2, size=window, axis=1, mode="nearest")
+    return np.asarray(np.maximum(mean_sq - mean**2, 0.0).mean(axis=0))
+
+
+def min_max(values: FloatArray) -> FloatArray:
+    """Min-max normalisation over axis 0 (time), per remaining index; constant -> 0."""
+    low = values.min(axis=0, keepdims=True)
+    span = values.max(axis=0, keepdims=True) - low
+    scaled = np.divide(values - low, span, out=np.zeros_like(values), where=span > 1e-300)
+    return np.asarray(scaled)
+
+
+def variance_criterion(aligned: FloatArray, window: int) -> Criterion:
+    var_trial = trial_variance(aligned)
+    var_win = window_variance(aligned, window)
+    return Criterion(var_trial, var_win, min_max(var_win) - min_max(var_trial))

@@ -1,0 +1,218 @@
+"""The batch method: demonstrations in, a controller (segments, stiffness, force models) out.
+
+resample every demonstration onto one clock -> alignment features -> medoid reference ->
+banded DTW of every demonstration onto it -> parameters per reference frame, warped onto the
+reference clock -> variance criterion -> reference frame / variable of interest per time,
+segmentation points, segments -> stiffness profile and per segment -> force models (GMM/GMR) ->
+segment times mapped back onto every demonstration's own clock through its warping path.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from interaction_segmenter.control.criterion import Criterion, variance_criterion
+from interaction_segmenter.control.demo import DemoFrames, DemoInput, DemoInputError, resample_demo
+from interaction_segmenter.control.dtw import (
+    band_frames,
+    dtw_path,
+    medoid,
+    reference_to_demo_time,
+    warp_onto_reference,
+)
+from interaction_segmenter.control.force_model import ForceModel, fit_force_models
+from interaction_segmenter.control.parameters import (
+    WORLD,
+    frame_parameters,
+    nominal_orientations,
+)
+from interaction_segmenter.control.segmentation import Segment, Segmentation, segment
+from interaction_segmenter.control.settings import ControlSettings
+from interaction_segmenter.control.stiffness import segment_stiffness, stiffness_profile
+
+FloatArray = NDArray[np.float64]
+IntArray = NDArray[np.intp]
+
+
+@dataclass
+class AlignmentFeatures:
+    """How a demonstration becomes the DTW feature rows (stored for the online tracker)."""
+
+    objects: tuple[str, ...]  # distances to these; world position when empty
+    mean: FloatArray
+    scale: FloatArray
+
+    def raw(
+        self,
+        ee_positions: FloatArray,
+        ee_velocity: FloatArray,
+        force: FloatArray,
+        objects: dict[str, tuple[FloatArray, FloatArray]],
+    ) -> FloatArray:
+        return raw_features(ee_positions, ee_velocity, force, objects, self.objects)
+
+    def normalise(self, raw: FloatArray) -> FloatArray:
+        return np.asarray((raw - self.mean) / self.scale)
+
+    def __call__(self, frames: DemoFrames) -> FloatArray:
+        velocity = frame_velocity(frames)
+        return self.normalise(self.raw(frames.ee_positions, velocity, frames.force, frames.objects))
+
+
+def frame_velocity(frames: DemoFrames) -> FloatArray:
+    if frames.n_frames < 2:
+        return np.zeros_like(frames.ee_positions)
+    rate = 1.0 / (frames.times[1] - frames.times[0])
+    return np.asarray(np.gradient(frames.ee_positions, axis=0) * rate)
+
+
+def raw_features(
+    ee_positions: FloatArray,
+    ee_velocity: FloatArray,
+    force: FloatArray,
+    objects: dict[str, tuple[FloatArray, FloatArray]],
+    names: tuple[str, ...],
+) -> FloatArray:
+    """Columns: force magnitude, the distance to every object (placement-invariant) or the world
+    position of the end effector when there are no objects, and the end-effector velocity
+    (world): the strokes of a contact phase differ little in distance but a lot in velocity."""
+    columns = [np.linalg.norm(force, axis=-1)]
+    if names:
+        for name in names:
+            columns.append(np.linalg.norm(ee_positions - objects[name][0], axis=-1))
+    else:
+        columns.extend(np.moveaxis(ee_positions, -1, 0))
+    columns.extend(np.moveaxis(ee_velocity, -1, 0))
+    return np.stack(columns, axis=-1)
+
+
+@dataclass
+class Learned:
+    settings: ControlSettings
+    references: tuple[str, ...]
+    reference_demo: int
+    demos: list[DemoFrames]
+    features: AlignmentFeatures
+    reference_features: FloatArray  # (T, F) normalised rows of the reference demonstration
+    paths: list[IntArray]  # per demo (L, 2): reference index, demo index
+    aligned: FloatArray  # (N, T, R, V)
+    criterion: Criterion
+    mean_force: FloatArray  # (T, R, 3) mean aligned force in every reference frame
+    segmentation: Segmentation
+    lam: FloatArray  # (T, 6)
+    stiffness: FloatArray  # (T, 6)
+    force_models: list[ForceModel]
+    nominal: dict[str, FloatArray]
+
+    @property
+    def times(self) -> FloatArray:
+        return self.demos[self.reference_demo].times
+
+    def demo_segments(self, index: int) -> list[Segment]:
+        """The segments with their times on demonstration `index`'s own clock."""
+        return map_segments(
+            self.segmentation.segments, self.paths[index], self.times, self.demos[index].times
+        )
+
+
+def map_segments(
+    segments: list[Segment], path: IntArray, reference_times: FloatArray, demo_times: FloatArray
+) -> list[Segment]:
+    edges = [segments[0].t_start] + [s.t_end for s in segments]
+    mapped = reference_to_demo_time(np.asarray(edges), path, reference_times, demo_times)
+    mapped[0], mapped[-1] = demo_times[0], demo_times[-1]
+    return [
+        Segment(float(mapped[i]), float(mapped[i + 1]), s.reference, dict(s.modes), s.stiffness)
+        for i, s in enumerate(segments)
+    ]
+
+
+def learn(
+    demos: Sequence[DemoInput],
+    settings: ControlSettings | None = None,
+    progress: Callable[[str], None] | None = None,
+) -> Learned:
+    settings = settings or ControlSettings()
+    step = progress or (lambda _message: None)
+    if len(demos) < 2:
+        raise DemoInputError("learning a controller needs at least 2 demonstrations")
+    frames = []
+    for demo in demos:
+        frames.append(resample_demo(demo, settings.rate_hz, settings.bias_window_s))
+        step(f"resampled {demo.name}")
+    objects = tuple(sorted(frames[0].objects))
+    for f in frames[1:]:
+        if tuple(sorted(f.objects)) != objects:
+            raise DemoInputError(
+                f"{f.name}: objects {sorted(f.objects)} differ from {frames[0].name}'s "
+                f"{list(objects)}"
+            )
+    references = (WORLD, *objects)
+
+    raw = [
+        raw_features(f.ee_positions, frame_velocity(f), f.force, f.objects, objects) for f in frames
+    ]
+    pooled = np.concatenate(raw)
+    scale = pooled.std(axis=0)
+    features = AlignmentFeatures(objects, pooled.mean(axis=0), np.where(scale > 1e-9, scale, 1.0))
+    rows = [features(f) for f in frames]
+    reference, _ = medoid(rows, settings.dtw_band)
+    step(f"reference demonstration: {frames[reference].name}")
+    n_ref = frames[reference].n_frames
+    paths = []
+    for r in rows:
+        _, path = dtw_path(rows[reference], r, band_frames(n_ref, len(r), settings.dtw_band))
+        paths.append(path)
+    step("aligned")
+
+    nominal = nominal_orientations(frames, references)
+    aligned = np.stack(
+        [
+            warp_onto_reference(frame_parameters(f, references, nominal), p, n_ref)
+            for f, p in zip(frames, paths, strict=True)
+        ]
+    )
+    criterion = variance_criterion(aligned, settings.frames(settings.variance_window_s))
+    mean_force = aligned[..., 4:7].mean(axis=0)  # (T, R, 3) F in every frame
+    mean_velocity = aligned[..., 13:16].mean(axis=0)  # (T, R, 3) V in every frame
+    times = frames[reference].times
+    segmentation = segment(
+        times,
+        criterion.criterion,
+        references,
+        mean_force,
+        mean_velocity,
+        contact_force_n=settings.contact_force_n,
+        contact_speed=settings.contact_speed_mps,
+        reference_window=settings.frames(settings.reference_window_s),
+        mode_window=settings.frames(settings.mode_window_s),
+        merge_tolerance_s=settings.merge_tolerance_s,
+        min_segment_s=settings.min_segment_s,
+        extensions=settings.extensions,
+    )
+    lam, stiffness = stiffness_profile(criterion.criterion, segmentation.reference_index, settings)
+    segment_stiffness(times, stiffness, segmentation.segments)
+    step("segmented")
+    force_models = fit_force_models(aligned, times, segmentation.segments, references, settings)
+    step("force models")
+    return Learned(
+        settings=settings,
+        references=references,
+        reference_demo=reference,
+        demos=frames,
+        features=features,
+        reference_features=rows[reference],
+        paths=paths,
+        aligned=aligned,
+        criterion=criterion,
+        mean_force=mean_force,
+        segmentation=segmentation,
+        lam=lam,
+        stiffness=stiffness,
+        force_models=force_models,
+        nominal=nominal,
+    )

@@ -1,0 +1,93 @@
+"""Settings of the variance-criterion method (one frozen dataclass, stored in controller.json).
+
+Windows are in seconds on the aligned (reference demonstration's) clock; the defaults are the
+values the accuracy tests were run with (docs/control.md).
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, fields
+from typing import Any
+
+EXTENSIONS = ("torque", "velocity", "tactile")
+
+
+@dataclass(frozen=True)
+class ControlSettings:
+    rate_hz: float = 50.0  # the one clock every stream of a demo is resampled onto
+    bias_window_s: float = 0.3  # wrench bias = median of the first stretch (sensor frame)
+    dtw_band: float = 0.15  # Sakoe-Chiba band, fraction of the reference length
+    variance_window_s: float = 0.6  # Var_win: sliding window over time
+    reference_window_s: float = 1.0  # w1: majority window of the reference frame
+    mode_window_s: float = 1.0  # w2: majority window of the per-axis variable of interest
+    merge_tolerance_s: float = 0.3  # segmentation points closer than this are merged
+    min_segment_s: float = 1.0  # shorter segments are absorbed by their neighbours
+    contact_force_n: float = 1.5  # force is a candidate only above this mean force along the axis
+    contact_speed_mps: float = 0.03  # ... and where the tool moves slower than this along it
+    extensions: tuple[str, ...] = ()
+    k_base_translation: float = 1500.0  # Kb, N/m
+    k_base_rotation: float = 60.0  # Kb, Nm/rad
+    k_min_translation: float = 50.0
+    k_max_translation: float = 1500.0
+    k_min_rotation: float = 5.0
+    k_max_rotation: float = 60.0
+    damping_ratio: float = 0.7
+    gmm_components: int = 0  # 0: chosen by BIC among 1..gmm_max_components
+    gmm_max_components: int = 5
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        positive = (
+            "rate_hz",
+            "dtw_band",
+            "variance_window_s",
+            "reference_window_s",
+            "mode_window_s",
+            "k_base_translation",
+            "k_base_rotation",
+            "damping_ratio",
+        )
+        for name in positive:
+            if not getattr(self, name) > 0.0:
+                raise ValueError(f"{name} must be > 0, got {getattr(self, name)!r}")
+        for name in (
+            "bias_window_s",
+            "merge_tolerance_s",
+            "min_segment_s",
+            "contact_force_n",
+            "contact_speed_mps",
+        ):
+            if not getattr(self, name) >= 0.0:
+                raise ValueError(f"{name} must be >= 0, got {getattr(self, name)!r}")
+        for low, high in (
+            ("k_min_translation", "k_max_translation"),
+            ("k_min_rotation", "k_max_rotation"),
+        ):
+            if not 0.0 <= getattr(self, low) <= getattr(self, high):
+                raise ValueError(f"need 0 <= {low} <= {high}")
+        unknown = set(self.extensions) - set(EXTENSIONS)
+        if unknown:
+            raise ValueError(f"unknown extensions {sorted(unknown)}; known: {list(EXTENSIONS)}")
+        if self.gmm_components < 0 or self.gmm_max_components < 1:
+            raise ValueError("gmm_components must be >= 0 and gmm_max_components >= 1")
+
+    def frames(self, seconds: float) -> int:
+        """A window in seconds as an odd number of frames (>= 1) on the resampled clock."""
+        n = max(1, round(seconds * self.rate_hz))
+        return n if n % 2 == 1 else n + 1
+
+    def to_dict(self) -> dict[str, Any]:
+        data = asdict(self)
+        data["extensions"] = list(self.extensions)
+        return data
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> ControlSettings:
+        known = {f.name for f in fields(cls)}
+        unknown = set(data) - known
+        if unknown:
+            raise ValueError(f"unknown settings {sorted(unknown)}")
+        values = dict(data)
+        if "extensions" in values:
+            values["extensions"] = tuple(values["extensions"])
+        return cls(**values)

@@ -1,0 +1,446 @@
+"""Kinesthetic demonstrations of tasks made of reference-frame segments, with ground truth.
+
+A task is a list of segments; each segment names its reference frame (``world`` or an object),
+whether the tool is in contact (pressing along the reference frame's -z with a regulated normal
+force, sliding along its surface) and a path of keyframes *in that reference frame*. Objects are
+placed anew for every demonstration, so only the motion relative to a segment's own reference
+repeats across demonstrations: that is the physical truth the variance criterion looks for.
+At a change of reference the teacher's motion crossfades (minimum jerk, ``blend_s``, centred on
+the boundary) from the old frame's path to the new one's, so the frame in which the motion
+repeats changes at the boundary itself.
+
+Variable of interest per axis of the segment's reference frame (the truth): every axis
+``position``, except in contact segments: z ``force`` — the normal force is regulated to the same
+value every time while the height varies (tool or carrot length, sponge thickness differ between
+demonstrations).
+
+Tasks:
+
+* ``grating`` (3 segments, reference changes once): above the grater -> descend
+  (``reach_grater``, grater) | ``grate`` strokes along the grater's x (grater, contact) |
+  ``reach_bowl`` (bowl);
+* ``stations`` (5 segments, reference changes grater -> bowl -> world): press on the ``pad``,
+  move to the ``plate`` and press there, return home in the world;
+* ``wiping`` (3 segments, no objects, world only): approach the table | wipe pressing along the
+  tool axis | retract; like real recordings: 3 demonstrations, F/T at 80-100 Hz with stretches
+  where the sensor repeats its last value, tool weight in the sensor reading.
+
+Recorded streams: the end-effector pose (robot driver: regular, nearly noise-free), the object
+poses (motion capture, with the tracker's imperfections), the wrench in the sensor frame (= the
+end-effector frame; force N, torque Nm) with bias, noise and the tool's weight, each at its own
+rate; 4 tactile channels (no header).
+
+Ground truth per demonstration (``truth_dict``): segments with start/end on the header clock,
+reference, per-axis variable of interest, and ``boundaries`` (interior segment ends).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+import numpy as np
+from scipy.spatial.transform import Rotation, Slerp
+
+from interaction_segmenter.core.sim.motion import FloatArray, minimum_jerk, smooth_noise
+from interaction_segmenter.core.sim.tracker import TrackerStyle, quantized_stamps, track_body
+from interaction_segmenter.core.types import BodySamples, StreamSamples
+
+WORLD = "world"
+END_EFFECTOR = "ee"
+EE_TOPIC = "/ee/pose"
+WRENCH_TOPIC = "/ft_sensor/wrench"
+TACTILE_TOPIC = "/tactile/pressure"
+SENSOR_FRAME = "ft_sensor"
+AXES = ("x", "y", "z")
+GRAVITY = 9.81
+ROBOT_TRACKER = TrackerStyle(
+    rate_fraction=(1.0, 1.0),
+    stamp_jitter_s=0.00005,
+    drop_probability=0.0,
+    occlusions_per_minute=0.0,
+    position_noise_m=0.00002,
+    position_white_noise_m=0.00001,
+    rotation_noise_rad=0.0001,
+    sign_flips_per_minute=0.0,
+    single_flip_probability=0.0,
+)
+
+
+@dataclass(frozen=True)
+class SegmentSpec:
+    name: str
+    reference: str
+    duration_s: tuple[float, float]
+    keyframes: tuple[tuple[float, float, float], ...]  # positions in the reference frame
+    contact: bool = False
+    strokes: int = 0  # contact: back-and-forth strokes along the reference x
+    stroke_length_m: float = 0.05
+
+
+@dataclass(frozen=True)
+class KinestheticTaskStyle:
+    task: str = "grating"
+    n_demonstrations: int = 12
+    rate_hz: float = 100.0  # end-effector pose
+    object_rate_hz: float = 120.0
+    wrench_rate_hz: tuple[float, float] = (180.0, 220.0)
+    tactile_rate_hz: float = 50.0
+    object_shift_m: float = 0.10
+    object_yaw_rad: float = 0.4
+    blend_s: float = 0.2
+    time_warp: float = 0.3  # non-uniform stroke speed
+    normal_force_n: float = 8.0
+    normal_force_spread_n: float = 0.3
+    force_ripple_n: float = 0.3
+    friction: tuple[float, float] = (0.15, 0.5)  # coefficient, drawn per demonstration
+    height_spread_m: float = 0.06  # tool length differences -> contact height varies
+    wrench_noise_n: float = 0.12
+    wrench_bias_n: float = 0.3
+    tool_mass_kg: float = 0.0
+    stale_per_s: float = 0.0  # rate of stretches where the sensor repeats its last value
+    stale_s: tuple[float, float] = (0.05, 0.25)
+    tactile_noise_n: float = 0.03
+    object_tracker: TrackerStyle = field(
+        default_factory=lambda: TrackerStyle(occlusions_per_minute=1.0)
+    )
+
+
+def task_style(task: str, **overrides: Any) -> KinestheticTaskStyle:
+    """The style of a named task (its defaults), with overrides."""
+    base = KinestheticTaskStyle(task=task)
+    if task == "wiping":
+        base = replace(
+            base,
+            n_demonstrations=3,
+            wrench_rate_hz=(80.0, 100.0),
+            normal_force_n=21.0,
+            normal_force_spread_n=1.0,
+            force_ripple_n=1.0,
+            friction=(0.3, 0.6),
+            height_spread_m=0.05,
+            wrench_noise_n=0.4,
+            wrench_bias_n=1.5,
+            tool_mass_kg=0.25,
+            stale_per_s=0.4,
+        )
+    elif task not in TASKS:
+        raise ValueError(f"unknown kinesthetic task {task!r}; known: {sorted(TASKS)}")
+    return replace(base, **overrides)
+
+
+TASKS: dict[str, tuple[tuple[str, ...], tuple[SegmentSpec, ...]]] = {
+    "grating": (
+        ("grater", "bowl"),
+        (
+            SegmentSpec("reach_grater", "grater", (1.6, 2.4), ((0.0, 0.0, 0.20), (-0.025, 0, 0))),
+            SegmentSpec("grate", "grater", (4.0, 5.5), ((-0.025, 0.0, 0.0),), True, 5, 0.05),
+            SegmentSpec(
+                "reach_bowl",
+                "bowl",
+                (2.0, 2.8),
+                ((0.05, -0.4, 0.10), (0.0, 0.0, 0.15), (0.0, 0.0, 0.15)),
+            ),
+        ),
+    ),
+    "stations": (
+        ("pad", "plate"),
+        (
+            SegmentSpec("reach_pad", "pad", (1.5, 2.2), ((0.0, 0.0, 0.18), (0.0, 0.0, 0.0))),
+            SegmentSpec("press_pad", "pad", (1.5, 2.0), ((0.0, 0.0, 0.0),), True, 2, 0.03),
+            SegmentSpec("reach_plate", "plate", (1.8, 2.4), ((0.0, -0.35, 0.12), (0.0, 0.0, 0.0))),
+            SegmentSpec("press_plate", "plate", (1.5, 2.0), ((0.0, 0.0, 0.0),), True, 2, 0.03),
+            SegmentSpec(
+                "return_home",
+                WORLD,
+                (1.8, 2.4),
+                ((0.55, 0.25, 0.15), (0.40, 0.0, 0.35), (0.40, 0.0, 0.35)),
+            ),
+        ),
+    ),
+    "wiping": (
+        (),
+        (
+            SegmentSpec("approach", WORLD, (2.5, 3.5), ((0.45, 0.0, 0.30), (0.55, -0.1, 0.05))),
+            SegmentSpec("wipe", WORLD, (6.0, 9.0), ((0.55, -0.1, 0.05),), True, 4, 0.20),
+            SegmentSpec(
+                "retract",
+                WORLD,
+                (2.0, 3.0),
+                ((0.55, -0.1, 0.05), (0.45, 0.0, 0.30), (0.45, 0.0, 0.30)),
+            ),
+        ),
+    ),
+}
+PLACEMENT = {
+    "grater": (0.55, -0.15, 0.03),
+    "bowl": (0.50, 0.25, 0.05),
+    "pad": (0.55, -0.20, 0.02),
+    "plate": (0.55, 0.20, 0.02),
+}
+
+
+@dataclass
+class TaskSegment:
+    name: str
+    start: float
+    end: float
+    reference: str
+    variable_of_interest: dict[str, str]  # x, y, z -> position | force
+
+
+@dataclass
+class TaskDemonstration:
+    index: int
+    times: FloatArray  # ideal clock
+    ee_positions: FloatArray  # ideal (T, 3)
+    ee_quaternions: FloatArray  # ideal (T, 4)
+    force_world: FloatArray  # ideal contact force on the tool (T, 3), world
+    samples: dict[str, BodySamples]  # ee + objects as recorded
+    wrench: StreamSamples  # sensor frame, as recorded (bias, noise, weight, stale stretches)
+    tactile: StreamSamples
+    segments: list[TaskSegment]
+    object_poses: dict[str, tuple[FloatArray, FloatArray]]
+    normal_force_n: float
+    friction: float
+
+    @property
+    def boundaries(self) -> list[float]:
+        return [s.end for s in self.segments[:-1]]
+
+    @property
+    def duration(self) -> float:
+        return float(self.times[-1] - self.times[0])
+
+    def truth_dict(self) -> dict[str, Any]:
+        return {
+            "family": "kinesthetic",
+            "demonstration": self.index,
+            "duration": self.duration,
+            "normal_force_n": self.normal_force_n,
+            "objects": {
+                name: {"translation": t.tolist(), "rotation": q.tolist()}
+                for name, (t, q) in self.object_poses.items()
+            },
+            "segments": [
+                {
+                    "name": s.name,
+                    "start": s.start,
+                    "end": s.end,
+                    "reference_object": s.reference,
+                    "variable_of_interest": dict(s.variable_of_interest),
+                }
+                for s in self.segments
+            ],
+            "boundaries": self.boundaries,
+        }
+
+
+@dataclass
+class SimulatedTask:
+    seed: int
+    style: KinestheticTaskStyle
+    objects: tuple[str, ...]
+    demonstrations: list[TaskDemonstration]
+
+
+def simulate_task(seed: int, style: KinestheticTaskStyle | None = None) -> SimulatedTask:
+    """Demonstrations of ``style.task``, deterministic per (seed, style)."""
+    style = style or KinestheticTaskStyle()
+    objects, specs = TASKS[style.task]
+    rng = np.random.default_rng(seed)
+    demos = [_demonstration(rng, style, objects, specs, i) for i in range(style.n_demonstrations)]
+    return SimulatedTask(seed, style, objects, demos)
+
+
+def _demonstration(
+    rng: np.random.Generator,
+    style: KinestheticTaskStyle,
+    objects: tuple[str, ...],
+    specs: tuple[SegmentSpec, ...],
+    index: int,
+) -> TaskDemonstration:
+    placements: dict[str, tuple[FloatArray, Rotation]] = {WORLD: (np.zeros(3), Rotation.identity())}
+    for name in objects:
+        shift = rng.uniform(-0.5, 0.5, 2) * style.object_shift_m
+        centre = np.asarray(PLACEMENT[name])
+        placements[name] = (
+            centre + np.array([shift[0], shift[1], 0.0]),
+            Rotation.from_euler("z", rng.uniform(-1.0, 1.0) * style.object_yaw_rad),
+        )
+    height = rng.uniform(-0.5, 0.5) * style.height_spread_m  # tool length difference
+    normal_force = style.normal_force_n + rng.normal(0.0, style.normal_force_spread_n)
+    friction = rng.uniform(*style.friction)
+    idle = rng.uniform(0.4, 0.8)
+    durations = [rng.uniform(*spec.duration_s) for spec in specs]
+    edges = np.concatenate([[0.0], np.cumsum(durations)])
+    edges[1:] += idle  # the first segment starts with the teacher holding still
+    end = edges[-1] + rng.uniform(0.4, 0.8)
+    times = np.arange(0.0, end, 1.0 / style.rate_hz)
+    down = Rotation.from_euler("x", np.pi)  # tool axis (EE z) pointing down
+
+    def local_path(k: int, t: FloatArray) -> FloatArray:
+        """Segment k's path in its reference frame (held before / after the segment)."""
+        spec = specs[k]
+        t0, t1 = edges[k], edges[k + 1]
+        keys = np.asarray(spec.keyframes, dtype=np.float64) + np.array([0.0, 0.0, height])
+        if spec.contact:
+            tau = np.clip((t - t0) / (t1 - t0), 0.0, 1.0)
+            warped = tau - style.time_warp * np.sin(2 * np.pi * tau) / (2 * np.pi)
+            phase = spec.strokes * warped
+            x = keys[0, 0] + spec.stroke_length_m / 2 * (1.0 - np.cos(2 * np.pi * phase))
+            out = np.tile(keys[0], (len(t), 1))
+            out[:, 0] = x
+            return out
+        if len(keys) == 1:
+            return np.tile(keys[0], (len(t), 1))
+        start = t0 if k else idle
+        knots = np.linspace(start, t1, len(keys))
+        seg = np.clip(np.searchsorted(knots, t, side="right") - 1, 0, len(knots) - 2)
+        s = minimum_jerk((np.clip(t, start, t1) - knots[seg]) / (knots[seg + 1] - knots[seg]))
+        return np.asarray(keys[seg] + s[:, None] * (keys[seg + 1] - keys[seg]))
+
+    def world_path(k: int, t: FloatArray) -> tuple[FloatArray, Rotation]:
+        origin, rotation = placements[specs[k].reference]
+        positions = origin + rotation.apply(local_path(k, t))
+        return positions, Rotation.from_quat(np.tile((rotation * down).as_quat(), (len(t), 1)))
+
+    def ee_pose(t: FloatArray) -> tuple[FloatArray, Rotation]:
+        k_of_t = np.clip(np.searchsorted(edges, t, side="right") - 1, 0, len(specs) - 1)
+        positions = np.zeros((len(t), 3))
+        quaternions = np.zeros((len(t), 4))
+        for k in range(len(specs)):
+            mine = k_of_t == k
+            if mine.any():
+                p, r = world_path(k, t[mine])
+                positions[mine], quaternions[mine] = p, r.as_quat()
+        rotations = Rotation.from_quat(quaternions)
+        # Crossfade at reference changes, centred on the boundary.
+        for k in range(1, len(specs)):
+            if specs[k].reference == specs[k - 1].reference:
+                continue
+            near = np.abs(t - edges[k]) < style.blend_s / 2
+            if not near.any():
+                continue
+            s = minimum_jerk((t[near] - edges[k]) / style.blend_s + 0.5)
+            p_old, r_old = world_path(k - 1, t[near])
+            p_new, r_new = world_path(k, t[near])
+            positions[near] = p_old + s[:, None] * (p_new - p_old)
+            blended = [
+                Slerp([0.0, 1.0], Rotation.concatenate([a, b]))(w).as_quat()
+                for a, b, w in zip(r_old, r_new, s, strict=True)
+            ]
+            q = rotations.as_quat()
+            q[near] = np.asarray(blended)
+            rotations = Rotation.from_quat(q)
+        return positions, rotations
+
+    def contact_force(t: FloatArray) -> FloatArray:
+        """Force of the surface on the tool (world): normal + friction against the stroke."""
+        force = np.zeros((len(t), 3))
+        for k, spec in enumerate(specs):
+            if not spec.contact:
+                continue
+            t0, t1 = edges[k], edges[k + 1]
+            ramp = np.where(
+                t < t1, minimum_jerk((t - t0) / 0.15), 1.0 - minimum_jerk((t - t1) / 0.12)
+            )
+            ramp = np.where(t < t0, 0.0, ramp)
+            tau = np.clip((t - t0) / (t1 - t0), 0.0, 1.0)
+            phase = spec.strokes * (tau - style.time_warp * np.sin(2 * np.pi * tau) / (2 * np.pi))
+            normal = ramp * (normal_force + style.force_ripple_n * np.sin(4 * np.pi * phase))
+            direction = np.tanh(5.0 * np.sin(2 * np.pi * phase))  # sign of the stroke velocity
+            _, rotation = placements[spec.reference]
+            local = np.stack([-friction * normal * direction, np.zeros_like(normal), normal], 1)
+            force += rotation.apply(local)
+        return force
+
+    ee_positions, ee_rotations = ee_pose(times)
+    ee_quaternions = ee_rotations.as_quat()
+    samples = {
+        END_EFFECTOR: track_body(
+            rng, times, ee_positions, ee_quaternions, style.rate_hz, ROBOT_TRACKER
+        )
+    }
+    object_poses = {}
+    n = len(times)
+    for name in objects:
+        origin, rotation = placements[name]
+        samples[name] = track_body(
+            rng,
+            times,
+            np.tile(origin, (n, 1)),
+            np.tile(rotation.as_quat(), (n, 1)),
+            style.object_rate_hz,
+            style.object_tracker,
+        )
+        object_poses[name] = (origin, rotation.as_quat())
+
+    # Wrench in the sensor frame at the sensor's own rate.
+    wrench_times = _regular_stamps(rng, end, rng.uniform(*style.wrench_rate_hz))
+    _, sensor_rotations = ee_pose(wrench_times)
+    force_world = contact_force(wrench_times)
+    weight = np.array([0.0, 0.0, -style.tool_mass_kg * GRAVITY])
+    force_sensor = sensor_rotations.inv().apply(force_world + weight)
+    lever = np.array([0.0, 0.0, 0.12 + height])  # sensor to tool tip, sensor frame
+    torque_sensor = np.cross(lever, sensor_rotations.inv().apply(force_world))
+    bias = rng.normal(0.0, style.wrench_bias_n, 6) * np.array([1, 1, 1, 0.05, 0.05, 0.05])
+    noise = smooth_noise(
+        rng, len(wrench_times), 6, float(np.mean(style.wrench_rate_hz)), 30.0, style.wrench_noise_n
+    )
+    noise[:, 3:] *= 0.05
+    wrench = np.concatenate([force_sensor, torque_sensor], axis=1) + bias + noise
+    wrench = _stale_stretches(rng, wrench_times, wrench, style)
+
+    tactile_times = _regular_stamps(rng, end, style.tactile_rate_hz)
+    normal_t = np.maximum(contact_force(tactile_times) @ np.array([0.0, 0.0, 1.0]), 0.0)
+    weights = 1.0 + rng.uniform(-0.1, 0.1, 4)
+    tactile = normal_t[:, None] / 4.0 * weights + rng.normal(
+        0.0, style.tactile_noise_n, (len(tactile_times), 4)
+    )
+    tactile = np.maximum(tactile, 0.0).astype(np.float32).astype(np.float64)
+
+    segments = []
+    for k, spec in enumerate(specs):
+        modes = {axis: "position" for axis in AXES}
+        if spec.contact:
+            modes["z"] = "force"
+        start = 0.0 if k == 0 else float(edges[k])
+        stop = float(times[-1]) if k == len(specs) - 1 else float(edges[k + 1])
+        segments.append(TaskSegment(spec.name, start, stop, spec.reference, modes))
+    return TaskDemonstration(
+        index=index,
+        times=times,
+        ee_positions=ee_positions,
+        ee_quaternions=ee_quaternions,
+        force_world=contact_force(times),
+        samples=samples,
+        wrench=StreamSamples(wrench_times, wrench, ()),
+        tactile=StreamSamples(tactile_times, tactile, ()),
+        segments=segments,
+        object_poses=object_poses,
+        normal_force_n=float(normal_force),
+        friction=float(friction),
+    )
+
+
+def _stale_stretches(
+    rng: np.random.Generator, stamps: FloatArray, wrench: FloatArray, style: KinestheticTaskStyle
+) -> FloatArray:
+    """Stretches where the driver re-publishes the sensor's last value."""
+    out = wrench.copy()
+    n_stale = rng.poisson(style.stale_per_s * (stamps[-1] - stamps[0]))
+    for _ in range(n_stale):
+        begin = rng.uniform(stamps[0], stamps[-1])
+        inside = np.flatnonzero((stamps >= begin) & (stamps < begin + rng.uniform(*style.stale_s)))
+        if len(inside) > 1:
+            out[inside[1:]] = out[inside[0]]
+    return out
+
+
+def _regular_stamps(rng: np.random.Generator, end: float, rate_hz: float) -> FloatArray:
+    """A sensor's own clock: nominal rate with a small jitter."""
+    n = int(end * rate_hz)
+    stamps = (np.arange(n) + rng.uniform(0.0, 0.5)) / rate_hz
+    stamps += rng.normal(0.0, 0.05 / rate_hz, n)
+    return quantized_stamps(np.sort(stamps[(stamps >= 0.0) & (stamps < end)]))

@@ -8,6 +8,13 @@ Given the parameters of N demonstrations warped onto the reference clock, shape 
 * each min-max normalised over time per parameter (a constant parameter normalises to 0), and
   C = Var*_win - Var*_trial: high where a variable moves a lot within a demonstration but
   repeats across them — what the robot must reproduce.
+
+Alternative normalisation ``shared``: both variances divided by one scale per parameter (the
+largest value either reaches over time), so C compares how much a variable varies across trials
+with how much it varies within one. With separate normalisations a force is penalised exactly
+where it matters: its trial variance is largest during contact by construction (it is ~0
+elsewhere), so min-max maps a well-regulated contact force to Var*_trial ~ 1 however
+consistent it is. docs/control.md has the measured comparison.
 """
 
 from __future__ import annotations
@@ -47,7 +54,26 @@ def min_max(values: FloatArray) -> FloatArray:
     return np.asarray(scaled)
 
 
-def variance_criterion(aligned: FloatArray, window: int) -> Criterion:
+NORMALISATIONS = ("separate", "shared")
+
+
+def shared_scale(var_win: FloatArray, var_trial: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Both variances divided by one scale per parameter: the largest of either over time."""
+    scale = np.maximum(var_win.max(axis=0, keepdims=True), var_trial.max(axis=0, keepdims=True))
+    safe = np.where(scale > 1e-300, scale, 1.0)
+    return np.asarray(var_win / safe), np.asarray(var_trial / safe)
+
+
+def variance_criterion(
+    aligned: FloatArray, window: int, normalisation: str = "separate"
+) -> Criterion:
+    """``separate``: each variance min-max normalised over time on its own (the paper's
+    criterion); ``shared``: both on the same per-parameter scale (see docs/control.md)."""
     var_trial = trial_variance(aligned)
     var_win = window_variance(aligned, window)
-    return Criterion(var_trial, var_win, min_max(var_win) - min_max(var_trial))
+    if normalisation == "separate":
+        return Criterion(var_trial, var_win, min_max(var_win) - min_max(var_trial))
+    if normalisation == "shared":
+        win, trial = shared_scale(var_win, var_trial)
+        return Criterion(var_trial, var_win, win - trial)
+    raise ValueError(f"unknown normalisation {normalisation!r}; known: {NORMALISATIONS}")

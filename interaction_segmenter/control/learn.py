@@ -176,7 +176,9 @@ def learn(
             for f, p in zip(frames, paths, strict=True)
         ]
     )
-    criterion = variance_criterion(aligned, settings.frames(settings.variance_window_s))
+    criterion = variance_criterion(
+        aligned, settings.frames(settings.variance_window_s), settings.normalisation
+    )
     mean_force = aligned[..., 4:7].mean(axis=0)  # (T, R, 3) F in every frame
     mean_velocity = aligned[..., 13:16].mean(axis=0)  # (T, R, 3) V in every frame
     times = frames[reference].times
@@ -194,7 +196,9 @@ def learn(
         min_segment_s=settings.min_segment_s,
         extensions=settings.extensions,
     )
-    lam, stiffness = stiffness_profile(criterion.criterion, segmentation.reference_index, settings)
+    lam, stiffness = stiffness_profile(
+        criterion.criterion, segmentation.reference_index, settings, segmentation.force_allowed
+    )
     segment_stiffness(times, stiffness, segmentation.segments)
     step("segmented")
     force_models = fit_force_models(aligned, times, segmentation.segments, references, settings)

@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.ndimage import binary_opening, uniform_filter1d
+from scipy.ndimage import binary_opening, binary_propagation, label, uniform_filter1d
 
 from interaction_segmenter.control.parameters import AXES, VARIABLE_INDEX
 
@@ -49,6 +49,7 @@ class Segment:
 class Segmentation:
     times: FloatArray  # reference clock (T,)
     reference_index: IntArray  # (T,) after the w1 majority
+    force_allowed: NDArray[np.bool_]  # (T, 3) where force is a candidate on x, y, z
     modes: dict[str, list[str]]  # axis -> per-frame mode (after the w2 majority)
     psi1: list[float]
     psi2: list[float]
@@ -74,10 +75,21 @@ def pressing(
     while the end effector does not move along it (|mean velocity| below `max_speed`), for at
     least `window` frames (a morphological opening). A force along an axis the tool moves along
     (friction against a stroke) is a reaction to motion on a position axis, not a regulated
-    force."""
-    above = (np.abs(mean_force) > threshold) & (np.abs(mean_velocity) < max_speed)
+    force. Each region found then extends over the connected stretch where |mean force| is
+    above half the region's median (its plateau): the edges sit in the middle of the force's
+    rise and fall, whatever the contact force."""
+    magnitude = np.abs(mean_force)
+    above = (magnitude > threshold) & (np.abs(mean_velocity) < max_speed)
     structure = np.ones(max(1, window), dtype=bool)
-    return np.asarray(binary_opening(above, structure=structure) & above)
+    steady = binary_opening(above, structure=structure) & above
+    labels, n_regions = label(steady)
+    out = np.zeros_like(steady)
+    for region in range(1, n_regions + 1):
+        inside = labels == region
+        plateau = float(np.median(magnitude[inside]))
+        half = magnitude > max(threshold, 0.5 * plateau)
+        out |= binary_propagation(inside & half, mask=half)
+    return np.asarray(out)
 
 
 def candidate_scores(
@@ -172,6 +184,7 @@ def segment(
     modes: dict[str, list[str]] = {}
     psi2_index: list[int] = []
     frames_t = np.arange(n)
+    force_allowed = np.zeros((n, 3), dtype=bool)
     for a, axis in enumerate(AXES):
         allowed = pressing(
             mean_force[frames_t, reference_index, a],
@@ -180,6 +193,7 @@ def segment(
             contact_speed,
             mode_window,
         )
+        force_allowed[:, a] = allowed
         scores = candidate_scores(criterion, reference_index, allowed, axis, names)
         labels = window_majority(np.argmax(scores, axis=1), len(names), mode_window)
         refined = []
@@ -223,7 +237,9 @@ def segment(
             values, counts = np.unique(np.asarray(modes[axis])[inside], return_counts=True)
             segment_modes[axis] = str(values[np.argmax(counts)])
         segments.append(Segment(t0, t1, references[ref], segment_modes))
-    return Segmentation(times, reference_index, modes, psi1, psi2, boundaries, segments)
+    return Segmentation(
+        times, reference_index, force_allowed, modes, psi1, psi2, boundaries, segments
+    )
 
 
 def _relabel(labels: IntArray, refined: list[int]) -> IntArray:

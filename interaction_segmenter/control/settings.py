@@ -18,6 +18,7 @@ class ControlSettings:
     bias_window_s: float = 0.3  # wrench bias = median of the first stretch (sensor frame)
     dtw_band: float = 0.15  # Sakoe-Chiba band, fraction of the reference length
     variance_window_s: float = 0.6  # Var_win: sliding window over time
+    normalisation: str = "shared"  # "separate" (min-max each variance) | "shared" (one scale)
     reference_window_s: float = 1.0  # w1: majority window of the reference frame
     mode_window_s: float = 1.0  # w2: majority window of the per-axis variable of interest
     merge_tolerance_s: float = 0.3  # segmentation points closer than this are merged
@@ -65,6 +66,10 @@ class ControlSettings:
         ):
             if not 0.0 <= getattr(self, low) <= getattr(self, high):
                 raise ValueError(f"need 0 <= {low} <= {high}")
+        if self.normalisation not in ("separate", "shared"):
+            raise ValueError(
+                f"normalisation must be 'separate' or 'shared', got {self.normalisation!r}"
+            )
         unknown = set(self.extensions) - set(EXTENSIONS)
         if unknown:
             raise ValueError(f"unknown extensions {sorted(unknown)}; known: {list(EXTENSIONS)}")

@@ -23,9 +23,16 @@ IntArray = NDArray[np.intp]
 
 
 def stiffness_profile(
-    criterion: FloatArray, reference_index: IntArray, settings: ControlSettings
+    criterion: FloatArray,
+    reference_index: IntArray,
+    settings: ControlSettings,
+    force_allowed: NDArray[np.bool_] | None = None,
 ) -> tuple[FloatArray, FloatArray]:
-    """(T, 6) lambda and (T, 6) clamped stiffness [x y z rx ry rz] in the chosen frame."""
+    """(T, 6) lambda and (T, 6) clamped stiffness [x y z rx ry rz] in the chosen frame.
+
+    Where force is not a candidate on an axis (`force_allowed` False: no steady press along
+    it), C(F) counts as -1, its least value: the axis is not force-controlled there, so its
+    stiffness follows C(P) alone, as its mode does."""
     t = np.arange(len(reference_index))
 
     def c(name: str) -> FloatArray:
@@ -33,7 +40,10 @@ def stiffness_profile(
 
     lam = np.zeros((len(t), 6))
     for i, axis in enumerate(AXES):
-        lam[:, i] = c("P" + axis) - c("F" + axis)
+        force = c("F" + axis)
+        if force_allowed is not None:
+            force = np.where(force_allowed[:, i], force, -1.0)
+        lam[:, i] = c("P" + axis) - force
         lam[:, 3 + i] = c("O" + axis) - (c("T" + axis) if "torque" in settings.extensions else 0.0)
     stiffness = np.zeros_like(lam)
     for block, base, low, high in (

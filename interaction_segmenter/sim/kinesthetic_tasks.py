@@ -2,7 +2,8 @@
 
 A task is a list of segments; each segment names its reference frame (``world`` or an object),
 whether the tool is in contact (pressing along the reference frame's -z with a regulated normal
-force, sliding along its surface) and a path of keyframes *in that reference frame*. Objects are
+force, sliding along its surface; the contact and lift boundaries are the middle of the force's
+rise and fall) and a path of keyframes *in that reference frame*. Objects are
 placed anew for every demonstration, so only the motion relative to a segment's own reference
 repeats across demonstrations: that is the physical truth the variance criterion looks for.
 At a change of reference the teacher's motion crossfades (minimum jerk, ``blend_s``, centred on
@@ -54,6 +55,7 @@ TACTILE_TOPIC = "/tactile/pressure"
 SENSOR_FRAME = "ft_sensor"
 AXES = ("x", "y", "z")
 GRAVITY = 9.81
+RAMP_IN_S, RAMP_OUT_S = 0.15, 0.12  # force rise at contact, fall at lift
 ROBOT_TRACKER = TrackerStyle(
     rate_fraction=(1.0, 1.0),
     stamp_jitter_s=0.00005,
@@ -118,7 +120,7 @@ def task_style(task: str, **overrides: Any) -> KinestheticTaskStyle:
             normal_force_spread_n=1.0,
             force_ripple_n=1.0,
             friction=(0.3, 0.6),
-            height_spread_m=0.05,
+            height_spread_m=0.08,
             wrench_noise_n=0.4,
             wrench_bias_n=1.5,
             tool_mass_kg=0.25,
@@ -342,10 +344,10 @@ def _demonstration(
             if not spec.contact:
                 continue
             t0, t1 = edges[k], edges[k + 1]
-            ramp = np.where(
-                t < t1, minimum_jerk((t - t0) / 0.15), 1.0 - minimum_jerk((t - t1) / 0.12)
-            )
-            ramp = np.where(t < t0, 0.0, ramp)
+            # The boundary is the middle of the force's rise (contact) and fall (lift).
+            rise = minimum_jerk((t - t0) / RAMP_IN_S + 0.5)
+            fall = 1.0 - minimum_jerk((t - t1) / RAMP_OUT_S + 0.5)
+            ramp = np.where(t < 0.5 * (t0 + t1), rise, fall)
             tau = np.clip((t - t0) / (t1 - t0), 0.0, 1.0)
             phase = spec.strokes * (tau - style.time_warp * np.sin(2 * np.pi * tau) / (2 * np.pi))
             normal = ramp * (normal_force + style.force_ripple_n * np.sin(4 * np.pi * phase))

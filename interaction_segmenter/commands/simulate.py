@@ -2,7 +2,8 @@
 
     interaction-segmenter simulate --family assembly --seed 3 [--style brisk] [--parts 4] \\
         [--third-hand] --out DIR [--name NAME] [--plot]
-    interaction-segmenter simulate --family kinesthetic --seed 1 [--demonstrations 5] --out DIR
+    interaction-segmenter simulate --family kinesthetic --seed 1 [--task grating|stations|wiping] \\
+        [--demonstrations N] --out DIR
     interaction-segmenter simulate --family glove --seed 2 --out DIR
     interaction-segmenter simulate --shipped-set --out bags [--plot]
 
@@ -20,6 +21,7 @@ from pathlib import Path
 
 from interaction_segmenter.common.errors import UserFacingError
 from interaction_segmenter.sim import STYLES, AssemblyStyle
+from interaction_segmenter.sim.kinesthetic import TASKS as KINESTHETIC_TASKS
 
 FAMILIES = ("assembly", "kinesthetic", "glove")
 
@@ -32,6 +34,8 @@ class ShippedItem:
     style: str = "default"
     parts: int | None = None
     third_hand: bool = False
+    task: str = "grating"
+    demonstrations: int | None = None
 
 
 # The shipped set in bags/ (all together < 20 MB). `assembly_demo` is the `make demo` bag:
@@ -41,7 +45,8 @@ SHIPPED_SET = (
     ShippedItem("assembly", 0, "assembly_demo", "demo", 4),
     ShippedItem("assembly", 5, "assembly_s5_brisk", "brisk", 3),
     ShippedItem("assembly", 8, "assembly_s8_hesitant", "hesitant", 3),
-    ShippedItem("kinesthetic", 1, "kinesthetic_s1"),
+    ShippedItem("kinesthetic", 1, "kinesthetic_s1", demonstrations=6),
+    ShippedItem("kinesthetic", 2, "kinesthetic_wiping_s2", task="wiping"),
     ShippedItem("glove", 1, "glove_s1"),
     ShippedItem("glove", 2, "glove_s2"),
 )
@@ -63,7 +68,15 @@ def configure(parser: argparse.ArgumentParser) -> None:
         help="assembly: a helper's hand across the table takes the hand-over",
     )
     parser.add_argument(
-        "--demonstrations", type=int, help="kinesthetic: number of demonstrations (default 5)"
+        "--task",
+        default="grating",
+        choices=sorted(KINESTHETIC_TASKS),
+        help="kinesthetic task (default: %(default)s)",
+    )
+    parser.add_argument(
+        "--demonstrations",
+        type=int,
+        help="kinesthetic: number of demonstrations (default: 12, wiping 3)",
     )
     parser.add_argument("--out", required=True, type=Path, help="output folder")
     parser.add_argument("--name", help="base name of the outputs (default: FAMILY_sSEED)")
@@ -112,9 +125,11 @@ def _simulate_one(item: ShippedItem, out: Path, plot: bool, demonstrations: int 
             f"{sum(len(s.stamps) for s in sim.samples.values())} pose messages"
         )
     if item.family == "kinesthetic":
-        from interaction_segmenter.sim import KinestheticStyle, simulate_kinesthetic
+        from interaction_segmenter.sim.kinesthetic import kinesthetic_style as task_style
+        from interaction_segmenter.sim.kinesthetic import simulate_kinesthetic
 
-        kinesthetic_style = KinestheticStyle()
+        kinesthetic_style = task_style(item.task)
+        demonstrations = demonstrations if demonstrations is not None else item.demonstrations
         if demonstrations is not None:
             if demonstrations < 1:
                 raise UserFacingError(f"--demonstrations: must be >= 1, got {demonstrations}")
@@ -153,7 +168,13 @@ def run(args: argparse.Namespace) -> int:
                 if value:
                     raise UserFacingError(f"{option} applies to the assembly family only")
         name = args.name or f"{args.family}_s{args.seed}"
-        items = [ShippedItem(args.family, args.seed, name, args.style, args.parts, args.third_hand)]
+        if args.family != "kinesthetic" and args.task != "grating":
+            raise UserFacingError("--task applies to the kinesthetic family only")
+        items = [
+            ShippedItem(
+                args.family, args.seed, name, args.style, args.parts, args.third_hand, args.task
+            )
+        ]
     out.mkdir(parents=True, exist_ok=True)
     for number, item in enumerate(items, start=1):
         print(

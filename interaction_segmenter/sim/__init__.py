@@ -10,9 +10,11 @@ Imports `common` and `io` only. Three families:
   fingers (``a`` = finger name) and object pairs, constraints of every attached pair, assembly
   order) and ``actions`` (who did what when). ``STYLES`` holds named ``AssemblyStyle``
   presets ("default", "brisk", "hesitant") for train-on-one-style / test-on-another.
-* kinesthetic: ``simulate_kinesthetic(seed, style=None) -> SimulatedKinesthetic``: ``scene``
-  and ``demonstrations`` (each: ``truth``, ``samples``, ``streams`` (wrench, tactile),
-  ``segments`` with reference object and per-axis variable of interest, ``truth_dict()``).
+* kinesthetic: ``simulate_kinesthetic(seed, kinesthetic_style(task)) -> SimulatedKinesthetic``
+  (tasks ``grating``, ``stations``, ``wiping``): ``scene`` and ``demonstrations`` (each: ideal
+  ``times`` / ``ee_positions`` / ``force_world``, recorded ``samples`` and ``streams`` (wrench in
+  the sensor frame, tactile), ``segments`` with reference frame and per-axis variable of
+  interest, ``truth_dict()``).
 * glove: ``simulate_glove(seed, style=None) -> SimulatedGlove``: ``scene``, ``truth``,
   ``samples``, ``streams`` (22 joint angles), ``frame_labels`` (per glove frame: "" or the
   held object), ``phases``, ``truth_dict()``.
@@ -33,6 +35,7 @@ from interaction_segmenter.sim.glove import GloveStyle, SimulatedGlove, simulate
 from interaction_segmenter.sim.kinesthetic import (
     KinestheticStyle,
     SimulatedKinesthetic,
+    kinesthetic_style,
     simulate_kinesthetic,
 )
 from interaction_segmenter.sim.tracker import TrackerStyle, track_body
@@ -49,6 +52,7 @@ __all__ = [
     "TrackerStyle",
     "simulate_assembly",
     "simulate_glove",
+    "kinesthetic_style",
     "simulate_kinesthetic",
     "track_body",
 ]

@@ -1,67 +1,62 @@
-"""Kinesthetic demonstrations of a grating task (a carrot held by the robot, a grater, a bowl).
+"""Kinesthetic demonstrations (a robot guided by hand) of tasks made of reference-frame segments,
+with ground truth.
 
-Each demonstration: the teacher guides the end effector from its home pose to the grater
-(segment ``reach_grater``), grates with periodic strokes along the grater's x axis while
-regulating the normal force (``grate``), and moves to above the bowl (``reach_bowl``).
-The grater and the bowl move between demonstrations; durations are time-warped.
+A task is a list of segments; each segment names its reference frame (``world`` or an object),
+whether the tool is in contact (pressing along the reference frame's -z with a regulated normal
+force, sliding along its surface; the contact and lift boundaries are the middle of the force's
+rise and fall) and a path of keyframes *in that reference frame*. Objects are
+placed anew for every demonstration, so only the motion relative to a segment's own reference
+repeats across demonstrations: that is the physical truth the variance criterion looks for.
+At a change of reference the teacher's motion crossfades (minimum jerk, ``blend_s``, centred on
+the boundary) from the old frame's path to the new one's, so the frame in which the motion
+repeats changes at the boundary itself.
 
-What is consistent across demonstrations (the variable of interest), per axis of the
-segment's reference object's frame:
+Variable of interest per axis of the segment's reference frame (the truth): every axis
+``position``, except in contact segments: z ``force`` — the normal force is regulated to the same
+value every time while the height varies (tool or carrot length, sponge thickness differ between
+demonstrations).
 
-* ``reach_grater``: reference ``grater``; every axis ``position`` (the path ends at the same
-  place on the grater every time);
-* ``grate``: reference ``grater``; x and y ``position`` (the strokes), z ``force``: the
-  normal force is regulated to the same value, while the height of the end effector over the
-  grater varies with the carrot's length (different each time, shrinking as it is grated);
-  rotations ``position``;
-* ``reach_bowl``: reference ``bowl``; every axis ``position``.
+Tasks:
 
-Recorded streams: the end-effector pose (robot kinematics: regular, nearly noise-free),
-the grater and bowl poses (motion capture, with the tracker's imperfections), the 6-axis
-wrench in the end-effector frame (force xyz N, torque xyz Nm; gravity compensated, with
-sensor bias and noise) and 4 tactile channels (pressure on the pad's front-left,
-front-right, back-left, back-right taxels, N; float32).
+* ``grating`` (3 segments, reference changes once): above the grater -> descend
+  (``reach_grater``, grater) | ``grate`` strokes along the grater's x (grater, contact) |
+  ``reach_bowl`` (bowl);
+* ``stations`` (5 segments, reference changes grater -> bowl -> world): press on the ``pad``,
+  move to the ``plate`` and press there, return home in the world;
+* ``wiping`` (3 segments, no objects, world only): approach the table | wipe pressing along the
+  tool axis | retract; like real recordings: 3 demonstrations, F/T at 80-100 Hz with stretches
+  where the sensor repeats its last value, tool weight in the sensor reading.
 
-Ground-truth JSON (one file per demonstration, ``<name>.truth.json``)::
+Recorded streams: the end-effector pose (robot driver: regular, nearly noise-free), the object
+poses (motion capture, with the tracker's imperfections), the wrench in the sensor frame (= the
+end-effector frame; force N, torque Nm) with bias, noise and the tool's weight, each at its own
+rate; 4 tactile channels (no header).
 
-    {"family": "kinesthetic", "demonstration": 0, "duration": 11.2,
-     "normal_force_n": 8.1,
-     "objects": {"grater": {"translation": [x, y, z], "rotation": [x, y, z, w]}, ...},
-     "segments": [{"name": "reach_grater", "start": 0.0, "end": 2.4,
-                   "reference_object": "grater",
-                   "variable_of_interest": {"x": "position", "y": "position",
-                                            "z": "position", "rx": "position",
-                                            "ry": "position", "rz": "position"}}, ...],
-     "boundaries": [2.4, 7.9]}
-
-Times are seconds on the header clock; ``boundaries`` are the segmentation points (the ends
-of every segment but the last); axes are those of the reference object's frame.
+Ground truth per demonstration (``truth_dict``): segments with start/end on the header clock,
+reference, per-axis variable of interest, and ``boundaries`` (interior segment ends).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
-from scipy.spatial.transform import Rotation
+from scipy.spatial.transform import Rotation, Slerp
 
-from interaction_segmenter.common.types import BodySamples, PoseTracks, Scene, StreamSamples
-from interaction_segmenter.sim.keyframes import KeyframeTrajectory
-from interaction_segmenter.sim.motion import (
-    FloatArray,
-    minimum_jerk,
-    sign_continuous,
-    smooth_noise,
-)
+from interaction_segmenter.sim.motion import FloatArray, minimum_jerk, smooth_noise
 from interaction_segmenter.sim.tracker import TrackerStyle, quantized_stamps, track_body
+from interaction_segmenter.common.types import BodySamples, Scene, StreamSamples
 
-END_EFFECTOR, GRATER, BOWL = "end_effector", "grater", "bowl"
+WORLD = "world"
+END_EFFECTOR = "ee"
+EE_TOPIC = "/ee/pose"
 WRENCH_TOPIC = "/ft_sensor/wrench"
 TACTILE_TOPIC = "/tactile/pressure"
-AXES = ("x", "y", "z", "rx", "ry", "rz")
-TOOL_LENGTH_M = 0.10  # force sensor to the carrot's holder
-TACTILE_CHANNELS = ("front_left", "front_right", "back_left", "back_right")
+SENSOR_FRAME = "ft_sensor"
+AXES = ("x", "y", "z")
+GRAVITY = 9.81
+RAMP_IN_S, RAMP_OUT_S = 0.15, 0.12  # force rise at contact, fall at lift
 ROBOT_TRACKER = TrackerStyle(
     rate_fraction=(1.0, 1.0),
     stamp_jitter_s=0.00005,
@@ -76,63 +71,159 @@ ROBOT_TRACKER = TrackerStyle(
 
 
 @dataclass(frozen=True)
-class KinestheticStyle:
-    rate_hz: float = 100.0  # poses
-    wrench_rate_hz: float = 200.0
-    tactile_rate_hz: float = 50.0
-    n_demonstrations: int = 5
-    start_idle_s: tuple[float, float] = (0.4, 0.9)
-    reach_s: tuple[float, float] = (1.6, 2.4)
-    n_strokes: int = 5
-    stroke_period_s: tuple[float, float] = (0.85, 1.05)
+class SegmentSpec:
+    name: str
+    reference: str
+    duration_s: tuple[float, float]
+    keyframes: tuple[tuple[float, float, float], ...]  # positions in the reference frame
+    contact: bool = False
+    strokes: int = 0  # contact: back-and-forth strokes along the reference x
     stroke_length_m: float = 0.05
-    time_warp: float = 0.35  # non-uniform speed within the grating (0: uniform)
+
+
+@dataclass(frozen=True)
+class KinestheticStyle:
+    task: str = "grating"
+    n_demonstrations: int = 12
+    rate_hz: float = 100.0  # end-effector pose
+    object_rate_hz: float = 120.0
+    wrench_rate_hz: tuple[float, float] = (180.0, 220.0)
+    tactile_rate_hz: float = 50.0
+    object_shift_m: float = 0.10
+    object_yaw_rad: float = 0.4
+    blend_s: float = 0.2
+    time_warp: float = 0.3  # non-uniform stroke speed
     normal_force_n: float = 8.0
-    normal_force_spread_n: float = 0.3  # between demonstrations
-    force_ripple_n: float = 0.35
-    friction_coefficient: float = 0.45
-    carrot_length_m: tuple[float, float] = (0.05, 0.11)
-    carrot_grated_m: tuple[float, float] = (0.01, 0.02)  # lost during one demonstration
-    bowl_reach_s: tuple[float, float] = (1.8, 2.6)
-    end_idle_s: tuple[float, float] = (0.4, 0.8)
-    object_shift_m: float = 0.10  # objects move this much between demonstrations
-    object_yaw_rad: float = 0.5
+    normal_force_spread_n: float = 0.3
+    force_ripple_n: float = 0.3
+    friction: tuple[float, float] = (0.15, 0.5)  # coefficient, drawn per demonstration
+    height_spread_m: float = 0.06  # tool length differences -> contact height varies
     wrench_noise_n: float = 0.12
-    wrench_bias_n: float = 0.2
+    wrench_bias_n: float = 0.3
+    tool_mass_kg: float = 0.0
+    stale_per_s: float = 0.0  # rate of stretches where the sensor repeats its last value
+    stale_s: tuple[float, float] = (0.05, 0.25)
     tactile_noise_n: float = 0.03
     object_tracker: TrackerStyle = field(
         default_factory=lambda: TrackerStyle(occlusions_per_minute=1.0)
     )
 
 
-@dataclass(frozen=True)
+def kinesthetic_style(task: str, **overrides: Any) -> KinestheticStyle:
+    """The style of a named task (its defaults), with overrides."""
+    base = KinestheticStyle(task=task)
+    if task == "wiping":
+        base = replace(
+            base,
+            n_demonstrations=3,
+            wrench_rate_hz=(80.0, 100.0),
+            normal_force_n=21.0,
+            normal_force_spread_n=1.0,
+            force_ripple_n=1.0,
+            friction=(0.3, 0.6),
+            height_spread_m=0.08,
+            wrench_noise_n=0.4,
+            wrench_bias_n=1.5,
+            tool_mass_kg=0.25,
+            stale_per_s=0.4,
+        )
+    elif task not in TASKS:
+        raise ValueError(f"unknown kinesthetic task {task!r}; known: {sorted(TASKS)}")
+    return replace(base, **overrides)
+
+
+TASKS: dict[str, tuple[tuple[str, ...], tuple[SegmentSpec, ...]]] = {
+    "grating": (
+        ("grater", "bowl"),
+        (
+            SegmentSpec("reach_grater", "grater", (1.6, 2.4), ((0.0, 0.0, 0.20), (-0.025, 0, 0))),
+            SegmentSpec("grate", "grater", (4.0, 5.5), ((-0.025, 0.0, 0.0),), True, 5, 0.05),
+            SegmentSpec(
+                "reach_bowl",
+                "bowl",
+                (2.0, 2.8),
+                ((0.05, -0.4, 0.10), (0.0, 0.0, 0.15), (0.0, 0.0, 0.15)),
+            ),
+        ),
+    ),
+    "stations": (
+        ("pad", "plate"),
+        (
+            SegmentSpec("reach_pad", "pad", (1.5, 2.2), ((0.0, 0.0, 0.18), (0.0, 0.0, 0.0))),
+            SegmentSpec("press_pad", "pad", (1.5, 2.0), ((0.0, 0.0, 0.0),), True, 2, 0.03),
+            SegmentSpec("reach_plate", "plate", (1.8, 2.4), ((0.0, -0.35, 0.12), (0.0, 0.0, 0.0))),
+            SegmentSpec("press_plate", "plate", (1.5, 2.0), ((0.0, 0.0, 0.0),), True, 2, 0.03),
+            SegmentSpec(
+                "return_home",
+                WORLD,
+                (1.8, 2.4),
+                ((0.55, 0.25, 0.15), (0.40, 0.0, 0.35), (0.40, 0.0, 0.35)),
+            ),
+        ),
+    ),
+    "wiping": (
+        (),
+        (
+            SegmentSpec("approach", WORLD, (2.5, 3.5), ((0.45, 0.0, 0.30), (0.55, -0.1, 0.05))),
+            SegmentSpec("wipe", WORLD, (6.0, 9.0), ((0.55, -0.1, 0.05),), True, 4, 0.20),
+            SegmentSpec(
+                "retract",
+                WORLD,
+                (2.0, 3.0),
+                ((0.55, -0.1, 0.05), (0.45, 0.0, 0.30), (0.45, 0.0, 0.30)),
+            ),
+        ),
+    ),
+}
+PLACEMENT = {
+    "grater": (0.55, -0.15, 0.03),
+    "bowl": (0.50, 0.25, 0.05),
+    "pad": (0.55, -0.20, 0.02),
+    "plate": (0.55, 0.20, 0.02),
+}
+
+
+@dataclass
 class KinestheticSegment:
     name: str
     start: float
     end: float
-    reference_object: str
-    variable_of_interest: dict[str, str]  # axis (AXES) -> "position" | "force"
+    reference: str
+    variable_of_interest: dict[str, str]  # x, y, z -> position | force
 
 
 @dataclass
 class KinestheticDemonstration:
-    truth: PoseTracks  # end effector, grater, bowl at the nominal rate (ideal)
-    samples: dict[str, BodySamples]
-    streams: dict[str, StreamSamples]  # topic -> wrench (N, 6) / tactile (N, 4)
+    index: int
+    times: FloatArray  # ideal clock
+    ee_positions: FloatArray  # ideal (T, 3)
+    ee_quaternions: FloatArray  # ideal (T, 4)
+    force_world: FloatArray  # ideal contact force on the tool (T, 3), world
+    samples: dict[str, BodySamples]  # ee + objects as recorded
+    wrench: StreamSamples  # sensor frame, as recorded (bias, noise, weight, stale stretches)
+    tactile: StreamSamples
     segments: list[KinestheticSegment]
-    object_poses: dict[str, tuple[FloatArray, FloatArray]]  # translation, quaternion xyzw
+    object_poses: dict[str, tuple[FloatArray, FloatArray]]
     normal_force_n: float
-    index: int = 0
+    friction: float
 
     @property
     def boundaries(self) -> list[float]:
-        return [segment.end for segment in self.segments[:-1]]
+        return [s.end for s in self.segments[:-1]]
+
+    @property
+    def streams(self) -> dict[str, StreamSamples]:
+        return {WRENCH_TOPIC: self.wrench, TACTILE_TOPIC: self.tactile}
+
+    @property
+    def duration(self) -> float:
+        return float(self.times[-1] - self.times[0])
 
     def truth_dict(self) -> dict[str, Any]:
         return {
             "family": "kinesthetic",
             "demonstration": self.index,
-            "duration": float(self.truth.times[-1] - self.truth.times[0]),
+            "duration": self.duration,
             "normal_force_n": self.normal_force_n,
             "objects": {
                 name: {"translation": t.tolist(), "rotation": q.tolist()}
@@ -143,7 +234,7 @@ class KinestheticDemonstration:
                     "name": s.name,
                     "start": s.start,
                     "end": s.end,
-                    "reference_object": s.reference_object,
+                    "reference_object": s.reference,
                     "variable_of_interest": dict(s.variable_of_interest),
                 }
                 for s in self.segments
@@ -156,215 +247,221 @@ class KinestheticDemonstration:
 class SimulatedKinesthetic:
     seed: int
     style: KinestheticStyle
-    scene: Scene
+    objects: tuple[str, ...]
     demonstrations: list[KinestheticDemonstration]
+
+    @property
+    def scene(self) -> Scene:
+        return kinesthetic_scene(self.style)
 
 
 def kinesthetic_scene(style: KinestheticStyle) -> Scene:
+    """The robot driver's end-effector pose on its own topic beside the mocap objects."""
     return Scene(
         rate_hz=style.rate_hz,
-        pose_topic="/kinesthetic/{body}/pose",
+        pose_topic="/mocap/{body}/pose",
         hands={},
-        objects=(END_EFFECTOR, GRATER, BOWL),
+        objects=TASKS[style.task][0],
         wrench_topic=WRENCH_TOPIC,
         tactile_topic=TACTILE_TOPIC,
+        body_topics={END_EFFECTOR: EE_TOPIC},
+        end_effector=END_EFFECTOR,
     )
 
 
 def simulate_kinesthetic(seed: int, style: KinestheticStyle | None = None) -> SimulatedKinesthetic:
-    """N demonstrations of the grating task, deterministic per (seed, style)."""
+    """Demonstrations of ``style.task``, deterministic per (seed, style); a style from
+    `kinesthetic_style` carries the task's own defaults."""
     style = style or KinestheticStyle()
+    objects, specs = TASKS[style.task]
     rng = np.random.default_rng(seed)
-    # The teacher's own habits stay the same over the set; the objects move.
-    stroke_period = rng.uniform(*style.stroke_period_s)
-    demonstrations = [
-        _demonstration(rng, style, index, stroke_period) for index in range(style.n_demonstrations)
-    ]
-    return SimulatedKinesthetic(seed, style, kinesthetic_scene(style), demonstrations)
-
-
-def _table_pose(
-    rng: np.random.Generator, centre: tuple[float, float], style: KinestheticStyle, height: float
-) -> tuple[FloatArray, Rotation]:
-    shift = rng.uniform(-1.0, 1.0, 2) * style.object_shift_m / 2
-    position = np.array([centre[0] + shift[0], centre[1] + shift[1], height])
-    return position, Rotation.from_euler("z", rng.uniform(-1.0, 1.0) * style.object_yaw_rad)
+    demos = [_demonstration(rng, style, objects, specs, i) for i in range(style.n_demonstrations)]
+    return SimulatedKinesthetic(seed, style, objects, demos)
 
 
 def _demonstration(
-    rng: np.random.Generator, style: KinestheticStyle, index: int, stroke_period: float
+    rng: np.random.Generator,
+    style: KinestheticStyle,
+    objects: tuple[str, ...],
+    specs: tuple[SegmentSpec, ...],
+    index: int,
 ) -> KinestheticDemonstration:
-    grater_position, grater_rotation = _table_pose(rng, (0.55, -0.15), style, 0.03)
-    bowl_position, bowl_rotation = _table_pose(rng, (0.50, 0.25), style, 0.05)
-    down = Rotation.from_euler("x", np.pi)  # tool axis (EE z) pointing down
-    carrot_start = rng.uniform(*style.carrot_length_m)
-    carrot_lost = rng.uniform(*style.carrot_grated_m)
+    placements: dict[str, tuple[FloatArray, Rotation]] = {WORLD: (np.zeros(3), Rotation.identity())}
+    for name in objects:
+        shift = rng.uniform(-0.5, 0.5, 2) * style.object_shift_m
+        centre = np.asarray(PLACEMENT[name])
+        placements[name] = (
+            centre + np.array([shift[0], shift[1], 0.0]),
+            Rotation.from_euler("z", rng.uniform(-1.0, 1.0) * style.object_yaw_rad),
+        )
+    height = rng.uniform(-0.5, 0.5) * style.height_spread_m  # tool length difference
     normal_force = style.normal_force_n + rng.normal(0.0, style.normal_force_spread_n)
+    friction = rng.uniform(*style.friction)
+    idle = rng.uniform(0.4, 0.8)
+    durations = [rng.uniform(*spec.duration_s) for spec in specs]
+    edges = np.concatenate([[0.0], np.cumsum(durations)])
+    edges[1:] += idle  # the first segment starts with the teacher holding still
+    end = edges[-1] + rng.uniform(0.4, 0.8)
+    times = np.arange(0.0, end, 1.0 / style.rate_hz)
+    down = Rotation.from_euler("x", np.pi)  # tool axis (EE z) pointing down
 
-    # Time line (time-warped per demonstration).
-    t_reach = rng.uniform(*style.start_idle_s)
-    t_contact = t_reach + rng.uniform(*style.reach_s)
-    grate_seconds = style.n_strokes * stroke_period * rng.uniform(0.85, 1.15)
-    t_lift = t_contact + grate_seconds
-    t_bowl = t_lift + rng.uniform(*style.bowl_reach_s)
-    t_end = t_bowl + rng.uniform(*style.end_idle_s)
-    times = np.arange(0.0, t_end, 1.0 / style.rate_hz)
+    def local_path(k: int, t: FloatArray) -> FloatArray:
+        """Segment k's path in its reference frame (held before / after the segment)."""
+        spec = specs[k]
+        t0, t1 = edges[k], edges[k + 1]
+        keys = np.asarray(spec.keyframes, dtype=np.float64) + np.array([0.0, 0.0, height])
+        if spec.contact:
+            tau = np.clip((t - t0) / (t1 - t0), 0.0, 1.0)
+            warped = tau - style.time_warp * np.sin(2 * np.pi * tau) / (2 * np.pi)
+            phase = spec.strokes * warped
+            x = keys[0, 0] + spec.stroke_length_m / 2 * (1.0 - np.cos(2 * np.pi * phase))
+            out = np.tile(keys[0], (len(t), 1))
+            out[:, 0] = x
+            return out
+        if len(keys) == 1:
+            return np.tile(keys[0], (len(t), 1))
+        start = t0 if k else idle
+        knots = np.linspace(start, t1, len(keys))
+        seg = np.clip(np.searchsorted(knots, t, side="right") - 1, 0, len(knots) - 2)
+        s = minimum_jerk((np.clip(t, start, t1) - knots[seg]) / (knots[seg + 1] - knots[seg]))
+        return np.asarray(keys[seg] + s[:, None] * (keys[seg + 1] - keys[seg]))
 
-    # End effector: the stroke runs along the grater's x, centred on it.
-    def on_grater(x: float, height: float) -> FloatArray:
-        return np.asarray(grater_position + grater_rotation.apply([x, 0.0, height]))
-
-    half = style.stroke_length_m / 2
-    home = np.array([0.35, -0.05, 0.35]) + rng.normal(0.0, 0.01, 3)
-    home_rotation = Rotation.from_euler("z", rng.normal(0.0, 0.1)) * down
-    grate_rotation = grater_rotation * down
-    bowl_rotation_ee = bowl_rotation * down
-    above_bowl = bowl_position + np.array([0.0, 0.0, 0.10 + TOOL_LENGTH_M + carrot_start])
-    lift = on_grater(-half, TOOL_LENGTH_M + carrot_start - carrot_lost + 0.06)
-    reach_in = KeyframeTrajectory(
-        np.array([0.0, t_reach, t_contact]),
-        np.stack([home, home, on_grater(-half, TOOL_LENGTH_M + carrot_start)]),
-        Rotation.concatenate([home_rotation, home_rotation, grate_rotation]),
-    )
-    reach_out = KeyframeTrajectory(
-        np.array([t_lift, t_lift + 0.35 * (t_bowl - t_lift), t_bowl, t_end + 1.0]),
-        np.stack(
-            [
-                on_grater(-half, TOOL_LENGTH_M + carrot_start - carrot_lost),
-                lift,
-                above_bowl,
-                above_bowl,
-            ]
-        ),
-        Rotation.concatenate([grate_rotation, grate_rotation, bowl_rotation_ee, bowl_rotation_ee]),
-    )
-
-    def phase(t: FloatArray) -> FloatArray:
-        """Stroke phase 0..n_strokes over the grating, with a smooth non-uniform speed."""
-        tau = np.clip((t - t_contact) / (t_lift - t_contact), 0.0, 1.0)
-        warped = tau - style.time_warp * np.sin(2 * np.pi * tau) / (2 * np.pi)
-        return np.asarray(style.n_strokes * warped)
+    def world_path(k: int, t: FloatArray) -> tuple[FloatArray, Rotation]:
+        origin, rotation = placements[specs[k].reference]
+        positions = origin + rotation.apply(local_path(k, t))
+        return positions, Rotation.from_quat(np.tile((rotation * down).as_quat(), (len(t), 1)))
 
     def ee_pose(t: FloatArray) -> tuple[FloatArray, Rotation]:
-        positions = reach_in.positions_at(t)
-        rotations = reach_in.rotations_at(t)
-        grating = (t >= t_contact) & (t < t_lift)
-        outward = t >= t_lift
-        if grating.any():
-            stroke_x = -half * np.cos(2 * np.pi * phase(t[grating]))
-            tau = (t[grating] - t_contact) / (t_lift - t_contact)
-            height = TOOL_LENGTH_M + carrot_start - carrot_lost * tau
-            local = np.stack([stroke_x, np.zeros_like(stroke_x), height], 1)
-            positions[grating] = grater_position + grater_rotation.apply(local)
-        if outward.any():
-            positions[outward] = reach_out.positions_at(t[outward])
-        quaternions = rotations.as_quat()
-        quaternions[grating] = grate_rotation.as_quat()
-        if outward.any():
-            quaternions[outward] = reach_out.rotations_at(t[outward]).as_quat()
-        return positions, Rotation.from_quat(quaternions)
+        k_of_t = np.clip(np.searchsorted(edges, t, side="right") - 1, 0, len(specs) - 1)
+        positions = np.zeros((len(t), 3))
+        quaternions = np.zeros((len(t), 4))
+        for k in range(len(specs)):
+            mine = k_of_t == k
+            if mine.any():
+                p, r = world_path(k, t[mine])
+                positions[mine], quaternions[mine] = p, r.as_quat()
+        rotations = Rotation.from_quat(quaternions)
+        # Crossfade at reference changes, centred on the boundary.
+        for k in range(1, len(specs)):
+            if specs[k].reference == specs[k - 1].reference:
+                continue
+            near = np.abs(t - edges[k]) < style.blend_s / 2
+            if not near.any():
+                continue
+            s = minimum_jerk((t[near] - edges[k]) / style.blend_s + 0.5)
+            p_old, r_old = world_path(k - 1, t[near])
+            p_new, r_new = world_path(k, t[near])
+            positions[near] = p_old + s[:, None] * (p_new - p_old)
+            blended = [
+                Slerp([0.0, 1.0], Rotation.concatenate([a, b]))(w).as_quat()
+                for a, b, w in zip(r_old, r_new, s, strict=True)
+            ]
+            q = rotations.as_quat()
+            q[near] = np.asarray(blended)
+            rotations = Rotation.from_quat(q)
+        return positions, rotations
 
-    def contact_forces(t: FloatArray) -> tuple[FloatArray, FloatArray]:
-        """Normal force and tangential (along grater x) friction on the carrot."""
-        ramp_in = minimum_jerk((t - t_contact) / 0.25)
-        ramp_out = 1.0 - minimum_jerk((t - t_lift) / 0.15)
-        stroke_phase = phase(t)
-        ripple = style.force_ripple_n * np.sin(4 * np.pi * stroke_phase)
-        normal = np.where(t < t_lift, ramp_in, ramp_out) * (normal_force + ripple)
-        normal = np.where(t < t_contact, 0.0, np.maximum(normal, 0.0))
-        # Stroke velocity sign from the phase derivative (sin of the stroke angle).
-        direction = np.tanh(5.0 * np.sin(2 * np.pi * stroke_phase))
-        friction = -style.friction_coefficient * normal * direction
-        return np.asarray(normal), np.asarray(friction)
+    def contact_force(t: FloatArray) -> FloatArray:
+        """Force of the surface on the tool (world): normal + friction against the stroke."""
+        force = np.zeros((len(t), 3))
+        for k, spec in enumerate(specs):
+            if not spec.contact:
+                continue
+            t0, t1 = edges[k], edges[k + 1]
+            # The boundary is the middle of the force's rise (contact) and fall (lift).
+            rise = minimum_jerk((t - t0) / RAMP_IN_S + 0.5)
+            fall = 1.0 - minimum_jerk((t - t1) / RAMP_OUT_S + 0.5)
+            ramp = np.where(t < 0.5 * (t0 + t1), rise, fall)
+            tau = np.clip((t - t0) / (t1 - t0), 0.0, 1.0)
+            phase = spec.strokes * (tau - style.time_warp * np.sin(2 * np.pi * tau) / (2 * np.pi))
+            normal = ramp * (normal_force + style.force_ripple_n * np.sin(4 * np.pi * phase))
+            direction = np.tanh(5.0 * np.sin(2 * np.pi * phase))  # sign of the stroke velocity
+            _, rotation = placements[spec.reference]
+            local = np.stack([-friction * normal * direction, np.zeros_like(normal), normal], 1)
+            force += rotation.apply(local)
+        return force
 
-    # Ideal poses on the frame clock.
     ee_positions, ee_rotations = ee_pose(times)
-    n = len(times)
-    positions = np.stack(
-        [ee_positions, np.tile(grater_position, (n, 1)), np.tile(bowl_position, (n, 1))]
-    )
-    quaternions = np.stack(
-        [
-            sign_continuous(ee_rotations.as_quat()),
-            np.tile(grater_rotation.as_quat(), (n, 1)),
-            np.tile(bowl_rotation.as_quat(), (n, 1)),
-        ]
-    )
-    truth = PoseTracks(
-        bodies=(END_EFFECTOR, GRATER, BOWL),
-        times=times,
-        positions=positions,
-        quaternions=quaternions,
-        valid=np.ones((3, n), dtype=bool),
-    )
+    ee_quaternions = ee_rotations.as_quat()
     samples = {
         END_EFFECTOR: track_body(
-            rng, times, positions[0], quaternions[0], style.rate_hz, ROBOT_TRACKER
-        ),
-        GRATER: track_body(
-            rng, times, positions[1], quaternions[1], style.rate_hz, style.object_tracker
-        ),
-        BOWL: track_body(
-            rng, times, positions[2], quaternions[2], style.rate_hz, style.object_tracker
-        ),
+            rng, times, ee_positions, ee_quaternions, style.rate_hz, ROBOT_TRACKER
+        )
     }
+    object_poses = {}
+    n = len(times)
+    for name in objects:
+        origin, rotation = placements[name]
+        samples[name] = track_body(
+            rng,
+            times,
+            np.tile(origin, (n, 1)),
+            np.tile(rotation.as_quat(), (n, 1)),
+            style.object_rate_hz,
+            style.object_tracker,
+        )
+        object_poses[name] = (origin, rotation.as_quat())
 
-    # Wrench in the end-effector frame, at the sensor's own rate.
-    wrench_times = _regular_stamps(rng, t_end, style.wrench_rate_hz)
-    normal, friction = contact_forces(wrench_times)
-    _, wrench_rotations = ee_pose(wrench_times)
-    force_on_tool = grater_rotation.apply(np.stack([friction, np.zeros_like(normal), normal], 1))
-    force_ee = wrench_rotations.inv().apply(force_on_tool)
-    tau = np.clip((wrench_times - t_contact) / (t_lift - t_contact), 0.0, 1.0)
-    lever = np.stack(
-        [np.zeros_like(tau), np.zeros_like(tau), TOOL_LENGTH_M + carrot_start - carrot_lost * tau],
-        1,
-    )
-    torque_ee = np.cross(lever, force_ee)
-    m = len(wrench_times)
+    # Wrench in the sensor frame at the sensor's own rate.
+    wrench_times = _regular_stamps(rng, end, rng.uniform(*style.wrench_rate_hz))
+    _, sensor_rotations = ee_pose(wrench_times)
+    force_world = contact_force(wrench_times)
+    weight = np.array([0.0, 0.0, -style.tool_mass_kg * GRAVITY])
+    force_sensor = sensor_rotations.inv().apply(force_world + weight)
+    lever = np.array([0.0, 0.0, 0.12 + height])  # sensor to tool tip, sensor frame
+    torque_sensor = np.cross(lever, sensor_rotations.inv().apply(force_world))
     bias = rng.normal(0.0, style.wrench_bias_n, 6) * np.array([1, 1, 1, 0.05, 0.05, 0.05])
-    noise = smooth_noise(rng, m, 6, style.wrench_rate_hz, 30.0, style.wrench_noise_n)
-    noise[:, 3:] *= 0.05
-    wrench = np.concatenate([force_ee, torque_ee], axis=1) + bias + noise
-
-    # Tactile pad: the normal force spread over four taxels, shifted front/back by friction.
-    tactile_times = _regular_stamps(rng, t_end, style.tactile_rate_hz)
-    normal_t, friction_t = contact_forces(tactile_times)
-    shift = np.divide(friction_t, normal_t, out=np.zeros_like(normal_t), where=normal_t > 1e-6)
-    asymmetry = rng.uniform(-0.1, 0.1)
-    weights = np.stack(
-        [
-            1.0 + 0.6 * shift + asymmetry,
-            1.0 + 0.6 * shift - asymmetry,
-            1.0 - 0.6 * shift + asymmetry,
-            1.0 - 0.6 * shift - asymmetry,
-        ],
-        1,
+    noise = smooth_noise(
+        rng, len(wrench_times), 6, float(np.mean(style.wrench_rate_hz)), 30.0, style.wrench_noise_n
     )
-    tactile = normal_t[:, None] / 4.0 * weights
-    tactile += rng.normal(0.0, style.tactile_noise_n, tactile.shape)
-    # float32 like the message, so the values survive the bag exactly.
+    noise[:, 3:] *= 0.05
+    wrench = np.concatenate([force_sensor, torque_sensor], axis=1) + bias + noise
+    wrench = _stale_stretches(rng, wrench_times, wrench, style)
+
+    tactile_times = _regular_stamps(rng, end, style.tactile_rate_hz)
+    normal_t = np.maximum(contact_force(tactile_times) @ np.array([0.0, 0.0, 1.0]), 0.0)
+    weights = 1.0 + rng.uniform(-0.1, 0.1, 4)
+    tactile = normal_t[:, None] / 4.0 * weights + rng.normal(
+        0.0, style.tactile_noise_n, (len(tactile_times), 4)
+    )
     tactile = np.maximum(tactile, 0.0).astype(np.float32).astype(np.float64)
 
-    streams = {
-        WRENCH_TOPIC: StreamSamples(wrench_times, wrench, ()),
-        TACTILE_TOPIC: StreamSamples(tactile_times, tactile, ()),
-    }
-    all_position = dict.fromkeys(AXES, "position")
-    segments = [
-        KinestheticSegment("reach_grater", 0.0, float(t_contact), GRATER, dict(all_position)),
-        KinestheticSegment(
-            "grate", float(t_contact), float(t_lift), GRATER, {**all_position, "z": "force"}
-        ),
-        KinestheticSegment("reach_bowl", float(t_lift), float(times[-1]), BOWL, dict(all_position)),
-    ]
-    object_poses = {
-        GRATER: (grater_position, grater_rotation.as_quat()),
-        BOWL: (bowl_position, bowl_rotation.as_quat()),
-    }
+    segments = []
+    for k, spec in enumerate(specs):
+        modes = {axis: "position" for axis in AXES}
+        if spec.contact:
+            modes["z"] = "force"
+        start = 0.0 if k == 0 else float(edges[k])
+        stop = float(times[-1]) if k == len(specs) - 1 else float(edges[k + 1])
+        segments.append(KinestheticSegment(spec.name, start, stop, spec.reference, modes))
     return KinestheticDemonstration(
-        truth, samples, streams, segments, object_poses, float(normal_force), index
+        index=index,
+        times=times,
+        ee_positions=ee_positions,
+        ee_quaternions=ee_quaternions,
+        force_world=contact_force(times),
+        samples=samples,
+        wrench=StreamSamples(wrench_times, wrench, ()),
+        tactile=StreamSamples(tactile_times, tactile, ()),
+        segments=segments,
+        object_poses=object_poses,
+        normal_force_n=float(normal_force),
+        friction=float(friction),
     )
+
+
+def _stale_stretches(
+    rng: np.random.Generator, stamps: FloatArray, wrench: FloatArray, style: KinestheticStyle
+) -> FloatArray:
+    """Stretches where the driver re-publishes the sensor's last value."""
+    out = wrench.copy()
+    n_stale = rng.poisson(style.stale_per_s * (stamps[-1] - stamps[0]))
+    for _ in range(n_stale):
+        begin = rng.uniform(stamps[0], stamps[-1])
+        inside = np.flatnonzero((stamps >= begin) & (stamps < begin + rng.uniform(*style.stale_s)))
+        if len(inside) > 1:
+            out[inside[1:]] = out[inside[0]]
+    return out
 
 
 def _regular_stamps(rng: np.random.Generator, end: float, rate_hz: float) -> FloatArray:

@@ -84,38 +84,42 @@ def plot_assembly(sim: SimulatedAssembly, path: str | Path) -> Path:
 
 
 def plot_kinesthetic(sim: SimulatedKinesthetic, path: str | Path) -> Path:
-    """Per demonstration: height over the grater, normal force, tactile sum; boundaries."""
-    from interaction_segmenter.sim.kinesthetic import (
-        END_EFFECTOR,
-        GRATER,
-        TACTILE_TOPIC,
-        WRENCH_TOPIC,
-    )
-
+    """Per demonstration: the end effector in each segment's reference frame, the contact force
+    (world, ideal) and the recorded wrench magnitude (sensor frame); boundaries dashed."""
     figure, axes = plt.subplots(3, 1, figsize=(11, 8), sharex=True)
     for demo in sim.demonstrations:
-        truth = demo.truth
-        grater = Rotation.from_quat(truth.quaternions[truth.index(GRATER)])
-        local = grater.inv().apply(
-            truth.positions[truth.index(END_EFFECTOR)] - truth.positions[truth.index(GRATER)]
+        local = np.zeros_like(demo.ee_positions)
+        for segment in demo.segments:
+            inside = (demo.times >= segment.start) & (demo.times <= segment.end)
+            if segment.reference in demo.object_poses:
+                origin, quaternion = demo.object_poses[segment.reference]
+                rotation = Rotation.from_quat(quaternion)
+                local[inside] = rotation.inv().apply(demo.ee_positions[inside] - origin)
+            else:
+                local[inside] = demo.ee_positions[inside]
+        (line,) = axes[0].plot(demo.times, local[:, 2], lw=1, label=f"demo {demo.index}")
+        axes[0].plot(demo.times, local[:, 0], lw=0.6, ls=":", color=line.get_color())
+        axes[1].plot(demo.times, demo.force_world[:, 2], lw=0.7, color=line.get_color())
+        wrench = demo.wrench
+        axes[2].plot(
+            wrench.stamps,
+            np.linalg.norm(wrench.values[:, :3], axis=1),
+            lw=0.6,
+            color=line.get_color(),
         )
-        (line,) = axes[0].plot(truth.times, local[:, 2], lw=1, label=f"demo {demo.index}")
-        axes[0].plot(truth.times, local[:, 0], lw=0.6, ls=":", color=line.get_color())
-        wrench = demo.streams[WRENCH_TOPIC]
-        axes[1].plot(wrench.stamps, -wrench.values[:, 2], lw=0.7, color=line.get_color())
-        tactile = demo.streams[TACTILE_TOPIC]
-        axes[2].plot(tactile.stamps, tactile.values.sum(axis=1), lw=0.7, color=line.get_color())
         for boundary in demo.boundaries:
             for ax in axes:
                 ax.axvline(boundary, color=line.get_color(), lw=0.6, ls="--", alpha=0.6)
-    axes[0].set_ylabel("EE in grater frame (m)\nsolid z, dotted x")
-    axes[0].legend(fontsize=7)
-    axes[1].set_ylabel("normal force -Fz (N)")
-    axes[2].set_ylabel("tactile sum (N)")
+    axes[0].set_ylabel("EE in the segment's\nreference frame (m)\nsolid z, dotted x")
+    axes[0].legend(fontsize=7, ncol=4)
+    axes[1].set_ylabel("contact force z,\nworld (N)")
+    axes[2].set_ylabel("|F| recorded,\nsensor frame (N)")
     axes[2].set_xlabel("time (s); dashed: segment boundaries")
-    figure.suptitle(
-        f"kinesthetic grating, seed {sim.seed}: reach_grater | grate (z: force) | reach_bowl"
+    names = " | ".join(
+        f"{s.name} ({s.reference}{', z: force' if s.variable_of_interest['z'] == 'force' else ''})"
+        for s in sim.demonstrations[0].segments
     )
+    figure.suptitle(f"kinesthetic {sim.style.task}, seed {sim.seed}: {names}", fontsize=9)
     figure.tight_layout()
     return _save(figure, path)
 

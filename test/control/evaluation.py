@@ -9,14 +9,14 @@ import numpy as np
 
 from interaction_segmenter.control.demo import DemoFrames, DemoInput, PoseStream, VectorStream
 from interaction_segmenter.control.learn import Learned, frame_velocity
-from interaction_segmenter.core.sim.kinesthetic_tasks import (
+from interaction_segmenter.sim.kinesthetic import (
     END_EFFECTOR,
-    SimulatedTask,
-    TaskDemonstration,
+    SimulatedKinesthetic,
+    KinestheticDemonstration,
 )
 
 
-def demo_input(demo: TaskDemonstration, name: str = "") -> DemoInput:
+def demo_input(demo: KinestheticDemonstration, name: str = "") -> DemoInput:
     ee = demo.samples[END_EFFECTOR]
     objects = {
         body: PoseStream(s.stamps, s.positions, s.quaternions)
@@ -48,7 +48,7 @@ class DemoScore:
     force_axes_softer: bool  # in every estimated segment with a force axis
 
 
-def score_demo(learned: Learned, index: int, demo: TaskDemonstration) -> DemoScore:
+def score_demo(learned: Learned, index: int, demo: KinestheticDemonstration) -> DemoScore:
     segments = learned.demo_segments(index)
     estimated = [s.t_end for s in segments[:-1]]
     grid = np.arange(demo.times[0], demo.times[-1], 0.01)
@@ -103,7 +103,7 @@ class TaskScore:
     extra_boundaries: int
 
 
-def score_task(learned: Learned, sim: SimulatedTask) -> TaskScore:
+def score_task(learned: Learned, sim: SimulatedKinesthetic) -> TaskScore:
     scores = [score_demo(learned, i, d) for i, d in enumerate(sim.demonstrations)]
     peer = []
     for frames, demo in zip(learned.demos, sim.demonstrations, strict=True):

@@ -1,125 +1,136 @@
-"""Ground truth of the kinesthetic grating simulator against its own tracks and wrench."""
+"""Ground truth of the kinesthetic simulator against its own trajectories and sensor streams."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
-from scipy.spatial.transform import Rotation
+from scipy.spatial.transform import Rotation, Slerp
 
 from interaction_segmenter.sim.kinesthetic import (
-    AXES,
-    BOWL,
     END_EFFECTOR,
-    GRATER,
-    TACTILE_TOPIC,
-    WRENCH_TOPIC,
     KinestheticDemonstration,
     SimulatedKinesthetic,
+    kinesthetic_style,
     simulate_kinesthetic,
 )
 
 
 @pytest.fixture(scope="module")
-def sim() -> SimulatedKinesthetic:
-    return simulate_kinesthetic(5)
+def grating() -> SimulatedKinesthetic:
+    return simulate_kinesthetic(5, kinesthetic_style("grating"))
 
 
-def in_frame(demo: KinestheticDemonstration, body: str, reference: str) -> np.ndarray:
-    """Positions of `body` in `reference`'s frame at every frame."""
-    truth = demo.truth
-    b, r = truth.index(body), truth.index(reference)
-    rotation = Rotation.from_quat(truth.quaternions[r])
-    return rotation.inv().apply(truth.positions[b] - truth.positions[r])
+@pytest.fixture(scope="module")
+def stations() -> SimulatedKinesthetic:
+    return simulate_kinesthetic(6, kinesthetic_style("stations", n_demonstrations=8))
 
 
-def at_segment_phase(demo: KinestheticDemonstration, name: str, fraction: float) -> int:
-    segment = next(s for s in demo.segments if s.name == name)
-    t = segment.start + fraction * (segment.end - segment.start)
-    return int(np.searchsorted(demo.truth.times, t))
+@pytest.fixture(scope="module")
+def wiping() -> SimulatedKinesthetic:
+    return simulate_kinesthetic(7, kinesthetic_style("wiping"))
 
 
-def test_deterministic_per_seed(sim: SimulatedKinesthetic) -> None:
-    again = simulate_kinesthetic(5)
-    for mine, theirs in zip(sim.demonstrations, again.demonstrations, strict=True):
-        np.testing.assert_array_equal(mine.truth.positions, theirs.truth.positions)
-        np.testing.assert_array_equal(
-            mine.streams[WRENCH_TOPIC].values, theirs.streams[WRENCH_TOPIC].values
-        )
-        assert mine.truth_dict() == theirs.truth_dict()
+def in_frame(demo: KinestheticDemonstration, reference: str, t: float) -> np.ndarray:
+    k = int(np.searchsorted(demo.times, t))
+    if reference == "world":
+        return demo.ee_positions[k]
+    origin, quaternion = demo.object_poses[reference]
+    return Rotation.from_quat(quaternion).inv().apply(demo.ee_positions[k] - origin)
 
 
-def test_segments_tile_each_demonstration(sim: SimulatedKinesthetic) -> None:
-    assert len(sim.demonstrations) == sim.style.n_demonstrations
-    durations = []
-    for demo in sim.demonstrations:
-        names = [s.name for s in demo.segments]
-        assert names == ["reach_grater", "grate", "reach_bowl"]
-        assert demo.segments[0].start == 0.0
-        assert demo.segments[-1].end == pytest.approx(demo.truth.times[-1])
-        for first, second in zip(demo.segments, demo.segments[1:], strict=False):
-            assert first.end == second.start
-        assert demo.boundaries == [demo.segments[0].end, demo.segments[1].end]
-        assert [s.reference_object for s in demo.segments] == [GRATER, GRATER, BOWL]
-        for segment in demo.segments:
-            assert set(segment.variable_of_interest) == set(AXES)
-        assert demo.segments[1].variable_of_interest["z"] == "force"
-        durations.append([s.end - s.start for s in demo.segments])
-    # Time-warped: segment durations differ between demonstrations.
-    assert np.std(durations, axis=0).min() > 0.05
+def test_deterministic_per_seed(grating: SimulatedKinesthetic) -> None:
+    again = simulate_kinesthetic(5, kinesthetic_style("grating"))
+    for a, b in zip(grating.demonstrations, again.demonstrations, strict=True):
+        np.testing.assert_array_equal(a.wrench.values, b.wrench.values)
+        assert a.truth_dict() == b.truth_dict()
 
 
-def test_objects_static_within_and_moved_between_demonstrations(sim: SimulatedKinesthetic) -> None:
-    grater_positions = []
-    for demo in sim.demonstrations:
-        for body in (GRATER, BOWL):
-            positions = demo.truth.positions[demo.truth.index(body)]
-            assert np.ptp(positions, axis=0).max() == 0.0
-        grater_positions.append(demo.truth.positions[demo.truth.index(GRATER), 0])
-    assert np.std(grater_positions, axis=0)[:2].max() > 0.01
-
-
-def test_variable_of_interest_is_what_is_consistent_across_demonstrations(
-    sim: SimulatedKinesthetic,
+def test_sets_as_the_issue_asks(
+    grating: SimulatedKinesthetic, wiping: SimulatedKinesthetic
 ) -> None:
-    demos = sim.demonstrations
-    # Mid-grating, aligned by segment phase: the stroke (x) is consistent in the grater's
-    # frame but not in the world; the height (z) varies with the carrot, the force does not.
-    x_grater, x_world, z_grater, force = [], [], [], []
-    for demo in demos:
-        frame = at_segment_phase(demo, "grate", 0.5)
-        local = in_frame(demo, END_EFFECTOR, GRATER)[frame]
-        x_grater.append(local[0])
-        z_grater.append(local[2])
-        x_world.append(demo.truth.positions[0, frame, 0])
-        wrench = demo.streams[WRENCH_TOPIC]
-        segment = demo.segments[1]
-        inside = (wrench.stamps > segment.start + 0.5) & (wrench.stamps < segment.end - 0.3)
-        force.append(-wrench.values[inside, 2].mean())  # pressing along the tool axis
-    assert np.std(x_grater) < 0.003 < np.std(x_world)
-    assert np.std(z_grater) > 0.01
-    assert np.std(force) / np.mean(force) < 0.1
-    assert np.mean(force) == pytest.approx(sim.style.normal_force_n, rel=0.15)
-    # The reach to the bowl ends at the same place relative to the bowl.
-    end_bowl = [in_frame(d, END_EFFECTOR, BOWL)[-1] for d in demos]
-    end_world = [d.truth.positions[0, -1] for d in demos]
-    assert np.std(end_bowl, axis=0)[:2].max() < 0.002 < np.std(end_world, axis=0)[:2].max()
+    assert len(grating.demonstrations) >= 12
+    assert len(wiping.demonstrations) == 3 and wiping.objects == ()
+    durations = [d.duration for d in wiping.demonstrations]
+    assert min(durations) >= 10.0 and max(durations) <= 16.5
 
 
-def test_contact_only_during_grating(sim: SimulatedKinesthetic) -> None:
-    for demo in sim.demonstrations:
-        wrench, tactile = demo.streams[WRENCH_TOPIC], demo.streams[TACTILE_TOPIC]
-        reach, grate, _ = demo.segments
-        bound = 5 * (sim.style.wrench_noise_n + sim.style.wrench_bias_n)
-        free = (wrench.stamps < reach.end - 0.05) | (wrench.stamps > grate.end + 0.3)
-        assert np.linalg.norm(wrench.values[free, :3], axis=1).max() < bound
-        # The four taxels add up to the normal force the wrench sensor sees.
-        pressed = (tactile.stamps > grate.start + 0.5) & (tactile.stamps < grate.end - 0.3)
-        normal = -np.interp(tactile.stamps[pressed], wrench.stamps, wrench.values[:, 2])
-        total = tactile.values[pressed].sum(axis=1)
-        assert np.median(np.abs(total - normal)) < 0.6
-        assert tactile.values[~pressed & (tactile.stamps < reach.end)].max() < 0.2
-        # During the grating the end effector stays on the grater: strokes within its length.
-        local = in_frame(demo, END_EFFECTOR, GRATER)
-        inside = (demo.truth.times > grate.start) & (demo.truth.times < grate.end)
-        assert np.abs(local[inside, 0]).max() <= sim.style.stroke_length_m / 2 + 1e-9
-        assert np.abs(local[inside, 1]).max() < 1e-9
+def test_segments_tile_each_demonstration(grating: SimulatedKinesthetic) -> None:
+    for demo in grating.demonstrations:
+        assert demo.segments[0].start == 0.0
+        assert demo.segments[-1].end == pytest.approx(demo.times[-1])
+        for a, b in zip(demo.segments[:-1], demo.segments[1:], strict=True):
+            assert a.end == b.start and a.start < a.end
+
+
+def test_motion_repeats_in_the_segment_reference_frame_only(
+    stations: SimulatedKinesthetic,
+) -> None:
+    """Just before a segment ends, the end effector is where it always is in the segment's own
+    frame, and somewhere different every time in the other frames."""
+    frames = ["world", *stations.objects]
+    references = [s.reference for s in stations.demonstrations[0].segments]
+    assert sum(a != b for a, b in zip(references[:-1], references[1:], strict=True)) >= 2
+    for k, segment in enumerate(stations.demonstrations[0].segments):
+        spread = {}
+        for frame in frames:
+            points = [
+                in_frame(d, frame, d.segments[k].end - stations.style.blend_s)
+                for d in stations.demonstrations
+            ]
+            spread[frame] = float(np.linalg.norm(np.std(points, axis=0)[:2]))
+        own = spread.pop(segment.reference)
+        assert own < 0.004, (segment.name, own)
+        assert min(spread.values()) > 3 * own, (segment.name, spread)
+
+
+def test_contact_force_only_in_contact_segments(grating: SimulatedKinesthetic) -> None:
+    for demo in grating.demonstrations:
+        normal = demo.force_world[:, 2]
+        for segment in demo.segments:
+            inside = (demo.times > segment.start + 0.1) & (demo.times < segment.end - 0.1)
+            if segment.variable_of_interest["z"] == "force":
+                assert normal[inside].min() > 0.8 * grating.style.normal_force_n
+            else:
+                assert np.abs(demo.force_world[inside]).max() < 1e-9
+
+
+def test_contact_height_varies_while_the_force_repeats(grating: SimulatedKinesthetic) -> None:
+    """The truth "z: force": across demonstrations the normal force is consistent, the height
+    over the grater is not."""
+    heights, forces = [], []
+    for demo in grating.demonstrations:
+        grate = next(s for s in demo.segments if s.variable_of_interest["z"] == "force")
+        middle = 0.5 * (grate.start + grate.end)
+        heights.append(in_frame(demo, "grater", middle)[2])
+        forces.append(demo.normal_force_n)
+    assert np.std(heights) / np.ptp(np.concatenate([[0.0], heights, [0.2]])) > 0.05
+    assert np.std(forces) / np.mean(forces) < 0.06
+
+
+def test_wrench_is_the_contact_force_in_the_sensor_frame(wiping: SimulatedKinesthetic) -> None:
+    """Rotating the recorded wrench into the world with the end-effector orientation and removing
+    its value at rest gives back the contact force, up to the sensor noise."""
+    for demo in wiping.demonstrations:
+        stamps, values = demo.wrench.stamps, demo.wrench.values
+        fresh = np.ones(len(values), dtype=bool)
+        fresh[1:] = (values[1:] != values[:-1]).any(axis=1)  # drop the stale repeats
+        stamps, values = stamps[fresh], values[fresh]
+        samples = demo.samples[END_EFFECTOR]
+        rotations = Slerp(samples.stamps, Rotation.from_quat(samples.quaternions))(
+            np.clip(stamps, samples.stamps[0], samples.stamps[-1])
+        )
+        at_rest = stamps < 0.3
+        world = rotations.apply(values[:, :3] - np.median(values[at_rest, :3], axis=0))
+        truth = np.stack([np.interp(stamps, demo.times, demo.force_world[:, i]) for i in range(3)])
+        error = world - truth.T
+        assert np.median(np.abs(error)) < 3 * wiping.style.wrench_noise_n
+
+
+def test_wiping_sensor_rate_and_stale_stretches(wiping: SimulatedKinesthetic) -> None:
+    for demo in wiping.demonstrations:
+        rate = (len(demo.wrench.stamps) - 1) / (demo.wrench.stamps[-1] - demo.wrench.stamps[0])
+        assert 78.0 <= rate <= 102.0
+        repeated = (demo.wrench.values[1:] == demo.wrench.values[:-1]).all(axis=1)
+        assert repeated.sum() >= 3
+        resting = np.linalg.norm(demo.wrench.values[demo.wrench.stamps < 1.0, :3], axis=1)
+        assert 0.5 < np.median(resting) < 5.0  # bias and tool weight: 1-4 N out of contact

@@ -50,9 +50,9 @@ __all__ = [
     "SimulatedGlove",
     "SimulatedKinesthetic",
     "TrackerStyle",
+    "kinesthetic_style",
     "simulate_assembly",
     "simulate_glove",
-    "kinesthetic_style",
     "simulate_kinesthetic",
     "track_body",
 ]

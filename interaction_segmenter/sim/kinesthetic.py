@@ -44,9 +44,9 @@ from typing import Any
 import numpy as np
 from scipy.spatial.transform import Rotation, Slerp
 
+from interaction_segmenter.common.types import BodySamples, Scene, StreamSamples
 from interaction_segmenter.sim.motion import FloatArray, minimum_jerk, smooth_noise
 from interaction_segmenter.sim.tracker import TrackerStyle, quantized_stamps, track_body
-from interaction_segmenter.common.types import BodySamples, Scene, StreamSamples
 
 WORLD = "world"
 END_EFFECTOR = "ee"

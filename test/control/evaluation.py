@@ -11,8 +11,8 @@ from interaction_segmenter.control.demo import DemoFrames, DemoInput, PoseStream
 from interaction_segmenter.control.learn import Learned, frame_velocity
 from interaction_segmenter.sim.kinesthetic import (
     END_EFFECTOR,
-    SimulatedKinesthetic,
     KinestheticDemonstration,
+    SimulatedKinesthetic,
 )
 
 

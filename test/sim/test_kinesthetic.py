@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation, Slerp
@@ -69,7 +71,7 @@ def test_motion_repeats_in_the_segment_reference_frame_only(
     frame, and somewhere different every time in the other frames."""
     frames = ["world", *stations.objects]
     references = [s.reference for s in stations.demonstrations[0].segments]
-    assert sum(a != b for a, b in zip(references[:-1], references[1:], strict=True)) >= 2
+    assert sum(a != b for a, b in itertools.pairwise(references)) >= 2
     for k, segment in enumerate(stations.demonstrations[0].segments):
         spread = {}
         for frame in frames:

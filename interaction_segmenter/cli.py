@@ -32,6 +32,11 @@ register("evaluate", "evaluate", "score a model's phases and constraints against
 register("analyze", "analyze", "offline analysis of a bag: results.json, results.mcap, plots")
 register("replay", "replay", "publish a bag on the live ROS graph (with /clock)")
 register("run", "run", "start the node suite (and a replay when --bag is given)")
+register(
+    "learn-controller",
+    "learn_controller",
+    "controller selection and stiffness from kinesthetic demonstrations (variance criterion)",
+)
 register("info", "info", "show versions, paths and the ROS middleware this install uses")
 
 

@@ -22,6 +22,7 @@ from interaction_segmenter.control.segmentation import Segment
 from interaction_segmenter.control.settings import ControlSettings
 
 FloatArray = NDArray[np.float64]
+MAX_FIT_SAMPLES = 1500
 
 
 @dataclass
@@ -75,6 +76,8 @@ def fit_gmr(
     from sklearn.mixture import GaussianMixture
 
     data = np.stack([speed, force], axis=1)
+    if len(data) > MAX_FIT_SAMPLES:  # aligned frames of N demos are highly redundant
+        data = data[np.linspace(0, len(data) - 1, MAX_FIT_SAMPLES).astype(np.intp)]
     counts = [n_components] if n_components else range(1, max_components + 1)
     best = None
     for k in counts:

@@ -21,6 +21,7 @@ def tree_data_files(top: str) -> list[tuple[str, list[str]]]:
 NODES = {
     # console script name -> module with a main()
     "interaction_node": "interaction_segmenter.phases.node",
+    "controller_node": "interaction_segmenter.control.node",
 }
 
 setup(

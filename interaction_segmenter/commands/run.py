@@ -54,6 +54,14 @@ class SuiteNode:
         return config if config.is_absolute() else paths.config_path(str(config))
 
 
+# Started by --controller (with -p controller_file:=...), beside the suite.
+CONTROLLER_NODE = SuiteNode(
+    name="controller_node",
+    module="interaction_segmenter.control.node",
+    executable="controller_node",
+    config="controller_node.yaml",
+)
+
 # The node suite. Add a node here and to launch/interaction_segmenter.launch.py (a test checks
 # that the launch file names every node of this list).
 SUITE: tuple[SuiteNode, ...] = (
@@ -96,6 +104,12 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--loop", action="store_true", help="replay the bag until stopped")
     parser.add_argument(
         "--params-file", type=Path, help="ROS parameter YAML overriding the shipped config"
+    )
+    parser.add_argument(
+        "--controller",
+        type=Path,
+        help="controller.json (learn-controller): start controller_node with it; the "
+        "interaction node then runs only when the scene has hands",
     )
     parser.add_argument(
         "--stop-after-replay",
@@ -209,10 +223,26 @@ def build_children(args: argparse.Namespace, suite: Sequence[SuiteNode] = SUITE)
         if not node.params_file().is_file():
             raise UserFacingError(f"{node.params_file()}: the config of {node.name} is missing")
 
+    controller = getattr(args, "controller", None)
+    if controller is not None:
+        controller = controller.resolve()
+        if not controller.is_file():
+            raise UserFacingError(f"{controller}: no such controller file")
+        if scene is None:
+            raise UserFacingError("--controller needs a scene (--scene, or the one by --bag)")
+        if not CONTROLLER_NODE.params_file().is_file():
+            raise UserFacingError(f"{CONTROLLER_NODE.params_file()}: the node config is missing")
+        if not scene.hands:
+            suite = [node for node in suite if node.name != "interaction_node"]
     children = [
         ChildSpec(node.name, node_command(node, scene_file, params_file, bag is not None))
         for node in suite
     ]
+    if controller is not None:
+        command = node_command(CONTROLLER_NODE, scene_file, params_file, bag is not None)
+        children.append(
+            ChildSpec(CONTROLLER_NODE.name, (*command, "-p", f"controller_file:={controller}"))
+        )
     if bag is not None:
         recorded = _bag_topics(bag)
         wanted = scene_topics(scene) if scene is not None else []

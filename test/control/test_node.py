@@ -1,0 +1,161 @@
+"""The live controller node on a real DDS graph (node in its own process): a held-out
+demonstration drives it; the fzi bridge sets the parameters of a stand-in compliance controller;
+clamps, rate limits and the stale-input fallback hold."""
+
+from __future__ import annotations
+
+import subprocess
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import rclpy
+import rclpy.executors
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import PoseStamped, WrenchStamped
+from interaction_segmenter_msgs.msg import CartesianStiffness
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from support.kinesthetic_live import StandInCompliance, learned_setup
+from support.kinesthetic_scoring import demo_input
+from support.ros_env import VENV_PYTHON, isolated_ros_env, joined_context
+
+from interaction_segmenter.control.node_settings import FZI_PARAMETERS
+from interaction_segmenter.control.runtime import segment_new_demo
+
+pytestmark = pytest.mark.ros
+
+SPEED = 1.0  # as recorded (the velocity features are in m/s)
+K_MIN, K_MAX, RATE_T, RATE_R = 100.0, 1200.0, 1500.0, 80.0
+SAFE_T, SAFE_R = 300.0, 20.0
+BRIDGE_HZ = 5.0
+
+
+def test_node_follows_a_demo_bridges_to_fzi_and_falls_back_when_stale(tmp_path: Path) -> None:
+    setup = learned_setup(tmp_path)
+    demo = demo_input(setup.held_out)
+    offline = [s.t_end for s in segment_new_demo(setup.model, demo)[:-1]]
+    env = isolated_ros_env()
+    command = [VENV_PYTHON, "-m", "interaction_segmenter.control.node", "--ros-args"]
+    for name, value in {
+        "controller_file": setup.controller_file,
+        "scene_file": setup.scene_file,
+        "reliability": "reliable",
+        "bridge": "fzi",
+        "fzi_controller": "/stand_in_compliance",
+        "bridge_rate_hz": BRIDGE_HZ,
+        "k_min_translation": K_MIN,
+        "k_max_translation": K_MAX,
+        "max_rate_translation": RATE_T,
+        "max_rate_rotation": RATE_R,
+        "safe_stiffness_translation": SAFE_T,
+        "safe_stiffness_rotation": SAFE_R,
+        "diagnostics_period": 0.3,
+    }.items():
+        command += ["-p", f"{name}:={value}"]
+    node = subprocess.Popen(command, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+    context = joined_context(env)
+    stand_in = StandInCompliance("stand_in_compliance", context=context)
+    peer = rclpy.create_node("controller_test_peer", context=context)
+    executor = rclpy.executors.MultiThreadedExecutor(context=context)
+    try:
+        received: list[tuple[float, CartesianStiffness]] = []
+        diagnostics: list[DiagnosticArray] = []
+        reliable = QoSProfile(depth=500, reliability=ReliabilityPolicy.RELIABLE)
+        peer.create_subscription(
+            CartesianStiffness,
+            "/stiffness",
+            lambda m: received.append((time.monotonic(), m)),
+            reliable,
+        )
+        peer.create_subscription(DiagnosticArray, "/diagnostics", diagnostics.append, 10)
+        scene = setup.sim.scene
+        poses = {
+            body: peer.create_publisher(PoseStamped, scene.topic_of(body), reliable)
+            for body in ("ee", *setup.sim.objects)
+        }
+        wrench_pub = peer.create_publisher(WrenchStamped, scene.wrench_topic, reliable)
+        for n in (stand_in, peer):
+            executor.add_node(n)
+        spinner = threading.Thread(target=executor.spin, daemon=True)
+        spinner.start()
+        deadline = time.monotonic() + 30
+        while wrench_pub.get_subscription_count() == 0 or not received:
+            assert time.monotonic() < deadline, "the node never came up"
+            assert node.poll() is None, node.stdout.read().decode()
+            time.sleep(0.1)
+        time.sleep(0.5)
+        # Before any input: stale, the safe stiffness.
+        assert np.allclose(received[-1][1].stiffness, [SAFE_T] * 3 + [SAFE_R] * 3)
+
+        events = [(t, "ee", i) for i, t in enumerate(demo.end_effector.stamps)]
+        events += [(t, "wrench", i) for i, t in enumerate(demo.wrench.stamps)]
+        for name, stream in demo.objects.items():
+            events += [(t, name, i) for i, t in enumerate(stream.stamps)]
+        events.sort(key=lambda e: e[0])
+        start_wall, start_demo = time.monotonic(), events[0][0]
+        for t, kind, i in events:
+            delay = start_wall + (t - start_demo) / SPEED - time.monotonic()
+            if delay > 0:
+                time.sleep(delay)
+            if kind == "wrench":
+                msg = WrenchStamped()
+                v = demo.wrench.values[i]
+                msg.wrench.force.x, msg.wrench.force.y, msg.wrench.force.z = map(float, v[:3])
+                msg.wrench.torque.x, msg.wrench.torque.y, msg.wrench.torque.z = map(float, v[3:])
+                wrench_pub.publish(msg)
+                continue
+            stream = demo.end_effector if kind == "ee" else demo.objects[kind]
+            pose = PoseStamped()
+            p, q = stream.positions[i], stream.quaternions[i]
+            pose.pose.position.x, pose.pose.position.y, pose.pose.position.z = map(float, p)
+            o = pose.pose.orientation
+            o.x, o.y, o.z, o.w = map(float, q)
+            poses[kind].publish(pose)
+        end_wall = time.monotonic()
+        time.sleep(1.5)  # inputs stop: stale after 0.2 s, then the ramp to the safe stiffness
+        assert node.poll() is None, "the node died"
+        stale_report = {kv.key: kv.value for kv in diagnostics[-1].status[0].values}
+    finally:
+        executor.shutdown(timeout_sec=2)
+        context.try_shutdown()
+        node.terminate()
+        node.wait(timeout=20)
+
+    walls = np.array([w for w, _ in received])
+    stamps = np.array([m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for _, m in received])
+    stiffness = np.array([list(m.stiffness) for _, m in received])
+    segments = np.array([m.segment_index for _, m in received])
+    assert np.isfinite(stiffness).all()
+    assert (stiffness[:, :3] >= K_MIN - 1e-9).all() and (stiffness[:, :3] <= K_MAX + 1e-9).all()
+    # Rate limits between consecutive setpoints (by the node's own stamps; float seconds since
+    # the epoch carry ~0.2 us, hence the 1 us slack).
+    dt = np.diff(stamps) + 1e-6
+    step = np.abs(np.diff(stiffness, axis=0))
+    assert (step[:, :3] <= RATE_T * dt[:, None]).all()
+    assert (step[:, 3:] <= RATE_R * dt[:, None]).all()
+    # The segments follow the demonstration: 0 -> 1 -> 2, switching near the offline times.
+    during = (walls >= start_wall) & (walls <= end_wall)
+    assert list(np.unique(segments[during])) == [0, 1, 2]
+    assert (np.diff(segments[during]) >= 0).all()
+    switch_walls = walls[during][1:][np.diff(segments[during]) > 0]
+    switch_demo = (switch_walls - start_wall) * SPEED + start_demo
+    assert np.abs(switch_demo - np.asarray(offline)).max() < 0.5  # DDS + wall-clock jitter
+    # In the force segment z is softer than x and y, and flagged force.
+    force = [m for w, m in received if start_wall < w < end_wall and m.segment_index == 1]
+    assert force[-1].axis_mode[2] == CartesianStiffness.MODE_FORCE
+    assert force[-1].stiffness[2] < min(force[-1].stiffness[0], force[-1].stiffness[1])
+    # Stale: back to the safe stiffness, and /diagnostics says why.
+    assert np.allclose(stiffness[-1], [SAFE_T] * 3 + [SAFE_R] * 3)
+    assert "no wrench" in stale_report["stale"] and "no end-effector pose" in stale_report["stale"]
+    # The fzi bridge: values arrived, within the clamps, at most BRIDGE_HZ calls a second.
+    sets = stand_in.requests()
+    assert len(sets) >= 5
+    assert all(set(values) == set(FZI_PARAMETERS) for _, values in sets)
+    trans = np.array([[v[f"stiffness.trans_{a}"] for a in "xyz"] for _, v in sets])
+    assert (trans >= K_MIN - 1e-9).all() and (trans <= K_MAX + 1e-9).all()
+    times = np.array([t for t, _ in sets])
+    assert len(times) <= (times[-1] - times[0]) * BRIDGE_HZ + 1
+    assert np.diff(times).min() >= 0.5 / BRIDGE_HZ  # sent >= 0.2 s apart; delivery jitters
+    assert sets[-1][1]["stiffness.trans_x"] == pytest.approx(SAFE_T)

@@ -78,15 +78,16 @@ def raw_features(
     names: tuple[str, ...],
 ) -> FloatArray:
     """Columns: force magnitude, the distance to every object (placement-invariant) or the world
-    position of the end effector when there are no objects, and the end-effector velocity
-    (world): the strokes of a contact phase differ little in distance but a lot in velocity."""
+    position of the end effector when there are no objects, and the end-effector speed: the
+    strokes of a contact phase differ little in distance but a lot in speed. Speed, not
+    velocity: the direction of a motion depends on where the objects were placed."""
     columns = [np.linalg.norm(force, axis=-1)]
     if names:
         for name in names:
             columns.append(np.linalg.norm(ee_positions - objects[name][0], axis=-1))
     else:
         columns.extend(np.moveaxis(ee_positions, -1, 0))
-    columns.extend(np.moveaxis(ee_velocity, -1, 0))
+    columns.append(np.linalg.norm(ee_velocity, axis=-1))
     return np.stack(columns, axis=-1)
 
 

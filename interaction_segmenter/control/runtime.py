@@ -20,7 +20,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.spatial.transform import Rotation
 
 from interaction_segmenter.control.demo import DemoInput, resample_demo
 from interaction_segmenter.control.dtw import band_frames, dtw_path
@@ -135,7 +134,7 @@ class ControllerRuntime:
         if self.ee is None or self.wrench is None or self.bias is None:
             return None
         _, position, quaternion = self.ee
-        force = Rotation.from_quat(quaternion).apply((self.wrench[1] - self.bias)[:3])
+        force = rotate(quaternion, (self.wrench[1] - self.bias)[:3])
         velocity = np.zeros(3)
         if self.last_step_position is not None and self.last_step_time is not None:
             dt = now - self.last_step_time
@@ -162,6 +161,14 @@ class ControllerRuntime:
         reference_time = float(self.model.times[progress])
         setpoint = self.scheduler.update(now, reference_time, stale)
         return RuntimeStatus(setpoint, progress, reference_time, reasons)
+
+
+def rotate(quaternion: FloatArray, vector: FloatArray) -> FloatArray:
+    """v rotated by the unit quaternion (x, y, z, w): v + 2 w (u x v) + 2 u x (u x v). Written
+    out because building a scipy Rotation costs more than the rest of an update."""
+    u, w = quaternion[:3], quaternion[3]
+    uv = np.cross(u, vector)
+    return np.asarray(vector + 2.0 * w * uv + 2.0 * np.cross(u, uv))
 
 
 def segment_new_demo(model: ControllerModel, demo: DemoInput) -> list[Segment]:

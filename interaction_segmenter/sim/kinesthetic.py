@@ -92,6 +92,7 @@ class KinestheticStyle:
     object_shift_m: float = 0.10
     object_yaw_rad: float = 0.4
     blend_s: float = 0.2
+    time_scale: float = 1.0  # segment durations (and numbers of strokes) times this
     time_warp: float = 0.3  # non-uniform stroke speed
     normal_force_n: float = 8.0
     normal_force_spread_n: float = 0.3
@@ -298,7 +299,8 @@ def _demonstration(
     normal_force = style.normal_force_n + rng.normal(0.0, style.normal_force_spread_n)
     friction = rng.uniform(*style.friction)
     idle = rng.uniform(0.4, 0.8)
-    durations = [rng.uniform(*spec.duration_s) for spec in specs]
+    durations = [rng.uniform(*spec.duration_s) * style.time_scale for spec in specs]
+    strokes = [max(1, round(spec.strokes * style.time_scale)) for spec in specs]
     edges = np.concatenate([[0.0], np.cumsum(durations)])
     edges[1:] += idle  # the first segment starts with the teacher holding still
     end = edges[-1] + rng.uniform(0.4, 0.8)
@@ -313,7 +315,7 @@ def _demonstration(
         if spec.contact:
             tau = np.clip((t - t0) / (t1 - t0), 0.0, 1.0)
             warped = tau - style.time_warp * np.sin(2 * np.pi * tau) / (2 * np.pi)
-            phase = spec.strokes * warped
+            phase = strokes[k] * warped
             x = keys[0, 0] + spec.stroke_length_m / 2 * (1.0 - np.cos(2 * np.pi * phase))
             out = np.tile(keys[0], (len(t), 1))
             out[:, 0] = x
@@ -373,7 +375,7 @@ def _demonstration(
             fall = 1.0 - minimum_jerk((t - t1) / RAMP_OUT_S + 0.5)
             ramp = np.where(t < 0.5 * (t0 + t1), rise, fall)
             tau = np.clip((t - t0) / (t1 - t0), 0.0, 1.0)
-            phase = spec.strokes * (tau - style.time_warp * np.sin(2 * np.pi * tau) / (2 * np.pi))
+            phase = strokes[k] * (tau - style.time_warp * np.sin(2 * np.pi * tau) / (2 * np.pi))
             normal = ramp * (normal_force + style.force_ripple_n * np.sin(4 * np.pi * phase))
             direction = np.tanh(5.0 * np.sin(2 * np.pi * phase))  # sign of the stroke velocity
             _, rotation = placements[spec.reference]

@@ -253,3 +253,12 @@ def test_resampling_drops_bad_samples_with_counts() -> None:
         "end effector: duplicate stamp": 1,
     }
     assert np.isfinite(frames.ee_positions).all()
+
+
+def test_runtime_quaternion_rotation_equals_scipy() -> None:
+    from interaction_segmenter.control.runtime import rotate
+
+    rng = np.random.default_rng(9)
+    for q in Rotation.random(20, random_state=1).as_quat():
+        v = rng.normal(size=3)
+        assert np.allclose(rotate(q, v), Rotation.from_quat(q).apply(v))

@@ -3,47 +3,47 @@ rosbag2_bagfile_information:
   compression_mode: ''
   custom_data: null
   duration:
-    nanoseconds: 11031005290
+    nanoseconds: 10248885168
   files:
   - duration:
-      nanoseconds: 11031005290
-    message_count: 5805
+      nanoseconds: 10248885168
+    message_count: 5715
     path: kinesthetic_s1_demo2.mcap
     starting_time:
-      nanoseconds_since_epoch: 2290881
-  message_count: 5805
+      nanoseconds_since_epoch: 1980000
+  message_count: 5715
   relative_file_paths:
   - kinesthetic_s1_demo2.mcap
   ros_distro: rosbags
   starting_time:
-    nanoseconds_since_epoch: 2290881
+    nanoseconds_since_epoch: 1980000
   storage_identifier: mcap
   topics_with_message_count:
-  - message_count: 1103
+  - message_count: 1019
     topic_metadata:
-      name: /kinesthetic/end_effector/pose
+      name: /mocap/grater/pose
       offered_qos_profiles: []
       serialization_format: cdr
       type: geometry_msgs/msg/PoseStamped
       type_description_hash: 
         RIHS01_10f3786d7d40fd2b54367835614bff85d4ad3b5dab62bf8bca0cc232d73b4cd8
-  - message_count: 996
+  - message_count: 1032
     topic_metadata:
-      name: /kinesthetic/grater/pose
+      name: /mocap/bowl/pose
       offered_qos_profiles: []
       serialization_format: cdr
       type: geometry_msgs/msg/PoseStamped
       type_description_hash: 
         RIHS01_10f3786d7d40fd2b54367835614bff85d4ad3b5dab62bf8bca0cc232d73b4cd8
-  - message_count: 949
+  - message_count: 1025
     topic_metadata:
-      name: /kinesthetic/bowl/pose
+      name: /ee/pose
       offered_qos_profiles: []
       serialization_format: cdr
       type: geometry_msgs/msg/PoseStamped
       type_description_hash: 
         RIHS01_10f3786d7d40fd2b54367835614bff85d4ad3b5dab62bf8bca0cc232d73b4cd8
-  - message_count: 2207
+  - message_count: 2127
     topic_metadata:
       name: /ft_sensor/wrench
       offered_qos_profiles: []
@@ -51,7 +51,7 @@ rosbag2_bagfile_information:
       type: geometry_msgs/msg/WrenchStamped
       type_description_hash: 
         RIHS01_8dc3deaf06b2ab281f9f9a742a8961c328ca7cec16e3fd6586d3a5c83fa78f77
-  - message_count: 550
+  - message_count: 512
     topic_metadata:
       name: /tactile/pressure
       offered_qos_profiles: []

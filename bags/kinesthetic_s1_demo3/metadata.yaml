@@ -3,47 +3,47 @@ rosbag2_bagfile_information:
   compression_mode: ''
   custom_data: null
   duration:
-    nanoseconds: 9347710252
+    nanoseconds: 11381410003
   files:
   - duration:
-      nanoseconds: 9347710252
-    message_count: 4812
+      nanoseconds: 11381410003
+    message_count: 6024
     path: kinesthetic_s1_demo3.mcap
     starting_time:
-      nanoseconds_since_epoch: 1263823
-  message_count: 4812
+      nanoseconds_since_epoch: 3268459
+  message_count: 6024
   relative_file_paths:
   - kinesthetic_s1_demo3.mcap
   ros_distro: rosbags
   starting_time:
-    nanoseconds_since_epoch: 1263823
+    nanoseconds_since_epoch: 3268459
   storage_identifier: mcap
   topics_with_message_count:
-  - message_count: 935
+  - message_count: 1079
     topic_metadata:
-      name: /kinesthetic/end_effector/pose
+      name: /mocap/grater/pose
       offered_qos_profiles: []
       serialization_format: cdr
       type: geometry_msgs/msg/PoseStamped
       type_description_hash: 
         RIHS01_10f3786d7d40fd2b54367835614bff85d4ad3b5dab62bf8bca0cc232d73b4cd8
-  - message_count: 740
+  - message_count: 1135
     topic_metadata:
-      name: /kinesthetic/grater/pose
+      name: /mocap/bowl/pose
       offered_qos_profiles: []
       serialization_format: cdr
       type: geometry_msgs/msg/PoseStamped
       type_description_hash: 
         RIHS01_10f3786d7d40fd2b54367835614bff85d4ad3b5dab62bf8bca0cc232d73b4cd8
-  - message_count: 800
+  - message_count: 1138
     topic_metadata:
-      name: /kinesthetic/bowl/pose
+      name: /ee/pose
       offered_qos_profiles: []
       serialization_format: cdr
       type: geometry_msgs/msg/PoseStamped
       type_description_hash: 
         RIHS01_10f3786d7d40fd2b54367835614bff85d4ad3b5dab62bf8bca0cc232d73b4cd8
-  - message_count: 1870
+  - message_count: 2103
     topic_metadata:
       name: /ft_sensor/wrench
       offered_qos_profiles: []
@@ -51,7 +51,7 @@ rosbag2_bagfile_information:
       type: geometry_msgs/msg/WrenchStamped
       type_description_hash: 
         RIHS01_8dc3deaf06b2ab281f9f9a742a8961c328ca7cec16e3fd6586d3a5c83fa78f77
-  - message_count: 467
+  - message_count: 569
     topic_metadata:
       name: /tactile/pressure
       offered_qos_profiles: []

@@ -235,8 +235,6 @@ def parse_scene(data: Mapping[str, Any], source: str) -> tuple[Scene, list[str]]
                 source, field_path, f"{name!r} is named twice (first at {first_use[name]})"
             )
         first_use[name] = field_path
-    if not hands and not objects:
-        raise field_error(source, "objects", "the scene names no body (no hands, no objects)")
     if len(first_use) > MAX_BODIES:
         raise field_error(
             source, "objects", f"{len(first_use)} names: at most {MAX_BODIES} bodies and hands"
@@ -254,6 +252,10 @@ def parse_scene(data: Mapping[str, Any], source: str) -> tuple[Scene, list[str]]
         if special[key] is not None and special[key] in hands:
             raise field_error(source, key, f"{special[key]!r} is a hand, not a tracked body")
     tracked = {*first_use, *(b for b in special.values() if b)}
+    if not tracked:
+        # A kinesthetic scene may name only the end effector: the world is then the only
+        # reference frame.
+        raise field_error(source, "objects", "the scene names no body (no hands, no objects)")
     body_topics_data = data.get("body_topics") or {}
     if not isinstance(body_topics_data, dict):
         raise field_error(source, "body_topics", "expected a mapping body name -> topic")

@@ -3,23 +3,23 @@ rosbag2_bagfile_information:
   compression_mode: ''
   custom_data: null
   duration:
-    nanoseconds: 14322420078
+    nanoseconds: 14067314952
   files:
   - duration:
-      nanoseconds: 14322420078
-    message_count: 3557
+      nanoseconds: 14067314952
+    message_count: 3246
     path: kinesthetic_wiping_s2_demo0.mcap
     starting_time:
-      nanoseconds_since_epoch: 2334000
-  message_count: 3557
+      nanoseconds_since_epoch: 1287158
+  message_count: 3246
   relative_file_paths:
   - kinesthetic_wiping_s2_demo0.mcap
   ros_distro: rosbags
   starting_time:
-    nanoseconds_since_epoch: 2334000
+    nanoseconds_since_epoch: 1287158
   storage_identifier: mcap
   topics_with_message_count:
-  - message_count: 1433
+  - message_count: 1408
     topic_metadata:
       name: /ee/pose
       offered_qos_profiles: []
@@ -27,7 +27,7 @@ rosbag2_bagfile_information:
       type: geometry_msgs/msg/PoseStamped
       type_description_hash: 
         RIHS01_10f3786d7d40fd2b54367835614bff85d4ad3b5dab62bf8bca0cc232d73b4cd8
-  - message_count: 1408
+  - message_count: 1135
     topic_metadata:
       name: /ft_sensor/wrench
       offered_qos_profiles: []
@@ -35,7 +35,7 @@ rosbag2_bagfile_information:
       type: geometry_msgs/msg/WrenchStamped
       type_description_hash: 
         RIHS01_8dc3deaf06b2ab281f9f9a742a8961c328ca7cec16e3fd6586d3a5c83fa78f77
-  - message_count: 716
+  - message_count: 703
     topic_metadata:
       name: /tactile/pressure
       offered_qos_profiles: []

@@ -3,23 +3,23 @@ rosbag2_bagfile_information:
   compression_mode: ''
   custom_data: null
   duration:
-    nanoseconds: 14227952582
+    nanoseconds: 12947235697
   files:
   - duration:
-      nanoseconds: 14227952582
-    message_count: 3307
+      nanoseconds: 12947235697
+    message_count: 3236
     path: kinesthetic_wiping_s2_demo2.mcap
     starting_time:
-      nanoseconds_since_epoch: 5328190
-  message_count: 3307
+      nanoseconds_since_epoch: 3502190
+  message_count: 3236
   relative_file_paths:
   - kinesthetic_wiping_s2_demo2.mcap
   ros_distro: rosbags
   starting_time:
-    nanoseconds_since_epoch: 5328190
+    nanoseconds_since_epoch: 3502190
   storage_identifier: mcap
   topics_with_message_count:
-  - message_count: 1424
+  - message_count: 1296
     topic_metadata:
       name: /ee/pose
       offered_qos_profiles: []
@@ -27,7 +27,7 @@ rosbag2_bagfile_information:
       type: geometry_msgs/msg/PoseStamped
       type_description_hash: 
         RIHS01_10f3786d7d40fd2b54367835614bff85d4ad3b5dab62bf8bca0cc232d73b4cd8
-  - message_count: 1171
+  - message_count: 1293
     topic_metadata:
       name: /ft_sensor/wrench
       offered_qos_profiles: []
@@ -35,7 +35,7 @@ rosbag2_bagfile_information:
       type: geometry_msgs/msg/WrenchStamped
       type_description_hash: 
         RIHS01_8dc3deaf06b2ab281f9f9a742a8961c328ca7cec16e3fd6586d3a5c83fa78f77
-  - message_count: 712
+  - message_count: 647
     topic_metadata:
       name: /tactile/pressure
       offered_qos_profiles: []

@@ -9,7 +9,8 @@ On the reference clock, from the criterion C (T, R, V) of `criterion.variance_cr
   Its changes are psi1.
 * variable of interest: per axis, in the chosen frame, the candidate with the largest criterion
   (position P; force F where the demonstrations press steadily along that axis, see `pressing`;
-  velocity V when enabled), majority over w2 frames; changes are psi2.
+  velocity V when enabled), majority over w2 frames, then one variable per pressing episode
+  (`episode_majority`); changes are psi2.
 * a window majority places a change only to within half a window, so every change is refined
   inside its window: the split that best separates "old wins" from "new wins", i.e. the argmin
   of the running sum of (score_new - score_old) over the window (one change point, least
@@ -89,6 +90,19 @@ def pressing(
         plateau = float(np.median(magnitude[inside]))
         half = magnitude > max(threshold, 0.5 * plateau)
         out |= binary_propagation(inside & half, mask=half)
+    return np.asarray(out)
+
+
+def episode_majority(labels: IntArray, allowed_force: NDArray[np.bool_], n_labels: int) -> IntArray:
+    """One variable per pressing episode: inside every connected stretch where force is a
+    candidate, the label most frames chose. A contact is controlled one way from touch to lift;
+    without this, a force that wanders between demonstrations as much as the contact height
+    does would flip the axis back and forth inside the contact."""
+    out = labels.copy()
+    episodes, n_episodes = label(allowed_force)
+    for episode in range(1, n_episodes + 1):
+        inside = episodes == episode
+        out[inside] = int(np.bincount(labels[inside], minlength=n_labels).argmax())
     return np.asarray(out)
 
 
@@ -196,6 +210,7 @@ def segment(
         force_allowed[:, a] = allowed
         scores = candidate_scores(criterion, reference_index, allowed, axis, names)
         labels = window_majority(np.argmax(scores, axis=1), len(names), mode_window)
+        labels = episode_majority(labels, allowed, len(names))
         refined = []
         for k in changes(labels):
             gain = scores[:, labels[k]] - scores[:, labels[k - 1]]

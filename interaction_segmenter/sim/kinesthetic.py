@@ -56,7 +56,6 @@ TACTILE_TOPIC = "/tactile/pressure"
 SENSOR_FRAME = "ft_sensor"
 AXES = ("x", "y", "z")
 GRAVITY = 9.81
-RAMP_IN_S, RAMP_OUT_S = 0.15, 0.12  # force rise at contact, fall at lift
 ROBOT_TRACKER = TrackerStyle(
     rate_fraction=(1.0, 1.0),
     stamp_jitter_s=0.00005,
@@ -102,6 +101,10 @@ class KinestheticStyle:
     wrench_noise_n: float = 0.12
     wrench_bias_n: float = 0.3
     tool_mass_kg: float = 0.0
+    ramp_in_s: tuple[float, float] = (0.15, 0.15)  # force rise at contact, per demonstration
+    ramp_out_s: tuple[float, float] = (0.12, 0.12)  # force fall at lift
+    force_wander_n: float = 0.0  # slow wander of the pressing force (smooth noise std)
+    tilt_rad: float = 0.0  # the tool rocks about its x axis while in contact
     stale_per_s: float = 0.0  # rate of stretches where the sensor repeats its last value
     stale_s: tuple[float, float] = (0.05, 0.25)
     tactile_noise_n: float = 0.03
@@ -124,9 +127,13 @@ def kinesthetic_style(task: str, **overrides: Any) -> KinestheticStyle:
             friction=(0.3, 0.6),
             height_spread_m=0.08,
             wrench_noise_n=0.4,
-            wrench_bias_n=1.5,
-            tool_mass_kg=0.25,
+            wrench_bias_n=0.8,
+            tool_mass_kg=0.2,
             stale_per_s=0.4,
+            ramp_in_s=(0.3, 1.0),  # people press gradually
+            ramp_out_s=(0.2, 0.6),
+            force_wander_n=1.0,
+            tilt_rad=0.08,
         )
     elif task not in TASKS:
         raise ValueError(f"unknown kinesthetic task {task!r}; known: {sorted(TASKS)}")
@@ -298,6 +305,11 @@ def _demonstration(
     height = rng.uniform(-0.5, 0.5) * style.height_spread_m  # tool length difference
     normal_force = style.normal_force_n + rng.normal(0.0, style.normal_force_spread_n)
     friction = rng.uniform(*style.friction)
+    # Drawn only when the style asks for them, so the other tasks' random streams stay as they
+    # were.
+    ramp_in = rng.uniform(*style.ramp_in_s) if np.ptp(style.ramp_in_s) else style.ramp_in_s[0]
+    ramp_out = rng.uniform(*style.ramp_out_s) if np.ptp(style.ramp_out_s) else style.ramp_out_s[0]
+    wander_phase = rng.uniform(0, 2 * np.pi, 3) if style.force_wander_n or style.tilt_rad else None
     idle = rng.uniform(0.4, 0.8)
     durations = [rng.uniform(*spec.duration_s) * style.time_scale for spec in specs]
     strokes = [max(1, round(spec.strokes * style.time_scale)) for spec in specs]
@@ -331,7 +343,13 @@ def _demonstration(
     def world_path(k: int, t: FloatArray) -> tuple[FloatArray, Rotation]:
         origin, rotation = placements[specs[k].reference]
         positions = origin + rotation.apply(local_path(k, t))
-        return positions, Rotation.from_quat(np.tile((rotation * down).as_quat(), (len(t), 1)))
+        orientation = Rotation.from_quat(np.tile((rotation * down).as_quat(), (len(t), 1)))
+        if specs[k].contact and style.tilt_rad and wander_phase is not None:
+            # The tool rocks a little about its own x axis while the teacher wipes.
+            inside = np.clip((t - edges[k]) / (edges[k + 1] - edges[k]), 0.0, 1.0)
+            angle = style.tilt_rad * np.sin(np.pi * inside) * np.sin(2.1 * t + wander_phase[0])
+            orientation = orientation * Rotation.from_rotvec(np.outer(angle, [1.0, 0.0, 0.0]))
+        return positions, orientation
 
     def ee_pose(t: FloatArray) -> tuple[FloatArray, Rotation]:
         k_of_t = np.clip(np.searchsorted(edges, t, side="right") - 1, 0, len(specs) - 1)
@@ -371,12 +389,19 @@ def _demonstration(
                 continue
             t0, t1 = edges[k], edges[k + 1]
             # The boundary is the middle of the force's rise (contact) and fall (lift).
-            rise = minimum_jerk((t - t0) / RAMP_IN_S + 0.5)
-            fall = 1.0 - minimum_jerk((t - t1) / RAMP_OUT_S + 0.5)
+            rise = minimum_jerk((t - t0) / ramp_in + 0.5)
+            fall = 1.0 - minimum_jerk((t - t1) / ramp_out + 0.5)
             ramp = np.where(t < 0.5 * (t0 + t1), rise, fall)
             tau = np.clip((t - t0) / (t1 - t0), 0.0, 1.0)
             phase = strokes[k] * (tau - style.time_warp * np.sin(2 * np.pi * tau) / (2 * np.pi))
-            normal = ramp * (normal_force + style.force_ripple_n * np.sin(4 * np.pi * phase))
+            pressing = normal_force + style.force_ripple_n * np.sin(4 * np.pi * phase)
+            if wander_phase is not None:  # a slow, smooth wander (sum of incommensurate sines)
+                pressing = pressing + style.force_wander_n * np.sqrt(2 / 3) * (
+                    np.sin(1.3 * t + wander_phase[0])
+                    + np.sin(2.9 * t + wander_phase[1])
+                    + np.sin(0.7 * t + wander_phase[2])
+                )
+            normal = ramp * pressing
             direction = np.tanh(5.0 * np.sin(2 * np.pi * phase))  # sign of the stroke velocity
             _, rotation = placements[spec.reference]
             local = np.stack([-friction * normal * direction, np.zeros_like(normal), normal], 1)

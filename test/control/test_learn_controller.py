@@ -110,3 +110,25 @@ def test_command_errors_are_one_line(
     (tmp_path / "broken.json").write_text("{")
     with pytest.raises(FileFormatError, match="not valid JSON"):
         load_controller(tmp_path / "broken.json")
+
+
+def test_shipped_wiping_bags_three_demos_no_objects(tmp_path: Path) -> None:
+    """Three demonstrations, no object poses, F/T at 80-100 Hz with stale stretches."""
+    from interaction_segmenter.common import paths
+
+    bags = [paths.bags_dir() / f"kinesthetic_wiping_s2_demo{i}" for i in range(3)]
+    scene = paths.bags_dir() / "kinesthetic_wiping_s2_demo0.scene.yaml"
+    args = ["learn-controller", "--scene", str(scene)]
+    for bag in bags:
+        args += ["--bag", str(bag)]
+    assert main([*args, "--out", str(tmp_path), "--no-plots"]) == 0
+    found = json.loads((tmp_path / "segments.json").read_text())["demos"]
+    for bag in bags:
+        truth = json.loads(bag.with_name(bag.name + ".truth.json").read_text())
+        segments = found[str(bag)]["segments"]
+        ends = [s["t_end"] for s in segments[:-1]]
+        assert len(ends) == len(truth["boundaries"])
+        errors = np.abs(np.subtract(ends, truth["boundaries"])) / truth["duration"]
+        assert errors.max() < 0.04
+        assert [s["reference"] for s in segments] == ["world"] * 3
+        assert [s["axes"]["z"] for s in segments] == ["position", "force", "position"]

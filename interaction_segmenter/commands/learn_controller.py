@@ -33,6 +33,7 @@ from interaction_segmenter.control.model_file import (
 from interaction_segmenter.control.recording import demo_from_recording
 from interaction_segmenter.control.settings import EXTENSIONS, ControlSettings
 from interaction_segmenter.io.bag_reader import read_recording
+from interaction_segmenter.io.outputs import check_output_dir, write_text_atomic
 from interaction_segmenter.io.scene import load_scene
 
 
@@ -63,6 +64,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--rate", type=float, help="resampling rate in Hz (default 50)")
     parser.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
+    parser.add_argument("--force", action="store_true", help="write into a non-empty --out")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -74,6 +76,7 @@ def run(args: argparse.Namespace) -> int:
         raise UserFacingError(f"{len(scenes)} --scene for {len(bags)} --bag: one, or one per bag")
     if len(set(bags)) != len(bags):
         raise UserFacingError("the same --bag is given twice")
+    out = check_output_dir(args.out, args.force)
     settings = ControlSettings()
     try:
         if args.normalisation:
@@ -112,14 +115,11 @@ def run(args: argparse.Namespace) -> int:
         for reason, count in demo.dropped.items():
             print(f"warning: {demo.name}: {count} samples dropped ({reason})", file=sys.stderr)
 
-    out: Path = args.out
     out.mkdir(parents=True, exist_ok=True)
     model = model_from_learned(learned, bags[learned.reference_demo])
     save_controller(model, out / "controller.json")
     per_demo = {bag: learned.demo_segments(i) for i, bag in enumerate(bags)}
-    (out / "segments.json").write_text(
-        json.dumps(segments_file(per_demo), indent=1) + "\n", encoding="utf-8"
-    )
+    write_text_atomic(out / "segments.json", json.dumps(segments_file(per_demo), indent=1) + "\n")
     written = [out / "controller.json", out / "segments.json"]
     if not args.no_plots:
         from interaction_segmenter.control.plots import plot_all

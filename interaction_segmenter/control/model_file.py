@@ -31,6 +31,7 @@ from interaction_segmenter.control.force_model import ForceModel
 from interaction_segmenter.control.learn import AlignmentFeatures, Learned
 from interaction_segmenter.control.segmentation import ALL_AXES, Segment
 from interaction_segmenter.control.settings import ControlSettings
+from interaction_segmenter.io.outputs import write_text_atomic
 
 FloatArray = NDArray[np.float64]
 FORMAT = "interaction_segmenter.controller"
@@ -108,8 +109,7 @@ def model_from_learned(learned: Learned, reference_name: str) -> ControllerModel
 
 def save_controller(model: ControllerModel, path: str | Path) -> Path:
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(model.to_dict(), indent=1) + "\n", encoding="utf-8")
+    write_text_atomic(path, json.dumps(model.to_dict(), indent=1) + "\n")
     return path
 
 

@@ -17,13 +17,15 @@ from matplotlib.figure import Figure
 from interaction_segmenter.control.learn import Learned
 from interaction_segmenter.control.parameters import AXES, VARIABLE_INDEX
 from interaction_segmenter.control.segmentation import ALL_AXES
+from interaction_segmenter.io.outputs import atomic_path
 
 MODE_COLOURS = {"position": "tab:blue", "force": "tab:red", "velocity": "tab:green"}
 
 
 def _save(figure: Figure, path: Path) -> Path:
     figure.tight_layout()
-    figure.savefig(path, dpi=90)
+    with atomic_path(path) as temporary:
+        figure.savefig(temporary, dpi=90, format="png")
     plt.close(figure)
     return path
 

@@ -82,9 +82,9 @@ def test_command_errors_are_one_line(
 ) -> None:
     _, bags, _ = learned_dir
     scene = Path(bags[0]).parent / "g_demo0.scene.yaml"
+    out = tmp_path / "out"
     assert (
-        main(["learn-controller", "--scene", str(scene), "--bag", bags[0], "--out", str(tmp_path)])
-        == 2
+        main(["learn-controller", "--scene", str(scene), "--bag", bags[0], "--out", str(out)]) == 2
     )
     assert "at least two --bag" in capsys.readouterr().err
     no_ee = tmp_path / "no_ee.scene.yaml"
@@ -101,12 +101,16 @@ def test_command_errors_are_one_line(
                 "--bag",
                 bags[1],
                 "--out",
-                str(tmp_path),
+                str(out),
             ]
         )
         == 2
     )
     assert "end_effector" in capsys.readouterr().err
+    learned_out, _, _ = learned_dir  # an existing, non-empty --out needs --force
+    args = ["learn-controller", "--scene", str(scene), "--bag", bags[0], "--bag", bags[1]]
+    assert main([*args, "--out", str(learned_out)]) == 2
+    assert "--force" in capsys.readouterr().err
     (tmp_path / "broken.json").write_text("{")
     with pytest.raises(FileFormatError, match="not valid JSON"):
         load_controller(tmp_path / "broken.json")

@@ -51,9 +51,10 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", required=True, type=Path, help="output folder")
     parser.add_argument(
         "--normalisation",
-        choices=("shared", "separate"),
+        choices=("separate", "shared"),
         default=None,
-        help="variance normalisation (default: shared; separate = each min-max on its own)",
+        help="variance normalisation: separate (default; each variance min-max normalised on "
+        "its own, the paper's) or shared (one scale per parameter)",
     )
     parser.add_argument(
         "--extension",

@@ -11,10 +11,8 @@ Given the parameters of N demonstrations warped onto the reference clock, shape 
 
 Alternative normalisation ``shared``: both variances divided by one scale per parameter (the
 largest value either reaches over time), so C compares how much a variable varies across trials
-with how much it varies within one. With separate normalisations a force is penalised exactly
-where it matters: its trial variance is largest during contact by construction (it is ~0
-elsewhere), so min-max maps a well-regulated contact force to Var*_trial ~ 1 however
-consistent it is. docs/control.md has the measured comparison.
+with how much it varies within one. docs/control.md has the measured comparison; ``separate``
+is the default.
 """
 
 from __future__ import annotations

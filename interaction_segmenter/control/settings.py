@@ -18,7 +18,7 @@ class ControlSettings:
     bias_window_s: float = 0.3  # wrench bias = median of the first stretch (sensor frame)
     dtw_band: float = 0.15  # Sakoe-Chiba band, fraction of the reference length
     variance_window_s: float = 0.6  # Var_win: sliding window over time
-    normalisation: str = "shared"  # "separate" (min-max each variance) | "shared" (one scale)
+    normalisation: str = "separate"  # "separate" (min-max each variance) | "shared" (one scale)
     reference_window_s: float = 1.0  # w1: majority window of the reference frame
     mode_window_s: float = 1.0  # w2: majority window of the per-axis variable of interest
     merge_tolerance_s: float = 0.3  # segmentation points closer than this are merged

@@ -61,7 +61,8 @@ def configure(parser: argparse.ArgumentParser) -> None:
         action="append",
         choices=EXTENSIONS,
         default=None,
-        help="extra variables: torque (rotational axes), velocity (a third mode), tactile",
+        help="extra candidates: torque (rotational axes: orientation vs torque), velocity (a "
+        "third mode per axis)",
     )
     parser.add_argument("--rate", type=float, help="resampling rate in Hz (default 50)")
     parser.add_argument("--no-plots", action="store_true", help="skip the PNG figures")

@@ -74,19 +74,28 @@ def fit_gmr(
     speed: FloatArray, force: FloatArray, n_components: int, max_components: int, seed: int
 ) -> GaussianMixtureRegression:
     from sklearn.mixture import GaussianMixture
+    from threadpoolctl import threadpool_limits
 
     data = np.stack([speed, force], axis=1)
     if len(data) > MAX_FIT_SAMPLES:  # aligned frames of N demos are highly redundant
         data = data[np.linspace(0, len(data) - 1, MAX_FIT_SAMPLES).astype(np.intp)]
     counts = [n_components] if n_components else range(1, max_components + 1)
     best = None
-    for k in counts:
-        k = min(k, max(1, len(data) // 10))
-        gmm = GaussianMixture(k, covariance_type="full", reg_covar=1e-6, random_state=seed)
-        gmm.fit(data)
-        bic = gmm.bic(data)
-        if best is None or bic < best[0]:
-            best = (bic, gmm)
+    # 2-D data: BLAS threads only add overhead (and fight over a loaded machine's cores).
+    with threadpool_limits(1):
+        for k in counts:
+            k = min(k, max(1, len(data) // 10))
+            gmm = GaussianMixture(
+                k,
+                covariance_type="full",
+                reg_covar=1e-6,
+                random_state=seed,
+                init_params="k-means++",
+            )
+            gmm.fit(data)
+            bic = gmm.bic(data)
+            if best is None or bic < best[0]:
+                best = (bic, gmm)
     assert best is not None
     gmm = best[1]
     return GaussianMixtureRegression(

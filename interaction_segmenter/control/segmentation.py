@@ -112,15 +112,19 @@ def candidate_scores(
     allowed_force: NDArray[np.bool_],
     axis: str,
     names: tuple[str, ...],
+    moving: NDArray[np.bool_] | None = None,
 ) -> FloatArray:
     """(T, len(names)) criterion of each candidate variable on `axis` in the chosen frame;
-    force only where `allowed_force` (T,)."""
+    force only where `allowed_force` (T,), velocity only where the tool moves along the axis
+    (`moving`: a velocity that stays ~0 repeats trivially and would win every still stretch)."""
     t = np.arange(len(reference_index))
     scores = np.stack(
         [criterion[t, reference_index, VARIABLE_INDEX[_LETTER[n] + axis]] for n in names], axis=1
     )
     if "force" in names:
         scores[~allowed_force, names.index("force")] = GATED
+    if "velocity" in names and moving is not None:
+        scores[~moving, names.index("velocity")] = GATED
     return np.asarray(scores)
 
 
@@ -208,7 +212,8 @@ def segment(
             mode_window,
         )
         force_allowed[:, a] = allowed
-        scores = candidate_scores(criterion, reference_index, allowed, axis, names)
+        moving = np.abs(mean_velocity[frames_t, reference_index, a]) >= contact_speed
+        scores = candidate_scores(criterion, reference_index, allowed, axis, names, moving)
         labels = window_majority(np.argmax(scores, axis=1), len(names), mode_window)
         labels = episode_majority(labels, allowed, len(names))
         refined = []

@@ -9,7 +9,10 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass, fields
 from typing import Any
 
-EXTENSIONS = ("torque", "velocity", "tactile")
+# torque: the rotational axes choose orientation vs torque; velocity: a third mode per axis.
+# (Distance, orientation, torque, velocity and the tactile sum are always computed, in the
+# criterion arrays; these only decide what competes for an axis.)
+EXTENSIONS = ("torque", "velocity")
 
 
 @dataclass(frozen=True)

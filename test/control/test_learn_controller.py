@@ -136,3 +136,21 @@ def test_shipped_wiping_bags_three_demos_no_objects(tmp_path: Path) -> None:
         assert errors.max() < 0.04
         assert [s["reference"] for s in segments] == ["world"] * 3
         assert [s["axes"]["z"] for s in segments] == ["position", "force", "position"]
+
+
+def test_extensions_compete_for_the_axes(
+    learned_dir: tuple[Path, list[str], list], tmp_path: Path
+) -> None:
+    out, bags, demos = learned_dir
+    scene = Path(bags[0]).parent / "g_demo0.scene.yaml"
+    args = ["learn-controller", "--scene", str(scene), "--no-plots"]
+    for bag in bags:
+        args += ["--bag", bag]
+    args += ["--extension", "torque", "--extension", "velocity", "--out", str(tmp_path / "x")]
+    assert main(args) == 0
+    model = load_controller(tmp_path / "x" / "controller.json")
+    assert model.settings.extensions == ("torque", "velocity")
+    modes = {m for s in model.segments for m in s.modes.values()}
+    assert modes <= {"position", "force", "velocity"}
+    # The contact is still found: the grate segment presses along z.
+    assert any(s.modes["z"] == "force" for s in model.segments)

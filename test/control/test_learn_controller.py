@@ -141,7 +141,7 @@ def test_shipped_wiping_bags_three_demos_no_objects(tmp_path: Path) -> None:
 def test_extensions_compete_for_the_axes(
     learned_dir: tuple[Path, list[str], list], tmp_path: Path
 ) -> None:
-    out, bags, demos = learned_dir
+    _, bags, _ = learned_dir
     scene = Path(bags[0]).parent / "g_demo0.scene.yaml"
     args = ["learn-controller", "--scene", str(scene), "--no-plots"]
     for bag in bags:

@@ -2,8 +2,9 @@
 
 The implementation is dtaidistance's C kernel (``dtw_ndim``, squared Euclidean inner distance):
 ``test/bench/test_bench_control.py`` compares it with tslearn and with the vectorised numpy
-version here (`dtw_path_numpy`, kept as the readable reference and the benchmark's baseline);
-dtaidistance was the fastest by far (docs/control.md). Both use the same band: cell (i, j) is
+version here (`dtw_path_numpy`, kept as the readable reference and the benchmark's baseline).
+dtaidistance and tslearn were about as fast, 20-70x the numpy version; dtaidistance needs no
+JIT compilation (tslearn's numba costs 10-17 s on a process's first call) (docs/control.md). Both use the same band: cell (i, j) is
 allowed when ``i - w - max(0, n - m) < j < i + w + max(0, m - n)`` (w = the window in frames),
 the band dtaidistance applies.
 

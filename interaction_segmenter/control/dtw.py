@@ -24,9 +24,9 @@ FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.intp]
 
 
-def band_frames(n_reference: int, n_demo: int, band: float) -> int:
-    """The band as a window in frames: a fraction of the reference length, at least 2."""
-    del n_demo  # the length difference is added by the band definition itself
+def band_frames(n_reference: int, band: float) -> int:
+    """The band as a window in frames: a fraction of the reference length, at least 2 (the
+    difference in length is added by the band's definition, see the module docstring)."""
     return max(2, round(band * n_reference))
 
 
@@ -87,7 +87,7 @@ def medoid(features: Sequence[FloatArray], band: float) -> tuple[int, FloatArray
     distances = np.zeros((n, n))
     for i in range(n):
         for j in range(i + 1, n):
-            window = band_frames(max(len(features[i]), len(features[j])), 0, band)
+            window = band_frames(max(len(features[i]), len(features[j])), band)
             distances[i, j] = distances[j, i] = dtw_distance(features[i], features[j], window)
     return int(np.argmin(distances.sum(axis=1))), distances
 

@@ -166,7 +166,7 @@ def learn(
     n_ref = frames[reference].n_frames
     paths = []
     for r in rows:
-        _, path = dtw_path(rows[reference], r, band_frames(n_ref, len(r), settings.dtw_band))
+        _, path = dtw_path(rows[reference], r, band_frames(n_ref, settings.dtw_band))
         paths.append(path)
     step("aligned")
 

@@ -175,6 +175,6 @@ def segment_new_demo(model: ControllerModel, demo: DemoInput) -> list[Segment]:
     """Offline: the model's segments on a new demonstration's own clock (banded DTW)."""
     frames = resample_demo(demo, model.settings.rate_hz, model.settings.bias_window_s)
     rows = model.features(frames)
-    window = band_frames(len(model.reference_features), len(rows), model.settings.dtw_band)
+    window = band_frames(len(model.reference_features), model.settings.dtw_band)
     _, path = dtw_path(model.reference_features, rows, window)
     return map_segments(model.segments, path, model.times, frames.times)

@@ -27,6 +27,10 @@ controller_node:
     max_rate_rotation: 100.0
     # frame_id of setpoints whose reference is the world.
     world_frame: world
+    # The wrench's frame_id (the F/T sensor frame, aligned with the end effector: the wrench is
+    # rotated into the world with the end-effector orientation). Others are dropped and counted.
+    # Empty: the first frame_id seen is expected.
+    wrench_frame_id: ""
     # topic: CartesianStiffness on `stiffness` only. fzi: also set stiffness.trans_x ...
     # stiffness.rot_z of the FZI cartesian_compliance_controller through its set_parameters.
     bridge: topic

@@ -83,6 +83,8 @@ class ControllerNode(Node):
         self.last_update: float | None = None
         self.last_status: RuntimeStatus | None = None
         self.callback_errors = 0
+        self.wrench_frame: str | None = c["wrench_frame_id"] or None
+        self.wrench_foreign_frame = 0
         self.update_ms: deque[float] = deque(maxlen=WINDOW)
 
         self.stiffness_pub = self.create_publisher(CartesianStiffness, "stiffness", 10)
@@ -140,6 +142,17 @@ class ControllerNode(Node):
         self._guarded(self.runtime.on_object, name, self.now(), np.array([p.x, p.y, p.z]))
 
     def on_wrench(self, msg: WrenchStamped) -> None:
+        if self.wrench_frame is None:
+            self.wrench_frame = msg.header.frame_id
+            self.get_logger().info(f"the wrench is expected in frame '{self.wrench_frame}'")
+        if msg.header.frame_id != self.wrench_frame:
+            self.wrench_foreign_frame += 1
+            self.get_logger().warning(
+                f"dropping a wrench in frame '{msg.header.frame_id}' (expected "
+                f"'{self.wrench_frame}')",
+                throttle_duration_sec=5.0,
+            )
+            return
         f, t = msg.wrench.force, msg.wrench.torque
         now = self.now()
         fresh = self._guarded(self.runtime.on_wrench, now, np.array([f.x, f.y, f.z, t.x, t.y, t.z]))
@@ -225,6 +238,7 @@ class ControllerNode(Node):
         status = self.last_status
         values: dict[str, str] = {k: str(v) for k, v in self.runtime.counts.items()}
         values["callback_errors"] = str(self.callback_errors)
+        values["wrench_foreign_frame"] = str(self.wrench_foreign_frame)
         values["bridge"] = self.config["bridge"]
         values["bridge_calls"] = str(self.bridge_calls)
         values["bridge_skipped_not_ready"] = str(self.bridge_skipped)

@@ -43,6 +43,12 @@ PARAMETERS = (
     Param("max_rate_rotation", 100.0, "ramp limit, Nm/rad per second", positive),
     Param("world_frame", "world", "frame_id of setpoints referenced to the world"),
     Param(
+        "wrench_frame_id",
+        "",
+        "frame_id the wrench must come in (the F/T sensor frame, aligned with the end "
+        "effector); others are dropped and counted. Empty: the first frame_id seen",
+    ),
+    Param(
         "bridge",
         "topic",
         "topic (CartesianStiffness only) or fzi (also set the FZI "

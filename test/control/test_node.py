@@ -52,6 +52,7 @@ def test_node_follows_a_demo_bridges_to_fzi_and_falls_back_when_stale(tmp_path: 
         "safe_stiffness_translation": SAFE_T,
         "safe_stiffness_rotation": SAFE_R,
         "diagnostics_period": 0.3,
+        "wrench_frame_id": "ft_sensor",
     }.items():
         command += ["-p", f"{name}:={value}"]
     node = subprocess.Popen(command, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
@@ -101,6 +102,7 @@ def test_node_follows_a_demo_bridges_to_fzi_and_falls_back_when_stale(tmp_path: 
                 time.sleep(delay)
             if kind == "wrench":
                 msg = WrenchStamped()
+                msg.header.frame_id = "ft_sensor" if i % 50 else "camera"  # 1 in 50 foreign
                 v = demo.wrench.values[i]
                 msg.wrench.force.x, msg.wrench.force.y, msg.wrench.force.z = map(float, v[:3])
                 msg.wrench.torque.x, msg.wrench.torque.y, msg.wrench.torque.z = map(float, v[3:])
@@ -149,6 +151,8 @@ def test_node_follows_a_demo_bridges_to_fzi_and_falls_back_when_stale(tmp_path: 
     # Stale: back to the safe stiffness, and /diagnostics says why.
     assert np.allclose(stiffness[-1], [SAFE_T] * 3 + [SAFE_R] * 3)
     assert "no wrench" in stale_report["stale"] and "no end-effector pose" in stale_report["stale"]
+    foreign = sum(1 for i in range(len(demo.wrench.stamps)) if i % 50 == 0)
+    assert stale_report["wrench_foreign_frame"] == str(foreign)
     # The fzi bridge: values arrived, within the clamps, at most BRIDGE_HZ calls a second.
     sets = stand_in.requests()
     assert len(sets) >= 5

@@ -5,8 +5,8 @@ The implementation is dtaidistance's C kernel (``dtw_ndim``, squared Euclidean i
 version here (`dtw_path_numpy`, kept as the readable reference and the benchmark's baseline).
 dtaidistance and tslearn were about as fast, 20-70x the numpy version; dtaidistance needs no
 JIT compilation (tslearn's numba costs 10-17 s on a process's first call) (docs/control.md).
-Both use the same band: cell (i, j) is allowed when ``i - w - max(0, n - m) < j < i + w + max(0, m - n)`` (w = the window in frames),
-the band dtaidistance applies.
+Both use the same band, dtaidistance's: cell (i, j) is allowed when
+``i - w - max(0, n - m) < j < i + w + max(0, m - n)`` (w = the window in frames).
 
 Warping paths are kept: `warp_onto_reference` averages a demonstration's frames matched to each
 reference frame, and `reference_to_demo_time` maps a time on the reference clock back to the

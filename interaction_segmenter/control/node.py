@@ -36,6 +36,7 @@ from geometry_msgs.msg import PoseStamped, WrenchStamped
 from interaction_segmenter_msgs.msg import CartesianStiffness
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import SetParameters
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from std_msgs.msg import Float32MultiArray
@@ -107,7 +108,13 @@ class ControllerNode(Node):
                 Float32MultiArray, self.scene.tactile_topic, self.on_tactile, qos
             )
         self.create_timer(self.period, self.on_timer)
-        self.create_timer(c["diagnostics_period"], self.publish_diagnostics)
+        # Wall clock, not /clock: a replay that stops or dies must still be reported.
+        self.last_input_wall: float | None = None
+        self.create_timer(
+            c["diagnostics_period"],
+            self.publish_diagnostics,
+            clock=Clock(clock_type=ClockType.STEADY_TIME),
+        )
 
         self.bridge_client = None
         self.bridge_sent: np.ndarray | None = None
@@ -129,6 +136,7 @@ class ControllerNode(Node):
     # --- inputs ---------------------------------------------------------------------
 
     def on_end_effector(self, msg: PoseStamped) -> None:
+        self.last_input_wall = time.monotonic()
         p, q = msg.pose.position, msg.pose.orientation
         self._guarded(
             self.runtime.on_end_effector,
@@ -246,7 +254,10 @@ class ControllerNode(Node):
             samples = np.asarray(self.update_ms)
             values["update_ms_mean"] = f"{samples.mean():.3f}"
             values["update_ms_p99"] = f"{np.percentile(samples, 99):.3f}"
-        level, message = DiagnosticStatus.OK, "waiting for inputs"
+        level, message = DiagnosticStatus.STALE, "no input yet"
+        silent = None if self.last_input_wall is None else time.monotonic() - self.last_input_wall
+        if silent is not None:
+            values["input_silent_s"] = f"{silent:.3f}"
         if status is not None:
             setpoint = status.setpoint
             values["segment"] = str(setpoint.segment_index)
@@ -259,7 +270,14 @@ class ControllerNode(Node):
                 level = DiagnosticStatus.WARN
                 message = "stale inputs, safe stiffness: " + "; ".join(status.stale_reasons)
             else:
+                level = DiagnosticStatus.OK
                 message = f"segment {setpoint.segment_index} ({setpoint.segment.reference})"
+        if silent is None:
+            level, message = DiagnosticStatus.STALE, "no input yet: the safe stiffness"
+        elif silent > self.config["stale_timeout_s"]:
+            # With use_sim_time the setpoints follow /clock; this reports a stopped clock too.
+            level = DiagnosticStatus.WARN
+            message = f"no end-effector pose for {silent:.1f} s (wall clock); " + message
         report = DiagnosticStatus(
             name=f"{self.get_fully_qualified_name()}: controller",
             hardware_id="robot",

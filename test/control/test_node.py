@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 import rclpy
 import rclpy.executors
-from diagnostic_msgs.msg import DiagnosticArray
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PoseStamped, WrenchStamped
 from interaction_segmenter_msgs.msg import CartesianStiffness
 from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -119,6 +119,8 @@ def test_node_follows_a_demo_bridges_to_fzi_and_falls_back_when_stale(tmp_path: 
         time.sleep(1.5)  # inputs stop: stale after 0.2 s, then the ramp to the safe stiffness
         assert node.poll() is None, "the node died"
         stale_report = {kv.key: kv.value for kv in diagnostics[-1].status[0].values}
+        last_level = diagnostics[-1].status[0].level
+        levels = [d.status[0].level for d in diagnostics]
     finally:
         executor.shutdown(timeout_sec=2)
         context.try_shutdown()
@@ -151,6 +153,9 @@ def test_node_follows_a_demo_bridges_to_fzi_and_falls_back_when_stale(tmp_path: 
     # Stale: back to the safe stiffness, and /diagnostics says why.
     assert np.allclose(stiffness[-1], [SAFE_T] * 3 + [SAFE_R] * 3)
     assert "no wrench" in stale_report["stale"] and "no end-effector pose" in stale_report["stale"]
+    assert levels[0] == DiagnosticStatus.STALE  # before any input
+    assert last_level == DiagnosticStatus.WARN
+    assert DiagnosticStatus.OK in levels  # while the demo ran
     foreign = sum(1 for i in range(len(demo.wrench.stamps)) if i % 50 == 0)
     assert stale_report["wrench_foreign_frame"] == str(foreign)
     # The fzi bridge: values arrived, within the clamps, at most BRIDGE_HZ calls a second.

@@ -31,7 +31,9 @@
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-tqdm</exec_depend>
-  <!-- rosbags has no rosdep key: installed with pip (see README). -->
+  <exec_depend>python3-sklearn</exec_depend>
+  <exec_depend>python3-threadpoolctl</exec_depend>
+  <!-- rosbags and dtaidistance have no rosdep key: installed with pip (see README). -->
 
   <test_depend>python3-pytest</test_depend>
 

@@ -557,8 +557,10 @@ def test_package_xml_lists_every_runtime_dependency_the_code_imports() -> None:
         "yaml": "python3-yaml",
         "matplotlib": "python3-matplotlib",
         "tqdm": "python3-tqdm",
+        "sklearn": "python3-sklearn",
+        "threadpoolctl": "python3-threadpoolctl",
     }
-    no_rosdep_key = {"rosbags"}  # pip-installed, said in package.xml and the README
+    no_rosdep_key = {"rosbags", "dtaidistance"}  # pip-installed, said in package.xml, README
     tree = ElementTree.parse(REPO / "package.xml")
     declared = {e.text for e in tree.getroot() if e.tag in ("exec_depend", "depend")}
     imported: set[str] = set()

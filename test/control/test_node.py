@@ -165,6 +165,7 @@ def test_node_follows_a_demo_bridges_to_fzi_and_falls_back_when_stale(tmp_path: 
     trans = np.array([[v[f"stiffness.trans_{a}"] for a in "xyz"] for _, v in sets])
     assert (trans >= K_MIN - 1e-9).all() and (trans <= K_MAX + 1e-9).all()
     times = np.array([t for t, _ in sets])
-    assert len(times) <= (times[-1] - times[0]) * BRIDGE_HZ + 1
-    assert np.diff(times).min() >= 0.5 / BRIDGE_HZ  # sent >= 0.2 s apart; delivery jitters
+    # The rate limit, by count over the run: arrival gaps alone jitter on a loaded machine
+    # (two requests sent 0.2 s apart were seen arriving 9 ms apart).
+    assert len(times) <= (times[-1] - times[0]) * BRIDGE_HZ + 2
     assert sets[-1][1]["stiffness.trans_x"] == pytest.approx(SAFE_T)

@@ -66,9 +66,8 @@ bytes and decodes the variable-layout types and anything the bulk decoder declin
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any
 
 import numpy as np
 from rosbags.rosbag2 import Reader
@@ -78,17 +77,14 @@ from interaction_segmenter.common.errors import FileFormatError, issue_warnings
 from interaction_segmenter.common.frames import (
     FrameClock,
     FrameSpanError,
-    clean_pose_samples,
     tracks_from_samples,
 )
 from interaction_segmenter.common.stamps import (
     DEFAULT_MAX_STAMP_JUMP_S,
     NS_PER_S,
-    StampGate,
     stamp_seconds,
 )
 from interaction_segmenter.common.types import (
-    BodySamples,
     BoolArray,
     FloatArray,
     PoseTracks,
@@ -102,10 +98,24 @@ from interaction_segmenter.io.cdr import (
     decode_pose_stamped,
     decode_stamped_doubles,
 )
+from interaction_segmenter.io.pose_gate import (
+    NDArrayInt,
+    PoseCandidates,
+    body_samples,
+    gate_stamps,
+    pose_candidates,
+    segment_streams,
+)
+from interaction_segmenter.io.read_report import ReadReport, StampSource, TopicCounts
+from interaction_segmenter.io.streams import (
+    RawTopic,
+    joint_state_values,
+    receive_seconds,
+    stream_samples,
+    tactile_values,
+    variable_stream,
+)
 from interaction_segmenter.io.typestore import project_typestore
-
-StampSource = Literal["header", "receive"]
-NDArrayInt = np.ndarray[Any, np.dtype[np.intp]]
 
 POSE_STAMPED = "geometry_msgs/msg/PoseStamped"
 TF_MESSAGE = "tf2_msgs/msg/TFMessage"
@@ -115,116 +125,8 @@ JOINT_STATE = "sensor_msgs/msg/JointState"
 WRENCH_NAMES = ("force.x", "force.y", "force.z", "torque.x", "torque.y", "torque.z")
 
 
-@dataclass
-class TopicCounts:
-    """What happened to the messages of one body or stream."""
-
-    messages: int = 0  # read from the bag (for TF: transforms of this body)
-    kept: int = 0
-    reordered: int = 0  # arrived with a stamp older than an earlier one; sorted into place
-    dropped_duplicate: int = 0  # same stamp as an earlier message
-    dropped_invalid: int = 0  # non-finite value, zero-norm quaternion, bad stamp or width
-    undecodable: int = 0  # bytes that are not a message of the topic's type
-    dropped_outlier: int = 0  # stamp far from the recording's recent stamps (`StampGate`)
-    dropped_foreign_frame: int = 0  # header.frame_id other than the expected one
-
-    @property
-    def dropped(self) -> int:
-        return (
-            self.dropped_duplicate
-            + self.dropped_invalid
-            + self.undecodable
-            + self.dropped_outlier
-            + self.dropped_foreign_frame
-        )
-
-
-@dataclass
-class ReadReport:
-    """What `read_recording` read, dropped and ignored (see the module docstring)."""
-
-    bag: str
-    stamps: StampSource
-    bodies: dict[str, TopicCounts] = field(default_factory=dict)  # every tracked body
-    streams: dict[str, TopicCounts] = field(default_factory=dict)  # stream topic -> counts
-    missing_topics: list[str] = field(default_factory=list)  # named by the scene, not in bag
-    never_seen: list[str] = field(default_factory=list)  # scene bodies without any sample
-    ignored_topics: dict[str, int] = field(default_factory=dict)  # topic -> message count
-    ignored_frames: dict[str, int] = field(default_factory=dict)  # TF child frame -> count
-    # Confirmed jumps of the pose stamps: (last stamp before, first stamp after), seconds.
-    time_jumps: list[tuple[float, float]] = field(default_factory=list)
-    frame_id: str | None = None  # the frame every pose had to be in (None: not checked)
-    # Messages the bag's index announces that could not be read (damaged chunks), per topic.
-    lost_messages: dict[str, int] = field(default_factory=dict)
-    warnings: list[str] = field(default_factory=list)
-
-    @property
-    def messages_dropped(self) -> int:
-        return sum(c.dropped for c in [*self.bodies.values(), *self.streams.values()])
-
-    def summary(self) -> str:
-        kept = sum(c.kept for c in self.bodies.values())
-        lines = [
-            f"{self.bag}: {kept} pose samples of {len(self.bodies)} bodies "
-            f"({self.stamps} stamps), {self.messages_dropped} messages dropped"
-        ]
-        for name, counts in [*self.bodies.items(), *self.streams.items()]:
-            if counts.dropped or counts.reordered:
-                lines.append(
-                    f"  {name}: kept {counts.kept} of {counts.messages}, reordered "
-                    f"{counts.reordered}, duplicates {counts.dropped_duplicate}, invalid "
-                    f"{counts.dropped_invalid}, undecodable {counts.undecodable}, outlier "
-                    f"stamps {counts.dropped_outlier}"
-                )
-        for before, after in self.time_jumps:
-            lines.append(f"  time jump: stamps go from {before:.3f} s to {after:.3f} s")
-        if self.lost_messages:
-            lost = ", ".join(f"{t} ({n})" for t, n in self.lost_messages.items())
-            lines.append(f"  LOST (damaged bag): {lost}")
-        if self.never_seen:
-            lines.append(f"  never seen: {', '.join(self.never_seen)}")
-        if self.missing_topics:
-            lines.append(f"  missing topics: {', '.join(self.missing_topics)}")
-        if self.ignored_topics:
-            ignored = ", ".join(f"{t} ({n})" for t, n in self.ignored_topics.items())
-            lines.append(f"  ignored topics (not in the scene): {ignored}")
-        if self.ignored_frames:
-            frames = ", ".join(f"{f} ({n})" for f, n in self.ignored_frames.items())
-            lines.append(f"  ignored TF frames (not in the scene): {frames}")
-        return "\n".join(lines)
-
-
-@dataclass
-class _Raw:
-    """Raw messages of one topic in bag order."""
-
-    msgtype: str
-    data: list[bytes] = field(default_factory=list)
-    receive_ns: list[int] = field(default_factory=list)
-
-
-def _receive_seconds(receive_ns: Sequence[int]) -> FloatArray:
-    ns = np.asarray(receive_ns, dtype=np.int64)
-    return stamp_seconds(ns // NS_PER_S, ns % NS_PER_S)
-
-
-def _order(stamps: FloatArray, usable: BoolArray, counts: TopicCounts) -> NDArrayInt:
-    """Indices of the usable messages sorted by stamp, first arrival kept on equal stamps."""
-    candidates = np.flatnonzero(usable)
-    arrived = stamps[candidates]
-    if arrived.size > 1:
-        counts.reordered += int(np.count_nonzero(arrived[1:] < np.maximum.accumulate(arrived)[:-1]))
-    order = candidates[np.argsort(arrived, kind="stable")]
-    sorted_stamps = stamps[order]
-    unique = np.ones(order.size, dtype=bool)
-    unique[1:] = sorted_stamps[1:] != sorted_stamps[:-1]
-    counts.dropped_duplicate += int(order.size - np.count_nonzero(unique))
-    counts.kept += int(np.count_nonzero(unique))
-    return order[unique]
-
-
 def _stamped_doubles(
-    raw: _Raw,
+    raw: RawTopic,
     n_doubles: int,
     to_doubles: Callable[[Any], list[float]],
     typestore: Typestore,
@@ -265,11 +167,11 @@ def _stamped_doubles(
         usable &= ~bad_stamp
         times = stamp_seconds(decoded.sec, decoded.nanosec)
     else:
-        times = _receive_seconds(raw.receive_ns)
+        times = receive_seconds(raw.receive_ns)
     return times, decoded.values, usable
 
 
-def _first_frame_id(pose_raw: Sequence[_Raw], typestore: Typestore) -> str | None:
+def _first_frame_id(pose_raw: Sequence[RawTopic], typestore: Typestore) -> str | None:
     """The frame_id of the first pose message in arrival order that decodes (the frame the
     live node then expects), or None when none does."""
     # Bag order is arrival order within a topic: the first few of each topic decide.
@@ -301,169 +203,18 @@ def _wrench_doubles(message: Any) -> list[float]:
     return [f.x, f.y, f.z, t.x, t.y, t.z]
 
 
-@dataclass
-class _PoseCandidates:
-    """One body's decoded, clean pose samples in bag order, before the gate and sorting."""
-
-    times: FloatArray
-    positions: FloatArray
-    unit: FloatArray
-    usable: BoolArray
-    receive_ns: NDArrayInt
-    segment: NDArrayInt  # set by `_gate_stamps`
-
-
-def _pose_candidates(
-    times: FloatArray,
-    poses: FloatArray,
-    usable: BoolArray,
-    receive_ns: Sequence[int] | NDArrayInt,
-    counts: TopicCounts,
-) -> _PoseCandidates:
-    keep, unit = clean_pose_samples(times, poses[:, :3], poses[:, 3:7])
-    counts.dropped_invalid += int(np.count_nonzero(usable & ~keep))
-    receive = np.asarray(receive_ns, dtype=np.int64)
-    segment = np.zeros(times.shape[0], dtype=np.intp)
-    return _PoseCandidates(times, poses[:, :3], unit, usable & keep, receive, segment)
-
-
-def _gate_stamps(
-    candidates: dict[str, _PoseCandidates],
-    counts: dict[str, TopicCounts],
-    max_jump_s: float,
-    report: ReadReport,
-) -> int:
-    """The live node's `StampGate` over every body's samples in arrival (bag) order: outlier
-    stamps are dropped and counted, confirmed jumps split the recording into segments (their
-    number is returned; each candidate's `segment` says where it belongs)."""
-    names = list(candidates)
-    rows = [np.flatnonzero(candidates[n].usable) for n in names]
-    if not any(r.size for r in rows):
-        return 1
-    body = np.concatenate([np.full(r.size, b, dtype=np.intp) for b, r in enumerate(rows)])
-    index = np.concatenate(rows)
-    stamp = np.concatenate([candidates[n].times[r] for n, r in zip(names, rows, strict=True)])
-    receive = np.concatenate(
-        [candidates[n].receive_ns[r] for n, r in zip(names, rows, strict=True)]
-    )
-    order = np.argsort(receive, kind="stable")
-    body, index, stamp = body[order], index[order], stamp[order]
-    newest = np.maximum.accumulate(stamp)
-    if np.all(np.abs(stamp[1:] - newest[:-1]) <= max_jump_s):
-        return 1  # the common case, checked in bulk: nothing to gate
-    gate: StampGate[int] = StampGate(max_jump_s)
-    segment = np.zeros(stamp.size, dtype=np.intp)
-    dropped = np.zeros(stamp.size, dtype=bool)
-    current, last_accepted = 0, float(stamp[0])
-    for k, value in enumerate(stamp.tolist()):
-        verdict = gate.offer(value, k)
-        dropped[verdict.dropped] = True
-        if verdict.kind == "accept":
-            segment[k], last_accepted = current, max(last_accepted, value)
-        elif verdict.kind == "jump":
-            current += 1
-            segment[verdict.segment] = current
-            report.time_jumps.append((last_accepted, float(stamp[verdict.segment[0]])))
-            last_accepted = max(float(stamp[i]) for i in verdict.segment)
-    dropped[gate.flush()] = True
-    for b, name in enumerate(names):
-        mine = body == b
-        candidate = candidates[name]
-        candidate.segment[index[mine]] = segment[mine]
-        lost = index[mine & dropped]
-        candidate.usable[lost] = False
-        counts[name].dropped_outlier += int(lost.size)
-    return current + 1
-
-
-def _body_samples(candidate: _PoseCandidates, counts: TopicCounts, segment: int = 0) -> BodySamples:
-    order = _order(candidate.times, candidate.usable & (candidate.segment == segment), counts)
-    return BodySamples(candidate.times[order], candidate.positions[order], candidate.unit[order])
-
-
-def _stream_samples(
-    times: FloatArray,
-    values: FloatArray,
-    usable: BoolArray,
-    counts: TopicCounts,
-    names: tuple[str, ...],
-    receive_ns: Sequence[int],
-) -> tuple[StreamSamples, NDArrayInt]:
-    """The stream's kept samples sorted by stamp, and their receive times (ns)."""
-    finite = np.isfinite(times) & np.isfinite(values).all(axis=1)
-    counts.dropped_invalid += int(np.count_nonzero(usable & ~finite))
-    order = _order(times, usable & finite, counts)
-    receive = np.asarray(receive_ns, dtype=np.int64)[order]
-    return StreamSamples(times[order], values[order], names), receive
-
-
-def _variable_stream(
-    raw: _Raw,
-    typestore: Typestore,
-    stamps: StampSource,
-    counts: TopicCounts,
-    extract: Callable[[Any], tuple[tuple[str, ...], FloatArray, float | None]],
-) -> tuple[StreamSamples, NDArrayInt]:
-    """Streams whose messages vary in layout: rosbags decodes each message.
-
-    `extract(message)` returns (channel names, values, header stamp or None). Every message
-    must have the names and width of the first decodable one.
-    """
-    counts.messages += len(raw.data)
-    n = len(raw.data)
-    header_times = np.full(n, np.nan)
-    rows: list[FloatArray | None] = [None] * n
-    names: tuple[str, ...] | None = None
-    width = -1
-    for i, data in enumerate(raw.data):
-        try:
-            message: Any = typestore.deserialize_cdr(data, raw.msgtype)
-            message_names, values, stamp = extract(message)
-        except Exception:  # rosbags raises assorted errors on garbage bytes
-            counts.undecodable += 1
-            continue
-        if names is None:
-            names, width = message_names, int(values.size)
-        if message_names != names or values.size != width:
-            counts.dropped_invalid += 1
-            continue
-        rows[i] = values
-        if stamp is not None:
-            header_times[i] = stamp
-    usable = np.array([r is not None for r in rows], dtype=bool)
-    values_2d = np.zeros((n, max(width, 0)))
-    for row_index, row in enumerate(rows):
-        if row is not None:
-            values_2d[row_index] = row
-    has_header = bool(np.isfinite(header_times[usable]).any())
-    times = header_times if stamps == "header" and has_header else _receive_seconds(raw.receive_ns)
-    return _stream_samples(times, values_2d, usable, counts, names or (), raw.receive_ns)
-
-
-def _tactile(message: Any) -> tuple[tuple[str, ...], FloatArray, float | None]:
-    return (), np.asarray(message.data, dtype=np.float64), None
-
-
-def _joint_state(message: Any) -> tuple[tuple[str, ...], FloatArray, float | None]:
-    stamp = message.header.stamp
-    seconds = float(stamp_seconds(stamp.sec, stamp.nanosec))
-    if not 0 <= stamp.nanosec < NS_PER_S:
-        seconds = np.nan  # dropped as invalid
-    return tuple(message.name), np.asarray(message.position, dtype=np.float64), seconds
-
-
 def _tf_bodies(
-    raw: _Raw,
+    raw: RawTopic,
     scene: Scene,
     typestore: Typestore,
     stamps: StampSource,
     report: ReadReport,
-) -> dict[str, _PoseCandidates]:
+) -> dict[str, PoseCandidates]:
     """Per-body samples from TFMessage (one message may carry many bodies' transforms)."""
     body_names = set(scene.tracked_bodies)
     columns: dict[str, list[list[float]]] = {b: [] for b in scene.tracked_bodies}
     receive_of: dict[str, list[int]] = {b: [] for b in scene.tracked_bodies}
-    receive = _receive_seconds(raw.receive_ns)
+    receive = receive_seconds(raw.receive_ns)
     undecodable = 0
     for i, data in enumerate(raw.data):
         try:
@@ -496,7 +247,7 @@ def _tf_bodies(
         table = np.array(rows, dtype=np.float64).reshape(-1, 8)
         counts.messages += len(rows)
         usable = np.ones(len(rows), dtype=bool)
-        bodies[name] = _pose_candidates(
+        bodies[name] = pose_candidates(
             table[:, 0].copy(), table[:, 1:], usable, receive_of[name], counts
         )
     return bodies
@@ -511,7 +262,7 @@ def _open_error(source: str, error: Exception) -> FileFormatError:
 
 def _read_raw(
     bag_path: Path, source: str, wanted: dict[str, str], report: ReadReport, allow_damaged: bool
-) -> tuple[dict[str, _Raw], dict[str, str], dict[str, int]]:
+) -> tuple[dict[str, RawTopic], dict[str, str], dict[str, int]]:
     """Raw messages of the `wanted` topics (topic -> expected type), the bag's topic types,
     and the message counts of the topics we do not read.
 
@@ -539,7 +290,7 @@ def _read_raw(
                     other_counts[connection.topic] = (
                         other_counts.get(connection.topic, 0) + connection.msgcount
                     )
-            raw = {topic: _Raw(msgtype) for topic, msgtype in wanted.items()}
+            raw = {topic: RawTopic(msgtype) for topic, msgtype in wanted.items()}
             # Bound list appends per connection: this loop runs once per message.
             append_data = {c.id: raw[c.topic].data.append for c in connections}
             append_stamp = {c.id: raw[c.topic].receive_ns.append for c in connections}
@@ -639,8 +390,8 @@ def _read(
                 counts,
                 report.frame_id,
             )
-            candidates[name] = _pose_candidates(times, poses, usable, body_raw.receive_ns, counts)
-    n_segments = _gate_stamps(candidates, report.bodies, max_stamp_jump_s, report)
+            candidates[name] = pose_candidates(times, poses, usable, body_raw.receive_ns, counts)
+    n_segments = gate_stamps(candidates, report.bodies, max_stamp_jump_s, report)
     if n_segments > 1 and not split:
         before, after = report.time_jumps[0]
         raise FileFormatError(
@@ -666,23 +417,23 @@ def _read(
             times, values, usable = _stamped_doubles(
                 raw[topic], WRENCH_STAMPED_DOUBLES, _wrench_doubles, typestore, stamps, counts
             )
-            stream = _stream_samples(
+            stream = stream_samples(
                 times, values, usable, counts, WRENCH_NAMES, raw[topic].receive_ns
             )
         elif msgtype == FLOAT32_MULTI_ARRAY:
-            stream = _variable_stream(raw[topic], typestore, stamps, counts, _tactile)
+            stream = variable_stream(raw[topic], typestore, stamps, counts, tactile_values)
         else:
-            stream = _variable_stream(raw[topic], typestore, stamps, counts, _joint_state)
+            stream = variable_stream(raw[topic], typestore, stamps, counts, joint_state_values)
         streams[topic] = stream
 
     recordings = []
     for k in range(n_segments):
         bodies = {
-            name: _body_samples(candidate, report.bodies[name], k)
+            name: body_samples(candidate, report.bodies[name], k)
             for name, candidate in candidates.items()
         }
-        segment_streams = _segment_streams(streams, segment_starts, k)
-        recordings.append(Recording(scene=scene, bodies=bodies, streams=segment_streams))
+        streams_of_segment = segment_streams(streams, segment_starts, k)
+        recordings.append(Recording(scene=scene, bodies=bodies, streams=streams_of_segment))
     report.never_seen = [
         name
         for name in scene.tracked_bodies
@@ -751,23 +502,6 @@ def read_segments(
         split=True,
         expected_frame_id=expected_frame_id,
     )
-
-
-def _segment_streams(
-    streams: dict[str, tuple[StreamSamples, NDArrayInt]],
-    segment_starts: list[int],
-    segment: int,
-) -> dict[str, StreamSamples]:
-    """The streams' samples of one segment. Streams have no gate of their own: a sample
-    belongs to the pose segment under way when it arrived (bag receive time)."""
-    if len(segment_starts) == 1:
-        return {topic: samples for topic, (samples, _) in streams.items()}
-    bounds = np.asarray(segment_starts[1:], dtype=np.int64)
-    out = {}
-    for topic, (samples, receive) in streams.items():
-        mine = np.searchsorted(bounds, receive, side="right") == segment
-        out[topic] = StreamSamples(samples.stamps[mine], samples.values[mine], samples.names)
-    return out
 
 
 def read_tracks(

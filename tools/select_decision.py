@@ -20,6 +20,7 @@ from interaction_segmenter.common.types import PairPhases, Results
 from interaction_segmenter.phases.analysis import analyze_tracks
 from interaction_segmenter.phases.layout import PairLayout
 from interaction_segmenter.phases.model_file import default_model_path, load_model
+from interaction_segmenter.phases.reporting import ratio
 from interaction_segmenter.phases.scoring import TransitionScore, evaluate_results
 from interaction_segmenter.phases.voting import hysteresis
 from interaction_segmenter.sim.assembly import STYLES, simulate_assembly
@@ -84,7 +85,7 @@ def main() -> None:
         for on, off in GRID:
             s = hand_score(recordings, model, on, off)
             print(
-                f"  {on:5.2f}  {off:7.2f}  {s.precision:9.3f}  {s.recall:6.3f}  "
+                f"  {on:5.2f}  {off:7.2f}  {ratio(s.precision, 9)}  {ratio(s.recall, 6)}  "
                 f"{s.timing_std_ms:7.1f} ms  {s.true_positives:4d} {s.false_positives:3d} "
                 f"{s.false_negatives:3d}"
             )

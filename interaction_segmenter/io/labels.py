@@ -17,6 +17,14 @@ API
     `FileFormatError` naming the file and the field (``labels.json: phases[0].b: 'handel' is
     not an object of the scene``); the loaders cannot check this alone (files do not name
     their scene).
+``labels_for_scene(results, scene, source) -> (Results, list[str])``
+    For training and scoring: the phases whose pair the scene has (a hand, finger or object
+    with an object), and one warning listing the pairs it does not have. A file that
+    matches no pair of the scene, or that has no phase at all, is a `FileFormatError`.
+``check_label_times(results, first, last, source)``
+    Every interval must lie within the recording's time span [first, last] (plus
+    `LABEL_TIME_TOLERANCE_S`): labels on another clock (relative times for a bag stamped on
+    an absolute clock) are a `FileFormatError`, not silently empty phases.
 ``save_results(results, path)`` / ``results_to_dict(results)``
     Write (or build) the JSON; `load_results` reads it back to equal values (floats round-trip
     exactly because `json` writes the shortest repr).
@@ -245,6 +253,51 @@ def check_against_scene(results: Results, scene: Scene, source: str) -> None:
         require(constraint.child, objects, f"constraints[{i}].child", "an object")
     for i, name in enumerate(results.assembly_order):
         require(name, objects, f"assembly_order[{i}]", "an object")
+
+
+LABEL_TIME_TOLERANCE_S = 1.0
+
+
+def labels_for_scene(results: Results, scene: Scene, source: str) -> tuple[Results, list[str]]:
+    """The labelled phases of pairs the scene has, and a warning naming those it has not."""
+    objects = set(scene.objects)
+    actors = objects | set(scene.hands) | set(scene.fingers)
+    kept: list[PairPhases] = []
+    missing: list[str] = []
+    for phase in results.phases:
+        if phase.a in actors and phase.b in objects:
+            kept.append(phase)
+        else:
+            missing.append(f"({phase.a}, {phase.b})")
+    if not results.phases:
+        raise FileFormatError(f"{source}: phases: no phase is labelled")
+    if not kept:
+        raise FileFormatError(
+            f"{source}: phases: no labelled pair is a pair of the scene ({', '.join(missing)})"
+        )
+    if not any(phase.intervals for phase in kept):
+        raise FileFormatError(f"{source}: phases: no pair of the scene has a labelled interval")
+    notes = []
+    if missing:
+        notes.append(
+            f"{source}: {len(missing)} labelled pair(s) not in the scene, ignored: "
+            + ", ".join(missing)
+        )
+    return Results(kept, results.constraints, results.assembly_order), notes
+
+
+def check_label_times(results: Results, first: float, last: float, source: str) -> None:
+    """Raise `FileFormatError` if an interval lies outside the recording's span."""
+    low, high = first - LABEL_TIME_TOLERANCE_S, last + LABEL_TIME_TOLERANCE_S
+    for i, phase in enumerate(results.phases):
+        for j, (t0, t1) in enumerate(phase.intervals):
+            if t0 < low or t1 > high:
+                raise field_error(
+                    source,
+                    f"phases[{i}].intervals[{j}]",
+                    f"[{t0:.3f}, {t1:.3f}] ({phase.a}, {phase.b}) lies outside the recording "
+                    f"[{first:.3f}, {last:.3f}] s (labels on another clock?)",
+                )
 
 
 def read_results(path: str | Path) -> tuple[Results, list[str]]:

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from interaction_segmenter.common.types import Results, Scene
@@ -62,6 +64,12 @@ def evaluation_report(
     )
 
 
+def ratio(value: float, width: int = 0, digits: int = 3) -> str:
+    """A precision / recall for printing: 'n/a' for 0/0 (nothing detected / nothing to find)."""
+    text = "n/a" if math.isnan(value) else f"{value:.{digits}f}"
+    return text.rjust(width)
+
+
 def transition_table(pairs: list[PairEvaluation]) -> list[str]:
     lines = [
         f"{'pair':34s} {'TP':>4s} {'FP':>4s} {'FN':>4s} {'prec':>6s} {'recall':>6s} "
@@ -71,7 +79,7 @@ def transition_table(pairs: list[PairEvaluation]) -> list[str]:
         s = pair.score
         lines.append(
             f"{pair.a + ' / ' + pair.b:34s} {s.true_positives:4d} {s.false_positives:4d} "
-            f"{s.false_negatives:4d} {s.precision:6.2f} {s.recall:6.2f} "
+            f"{s.false_negatives:4d} {ratio(s.precision, 6, 2)} {ratio(s.recall, 6, 2)} "
             f"{s.timing_mean_ms:8.1f} {s.timing_std_ms:7.1f}"
         )
     return lines
@@ -99,8 +107,8 @@ def summary_lines(
         lines.append(
             f"{kind + '-object' if kind != 'object' else 'object-object':14s} "
             f"TP {total.true_positives:4d} FP {total.false_positives:4d} "
-            f"FN {total.false_negatives:4d}  precision {total.precision:.3f}  "
-            f"recall {total.recall:.3f}  timing std {total.timing_std_ms:.1f} ms"
+            f"FN {total.false_negatives:4d}  precision {ratio(total.precision)}  "
+            f"recall {ratio(total.recall)}  timing std {total.timing_std_ms:.1f} ms"
         )
     found = [c for c in constraints if c.found]
     if found:

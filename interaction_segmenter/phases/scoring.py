@@ -17,6 +17,7 @@ estimated relative transform composed with the inverse of the true one.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
@@ -40,17 +41,21 @@ class TransitionScore:
 
     @property
     def precision(self) -> float:
+        """TP / (TP + FP); NaN when nothing was detected (0/0 is not a perfect score)."""
         detected = self.true_positives + self.false_positives
-        return self.true_positives / detected if detected else 1.0
+        return self.true_positives / detected if detected else math.nan
 
     @property
     def recall(self) -> float:
+        """TP / (TP + FN); NaN when nothing was there to find."""
         actual = self.true_positives + self.false_negatives
-        return self.true_positives / actual if actual else 1.0
+        return self.true_positives / actual if actual else math.nan
 
     @property
     def f1(self) -> float:
         p, r = self.precision, self.recall
+        if math.isnan(p) or math.isnan(r):
+            return math.nan
         return 2 * p * r / (p + r) if p + r > 0 else 0.0
 
     @property

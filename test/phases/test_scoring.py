@@ -72,3 +72,14 @@ def test_constraint_error_of_a_known_perturbation() -> None:
     assert constraint_error(true_t, true_r.as_quat(), true_t, -true_r.as_quat()) == pytest.approx(
         (0.0, 0.0), abs=1e-12
     )
+
+
+def test_nothing_detected_and_nothing_to_find_is_not_a_perfect_score() -> None:
+    from interaction_segmenter.phases.reporting import ratio, summary_lines
+
+    empty = score_transitions([], [])
+    assert np.isnan(empty.precision) and np.isnan(empty.recall)
+    missed = score_transitions([(1.0, 2.0)], [])
+    assert np.isnan(missed.precision) and missed.recall == 0.0
+    assert ratio(empty.precision) == "n/a" and ratio(0.5) == "0.500"
+    assert "precision n/a" in summary_lines([], [])[0]

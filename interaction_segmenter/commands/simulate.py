@@ -100,7 +100,9 @@ def _simulate_one(item: ShippedItem, out: Path, plot: bool, demonstrations: int 
         from interaction_segmenter.sim import simulate_assembly
 
         try:
-            style = replace(_assembly_style(item.style), third_hand=item.third_hand)
+            style = _assembly_style(item.style)
+            if item.third_hand:
+                style = replace(style, third_hand=True)
             sim = simulate_assembly(item.seed, style, item.parts)
         except ValueError as error:
             raise UserFacingError(f"--parts: {error}") from error

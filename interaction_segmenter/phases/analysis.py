@@ -33,6 +33,7 @@ from interaction_segmenter.phases.crf import filter_and_smooth
 from interaction_segmenter.phases.features import pair_feature_blocks, pair_signals, window_samples
 from interaction_segmenter.phases.layout import PairLayout, scene_tracks
 from interaction_segmenter.phases.model import PAIR_KINDS, InteractionModel
+from interaction_segmenter.phases.stillness import GateFrames, gate_still_phases
 from interaction_segmenter.phases.tracker import attachment_tracker
 from interaction_segmenter.phases.voting import hysteresis
 
@@ -244,6 +245,17 @@ def analyze_tracks(
         rigid = _rigid_object_phases(ordered, layout, scene, model, rate, constraint_period_s)
     states = hysteresis(decided, model.threshold, model.release)
     states[:, max(n_frames - lag, 0) :] = False  # never decided (no lag successors)
+    if model.stillness is not None:
+        fingers = np.flatnonzero(layout.kind == 0)
+        object_rows = np.asarray([layout.bodies.index(o) for o in scene.objects])
+        object_row = {int(row): k for k, row in enumerate(object_rows)}
+        states[fingers] = gate_still_phases(
+            states[fingers],
+            np.asarray([object_row[int(b)] for b in layout.pair_b[fingers]]),
+            ordered.positions[object_rows],
+            ordered.valid[object_rows],
+            GateFrames.at_rate(model.stillness, rate, lag),
+        )
     hand_states = layout.hand_states(states, model.vote_rule)
     hand_probabilities = layout.hand_probabilities(decided)
     if rigid is not None:

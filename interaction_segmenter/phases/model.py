@@ -17,6 +17,7 @@ from interaction_segmenter.common.types import (
 )
 from interaction_segmenter.phases.crf import CrfParameters
 from interaction_segmenter.phases.features import FEATURES_PER_WINDOW
+from interaction_segmenter.phases.stillness import StillnessSettings
 from interaction_segmenter.phases.voting import VoteRule
 
 PairKind = Literal["finger_object", "object_object"]
@@ -55,6 +56,8 @@ class InteractionModel:
     # 'rigid' (RigidAttachmentTracker: constant relative pose since s and moved together).
     object_phases: ObjectPhaseMode = "crf"
     attachment: AttachmentSettings = field(default_factory=AttachmentSettings)
+    # Finger-object phases gated on object motion (phases.stillness); None: off.
+    stillness: StillnessSettings | None = None
     metadata: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:

@@ -25,12 +25,16 @@ Format (version 1)
                   "object_phases": "rigid"},
      "attachment": {"position_tolerance_m": 0.004, "angle_tolerance_rad": 0.05,
                     "patience_s": 0.1, "joint_motion_m": 0.03},
+     "stillness": {"motion_speed_m_s": 0.05, "motion_window_s": 0.1,
+                   "confirm_motion_m": 0.015, "still_release_s": 4.0},
      "metadata": {"command": "...", "training": {...}}}
 
 Windows and the smoothing lag are in seconds, so a model works at any frame rate; features
 are divided by ``scale`` and then transformed (``sqrt``: sqrt(1 + x) - 1) before the CRF.
 ``object_phases`` picks the object-object detector: ``crf`` (the object_object CRF) or
 ``rigid`` (`phases.constraints.RigidAttachmentTracker` with the ``attachment`` settings).
+``stillness`` (optional; absent: off) gates finger-object phases on object motion
+(`phases.stillness`): a phase is not kept alive by stillness alone.
 """
 
 from __future__ import annotations
@@ -59,6 +63,7 @@ from interaction_segmenter.phases.model import (
     AttachmentSettings,
     InteractionModel,
 )
+from interaction_segmenter.phases.stillness import StillnessSettings
 from interaction_segmenter.phases.voting import VOTE_RULES
 
 Choice = TypeVar("Choice", bound=str)
@@ -72,6 +77,7 @@ TOP_LEVEL_KEYS = (
     "crfs",
     "decision",
     "attachment",
+    "stillness",
     "metadata",
 )
 # Range limits: beyond them a model is broken, not unusual (a 1e6 s lag holds 1e8 frames of
@@ -89,6 +95,14 @@ DECISION_KEYS = (
     "object_phases",
 )
 ATTACHMENT_KEYS = ("position_tolerance_m", "angle_tolerance_rad", "patience_s", "joint_motion_m")
+STILLNESS_KEYS = ("motion_speed_m_s", "motion_window_s", "confirm_motion_m", "still_release_s")
+# Range checks of the stillness settings (seconds and metres of a tabletop demonstration).
+STILLNESS_BOUNDS = {
+    "motion_speed_m_s": (1e-4, 10.0),
+    "motion_window_s": (1e-3, 5.0),
+    "confirm_motion_m": (0.0, 1.0),
+    "still_release_s": (0.0, 600.0),
+}
 
 
 def default_model_path() -> Path:
@@ -122,6 +136,13 @@ def model_to_dict(model: InteractionModel) -> dict[str, Any]:
             "object_phases": model.object_phases,
         },
         "attachment": {key: float(getattr(model.attachment, key)) for key in ATTACHMENT_KEYS},
+        **(
+            {}
+            if model.stillness is None
+            else {
+                "stillness": {key: float(getattr(model.stillness, key)) for key in STILLNESS_KEYS}
+            }
+        ),
         "metadata": model.metadata,
     }
 
@@ -289,6 +310,23 @@ def parse_model(data: object, source: str) -> InteractionModel:
         if value <= 0:
             raise field_error(source, f"attachment.{key}", f"expected > 0, got {value}")
         values[key] = value
+    stillness: StillnessSettings | None = None
+    if "stillness" in top:
+        stillness_data = _mapping(top["stillness"], source, "stillness")
+        _unknown(stillness_data, STILLNESS_KEYS, source, "stillness")
+        still_defaults = StillnessSettings()
+        still_values = {}
+        for key in STILLNESS_KEYS:
+            value = _number(
+                stillness_data.get(key, getattr(still_defaults, key)), source, f"stillness.{key}"
+            )
+            low, high = STILLNESS_BOUNDS[key]
+            if not low <= value <= high:
+                raise field_error(
+                    source, f"stillness.{key}", f"expected {low:g} .. {high:g}, got {value}"
+                )
+            still_values[key] = value
+        stillness = StillnessSettings(**still_values)
     metadata = _mapping(top.get("metadata", {}), source, "metadata")
     return InteractionModel(
         windows_s=tuple(float(w) for w in windows),
@@ -302,6 +340,7 @@ def parse_model(data: object, source: str) -> InteractionModel:
         smoothing_lag_s=lag,
         object_phases=object_phases,
         attachment=AttachmentSettings(**values),
+        stillness=stillness,
         metadata=metadata,
     )
 

@@ -33,6 +33,7 @@ from interaction_segmenter.phases.crf import OnlineFilter
 from interaction_segmenter.phases.features import window_samples
 from interaction_segmenter.phases.layout import PairLayout
 from interaction_segmenter.phases.model import PAIR_KINDS, AttachmentSettings, InteractionModel
+from interaction_segmenter.phases.stillness import GateFrames, StillnessGate
 from interaction_segmenter.phases.streaming_features import StreamingPairFeatures
 from interaction_segmenter.phases.voting import hysteresis_step
 
@@ -125,6 +126,17 @@ class InteractionTracker:
             )
         self.frames = 0
         self._cached_order: list[str] | None = None
+        # Still hands (phases.stillness): finger-object phases gated on object motion.
+        self._finger_pairs = self._kind_pairs[0]
+        self._object_rows = np.asarray([layout.bodies.index(o) for o in scene.objects])
+        self.stillness: StillnessGate | None = None
+        if model.stillness is not None:
+            object_row = {int(row): k for k, row in enumerate(self._object_rows)}
+            self.stillness = StillnessGate(
+                np.asarray([object_row[int(b)] for b in layout.pair_b[self._finger_pairs]]),
+                len(self._object_rows),
+                GateFrames.at_rate(model.stillness, self.rate_hz, self.lag),
+            )
 
     def update(
         self,
@@ -174,6 +186,13 @@ class InteractionTracker:
                 )
             self.states = self._decisions.copy()
         decided = self.frames >= self.lag
+        if self.stillness is not None:
+            fingers = self._finger_pairs
+            self.states[fingers] = self.stillness.update(
+                self._decisions[fingers] if decided else None,
+                np.asarray(positions, dtype=np.float64)[self._object_rows],
+                np.asarray(valid, dtype=bool)[self._object_rows],
+            )
         self.frames += 1
         if not decided:
             self.states = np.zeros_like(self.states)

@@ -59,7 +59,7 @@ from interaction_segmenter.sim.motion import (
     rotvec_matrix,
     smooth_noise,
 )
-from interaction_segmenter.sim.tracker import TrackerStyle, track_body
+from interaction_segmenter.sim.tracker import TrackerStyle, common_tracker_offset, track_body
 
 # Part name -> box size (length along x, width along y (the grasp axis), height along z), m.
 PART_SIZES: dict[str, tuple[float, float, float]] = {
@@ -117,6 +117,12 @@ class AssemblyStyle:
     inspection_lift_m: tuple[float, float] = (0.10, 0.16)
     inspection_hold_s: tuple[float, float] = (0.6, 1.4)
     third_hand: bool = False  # a helper across the table takes the hand-over (cooperative)
+    # After a release the hand may stay next to (or on) the part, still, for a while, and
+    # may then grasp the same part again and slide it (a re-grasp after a pause).
+    rest_after_release_probability: float = 0.0
+    rest_after_release_s: tuple[float, float] = (3.0, 30.0)
+    rest_offset_m: tuple[float, float] = (0.01, 0.05)  # how far the hand stays from the part
+    regrasp_probability: float = 0.0  # after such a rest
     max_duration_s: float = 400.0
     tracker: TrackerStyle = field(default_factory=TrackerStyle)
 
@@ -161,6 +167,36 @@ STYLES: dict[str, AssemblyStyle] = {
             occlusions_per_minute=3.0,
             position_noise_m=0.0006,
             rotation_noise_rad=0.004,
+        ),
+    ),
+    # A real tracker's and a real demonstrator's habits (issue 11): a magnetic tracker (bodies
+    # at ~79 % of the nominal clock with irregular gaps, strongly low-passed noise, slow drift,
+    # one re-initialisation jump), a partner's hand taking the hand-over, hands resting still
+    # next to parts after releasing them (seconds to tens of seconds), re-grasps of the same
+    # part after such a pause, parts slid further along the table.
+    "realistic": AssemblyStyle(
+        reach_speed_m_s=0.35,
+        transport_speed_m_s=0.26,
+        duration_jitter=0.2,
+        idle_gap_s=(0.6, 2.0),
+        touches=(1, 2),
+        touch_distance_m=(0.04, 0.12),
+        third_hand=True,
+        rest_after_release_probability=0.5,
+        regrasp_probability=0.4,
+        max_duration_s=700.0,
+        tracker=TrackerStyle(
+            rate_fraction=(0.76, 0.82),
+            stamp_jitter_s=0.0015,
+            drop_probability=0.05,
+            burst_max_samples=8,
+            occlusions_per_minute=1.5,
+            position_noise_m=0.0005,
+            rotation_noise_rad=0.004,
+            noise_cutoff_hz=2.5,
+            drift_m=0.0005,
+            common_drift_m=0.003,
+            reinit_jumps=1,
         ),
     ),
 }
@@ -718,10 +754,30 @@ class _AssemblySimulation:
         yield from self._idle(self._uniform(self.style.settle_s))
         yield from self._drive(hand, part)
 
-    def _release_and_retreat(self, hand: _Hand) -> Generator[None, None, None]:
+    def _release_and_retreat(self, hand: _Hand, part: str) -> Generator[None, None, None]:
         yield from self._idle(self._uniform(self.style.hold_before_release_s))
         yield from self._open(hand)
+        style = self.style
+        # (No random draw unless the style rests: the other styles' demonstrations stay the
+        # same per seed.)
+        if style.rest_after_release_probability > 0.0 and (
+            self.rng.random() < style.rest_after_release_probability
+        ):
+            yield from self._rest_next_to(hand)
+            if self.rng.random() < style.regrasp_probability:
+                yield from self._push(hand.name, part)  # re-grasp, slide, release, retreat
+                return
         yield from self._retreat(hand)
+
+    def _rest_next_to(self, hand: _Hand) -> Generator[None, None, None]:
+        """Stay beside (or on) the part just released, still: both bodies motionless."""
+        beside = hand.plan.copy()
+        direction = np.append(self.rng.normal(0.0, 1.0, 2), 0.5)
+        beside[:3, 3] += (
+            direction / np.linalg.norm(direction) * self._uniform(self.style.rest_offset_m)
+        )
+        yield from self._move(hand, beside, self._jittered(0.8), envelope_end=0.0)
+        yield from self._idle(self._uniform(self.style.rest_after_release_s))
 
     def _along(self, part: str) -> float:
         return float(self.rng.uniform(-1.0, 1.0) * self.style.grasp_offset_m)
@@ -742,7 +798,7 @@ class _AssemblySimulation:
         yield from self._pick(hand, part, along, self._root_target_for(part, parent, constraint))
         yield from self._carry(hand, part, lambda: self._root_target_for(part, parent, constraint))
         self._attach(part, parent, constraint)
-        yield from self._release_and_retreat(hand)
+        yield from self._release_and_retreat(hand, part)
 
     def _relocate(self, hand_name: str, part: str) -> Generator[None, None, None]:
         hand = self.hands[hand_name]
@@ -752,7 +808,7 @@ class _AssemblySimulation:
         yield from self._pick(hand, part, self._along(part), target)
         yield from self._carry(hand, part, lambda: target)
         self._set_down(part)
-        yield from self._release_and_retreat(hand)
+        yield from self._release_and_retreat(hand, part)
 
     def _inspect(self, hand_name: str, part: str) -> Generator[None, None, None]:
         """Lift the whole assembly by its base, turn and tilt it to look at it, set it down
@@ -779,7 +835,7 @@ class _AssemblySimulation:
         yield from self._idle(self._uniform(self.style.inspection_hold_s))
         yield from self._carry(hand, part, lambda: target)
         self._set_down(part)
-        yield from self._release_and_retreat(hand)
+        yield from self._release_and_retreat(hand, part)
 
     def _push(self, hand_name: str, part: str) -> Generator[None, None, None]:
         """A brief displacement touch: pinch, slide the part (or assembly) a few cm, let go."""
@@ -808,6 +864,11 @@ class _AssemblySimulation:
 
     def _give(self, hand_name: str, part: str, handover: _Handover) -> Generator[None, None, None]:
         hand = self.hands[hand_name]
+        if handover.taker == "helper_hand" and self.style.rest_after_release_probability > 0:
+            # The partner takes the part only when nobody works on the assembly (see _take);
+            # with long rests that can take tens of seconds: wait with the part on the table
+            # rather than in the air.
+            yield from self._wait_until(lambda: "main" not in self.locked)
         yield from self._pick(hand, part, -0.28 * PART_SIZES[part][0], None)
         meeting = hand.plan.copy()
         if handover.taker == "helper_hand":  # across the table: meet half-way, higher up
@@ -857,7 +918,7 @@ class _AssemblySimulation:
         yield from self._wait_until(lambda: handover.released)
         yield from self._carry(hand, part, lambda: self._root_target_for(part, parent, constraint))
         self._attach(part, parent, constraint)
-        yield from self._release_and_retreat(hand)
+        yield from self._release_and_retreat(hand, part)
         self.locked.discard("main")
 
     # ---- world events
@@ -1029,6 +1090,7 @@ class _AssemblySimulation:
             quaternions=quaternions,
             valid=np.ones((len(bodies), n_frames), dtype=bool),
         )
+        common = common_tracker_offset(self.rng, times, self.style.rate_hz, self.style.tracker)
         samples = {
             body: track_body(
                 self.rng,
@@ -1037,6 +1099,7 @@ class _AssemblySimulation:
                 quaternions[index],
                 self.style.rate_hz,
                 self.style.tracker,
+                common,
             )
             for index, body in enumerate(bodies)
         }

@@ -4,6 +4,8 @@ Real trackers (OptiTrack / Vicon through vrpn, ...) deliver each body asynchrono
 the effective per-body rate is below the nominal rate, stamps jitter, single samples and
 short bursts go missing (gaps of a few to tens of ms), markers get occluded for 0.1-2 s,
 the noise is coloured by the tracker's own filters, and quaternions come with either sign.
+Magnetic trackers add slow drift (field distortion: mostly common to nearby bodies, see
+`common_offset` of `track_body`) and, after a re-initialisation, a jump of every body at once.
 """
 
 from __future__ import annotations
@@ -34,6 +36,13 @@ class TrackerStyle:
     noise_cutoff_hz: float = 6.0
     sign_flips_per_minute: float = 6.0  # persistent quaternion sign changes
     single_flip_probability: float = 0.01  # isolated flipped samples
+    drift_m: float = 0.0  # slow drift of each body on its own (std), below drift_cutoff_hz
+    drift_cutoff_hz: float = 0.05
+    # Drift shared by all bodies (std) and re-initialisation jumps of every body at once;
+    # applied by the caller through `track_body(common_offset=...)`.
+    common_drift_m: float = 0.0
+    reinit_jumps: int = 0
+    reinit_jump_m: tuple[float, float] = (0.005, 0.02)
 
 
 def _tracked_stamps(
@@ -71,9 +80,11 @@ def track_body(
     quaternions: FloatArray,
     nominal_rate_hz: float,
     style: TrackerStyle,
+    common_offset: FloatArray | None = None,
 ) -> BodySamples:
     """Sample an ideal trajectory (times (T,), positions (T, 3), quaternions (T, 4)) as the
-    tracker would, with the imperfections of `style`."""
+    tracker would, with the imperfections of `style`; `common_offset` (T, 3) is a position
+    error shared by every body (drift, re-initialisation jumps: `common_tracker_offset`)."""
     stamps = _tracked_stamps(rng, float(times[0]), float(times[-1]), nominal_rate_hz, style)
     n = len(stamps)
     sampled_positions = np.stack([np.interp(stamps, times, positions[:, d]) for d in range(3)], 1)
@@ -84,6 +95,12 @@ def track_body(
             rng, n, 3, rate, style.noise_cutoff_hz, style.position_noise_m
         )
         sampled_positions += rng.normal(0.0, style.position_white_noise_m, (n, 3))
+        if style.drift_m > 0.0:
+            sampled_positions += smooth_noise(rng, n, 3, rate, style.drift_cutoff_hz, style.drift_m)
+        if common_offset is not None:
+            sampled_positions += np.stack(
+                [np.interp(stamps, times, common_offset[:, d]) for d in range(3)], 1
+            )
         rotation_noise = smooth_noise(
             rng, n, 3, rate, style.noise_cutoff_hz, style.rotation_noise_rad
         )
@@ -104,3 +121,35 @@ def track_body(
         positions=np.asarray(sampled_positions, dtype=np.float64).reshape(n, 3),
         quaternions=sampled_quaternions,
     )
+
+
+def common_tracker_offset(
+    rng: np.random.Generator, times: FloatArray, rate_hz: float, style: TrackerStyle
+) -> FloatArray | None:
+    """The position error (T, 3) shared by all bodies: slow common drift plus
+    `reinit_jumps` steps (a re-initialised tracker: every body jumps by the same vector at
+    the same instant, so relative poses are unchanged). None when the style has neither."""
+    if style.common_drift_m <= 0.0 and style.reinit_jumps <= 0:
+        return None
+    offset = slow_noise(rng, times, style.drift_cutoff_hz, style.common_drift_m)
+    for _ in range(style.reinit_jumps):
+        when = rng.uniform(times[0] + 0.2 * (times[-1] - times[0]), times[-1])
+        direction = rng.normal(0.0, 1.0, 3)
+        direction /= np.linalg.norm(direction)
+        offset[times >= when] += direction * rng.uniform(*style.reinit_jump_m)
+    return offset
+
+
+def slow_noise(
+    rng: np.random.Generator, times: FloatArray, cutoff_hz: float, std: float
+) -> FloatArray:
+    """Smooth noise (T, 3) below `cutoff_hz` at arbitrary `times`: drawn on a coarse clock of
+    8 x cutoff (where the filter's start-up transient fits in its padding; at the frame rate
+    a 0.05 Hz filter would ring for tens of seconds) and interpolated."""
+    if len(times) == 0 or std == 0.0:
+        return np.zeros((len(times), 3))
+    coarse_rate = 8.0 * cutoff_hz
+    n_coarse = int((times[-1] - times[0]) * coarse_rate) + 2
+    coarse = smooth_noise(rng, n_coarse, 3, coarse_rate, cutoff_hz, std)
+    coarse_times = times[0] + np.arange(n_coarse) / coarse_rate
+    return np.stack([np.interp(times, coarse_times, coarse[:, d]) for d in range(3)], 1)

@@ -19,6 +19,7 @@ from pathlib import Path
 from interaction_segmenter.commands.arguments import add_recording_arguments, recording_triples
 from interaction_segmenter.common.errors import UserFacingError
 from interaction_segmenter.phases.model import FEATURE_TRANSFORMS, OBJECT_PHASE_MODES
+from interaction_segmenter.phases.stillness import StillnessSettings
 from interaction_segmenter.phases.training import TrainingRecording, train_model
 from interaction_segmenter.phases.voting import VOTE_RULES
 
@@ -72,6 +73,13 @@ def configure(parser: argparse.ArgumentParser) -> None:
         metavar="ROUNDS",
         help="hand-level labels: refine the latent finger labels by up to this many rounds of "
         "hard EM (default 0: every finger of a labelled hand is in the phase)",
+    )
+    parser.add_argument(
+        "--stillness",
+        choices=("on", "off"),
+        default="on",
+        help="gate finger-object phases on object motion, so that stillness alone keeps no "
+        "phase alive (phases.stillness; default on)",
     )
     parser.add_argument(
         "--object-phases",
@@ -196,7 +204,7 @@ def run(args: argparse.Namespace) -> int:
         command += ["--window", f"{window:g}"]
     command += ["--transform", args.transform, "--l2", f"{args.l2:g}", "--lag", f"{args.lag:g}"]
     command += ["--threshold", f"{args.threshold:g}", "--release-threshold", f"{release:g}"]
-    command += ["--object-phases", args.object_phases]
+    command += ["--object-phases", args.object_phases, "--stillness", args.stillness]
     if args.hand_label_em:
         command += ["--hand-label-em", str(args.hand_label_em)]
     command += ["--out", str(args.out)]
@@ -210,6 +218,7 @@ def run(args: argparse.Namespace) -> int:
         threshold=float(args.threshold),
         release_threshold=float(release),
         object_phases=args.object_phases,
+        stillness=StillnessSettings() if args.stillness == "on" else None,
         metadata=metadata,
     )
     save_model(model, args.out)

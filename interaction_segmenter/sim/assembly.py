@@ -170,7 +170,7 @@ STYLES: dict[str, AssemblyStyle] = {
         ),
     ),
     # A real tracker's and a real demonstrator's habits (issue 11): a magnetic tracker (bodies
-    # at ~79 % of the nominal clock with irregular gaps, strongly low-passed noise, slow drift,
+    # at ~75 % of the nominal clock with irregular gaps, strongly low-passed noise, slow drift,
     # one re-initialisation jump), a partner's hand taking the hand-over, hands resting still
     # next to parts after releasing them (seconds to tens of seconds), re-grasps of the same
     # part after such a pause, parts slid further along the table.
@@ -186,10 +186,10 @@ STYLES: dict[str, AssemblyStyle] = {
         regrasp_probability=0.4,
         max_duration_s=700.0,
         tracker=TrackerStyle(
-            rate_fraction=(0.76, 0.82),
+            rate_fraction=(0.88, 0.94),
             stamp_jitter_s=0.0015,
-            drop_probability=0.05,
-            burst_max_samples=8,
+            drop_probability=0.04,
+            burst_max_samples=6,
             occlusions_per_minute=1.5,
             position_noise_m=0.0005,
             rotation_noise_rad=0.004,
@@ -207,7 +207,8 @@ class SimulatedAction:
     """One task a hand performed, for plots and sanity checks."""
 
     hand: str
-    kind: str  # relocate | attach | push | give | take | inspect
+    kind: str  # relocate | attach | push | give | take | inspect | rest (still, after
+    # a release) | regrasp (of the part rested beside)
     part: str
     start: float
     end: float
@@ -763,21 +764,26 @@ class _AssemblySimulation:
         if style.rest_after_release_probability > 0.0 and (
             self.rng.random() < style.rest_after_release_probability
         ):
-            yield from self._rest_next_to(hand)
+            yield from self._rest_next_to(hand, part)
             if self.rng.random() < style.regrasp_probability:
+                start = self.time
                 yield from self._push(hand.name, part)  # re-grasp, slide, release, retreat
+                self.actions.append(SimulatedAction(hand.name, "regrasp", part, start, self.time))
                 return
         yield from self._retreat(hand)
 
-    def _rest_next_to(self, hand: _Hand) -> Generator[None, None, None]:
-        """Stay beside (or on) the part just released, still: both bodies motionless."""
+    def _rest_next_to(self, hand: _Hand, part: str) -> Generator[None, None, None]:
+        """Stay beside (or on) the part just released, still: both bodies motionless (an
+        action 'rest' records the still stretch)."""
         beside = hand.plan.copy()
         direction = np.append(self.rng.normal(0.0, 1.0, 2), 0.5)
         beside[:3, 3] += (
             direction / np.linalg.norm(direction) * self._uniform(self.style.rest_offset_m)
         )
         yield from self._move(hand, beside, self._jittered(0.8), envelope_end=0.0)
+        start = self.time
         yield from self._idle(self._uniform(self.style.rest_after_release_s))
+        self.actions.append(SimulatedAction(hand.name, "rest", part, start, self.time))
 
     def _along(self, part: str) -> float:
         return float(self.rng.uniform(-1.0, 1.0) * self.style.grasp_offset_m)

@@ -277,3 +277,61 @@ def test_every_attached_pair_moves_together_after_attachment(which: str, request
         for body in (constraint.parent, constraint.child):
             path = sim.truth.positions[sim.truth.index(body), after]
             assert np.linalg.norm(np.diff(path, axis=0), axis=1).sum() > 0.15
+
+
+@pytest.fixture(scope="module")
+def realistic() -> SimulatedAssembly:
+    return simulate_assembly(71, STYLES["realistic"])
+
+
+def test_realistic_style_has_the_real_recordings_habits(realistic: SimulatedAssembly) -> None:
+    sim = realistic
+    assert len(sim.scene.hands) == 3  # a partner's hand across the table
+    # Rests: the hand stays still next to the part it released, out of any phase with it.
+    rests = [a for a in sim.actions if a.kind == "rest"]
+    assert rests and max(a.end - a.start for a in rests) > 5.0
+    times = sim.truth.times
+    for rest in rests:
+        during = (times >= rest.start) & (times < rest.end)
+        assert not phase_mask(sim, rest.hand, rest.part)[during].any()
+        fingers = [sim.truth.bodies.index(f) for f in sim.scene.hands[rest.hand]]
+        part = sim.truth.bodies.index(rest.part)
+        for body in (*fingers, part):
+            still = np.ptp(sim.truth.positions[body][during], axis=0)
+            assert np.all(still < 0.012)  # drift and free finger motion only
+        gap = np.linalg.norm(
+            sim.truth.positions[fingers[0]][during] - sim.truth.positions[part][during], axis=1
+        )
+        assert gap.max() < 0.15  # next to the part
+    # Re-grasps: the part the hand rested beside is grasped again and slid, right after the
+    # rest: a second phase of the same hand and part after a gap of the rest's length.
+    regrasps = [a for a in sim.actions if a.kind == "regrasp"]
+    assert regrasps
+    for regrasp in regrasps:
+        rest = next(
+            r for r in rests if r.hand == regrasp.hand and abs(regrasp.start - r.end) < 0.05
+        )
+        mask = phase_mask(sim, regrasp.hand, regrasp.part)
+        assert mask[(times >= regrasp.start) & (times <= regrasp.end)].any()
+        assert not mask[(times >= rest.start) & (times < rest.end)].any()
+    # The tracker: bodies delivered at ~75 % of the nominal clock, irregular gaps.
+    for body, samples in sim.samples.items():
+        duration = samples.stamps[-1] - samples.stamps[0]
+        rate = len(samples.stamps) / duration
+        assert 0.65 * sim.scene.rate_hz < rate < 0.85 * sim.scene.rate_hz, body
+        gaps = np.diff(samples.stamps)
+        assert gaps.max() > 5.0 / sim.scene.rate_hz
+
+
+def test_reinitialisation_jump_moves_every_body_by_the_same_vector() -> None:
+    from interaction_segmenter.sim.tracker import TrackerStyle, common_tracker_offset
+
+    times = np.arange(0.0, 60.0, 1.0 / 120.0)
+    style = TrackerStyle(reinit_jumps=1, reinit_jump_m=(0.01, 0.02))
+    offset = common_tracker_offset(np.random.default_rng(0), times, 120.0, style)
+    assert offset is not None
+    steps = np.linalg.norm(np.diff(offset, axis=0), axis=1)
+    jump = int(np.argmax(steps))
+    assert 0.01 <= steps[jump] <= 0.02
+    assert np.sort(steps)[-2] < 1e-9  # one jump, no drift (common_drift_m = 0)
+    assert times[jump] >= 0.2 * 60.0 - 1.0

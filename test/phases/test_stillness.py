@@ -1,0 +1,83 @@
+"""Still hands (phases.stillness): the batch gate equals the streaming one, and stillness alone
+keeps no phase alive (closed-form cases)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from interaction_segmenter.phases.stillness import (
+    GateFrames,
+    StillnessGate,
+    StillnessSettings,
+    gate_still_phases,
+)
+
+RATE = 50.0
+
+
+def _streamed(decided, object_of_pair, positions, valid, frames):
+    gate = StillnessGate(object_of_pair, positions.shape[0], frames)
+    n_frames = decided.shape[1]
+    out = np.zeros_like(decided)
+    for t in range(n_frames):
+        d = t - frames.lag
+        states = gate.update(decided[:, d] if d >= 0 else None, positions[:, t], valid[:, t])
+        if d >= 0:
+            out[:, d] = states
+    return out
+
+
+@pytest.mark.parametrize("lag", [0, 3, 25])
+def test_batch_gate_equals_streaming_gate(lag: int) -> None:
+    rng = np.random.default_rng(lag)
+    n_objects, n_frames = 3, 600
+    # Objects that rest and move in bursts; phases decided at random; gaps in the tracking.
+    steps = rng.normal(0.0, 0.004, (n_objects, n_frames, 3)) * (
+        rng.random((n_objects, n_frames, 1)) < 0.2
+    )
+    positions = np.cumsum(steps, axis=1)
+    valid = rng.random((n_objects, n_frames)) > 0.1
+    object_of_pair = np.array([0, 1, 2, 0, 1])
+    decided = np.repeat(rng.random((5, n_frames // 20)) < 0.6, 20, axis=1)
+    frames = GateFrames.at_rate(StillnessSettings(still_release_s=0.5), RATE, lag)
+    decided[:, n_frames - lag :] = False  # never decided (as analyze_tracks has it)
+    batch = gate_still_phases(decided, object_of_pair, positions, valid, frames)
+    streamed = _streamed(decided, object_of_pair, positions, valid, frames)
+    assert batch.any() and not batch.all()
+    assert np.array_equal(batch[:, : n_frames - lag], streamed[:, : n_frames - lag])
+
+
+def test_a_phase_over_a_still_object_is_never_reported() -> None:
+    n_frames = 1000  # 20 s at 50 Hz, the object resting (1 mm noise), the CRF "in a phase"
+    positions = np.random.default_rng(1).normal(0.0, 0.0005, (1, n_frames, 3))
+    decided = np.zeros((1, n_frames), dtype=bool)
+    decided[0, 100:900] = True
+    frames = GateFrames.at_rate(StillnessSettings(), RATE, lag=50)
+    gated = gate_still_phases(
+        decided, np.array([0]), positions, np.ones((1, n_frames), bool), frames
+    )
+    assert not gated.any()
+
+
+def test_a_phase_ends_when_its_object_has_been_still_for_the_release_time() -> None:
+    n_frames, lag = 1500, 50
+    settings = StillnessSettings(still_release_s=4.0)
+    positions = np.zeros((1, n_frames, 3))
+    # Carried 0.2 m between frames 200 and 300 (0.1 m/s), then resting.
+    positions[0, 200:300, 0] = np.linspace(0.0, 0.2, 100)
+    positions[0, 300:, 0] = 0.2
+    decided = np.zeros((1, n_frames), dtype=bool)
+    decided[0, 190:1300] = True  # the CRF holds the phase through 20 s of stillness
+    frames = GateFrames.at_rate(settings, RATE, lag)
+    gated = gate_still_phases(
+        decided, np.array([0]), positions, np.ones((1, n_frames), bool), frames
+    )
+    on = np.flatnonzero(gated[0])
+    # Confirmed from its first frame (the lag sees the carry begin within 1 s), kept while the
+    # object moved within the last 4 s. Moving = more than 0.05 m/s x 0.1 s = 5 mm over 5
+    # frames; the carry steps 0.2 / 99 m a frame, so the last frame t with
+    # x(t) - x(t - 5) > 5 mm is 301 (x(301) - x(296) = 3 steps = 6.1 mm; at 302: 4.0 mm).
+    assert on[0] == 190
+    assert on[-1] == 301 + round(4.0 * RATE)
+    assert np.all(np.diff(on) == 1)

@@ -35,6 +35,8 @@ setup(
         *tree_data_files("bags"),
     ],
     install_requires=["setuptools", "numpy", "scipy", "pyyaml", "rosbags", "matplotlib"],
+    # `analyze --scheduler tcp://host:8786` runs the batch on a Dask cluster.
+    extras_require={"cluster": ["distributed"]},
     zip_safe=True,
     maintainer="interaction_segmenter developers",
     maintainer_email="interaction-segmenter@example.com",

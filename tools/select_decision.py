@@ -15,45 +15,29 @@ import dataclasses
 from pathlib import Path
 
 from interaction_segmenter.common.frames import FrameClock, tracks_from_samples
-from interaction_segmenter.common.intervals import states_to_intervals
-from interaction_segmenter.common.types import PairPhases, Results
 from interaction_segmenter.phases.analysis import analyze_tracks
-from interaction_segmenter.phases.layout import PairLayout
 from interaction_segmenter.phases.model_file import default_model_path, load_model
 from interaction_segmenter.phases.reporting import ratio
 from interaction_segmenter.phases.scoring import TransitionScore, evaluate_results
-from interaction_segmenter.phases.voting import hysteresis
 from interaction_segmenter.sim.assembly import STYLES, simulate_assembly
 
 TRAINING = ((11, "default"), (12, "default"), (13, "default"), (14, "default"), (15, "default"))
-TRAINING += ((16, "default"),)
-HELD_OUT = ((31, "hesitant"), (32, "hesitant"))
+TRAINING += ((16, "default"), (61, "realistic"), (62, "realistic"))
+HELD_OUT = ((31, "hesitant"), (32, "hesitant"), (71, "realistic"), (72, "realistic"))
 GRID = [(on, off) for on in (0.4, 0.5, 0.6) for off in (0.1, 0.2, 0.3, 0.4) if off <= on]
+MAX_OFFSET_S = 1.0  # transitions match when at most this far apart
 
 
 def hand_score(recordings, model, on: float, off: float) -> TransitionScore:
+    """Hand-object transitions with the decision (on, off): the whole pipeline (hysteresis,
+    still-hand gate, vote) re-run on the recordings."""
+    decision = dataclasses.replace(model, threshold=on, release_threshold=off)
     total = TransitionScore()
-    for sim, tracks, results, trace in recordings:
-        layout = PairLayout.for_scene(sim.scene)
-        fingers = layout.kind == 0
-        lag = model.lag_frames(sim.scene.rate_hz)
-        states = trace.states.copy()
-        decided = hysteresis(trace.decided_probabilities[fingers], on, off)
-        decided[:, max(tracks.n_frames - lag, 0) :] = False
-        states[fingers] = decided
-        hand_states = layout.hand_states(states, model.vote_rule)
-        hands = set(layout.hand_pairs)
-        phases = [p for p in results.phases if (p.a, p.b) not in hands]
-        phases += [
-            PairPhases(h, o, states_to_intervals(tracks.times, hand_states[i]))
-            for i, (h, o) in enumerate(layout.hand_pairs)
-        ]
+    for sim, tracks in recordings:
+        results, _ = analyze_tracks(tracks, sim.scene, decision)
         span = (float(tracks.times[0]), float(tracks.times[-1]) - model.smoothing_lag_s)
         scored, _ = evaluate_results(
-            Results(phases, results.constraints, results.assembly_order),
-            sim.labels,
-            sim.scene,
-            span,
+            results, sim.labels, sim.scene, span, max_offset_s=MAX_OFFSET_S
         )
         for pair in scored:
             if pair.kind == "hand":
@@ -61,12 +45,12 @@ def hand_score(recordings, model, on: float, off: float) -> TransitionScore:
     return total
 
 
-def analysed(seeds, model):
+def analysed(seeds):
     out = []
     for seed, style in seeds:
         sim = simulate_assembly(seed, STYLES[style])
         tracks = tracks_from_samples(sim.scene.bodies, sim.samples, FrameClock(sim.scene.rate_hz))
-        out.append((sim, tracks, *analyze_tracks(tracks, sim.scene, model)))
+        out.append((sim, tracks))
     return out
 
 
@@ -75,10 +59,10 @@ def main() -> None:
     parser.add_argument("--model", type=Path, default=default_model_path())
     parser.add_argument("--test", action="store_true", help="also show the held-out seeds")
     args = parser.parse_args()
-    model = dataclasses.replace(load_model(args.model), release_threshold=None)
-    groups = {"training seeds 11-16": analysed(TRAINING, model)}
+    model = load_model(args.model)
+    groups = {"training seeds (default 11-16, realistic 61-62)": analysed(TRAINING)}
     if args.test:
-        groups["held-out hesitant seeds 31-32"] = analysed(HELD_OUT, model)
+        groups["held-out seeds (hesitant 31-32, realistic 71-72)"] = analysed(HELD_OUT)
     for name, recordings in groups.items():
         print(f"\nhand-object transitions, {name} (lag {model.smoothing_lag_s:g} s)")
         print("  start  release  precision  recall  timing std    TP  FP  FN")

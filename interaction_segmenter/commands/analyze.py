@@ -7,6 +7,13 @@ Writes into DIR:
   assembly.png   object-object phases, assembly order and constraints
 and prints a summary table. Settings come from the same params file as the live node
 (config/interaction_node.yaml by default), so both give the same phases and constraints.
+
+Many bags: repeat `--bag` (with one `--scene` for all, or one per bag; `--labels` one per bag),
+or give a folder holding bags with their scenes beside them (NAME and NAME.scene.yaml, and
+NAME.labels.json when labelled: the layout of `simulate` and of bags/). Each bag gets
+DIR/NAME/, and DIR/summary.txt / summary.json hold one row per bag (scores when labelled).
+`--workers N` runs N worker processes (concurrent.futures); `--scheduler tcp://host:8786`
+runs the same jobs on an existing Dask cluster (the optional extra "cluster": distributed).
 """
 
 from __future__ import annotations
@@ -38,8 +45,9 @@ from interaction_segmenter.phases.messages import (
 )
 from interaction_segmenter.phases.model import InteractionModel
 from interaction_segmenter.phases.plots import plot_run
-from interaction_segmenter.phases.reporting import evaluation_report, results_table
+from interaction_segmenter.phases.reporting import evaluation_report, ratio, results_table
 from interaction_segmenter.phases.results_bag import write_results_bag
+from interaction_segmenter.phases.scoring import TransitionScore, evaluate_results
 from interaction_segmenter.phases.settings import (
     NODE_NAME,
     PARAMETERS,
@@ -49,11 +57,38 @@ from interaction_segmenter.phases.settings import (
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--scene", required=True, type=Path, help="scene YAML of the recording")
-    parser.add_argument("--bag", required=True, type=Path, help="rosbag2 folder or .mcap / .db3")
+    parser.add_argument(
+        "--scene",
+        action="append",
+        type=Path,
+        help="scene YAML (once for all bags or once per bag; default for a folder of bags: "
+        "NAME.scene.yaml beside each bag)",
+    )
+    parser.add_argument(
+        "--bag",
+        action="append",
+        required=True,
+        type=Path,
+        help="rosbag2 folder or .mcap / .db3, or a folder of bags (repeatable)",
+    )
     parser.add_argument("--out", required=True, type=Path, help="output folder")
     parser.add_argument("--model", type=Path, help="CRF model JSON (default: shipped model)")
-    parser.add_argument("--labels", type=Path, help="labels JSON: plot and score against it")
+    parser.add_argument(
+        "--labels",
+        action="append",
+        type=Path,
+        help="labels JSON: plot and score against it (one per bag)",
+    )
+    parser.add_argument(
+        "--workers",
+        type=int,
+        default=1,
+        help="bags analysed at once, in worker processes (default 1)",
+    )
+    parser.add_argument(
+        "--scheduler",
+        help="address of a Dask scheduler (tcp://host:8786): run the bags on that cluster",
+    )
     parser.add_argument(
         "--params-file",
         type=Path,
@@ -189,8 +224,223 @@ def summary_table(analysis: Analysis) -> str:
     return head + "\n\n" + results_table(analysis.results, analysis.scene)
 
 
+@dataclasses.dataclass(frozen=True)
+class BagJob:
+    """One bag of a batch: what a worker needs (plain paths, picklable)."""
+
+    name: str
+    scene: Path
+    bag: Path
+    out: Path
+    labels: Path | None
+    model: Path | None
+    params_file: Path | None
+    plots: bool
+    force: bool
+
+
+@dataclasses.dataclass(frozen=True)
+class BagSummary:
+    """One row of the batch summary."""
+
+    name: str
+    frames: int = 0
+    seconds: float = 0.0
+    hand_phases: int = 0
+    object_phases: int = 0
+    constraints: int = 0
+    # Per kind (hand, object): TP, FP, FN with matches at most MAX_OFFSET_S apart.
+    scores: dict[str, tuple[int, int, int]] | None = None
+    error: str = ""
+
+
+MAX_OFFSET_S = 1.0  # as `evaluate`'s default
+
+
+def is_bag(path: Path) -> bool:
+    return (path / "metadata.yaml").is_file() or (
+        path.is_file() and path.suffix in (".mcap", ".db3")
+    )
+
+
+def _stem(bag: Path) -> Path:
+    return bag.with_suffix("") if bag.is_file() else bag
+
+
+def batch_jobs(args: argparse.Namespace) -> list[BagJob]:
+    """The bags of `--bag` (folders of bags expanded) with their scenes and labels."""
+    bags: list[Path] = []
+    beside: list[bool] = []
+    for given in args.bag:
+        if is_bag(given):
+            bags.append(given)
+            beside.append(False)
+        elif given.is_dir():
+            found = sorted(p for p in given.iterdir() if is_bag(p))
+            if not found:
+                raise UserFacingError(f"{given}: neither a bag nor a folder holding bags")
+            bags += found
+            beside += [True] * len(found)
+        else:
+            raise UserFacingError(f"{given}: no such bag")
+    scenes = args.scene or []
+    if scenes and len(scenes) not in (1, len(bags)):
+        raise UserFacingError(f"{len(scenes)} --scene for {len(bags)} bags: give one, or one each")
+    labels = args.labels or []
+    if labels and len(labels) != len(bags):
+        raise UserFacingError(f"{len(bags)} bags but {len(labels)} --labels: give one per bag")
+    names = [_stem(bag).name for bag in bags]
+    if len(set(names)) != len(names):
+        raise UserFacingError("two bags have the same name: their results folders would clash")
+    jobs = []
+    single = len(bags) == 1 and not beside[0]
+    for index, (bag, name) in enumerate(zip(bags, names, strict=True)):
+        if scenes:
+            scene = scenes[index] if len(scenes) > 1 else scenes[0]
+        else:
+            scene = _stem(bag).with_name(f"{name}.scene.yaml")
+            if not scene.is_file():
+                raise UserFacingError(f"{bag}: no --scene and no {scene.name} beside it")
+        label: Path | None = labels[index] if labels else None
+        if label is None and beside[index]:
+            candidate = _stem(bag).with_name(f"{name}.labels.json")
+            label = candidate if candidate.is_file() else None
+        out = args.out if single else args.out / name
+        jobs.append(
+            BagJob(
+                name,
+                scene,
+                bag,
+                out,
+                label,
+                args.model,
+                args.params_file,
+                not args.no_plots,
+                args.force,
+            )
+        )
+    return jobs
+
+
+def analyze_job(job: BagJob) -> BagSummary:
+    """Analyse one bag and write its results folder (run in a worker process)."""
+    try:
+        labels = load_results(job.labels) if job.labels else None
+        analysis = analyze_bag(job.scene, job.bag, job.model, job.params_file)
+        write_outputs(analysis, job.out, labels, job.plots, job.force)
+    except (UserFacingError, OSError) as error:
+        return BagSummary(job.name, error=str(error).splitlines()[0])
+    results, scene = analysis.results, analysis.scene
+    times = analysis.tracks.times
+    scores = None
+    if labels is not None:
+        span = (float(times[0]), float(times[-1]) - analysis.model.smoothing_lag_s)
+        pairs, _ = evaluate_results(results, labels, scene, span, max_offset_s=MAX_OFFSET_S)
+        scores = {}
+        for kind in ("hand", "object"):
+            total = sum((p.score for p in pairs if p.kind == kind), TransitionScore())
+            scores[kind] = (total.true_positives, total.false_positives, total.false_negatives)
+    return BagSummary(
+        job.name,
+        frames=analysis.tracks.n_frames,
+        seconds=float(times[-1] - times[0]),
+        hand_phases=sum(len(p.intervals) for p in results.phases if p.a in scene.hands),
+        object_phases=sum(len(p.intervals) for p in results.phases if p.a in scene.objects),
+        constraints=len(results.constraints),
+        scores=scores,
+    )
+
+
+def batch_table(summaries: list[BagSummary]) -> list[str]:
+    """One row per bag; precision / recall per bag and over all (matches <= 1 s apart)."""
+    lines = [
+        f"{'bag':28s} {'frames':>7s} {'s':>7s} {'hand ph':>7s} {'obj ph':>6s} {'constr':>6s} "
+        f"{'hand P':>6s} {'hand R':>6s} {'obj P':>6s} {'obj R':>6s}"
+    ]
+    totals = {kind: TransitionScore() for kind in ("hand", "object")}
+    for row in summaries:
+        if row.error:
+            lines.append(f"{row.name:28s} FAILED: {row.error}")
+            continue
+        cells = []
+        for kind in ("hand", "object"):
+            if row.scores is None:
+                cells += ["-", "-"]
+                continue
+            tp, fp, fn = row.scores[kind]
+            score = TransitionScore(tp, fp, fn)
+            totals[kind] = totals[kind] + score
+            cells += [ratio(score.precision), ratio(score.recall)]
+        lines.append(
+            f"{row.name:28s} {row.frames:7d} {row.seconds:7.1f} {row.hand_phases:7d} "
+            f"{row.object_phases:6d} {row.constraints:6d} "
+            + " ".join(f"{cell:>6s}" for cell in cells)
+        )
+    if any(row.scores for row in summaries):
+        cells = [
+            ratio(getattr(totals[kind], attribute))
+            for kind in ("hand", "object")
+            for attribute in ("precision", "recall")
+        ]
+        lines.append(f"{'all labelled bags':28s} {'':51s}" + " ".join(f"{c:>6s}" for c in cells))
+    return lines
+
+
+def run_batch(args: argparse.Namespace, jobs: list[BagJob]) -> int:
+    """Analyse every job in worker processes (or on a Dask cluster), with progress."""
+    import json
+    from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
+
+    if args.workers < 1:
+        raise UserFacingError("--workers must be >= 1")
+    args.out.mkdir(parents=True, exist_ok=True)
+    client = None
+    executor: Executor
+    if args.scheduler:
+        try:
+            from distributed import Client
+        except ImportError:
+            raise UserFacingError(
+                "--scheduler needs Dask distributed (pip install 'interaction_segmenter[cluster]')"
+            ) from None
+        try:
+            client = Client(args.scheduler, timeout=10)
+        except OSError as error:
+            raise UserFacingError(f"--scheduler {args.scheduler}: {error}") from None
+        executor = client.get_executor()
+    else:
+        executor = ProcessPoolExecutor(max_workers=args.workers)
+    summaries: dict[str, BagSummary] = {}
+    try:
+        futures = [executor.submit(analyze_job, job) for job in jobs]
+        with tqdm(total=len(jobs), desc="analyze", unit="bag", file=sys.stderr) as bar:
+            for future in as_completed(futures):
+                summary = future.result()
+                summaries[summary.name] = summary
+                bar.set_postfix_str(summary.name)
+                bar.update(1)
+    finally:
+        executor.shutdown()
+        if client is not None:
+            client.close()
+    ordered = [summaries[job.name] for job in jobs]
+    table = batch_table(ordered)
+    print("\n".join(table))
+    (args.out / "summary.txt").write_text("\n".join(table) + "\n", encoding="utf-8")
+    (args.out / "summary.json").write_text(
+        json.dumps([dataclasses.asdict(row) for row in ordered], indent=1) + "\n",
+        encoding="utf-8",
+    )
+    print(f"wrote {args.out / 'summary.txt'} and one results folder per bag")
+    return 2 if any(row.error for row in ordered) else 0
+
+
 def run(args: argparse.Namespace) -> int:
-    labels = load_results(args.labels) if args.labels else None
+    jobs = batch_jobs(args)
+    if len(jobs) > 1 or args.scheduler or jobs[0].out != args.out:
+        return run_batch(args, jobs)
+    job = jobs[0]
+    labels = load_results(job.labels) if job.labels else None
     stages = ["reading the bag", "phases and constraints", "writing results"]
     with tqdm(total=len(stages), desc="analyze", unit="step", file=sys.stderr) as bar:
 
@@ -199,7 +449,7 @@ def run(args: argparse.Namespace) -> int:
                 bar.update(1)
             bar.set_postfix_str(label)
 
-        analysis = analyze_bag(args.scene, args.bag, args.model, args.params_file, progress)
+        analysis = analyze_bag(job.scene, job.bag, job.model, job.params_file, progress)
         progress("writing results")
         written = write_outputs(analysis, args.out, labels, not args.no_plots, args.force)
         bar.update(1)

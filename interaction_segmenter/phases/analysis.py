@@ -34,7 +34,7 @@ from interaction_segmenter.phases.features import pair_feature_blocks, pair_sign
 from interaction_segmenter.phases.layout import PairLayout, scene_tracks
 from interaction_segmenter.phases.model import PAIR_KINDS, InteractionModel
 from interaction_segmenter.phases.stillness import GateFrames, gate_still_phases
-from interaction_segmenter.phases.tracker import attachment_tracker
+from interaction_segmenter.phases.tracker import attachment_tracker, finger_hands
 from interaction_segmenter.phases.voting import hysteresis
 
 
@@ -252,6 +252,7 @@ def analyze_tracks(
         states[fingers] = gate_still_phases(
             states[fingers],
             np.asarray([object_row[int(b)] for b in layout.pair_b[fingers]]),
+            finger_hands(layout, fingers),
             ordered.positions[object_rows],
             ordered.valid[object_rows],
             GateFrames.at_rate(model.stillness, rate, lag),

@@ -100,13 +100,22 @@ def _blocks(true: Sequence[Interval], detected: Sequence[Interval]) -> list[tupl
     return list(groups.values())
 
 
-def _match(true_times: list[float], detected_times: list[float]) -> list[float]:
-    """Timing errors of the minimum-cost one-to-one matching of two transition lists."""
+def _match(
+    true_times: list[float], detected_times: list[float], max_offset_s: float | None = None
+) -> list[float]:
+    """Timing errors of the minimum-cost one-to-one matching of two transition lists; with
+    `max_offset_s`, pairs further apart than that are not matches (their cost is raised so
+    the assignment prefers the pairs within it, then they are dropped)."""
     if not true_times or not detected_times:
         return []
     cost = np.abs(np.subtract.outer(np.asarray(detected_times), np.asarray(true_times)))
+    if max_offset_s is not None:
+        cost = np.where(cost > max_offset_s, cost + 1e6, cost)
     rows, cols = linear_sum_assignment(cost)
-    return [detected_times[r] - true_times[c] for r, c in zip(rows, cols, strict=True)]
+    errors = [detected_times[r] - true_times[c] for r, c in zip(rows, cols, strict=True)]
+    if max_offset_s is not None:
+        errors = [e for e in errors if abs(e) <= max_offset_s]
+    return errors
 
 
 def score_transitions(
@@ -114,8 +123,11 @@ def score_transitions(
     detected: Sequence[Interval],
     span: tuple[float, float] | None = None,
     edge_tolerance: float = 1e-6,
+    max_offset_s: float | None = None,
 ) -> TransitionScore:
-    """Paper-style transition score of one pair's detected phases against its true phases."""
+    """Paper-style transition score of one pair's detected phases against its true phases;
+    `max_offset_s`: a detected transition further than that from its true one is a false
+    positive and the true one a false negative (None: the block rule alone)."""
 
     def keep(time: float) -> bool:
         if span is None:
@@ -128,7 +140,9 @@ def score_transitions(
         true_ends = [true[i][1] for i in true_ids if keep(true[i][1])]
         det_starts = [detected[j][0] for j in detected_ids if keep(detected[j][0])]
         det_ends = [detected[j][1] for j in detected_ids if keep(detected[j][1])]
-        errors = _match(true_starts, det_starts) + _match(true_ends, det_ends)
+        errors = _match(true_starts, det_starts, max_offset_s) + _match(
+            true_ends, det_ends, max_offset_s
+        )
         n_true = len(true_starts) + len(true_ends)
         n_detected = len(det_starts) + len(det_ends)
         score.true_positives += len(errors)
@@ -184,8 +198,10 @@ def evaluate_results(
     scene: Scene,
     span: tuple[float, float] | None = None,
     edge_tolerance: float = 0.05,
+    max_offset_s: float | None = None,
 ) -> tuple[list[PairEvaluation], list[ConstraintEvaluation]]:
-    """Score every labelled or detected pair and every labelled constraint.
+    """Score every labelled or detected pair and every labelled constraint (`max_offset_s`:
+    see `score_transitions`).
 
     Pairs are matched regardless of order (labels list object pairs in assembly order); a
     constraint found for (child, parent) is inverted before comparing.
@@ -199,7 +215,7 @@ def evaluate_results(
         found = detected[key].intervals if key in detected else []
         if not true_intervals and not found:
             continue
-        score = score_transitions(true_intervals, found, span, edge_tolerance)
+        score = score_transitions(true_intervals, found, span, edge_tolerance, max_offset_s)
         pairs.append(PairEvaluation(reference.a, reference.b, pair_kind(scene, reference.a), score))
     estimates = {frozenset((c.parent, c.child)): c for c in results.constraints}
     constraints: list[ConstraintEvaluation] = []

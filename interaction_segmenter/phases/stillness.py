@@ -11,6 +11,11 @@ reported as a phase only when
 * **recently moving:** the object moved (faster than `motion_speed_m_s` over
   `motion_window_s`) somewhere in [d - still_release_s, d + L],
 
+and, in a hand-over, a phase that is recently moving but not confirmed yet is also reported
+from the first frame in its CRF phase at which a finger of another hand is in a reported phase
+with the same object (the taker grasps a part the giver holds still; it moves only once the
+giver lets go);
+
 where L is the model's smoothing lag: the decision for frame d is taken at frame d + L, so the
 lag's look-ahead is used and a normal grasp (the part lifts within a second) is reported from
 its first frame. A hand resting next to a part it released is never confirmed; a phase whose
@@ -68,24 +73,55 @@ def moving_frames(positions: FloatArray, valid: BoolArray, window: int, step_m: 
     return moving
 
 
+def other_hand_pairs(object_of_pair: np.ndarray, hand_of_pair: np.ndarray) -> BoolArray:
+    """(P, P): pair p' has the same object as p and another finger (of any hand)."""
+    same_object = object_of_pair[:, None] == object_of_pair[None, :]
+    return np.asarray(same_object & ~np.eye(len(object_of_pair), dtype=bool))
+
+
 def gate_still_phases(
     decided: BoolArray,
     object_of_pair: np.ndarray,
+    hand_of_pair: np.ndarray,
     positions: FloatArray,
     valid: BoolArray,
     frames: GateFrames,
 ) -> BoolArray:
     """Gated states (P, T) of CRF decisions (P, T) (decision of frame d, known at d + lag) for
-    pairs whose object is row object_of_pair[p] of positions (Q, T, 3) / valid (Q, T)."""
+    pairs whose object is row object_of_pair[p] of positions (Q, T, 3) / valid (Q, T) and
+    whose finger belongs to hand hand_of_pair[p]."""
+    n_pairs, n_frames = decided.shape
+    if n_frames == 0:
+        return np.zeros_like(decided)
+    confirmed, recent = _confirmed_and_recent(decided, object_of_pair, positions, valid, frames)
+    moved = decided & confirmed & recent
+    # Hand-overs: held by another hand in a reported phase, since the CRF phase began.
+    others = other_hand_pairs(object_of_pair, hand_of_pair).astype(np.int64)
+    held_by_other = (others @ moved.astype(np.int64)) > 0
+    index = np.arange(n_frames)
+    rising = decided & ~np.concatenate([np.zeros((n_pairs, 1), bool), decided[:, :-1]], axis=1)
+    segment_start = np.maximum.accumulate(np.where(rising, index, -1), axis=1)
+    last_held = np.maximum.accumulate(np.where(held_by_other & decided, index, -1), axis=1)
+    held_since_start = last_held >= segment_start
+    return np.asarray(decided & recent & (confirmed | held_since_start))
+
+
+def _confirmed_and_recent(
+    decided: BoolArray,
+    object_of_pair: np.ndarray,
+    positions: FloatArray,
+    valid: BoolArray,
+    frames: GateFrames,
+) -> tuple[BoolArray, BoolArray]:
+    """Per pair and frame (P, T): the CRF phase is confirmed / its object recently moving."""
     n_pairs, n_frames = decided.shape
     out = np.zeros_like(decided)
-    if n_frames == 0:
-        return out
     moving = moving_frames(positions, valid, frames.motion_window, frames.motion_step_m)
     index = np.arange(n_frames)
     last_moving = np.maximum.accumulate(np.where(moving, index, -(10**12)), axis=1)
     seen_to = np.minimum(index + frames.lag, n_frames - 1)  # the newest frame known at d
     recent = last_moving[:, seen_to] >= index - frames.still_release  # (Q, T)
+    object_of_pair = np.asarray(object_of_pair, dtype=np.int64)
     pad = np.zeros((n_pairs, 1), dtype=np.int8)
     edges = np.diff(np.concatenate([pad, decided.astype(np.int8), pad], axis=1), axis=1)
     for p in range(n_pairs):
@@ -102,9 +138,8 @@ def gate_still_phases(
             distance[~valid[q, s : last + 1]] = 0.0
             farthest = np.maximum.accumulate(distance)  # over [s, s + k]
             known = seen_to[s : e + 1] - s
-            confirmed = farthest[known] > frames.confirm_motion_m
-            out[p, s : e + 1] = confirmed & recent[q, s : e + 1]
-    return out
+            out[p, s : e + 1] = farthest[known] > frames.confirm_motion_m
+    return out, recent[object_of_pair]
 
 
 class StillnessGate:
@@ -112,8 +147,16 @@ class StillnessGate:
     decisions of frame t - lag (None before the first decided frame) and the objects'
     positions / valid flags of frame t; returns the gated states of frame t - lag."""
 
-    def __init__(self, object_of_pair: np.ndarray, n_objects: int, frames: GateFrames):
+    def __init__(
+        self,
+        object_of_pair: np.ndarray,
+        hand_of_pair: np.ndarray,
+        n_objects: int,
+        frames: GateFrames,
+    ):
         self.object_of_pair = np.asarray(object_of_pair, dtype=np.int64)
+        self._others = other_hand_pairs(self.object_of_pair, np.asarray(hand_of_pair))
+        self._others_int = self._others.astype(np.int64)
         self.frames = frames
         depth = max(frames.lag, frames.motion_window) + 1
         self._depth = depth
@@ -124,6 +167,7 @@ class StillnessGate:
         self._in_phase = np.zeros(n_pairs, dtype=bool)
         self._origin = np.full((n_pairs, 3), np.nan)
         self._farthest = np.zeros(n_pairs)
+        self._held_by_other = np.zeros(n_pairs, dtype=bool)
         self.t = 0
 
     def update(
@@ -149,6 +193,7 @@ class StillnessGate:
             # A new CRF phase at d: its origin is the object's first seen position in [d, t].
             self._origin[p] = np.nan
             self._farthest[p] = 0.0
+            self._held_by_other[p] = False
             for f in range(d, t + 1):
                 self._extend(int(p), f % depth)
         for p in np.flatnonzero(decided & self._in_phase):
@@ -156,7 +201,9 @@ class StillnessGate:
         self._in_phase = np.asarray(decided, dtype=bool).copy()
         confirmed = self._farthest > frames.confirm_motion_m
         recent = self._last_moving[q] >= d - frames.still_release
-        return np.asarray(self._in_phase & confirmed & recent)
+        moved = self._in_phase & confirmed & recent
+        self._held_by_other |= self._in_phase & ((self._others_int @ moved.astype(np.int64)) > 0)
+        return np.asarray(self._in_phase & recent & (confirmed | self._held_by_other))
 
     def _extend(self, p: int, ring_slot: int) -> None:
         q = self.object_of_pair[p]

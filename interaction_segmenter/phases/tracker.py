@@ -134,6 +134,7 @@ class InteractionTracker:
             object_row = {int(row): k for k, row in enumerate(self._object_rows)}
             self.stillness = StillnessGate(
                 np.asarray([object_row[int(b)] for b in layout.pair_b[self._finger_pairs]]),
+                finger_hands(layout, self._finger_pairs),
                 len(self._object_rows),
                 GateFrames.at_rate(model.stillness, self.rate_hz, self.lag),
             )
@@ -275,6 +276,16 @@ class InteractionTracker:
         if self.attachments is None:
             return None
         return [self.attachments.phase_intervals(k) for k in range(len(self._object_names))]
+
+
+def finger_hands(layout: PairLayout, pairs: np.ndarray) -> np.ndarray:
+    """The hand (row of layout.hand_pairs' hands, in scene order) of each finger pair."""
+    hand_of = {}
+    for h, (hand, _obj) in enumerate(layout.hand_pairs):
+        for p in layout.hand_fingers[h, : layout.hand_finger_count[h]]:
+            hand_of[int(p)] = hand
+    names = sorted(set(hand_of.values()))
+    return np.asarray([names.index(hand_of[int(p)]) for p in pairs], dtype=np.int64)
 
 
 def attachment_tracker(

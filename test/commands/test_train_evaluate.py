@@ -57,6 +57,12 @@ def test_train_then_evaluate_on_an_unseen_bag(
         (["--threshold", "1.5"], "--threshold"),
         (["--window", "0"], "--window"),
         (["--lag", "0.5", "--decimation", "2"], "--lag needs --decimation 1"),
+        (["--l2", "nan"], "--l2 must be a finite number"),
+        (["--lag", "nan"], "--lag must be a finite number"),
+        (["--lag", "inf"], "--lag must be a finite number"),
+        (["--lag", "100"], "--lag must be at most"),
+        (["--window", "nan"], "--window must be a finite number"),
+        (["--hand-label-em", "-1"], "--hand-label-em"),
     ],
 )
 def test_bad_training_options_are_one_line_errors(
@@ -76,3 +82,94 @@ def test_labels_count_must_match_the_bags(
     second = triple(demos, 52)[:4]  # scene and bag, no labels
     assert main(["evaluate", *first, *second]) == 2
     assert "2 --bag but 1 --labels" in capsys.readouterr().err
+
+
+def _write_labels(path: Path, phases: list[dict]) -> Path:
+    import json
+
+    path.write_text(json.dumps({"phases": phases}), encoding="utf-8")
+    return path
+
+
+def _train_with_labels(demos: Path, labels: Path, out: Path) -> list[str]:
+    name = demos / "assembly_s51"
+    return [
+        "train",
+        "--scene",
+        f"{name}.scene.yaml",
+        "--bag",
+        str(name),
+        "--labels",
+        str(labels),
+        "--max-iterations",
+        "5",
+        "--out",
+        str(out),
+    ]
+
+
+@pytest.mark.parametrize(
+    ("phases", "message"),
+    [
+        ([], "no phase is labelled"),
+        ([{"a": "right_hand", "b": "handel", "intervals": [[1.0, 2.0]]}], "no labelled pair"),
+        ([{"a": "right_hand", "b": "base_plate", "intervals": []}], "no pair of the scene has"),
+        # Relative times for a bag on another clock: outside the recording.
+        ([{"a": "right_hand", "b": "base_plate", "intervals": [[500.0, 510.0]]}], "outside"),
+    ],
+)
+def test_degenerate_labels_are_errors(
+    demos: Path,
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+    phases: list[dict],
+    message: str,
+) -> None:
+    labels = _write_labels(tmp_path / "labels.json", phases)
+    assert main(_train_with_labels(demos, labels, tmp_path / "m.json")) == 2
+    err = capsys.readouterr().err
+    assert message in err and "Traceback" not in err
+    assert not (tmp_path / "m.json").exists()
+
+
+def test_hand_level_labels_train_and_unknown_pairs_are_listed(
+    demos: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    import json
+
+    truth = json.loads((demos / "assembly_s51.labels.json").read_text())
+    hands = [p for p in truth["phases"] if p["a"].endswith("_hand")]
+    typo = {"a": "right_hand", "b": "handel", "intervals": [[1.0, 2.0]]}
+    labels = _write_labels(tmp_path / "labels.json", [*hands, typo])
+    assert main(_train_with_labels(demos, labels, tmp_path / "m.json")) == 0
+    err = capsys.readouterr().err
+    assert "1 labelled pair(s) not in the scene, ignored: (right_hand, handel)" in err
+    model = load_model(tmp_path / "m.json")
+    counts = model.metadata["labelled_frames"]["finger_object"]
+    assert counts["in_phase"] == counts["latent_in_phase"] > 0  # all inferred from hands
+    assert f"{counts['in_phase']} of {counts['frames']} pair-frames labelled in a phase" in err
+
+
+def test_a_ten_message_bag_does_not_train(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from dataclasses import replace
+
+    from interaction_segmenter.sim import bags, simulate_assembly
+    from interaction_segmenter.sim.assembly import STYLES
+
+    sim = simulate_assembly(3, STYLES["brisk"], n_parts=3)
+    first = {body: samples for body, samples in list(sim.samples.items())}
+    short = {
+        body: replace(
+            s, stamps=s.stamps[:1], positions=s.positions[:1], quaternions=s.quaternions[:1]
+        )
+        for body, s in first.items()
+    }
+    sim.samples = short
+    bags.write_assembly(sim, tmp_path, "tiny")
+    name = tmp_path / "tiny"
+    args = ["train", "--scene", f"{name}.scene.yaml", "--bag", str(name)]
+    args += ["--labels", f"{name}.labels.json", "--out", str(tmp_path / "m.json")]
+    assert main(args) == 2
+    assert "a labelled recording needs at least" in capsys.readouterr().err

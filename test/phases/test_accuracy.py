@@ -3,7 +3,7 @@ train` on simulator seeds 11-16 of the default style (docs/models.md), is tested
 with a different demonstrator style (hesitant: slower, noisier tracker, more occlusions).
 
 Targets of issue 4: transition precision >= 0.95, recall >= 0.90, timing-error std <= 150 ms;
-constraint error <= 3 mm and <= 1 deg, asserted for hand-object transitions (finger vote of
+constraint error <= 3 mm and <= 1 deg, asserted (transitions matched at most 1 s apart) for hand-object transitions (finger vote of
 the CRF decisions with hysteresis, thresholds chosen on the training seeds by
 tools/select_decision.py), object-object transitions (rigid attachment tracker) and the
 constraints. Figures are printed (pytest -s).
@@ -24,6 +24,7 @@ from interaction_segmenter.phases.training import TrainingRecording
 from interaction_segmenter.sim.assembly import STYLES, simulate_assembly
 
 TEST_SEEDS = (31, 32)
+MAX_OFFSET_S = 1.0  # a transition matches a true one at most 1 s away (issue 11)
 
 
 def recording(seed: int, style: str) -> TrainingRecording:
@@ -44,7 +45,9 @@ def evaluation():
         results, _ = analyze_tracks(test.tracks, test.scene, model)
         times = test.tracks.times
         span = (float(times[0]), float(times[-1]) - model.smoothing_lag_s)
-        pairs, constraints = evaluate_results(results, test.labels, test.scene, span)
+        pairs, constraints = evaluate_results(
+            results, test.labels, test.scene, span, max_offset_s=MAX_OFFSET_S
+        )
         for pair in pairs:
             totals[pair.kind] = totals.get(pair.kind, TransitionScore()) + pair.score
         for c in constraints:

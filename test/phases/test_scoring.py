@@ -83,3 +83,15 @@ def test_nothing_detected_and_nothing_to_find_is_not_a_perfect_score() -> None:
     assert np.isnan(missed.precision) and missed.recall == 0.0
     assert ratio(empty.precision) == "n/a" and ratio(0.5) == "0.500"
     assert "precision n/a" in summary_lines([], [])[0]
+
+
+def test_matches_further_apart_than_the_offset_are_errors_of_both_kinds() -> None:
+    true, detected = [(1.0, 5.0)], [(1.5, 7.0)]  # start 0.5 s late, end 2 s late
+    block = score_transitions(true, detected)
+    assert (block.true_positives, block.false_positives, block.false_negatives) == (2, 0, 0)
+    near = score_transitions(true, detected, max_offset_s=1.0)
+    assert (near.true_positives, near.false_positives, near.false_negatives) == (1, 1, 1)
+    assert near.timing_errors == [0.5]
+    # Two detected starts in one block: the one within the offset is the match.
+    two = score_transitions([(1.0, 9.0)], [(1.2, 3.0), (3.1, 9.0)], max_offset_s=1.0)
+    assert two.true_positives == 2 and two.false_positives == 2 and two.false_negatives == 0

@@ -16,8 +16,8 @@ from interaction_segmenter.phases.stillness import (
 RATE = 50.0
 
 
-def _streamed(decided, object_of_pair, positions, valid, frames):
-    gate = StillnessGate(object_of_pair, positions.shape[0], frames)
+def _streamed(decided, object_of_pair, hand_of_pair, positions, valid, frames):
+    gate = StillnessGate(object_of_pair, hand_of_pair, positions.shape[0], frames)
     n_frames = decided.shape[1]
     out = np.zeros_like(decided)
     for t in range(n_frames):
@@ -42,8 +42,9 @@ def test_batch_gate_equals_streaming_gate(lag: int) -> None:
     decided = np.repeat(rng.random((5, n_frames // 20)) < 0.6, 20, axis=1)
     frames = GateFrames.at_rate(StillnessSettings(still_release_s=0.5), RATE, lag)
     decided[:, n_frames - lag :] = False  # never decided (as analyze_tracks has it)
-    batch = gate_still_phases(decided, object_of_pair, positions, valid, frames)
-    streamed = _streamed(decided, object_of_pair, positions, valid, frames)
+    hand_of_pair = np.array([0, 0, 1, 1, 1])
+    batch = gate_still_phases(decided, object_of_pair, hand_of_pair, positions, valid, frames)
+    streamed = _streamed(decided, object_of_pair, hand_of_pair, positions, valid, frames)
     assert batch.any() and not batch.all()
     assert np.array_equal(batch[:, : n_frames - lag], streamed[:, : n_frames - lag])
 
@@ -55,7 +56,7 @@ def test_a_phase_over_a_still_object_is_never_reported() -> None:
     decided[0, 100:900] = True
     frames = GateFrames.at_rate(StillnessSettings(), RATE, lag=50)
     gated = gate_still_phases(
-        decided, np.array([0]), positions, np.ones((1, n_frames), bool), frames
+        decided, np.array([0]), np.array([0]), positions, np.ones((1, n_frames), bool), frames
     )
     assert not gated.any()
 
@@ -71,7 +72,7 @@ def test_a_phase_ends_when_its_object_has_been_still_for_the_release_time() -> N
     decided[0, 190:1300] = True  # the CRF holds the phase through 20 s of stillness
     frames = GateFrames.at_rate(settings, RATE, lag)
     gated = gate_still_phases(
-        decided, np.array([0]), positions, np.ones((1, n_frames), bool), frames
+        decided, np.array([0]), np.array([0]), positions, np.ones((1, n_frames), bool), frames
     )
     on = np.flatnonzero(gated[0])
     # Confirmed from its first frame (the lag sees the carry begin within 1 s), kept while the
@@ -81,3 +82,24 @@ def test_a_phase_ends_when_its_object_has_been_still_for_the_release_time() -> N
     assert on[0] == 190
     assert on[-1] == 301 + round(4.0 * RATE)
     assert np.all(np.diff(on) == 1)
+
+
+def test_a_hand_over_is_confirmed_by_the_giver() -> None:
+    # Object carried by hand 0 (frames 100-200), held still in the air, taken by hand 1 at
+    # frame 400, which carries it on only from frame 600 (the giver lets go first).
+    n_frames, lag = 900, 50
+    positions = np.zeros((1, n_frames, 3))
+    positions[0, 100:200, 0] = np.linspace(0.0, 0.2, 100)
+    positions[0, 200:600, 0] = 0.2
+    positions[0, 600:700, 0] = np.linspace(0.2, 0.4, 100)
+    positions[0, 700:, 0] = 0.4
+    decided = np.zeros((2, n_frames), dtype=bool)
+    decided[0, 90:480] = True  # giver
+    decided[1, 400:720] = True  # taker
+    frames = GateFrames.at_rate(StillnessSettings(still_release_s=8.0), RATE, lag)
+    valid = np.ones((1, n_frames), bool)
+    gated = gate_still_phases(decided, np.array([0, 0]), np.array([0, 1]), positions, valid, frames)
+    assert np.array_equal(gated[0], decided[0])
+    assert np.flatnonzero(gated[1])[0] == 400  # from the grasp, not from the carry at 600
+    alone = gate_still_phases(decided, np.array([0, 0]), np.array([1, 1]), positions, valid, frames)
+    assert np.flatnonzero(alone[1])[0] > 400  # the same hand's fingers do not confirm

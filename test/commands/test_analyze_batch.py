@@ -1,0 +1,85 @@
+"""`analyze` over many bags: a folder of bags in worker processes and on a local Dask cluster
+give the same results, equal to analysing each bag alone."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from interaction_segmenter.cli import main
+
+SEEDS = (61, 62)
+
+
+@pytest.fixture(scope="module")
+def corpus(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    out = tmp_path_factory.mktemp("corpus")
+    for seed in SEEDS:
+        args = ["simulate", "--family", "assembly", "--seed", str(seed), "--style", "brisk"]
+        assert main([*args, "--parts", "3", "--out", str(out)]) == 0
+    return out
+
+
+@pytest.fixture(scope="module")
+def with_workers(corpus: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    out = tmp_path_factory.mktemp("workers")
+    assert (
+        main(["analyze", "--bag", str(corpus), "--out", str(out), "--workers", "2", "--no-plots"])
+        == 0
+    )
+    return out
+
+
+def test_a_folder_of_bags_gives_one_results_folder_each_and_a_summary(
+    corpus: Path, with_workers: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    rows = json.loads((with_workers / "summary.json").read_text())
+    assert [row["name"] for row in rows] == [f"assembly_s{seed}" for seed in SEEDS]
+    for row in rows:
+        assert not row["error"] and row["frames"] > 0
+        hand_tp, hand_fp, hand_fn = row["scores"]["hand"]  # labels beside the bags: scored
+        assert hand_tp > 0 and hand_tp + hand_fn > 0 and hand_fp >= 0
+    text = (with_workers / "summary.txt").read_text()
+    assert "all labelled bags" in text
+    # Each results folder equals analysing that bag on its own.
+    name = corpus / f"assembly_s{SEEDS[0]}"
+    single = tmp_path / "single"
+    args = ["analyze", "--scene", f"{name}.scene.yaml", "--bag", str(name), "--out", str(single)]
+    assert main([*args, "--no-plots"]) == 0
+    batch = with_workers / name.name / "results.json"
+    assert batch.read_bytes() == (single / "results.json").read_bytes()
+
+
+def test_a_local_dask_cluster_gives_the_same_results_as_worker_processes(
+    corpus: Path, with_workers: Path, tmp_path: Path
+) -> None:
+    import distributed  # pinned in requirements.txt (the "cluster" extra)
+
+    with distributed.LocalCluster(
+        n_workers=2,
+        processes=True,
+        threads_per_worker=1,
+        host="127.0.0.1",
+        dashboard_address=None,
+    ) as cluster:
+        out = tmp_path / "dask"
+        args = ["analyze", "--bag", str(corpus), "--out", str(out)]
+        assert main([*args, "--scheduler", cluster.scheduler_address, "--no-plots"]) == 0
+    assert json.loads((out / "summary.json").read_text()) == json.loads(
+        (with_workers / "summary.json").read_text()
+    )
+    for seed in SEEDS:
+        name = f"assembly_s{seed}"
+        assert (out / name / "results.json").read_bytes() == (
+            with_workers / name / "results.json"
+        ).read_bytes()
+
+
+def test_bags_and_labels_must_pair_up(corpus: Path, tmp_path: Path, capsys) -> None:
+    name = corpus / f"assembly_s{SEEDS[0]}"
+    args = ["analyze", "--bag", str(name), "--bag", str(corpus / f"assembly_s{SEEDS[1]}")]
+    args += ["--labels", f"{name}.labels.json", "--out", str(tmp_path / "x")]
+    assert main(args) == 2
+    assert "2 bags but 1 --labels" in capsys.readouterr().err

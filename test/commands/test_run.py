@@ -559,6 +559,8 @@ def test_package_xml_lists_every_runtime_dependency_the_code_imports() -> None:
         "tqdm": "python3-tqdm",
     }
     no_rosdep_key = {"rosbags"}  # pip-installed, said in package.xml and the README
+    # Optional: imported only by `analyze --scheduler` (setup.py extra "cluster").
+    no_rosdep_key |= {"distributed"}
     tree = ElementTree.parse(REPO / "package.xml")
     declared = {e.text for e in tree.getroot() if e.tag in ("exec_depend", "depend")}
     imported: set[str] = set()

@@ -49,7 +49,7 @@ def trained():
         model,
         smoothing_lag_s=1.0,
         threshold=0.6,
-        release_threshold=0.2,
+        release_threshold=0.1,
         object_phases="rigid",
         stillness=StillnessSettings(),
     )

@@ -85,6 +85,7 @@ def test_a_phase_ends_when_its_object_has_been_still_for_the_release_time() -> N
 
 
 def test_a_hand_over_is_confirmed_by_the_giver() -> None:
+    """(Any other finger in a reported phase with the object confirms, of either hand.)"""
     # Object carried by hand 0 (frames 100-200), held still in the air, taken by hand 1 at
     # frame 400, which carries it on only from frame 600 (the giver lets go first).
     n_frames, lag = 900, 50
@@ -101,5 +102,5 @@ def test_a_hand_over_is_confirmed_by_the_giver() -> None:
     gated = gate_still_phases(decided, np.array([0, 0]), np.array([0, 1]), positions, valid, frames)
     assert np.array_equal(gated[0], decided[0])
     assert np.flatnonzero(gated[1])[0] == 400  # from the grasp, not from the carry at 600
-    alone = gate_still_phases(decided, np.array([0, 0]), np.array([1, 1]), positions, valid, frames)
-    assert np.flatnonzero(alone[1])[0] > 400  # the same hand's fingers do not confirm
+    alone = gate_still_phases(decided[1:], np.array([0]), np.array([1]), positions, valid, frames)
+    assert np.flatnonzero(alone[0])[0] > 400  # without the giver: only once it is carried

@@ -11,6 +11,8 @@ from interaction_segmenter.io.bag_writer import write_bag
 from interaction_segmenter.io.cdr import decode_pose_stamped, decode_stamped_doubles
 from interaction_segmenter.io.labels import (
     check_against_scene,
+    check_label_times,
+    labels_for_scene,
     load_results,
     parse_results,
     results_to_dict,
@@ -24,9 +26,11 @@ __all__ = [
     "ReadReport",
     "TopicCounts",
     "check_against_scene",
+    "check_label_times",
     "decode_pose_stamped",
     "decode_stamped_doubles",
     "describe_bag",
+    "labels_for_scene",
     "load_results",
     "load_scene",
     "open_bag",

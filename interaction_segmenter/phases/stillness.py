@@ -96,8 +96,9 @@ def gate_still_phases(
     confirmed, recent = _confirmed_and_recent(decided, object_of_pair, positions, valid, frames)
     moved = decided & confirmed & recent
     # Hand-overs: held by another hand in a reported phase, since the CRF phase began.
-    others = other_hand_pairs(object_of_pair, hand_of_pair).astype(np.int64)
-    held_by_other = (others @ moved.astype(np.int64)) > 0
+    # (A float product: BLAS, exact for these 0/1 sums; an integer one is 10x slower.)
+    others = other_hand_pairs(object_of_pair, hand_of_pair).astype(np.float64)
+    held_by_other = (others @ moved.astype(np.float64)) > 0.5
     index = np.arange(n_frames)
     rising = decided & ~np.concatenate([np.zeros((n_pairs, 1), bool), decided[:, :-1]], axis=1)
     segment_start = np.maximum.accumulate(np.where(rising, index, -1), axis=1)

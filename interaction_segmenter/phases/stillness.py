@@ -157,7 +157,7 @@ class StillnessGate:
     ):
         self.object_of_pair = np.asarray(object_of_pair, dtype=np.int64)
         self._others = other_hand_pairs(self.object_of_pair, np.asarray(hand_of_pair))
-        self._others_int = self._others.astype(np.int64)
+        self._others_float = self._others.astype(np.float64)  # BLAS product, exact for 0/1
         self.frames = frames
         depth = max(frames.lag, frames.motion_window) + 1
         self._depth = depth
@@ -190,21 +190,33 @@ class StillnessGate:
         d = t - frames.lag
         q = self.object_of_pair
         starting = decided & ~self._in_phase
-        for p in np.flatnonzero(starting):
-            # A new CRF phase at d: its origin is the object's first seen position in [d, t].
-            self._origin[p] = np.nan
-            self._farthest[p] = 0.0
-            self._held_by_other[p] = False
-            for f in range(d, t + 1):
-                self._extend(int(p), f % depth)
+        if starting.any():
+            slots = np.arange(d, t + 1) % depth
+            for p in np.flatnonzero(starting):
+                self._start(int(p), slots)
         for p in np.flatnonzero(decided & self._in_phase):
             self._extend(int(p), slot)
         self._in_phase = np.asarray(decided, dtype=bool).copy()
         confirmed = self._farthest > frames.confirm_motion_m
         recent = self._last_moving[q] >= d - frames.still_release
         moved = self._in_phase & confirmed & recent
-        self._held_by_other |= self._in_phase & ((self._others_int @ moved.astype(np.int64)) > 0)
+        held = (self._others_float @ moved.astype(np.float64)) > 0.5
+        self._held_by_other |= self._in_phase & held
         return np.asarray(self._in_phase & recent & (confirmed | self._held_by_other))
+
+    def _start(self, p: int, slots: np.ndarray) -> None:
+        """A new CRF phase at d: its origin is the object's first seen position in [d, t]
+        (ring `slots`), and the farthest it has been from there since."""
+        q = self.object_of_pair[p]
+        self._held_by_other[p] = False
+        self._farthest[p] = 0.0
+        seen = slots[self._valid[slots, q]]
+        if seen.size == 0:
+            self._origin[p] = np.nan
+            return
+        self._origin[p] = self._positions[seen[0], q]
+        distances = np.linalg.norm(self._positions[seen, q] - self._origin[p], axis=-1)
+        self._farthest[p] = float(distances.max())
 
     def _extend(self, p: int, ring_slot: int) -> None:
         q = self.object_of_pair[p]

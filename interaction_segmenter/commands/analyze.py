@@ -32,7 +32,12 @@ from interaction_segmenter.common.errors import UserFacingError
 from interaction_segmenter.common.params import load_params_file
 from interaction_segmenter.common.types import PoseTracks, Results, Scene
 from interaction_segmenter.io.bag_reader import read_tracks
-from interaction_segmenter.io.labels import load_results, save_results
+from interaction_segmenter.io.labels import (
+    check_label_times,
+    labels_for_scene,
+    load_results,
+    save_results,
+)
 from interaction_segmenter.io.scene import load_scene
 from interaction_segmenter.phases.analysis import PhaseTrace, analyze_tracks
 from interaction_segmenter.phases.constraint_messages import constraint_array_bytes
@@ -322,11 +327,31 @@ def batch_jobs(args: argparse.Namespace) -> list[BagJob]:
     return jobs
 
 
+def checked_labels(job: BagJob) -> Results | None:
+    """The job's labels, checked against its scene (pairs it lacks: one warning on stderr;
+    none it has, or no phase: an error)."""
+    if job.labels is None:
+        return None
+    labels, notes = labels_for_scene(
+        load_results(job.labels), load_scene(job.scene), str(job.labels)
+    )
+    for note in notes:
+        print(f"warning: {note}", file=sys.stderr)
+    return labels
+
+
+def _check_times(labels: Results | None, analysis: Analysis, job: BagJob) -> None:
+    if labels is not None:
+        times = analysis.tracks.times
+        check_label_times(labels, float(times[0]), float(times[-1]), str(job.labels))
+
+
 def analyze_job(job: BagJob) -> BagSummary:
     """Analyse one bag and write its results folder (run in a worker process)."""
     try:
-        labels = load_results(job.labels) if job.labels else None
+        labels = checked_labels(job)
         analysis = analyze_bag(job.scene, job.bag, job.model, job.params_file)
+        _check_times(labels, analysis, job)
         write_outputs(analysis, job.out, labels, job.plots, job.force)
     except (UserFacingError, OSError) as error:
         return BagSummary(job.name, error=str(error).splitlines()[0])
@@ -440,7 +465,7 @@ def run(args: argparse.Namespace) -> int:
     if len(jobs) > 1 or args.scheduler or jobs[0].out != args.out:
         return run_batch(args, jobs)
     job = jobs[0]
-    labels = load_results(job.labels) if job.labels else None
+    labels = checked_labels(job)
     stages = ["reading the bag", "phases and constraints", "writing results"]
     with tqdm(total=len(stages), desc="analyze", unit="step", file=sys.stderr) as bar:
 
@@ -450,6 +475,7 @@ def run(args: argparse.Namespace) -> int:
             bar.set_postfix_str(label)
 
         analysis = analyze_bag(job.scene, job.bag, job.model, job.params_file, progress)
+        _check_times(labels, analysis, job)
         progress("writing results")
         written = write_outputs(analysis, args.out, labels, not args.no_plots, args.force)
         bar.update(1)

@@ -83,3 +83,25 @@ def test_bags_and_labels_must_pair_up(corpus: Path, tmp_path: Path, capsys) -> N
     args += ["--labels", f"{name}.labels.json", "--out", str(tmp_path / "x")]
     assert main(args) == 2
     assert "2 bags but 1 --labels" in capsys.readouterr().err
+
+
+def test_analyze_checks_labels_against_the_scene_and_the_bag(
+    corpus: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    name = corpus / f"assembly_s{SEEDS[0]}"
+    truth = json.loads(Path(f"{name}.labels.json").read_text())
+    typo = {"a": "right_hand", "b": "handel", "intervals": [[1.0, 2.0]]}
+    labels = tmp_path / "typo.json"
+    labels.write_text(json.dumps({"phases": [*truth["phases"], typo]}))
+    args = ["analyze", "--scene", f"{name}.scene.yaml", "--bag", str(name), "--no-plots"]
+    assert main([*args, "--labels", str(labels), "--out", str(tmp_path / "a")]) == 0
+    assert "not in the scene, ignored: (right_hand, handel)" in capsys.readouterr().err
+    late = tmp_path / "late.json"
+    late.write_text(
+        json.dumps(
+            {"phases": [{"a": "right_hand", "b": "base_plate", "intervals": [[1000.0, 1001.0]]}]}
+        )
+    )
+    assert main([*args, "--labels", str(late), "--out", str(tmp_path / "b")]) == 2
+    err = capsys.readouterr().err
+    assert "outside the recording" in err and "Traceback" not in err

@@ -561,6 +561,8 @@ def test_package_xml_lists_every_runtime_dependency_the_code_imports() -> None:
         "threadpoolctl": "python3-threadpoolctl",
     }
     no_rosdep_key = {"rosbags", "dtaidistance"}  # pip-installed, said in package.xml, README
+    # Optional: imported only by `analyze --scheduler` (setup.py extra "cluster").
+    no_rosdep_key |= {"distributed"}
     tree = ElementTree.parse(REPO / "package.xml")
     declared = {e.text for e in tree.getroot() if e.tag in ("exec_depend", "depend")}
     imported: set[str] = set()

@@ -29,15 +29,17 @@ from tqdm import tqdm
 
 from interaction_segmenter.common import paths
 from interaction_segmenter.common.errors import UserFacingError
+from interaction_segmenter.common.frames import tracks_from_samples
 from interaction_segmenter.common.params import load_params_file
 from interaction_segmenter.common.types import PoseTracks, Results, Scene
-from interaction_segmenter.io.bag_reader import read_tracks
+from interaction_segmenter.io.bag_reader import read_segments, read_tracks
 from interaction_segmenter.io.labels import (
     check_label_times,
     labels_for_scene,
     load_results,
     save_results,
 )
+from interaction_segmenter.io.outputs import check_output_dir
 from interaction_segmenter.io.scene import load_scene
 from interaction_segmenter.phases.analysis import PhaseTrace, analyze_tracks
 from interaction_segmenter.phases.constraint_messages import constraint_array_bytes
@@ -102,6 +104,12 @@ def configure(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--no-plots", action="store_true", help="skip phases.png, assembly.png")
     parser.add_argument("--force", action="store_true", help="overwrite results in --out")
+    parser.add_argument(
+        "--split-on-time-jump",
+        action="store_true",
+        help="a bag whose header stamps jump: analyse each part between the jumps on its own "
+        "(OUT/segment_K/), as the live node starts afresh at each jump",
+    )
 
 
 @dataclasses.dataclass
@@ -148,9 +156,49 @@ def analyze_bag(
         max_stamp_jump_s=settings["max_stamp_jump"],
         expected_frame_id=settings["expected_frame_id"],
     )
+    step("phases and constraints")
+    return analysis_of(tracks, scene, model, settings, report.summary(), bag)
+
+
+def analyze_segments(
+    scene_path: Path, bag: Path, model_path: Path | None = None, params_file: Path | None = None
+) -> list[Analysis]:
+    """`analyze_bag` for a bag whose header stamps jump: one analysis per segment between the
+    jumps (`--split-on-time-jump`), as the live node starts afresh at each."""
+    settings = node_settings(params_file)
+    scene = load_scene(scene_path)
+    model = prepare_model(model_path, settings)
+    recordings, report = read_segments(
+        bag,
+        scene,
+        stamps=settings["stamp_source"],
+        max_stamp_jump_s=settings["max_stamp_jump"],
+        expected_frame_id=settings["expected_frame_id"],
+    )
+    clock = frame_clock(scene, settings)
+    return [
+        analysis_of(
+            tracks_from_samples(scene.tracked_bodies, recording.bodies, clock),
+            scene,
+            model,
+            settings,
+            report.summary(),
+            bag,
+        )
+        for recording in recordings
+    ]
+
+
+def analysis_of(
+    tracks: PoseTracks,
+    scene: Scene,
+    model: InteractionModel,
+    settings: dict[str, Any],
+    read_summary: str,
+    bag: Path,
+) -> Analysis:
     if tracks.n_frames == 0:
         raise UserFacingError(f"{bag}: no frame could be formed from the scene's pose topics")
-    step("phases and constraints")
     results, trace = analyze_tracks(
         tracks, scene, model, constraint_period_s=settings["constraint_period"]
     )
@@ -171,7 +219,7 @@ def analyze_bag(
         hand_observed=hand_pairs_observed(layout, pair_valid),
         frame_indices=np.round(tracks.times * scene.rate_hz).astype(np.int64),
         constraint_messages=messages,
-        read_summary=report.summary(),
+        read_summary=read_summary,
     )
 
 
@@ -460,8 +508,20 @@ def run_batch(args: argparse.Namespace, jobs: list[BagJob]) -> int:
     return 2 if any(row.error for row in ordered) else 0
 
 
+def check_out(out: Path, force: bool) -> None:
+    """Before any work: `out` can hold the results (not a file, writable), and results
+    already there are only replaced with --force."""
+    check_output_dir(out, force=True)
+    for name in ("results.json", "results.mcap", "summary.txt"):
+        if (out / name).exists() and not force:
+            raise UserFacingError(f"{out / name} exists (use --force to overwrite)")
+
+
 def run(args: argparse.Namespace) -> int:
+    check_out(args.out, args.force)
     jobs = batch_jobs(args)
+    if args.split_on_time_jump:
+        return run_segments(args, jobs)
     if len(jobs) > 1 or args.scheduler or jobs[0].out != args.out:
         return run_batch(args, jobs)
     job = jobs[0]
@@ -486,4 +546,26 @@ def run(args: argparse.Namespace) -> int:
         span = (float(times[0]), float(times[-1]) - analysis.model.smoothing_lag_s)
         print(evaluation_report(analysis.results, labels, analysis.scene, span))
     print("wrote " + ", ".join(str(p) for p in written))
+    return 0
+
+
+def run_segments(args: argparse.Namespace, jobs: list[Any]) -> int:
+    """--split-on-time-jump: each bag's segments analysed on their own, OUT/segment_K/."""
+    if len(jobs) != 1:
+        raise UserFacingError("--split-on-time-jump takes one --bag")
+    job = jobs[0]
+    labels = checked_labels(job)
+    analyses = analyze_segments(job.scene, job.bag, job.model, job.params_file)
+    print(analyses[0].read_summary)
+    for index, analysis in enumerate(analyses):
+        out = args.out / f"segment_{index}"
+        check_out(out, args.force)
+        segment_labels = labels if labels is not None and len(analyses) == 1 else None
+        written = write_outputs(analysis, out, segment_labels, not args.no_plots, args.force)
+        times = analysis.tracks.times
+        print(f"segment {index}: {times[0]:.3f} to {times[-1]:.3f} s")
+        print(summary_table(analysis))
+        print("wrote " + ", ".join(str(p) for p in written))
+    if labels is not None and len(analyses) > 1:
+        print("labels are not scored per segment (their times span the whole recording)")
     return 0

@@ -29,6 +29,7 @@ MAX_LAG_S = 10.0  # a longer smoothing lag delays every decision beyond any live
 def configure(parser: argparse.ArgumentParser) -> None:
     add_recording_arguments(parser)
     parser.add_argument("--out", required=True, type=Path, help="model JSON to write")
+    parser.add_argument("--force", action="store_true", help="replace an existing --out")
     parser.add_argument(
         "--window",
         action="append",
@@ -131,8 +132,10 @@ def _finite(name: str, value: float) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from interaction_segmenter.io.outputs import check_output_file
     from interaction_segmenter.phases.model_file import save_model
 
+    check_output_file(args.out, args.force)  # before minutes of training, not after
     windows = tuple(args.window or [0.1])
     for window in windows:
         _finite("--window", window)

@@ -102,3 +102,24 @@ def damaged_copy(source: Path, target: Path, at: float = 1 / 3, size: int = 4096
     data[start : start + size] = bytes(b ^ 0xFF for b in data[start : start + size])
     mcap.write_bytes(bytes(data))
     return target
+
+
+def jumped_copy(source: Path, target: Path, shift_s: int, after: float = 0.5) -> Path:
+    """A copy of the bag `source` whose PoseStamped header stamps move by `shift_s` seconds
+    for every message received after fraction `after` of the bag (a tracker's clock jump)."""
+    from rosbags.rosbag2 import Reader
+
+    store = project_typestore()
+    with Reader(source) as reader, Writer(target, version=9) as writer:
+        cut = reader.start_time + int((reader.end_time - reader.start_time) * after)
+        connections = {
+            c.id: writer.add_connection(c.topic, c.msgtype, typestore=store)
+            for c in reader.connections
+        }
+        for connection, ns, data in reader.messages():
+            if ns > cut and connection.msgtype == POSE:
+                message = store.deserialize_cdr(data, POSE)
+                message.header.stamp.sec += shift_s
+                data = bytes(store.serialize_cdr(message, POSE))
+            writer.write(connections[connection.id], ns, data)
+    return target

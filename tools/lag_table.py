@@ -4,8 +4,8 @@ lag costs (docs/crf.md, "Two speeds of truth"). Held-out simulator seeds of anot
     .venv/bin/python tools/lag_table.py [--seeds 31 32] [--style hesitant]
 
 Prints a Markdown table: per lag, hand- and finger-object transition precision, recall and
-timing std (matches <= 1 s apart). The detection latency of a confirmed event is the lag itself
-(its provisional event comes at once, with lag 0's accuracy).
+timing std, transitions matched at most 1 s apart. The detection latency of a confirmed event
+is the lag itself (its provisional event comes at once, with lag 0's accuracy).
 """
 
 from __future__ import annotations
@@ -41,7 +41,7 @@ def main() -> None:
         for tracks, sim in demos:
             results, _ = analyze_tracks(tracks, sim.scene, model)
             span = (float(tracks.times[0]), float(tracks.times[-1]) - lag)
-            pairs, _ = evaluate_results(results, sim.labels, sim.scene, span)
+            pairs, _ = evaluate_results(results, sim.labels, sim.scene, span, max_offset_s=1.0)
             for pair in pairs:
                 totals[pair.kind] = totals.get(pair.kind, TransitionScore()) + pair.score
         for kind in ("hand", "finger"):

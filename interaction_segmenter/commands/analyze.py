@@ -52,7 +52,12 @@ from interaction_segmenter.phases.messages import (
 )
 from interaction_segmenter.phases.model import InteractionModel
 from interaction_segmenter.phases.plots import plot_run
-from interaction_segmenter.phases.reporting import evaluation_report, ratio, results_table
+from interaction_segmenter.phases.reporting import (
+    detection_latency_lines,
+    evaluation_report,
+    ratio,
+    results_table,
+)
 from interaction_segmenter.phases.results_bag import write_results_bag
 from interaction_segmenter.phases.scoring import TransitionScore, evaluate_results
 from interaction_segmenter.phases.settings import (
@@ -545,6 +550,15 @@ def run(args: argparse.Namespace) -> int:
         times = analysis.tracks.times
         span = (float(times[0]), float(times[-1]) - analysis.model.smoothing_lag_s)
         print(evaluation_report(analysis.results, labels, analysis.scene, span))
+    object_pairs = [analysis.trace.pairs[int(k)] for k in analysis.layout.object_pairs]
+    print()
+    print(
+        "\n".join(
+            detection_latency_lines(
+                analysis.results, analysis.trace, object_pairs, analysis.model.smoothing_lag_s
+            )
+        )
+    )
     print("wrote " + ", ".join(str(p) for p in written))
     return 0
 

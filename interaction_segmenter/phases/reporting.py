@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
 
 from interaction_segmenter.common.types import Results, Scene
+from interaction_segmenter.phases.analysis import PhaseTrace
 from interaction_segmenter.phases.scoring import (
     ConstraintEvaluation,
     PairEvaluation,
@@ -121,4 +123,34 @@ def summary_lines(
         )
     else:
         lines.append(f"constraints    0/{len(constraints)} found")
+    return lines
+
+
+def detection_latency_lines(
+    results: Results, trace: PhaseTrace, object_pairs: Sequence[tuple[str, str]], lag_s: float
+) -> list[str]:
+    """Offline, the confirmed detection latency the live node would have for each phase start
+    (publication - dated time): the smoothing lag for finger- and hand-object phases; for an
+    object-object phase, from its back-dated start to the first frame its attachment is known,
+    plus the lag (the live node publishes the decided frame one lag later)."""
+    objects = {tuple(pair) for pair in object_pairs}
+    row_of = {tuple(pair): row for row, pair in enumerate(trace.pairs)}
+    latencies: list[float] = []
+    for phase in results.phases:
+        row = row_of.get((phase.a, phase.b))
+        if row is None or (phase.a, phase.b) not in objects:
+            continue
+        known = trace.times[trace.states[row]]
+        for start, _end in phase.intervals:
+            after = known[known >= start - 1e-9]
+            if after.size:
+                latencies.append(float(after[0]) - start + lag_s)
+    lines = ["== detection latency (s) of phase starts: publication - dated time"]
+    lines.append(f"finger-, hand-object   {lag_s:.2f} (the smoothing lag; provisional events: 0)")
+    if latencies:
+        values = np.asarray(latencies)
+        lines.append(
+            f"object-object          median {np.median(values):.2f}, p95 "
+            f"{np.percentile(values, 95):.2f}, max {values.max():.2f} ({values.size} phases)"
+        )
     return lines

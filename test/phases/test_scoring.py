@@ -95,3 +95,30 @@ def test_matches_further_apart_than_the_offset_are_errors_of_both_kinds() -> Non
     # Two detected starts in one block: the one within the offset is the match.
     two = score_transitions([(1.0, 9.0)], [(1.2, 3.0), (3.1, 9.0)], max_offset_s=1.0)
     assert two.true_positives == 2 and two.false_positives == 2 and two.false_negatives == 0
+
+
+def test_offline_detection_latency_of_object_phases() -> None:
+    """A phase dated to 1.0 s whose attachment is known from 3.0 s on: 2 s + the lag."""
+    import numpy as np
+
+    from interaction_segmenter.common.types import PairPhases, Results
+    from interaction_segmenter.phases.analysis import PhaseTrace
+    from interaction_segmenter.phases.reporting import detection_latency_lines
+
+    times = np.arange(0, 10, 0.5)
+    states = np.zeros((1, times.size), dtype=bool)
+    states[0, (times >= 3.0) & (times <= 6.0)] = True
+    trace = PhaseTrace(
+        times=times,
+        pairs=[("base", "cap")],
+        probabilities=np.zeros((1, times.size)),
+        decided_probabilities=np.zeros((1, times.size)),
+        states=states,
+        hand_pairs=[],
+        hand_probabilities=np.zeros((0, times.size)),
+        hand_states=np.zeros((0, times.size), dtype=bool),
+    )
+    results = Results(phases=[PairPhases("base", "cap", [(1.0, 6.0)])])
+    lines = detection_latency_lines(results, trace, [("base", "cap")], lag_s=0.5)
+    assert "1 phases" in lines[-1] and "median 2.50" in lines[-1]
+    assert "0.50 (the smoothing lag" in lines[1]

@@ -29,8 +29,6 @@ from functools import partial
 from typing import Any
 
 import numpy as np
-import rclpy
-import rclpy.executors
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped, WrenchStamped
 from interaction_segmenter_msgs.msg import CartesianStiffness
@@ -41,7 +39,6 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from std_msgs.msg import Float32MultiArray
 
-from interaction_segmenter.common.errors import UserFacingError
 from interaction_segmenter.common.params import ParameterError
 from interaction_segmenter.control.model_file import load_controller
 from interaction_segmenter.control.node_settings import FZI_PARAMETERS, NODE_NAME, PARAMETERS
@@ -49,6 +46,7 @@ from interaction_segmenter.control.recording import reference_objects
 from interaction_segmenter.control.runtime import ControllerRuntime, RuntimeStatus
 from interaction_segmenter.control.tracker import Limits
 from interaction_segmenter.io.scene import load_scene
+from interaction_segmenter.ros.node_main import run_node
 from interaction_segmenter.ros.parameters import declare_all
 
 WINDOW = 4096
@@ -291,22 +289,7 @@ class ControllerNode(Node):
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    rclpy.init(args=list(sys.argv if argv is None else argv))
-    node = None
-    try:
-        node = ControllerNode()
-        rclpy.spin(node)
-    except (UserFacingError, OSError) as error:
-        print(f"{NODE_NAME}: error: {error}", file=sys.stderr)
-        return 2
-    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
-    return 0
+    return run_node(ControllerNode, NODE_NAME, argv)
 
 
 if __name__ == "__main__":

@@ -29,8 +29,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import rclpy
-import rclpy.executors
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped
 from interaction_segmenter_msgs.msg import (
@@ -52,7 +50,6 @@ from rclpy.serialization import deserialize_message
 from std_srvs.srv import Trigger
 from tf2_msgs.msg import TFMessage
 
-from interaction_segmenter.common.errors import UserFacingError
 from interaction_segmenter.common.frames import Frame, FrameAssembler
 from interaction_segmenter.common.health import (
     HealthThresholds,
@@ -76,6 +73,7 @@ from interaction_segmenter.phases.settings import (
     prepare_model,
 )
 from interaction_segmenter.phases.tracker import InteractionTracker
+from interaction_segmenter.ros.node_main import run_node
 from interaction_segmenter.ros.parameters import accept_live_changes, declare_all
 
 LEVELS = {
@@ -457,22 +455,7 @@ def _format(value: float | int) -> str:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    rclpy.init(args=list(sys.argv if argv is None else argv))
-    node = None
-    try:
-        node = InteractionNode()
-        rclpy.spin(node)
-    except (UserFacingError, OSError) as error:
-        print(f"{NODE_NAME}: error: {error}", file=sys.stderr)
-        return 2
-    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
-    return 0
+    return run_node(InteractionNode, NODE_NAME, argv)
 
 
 if __name__ == "__main__":

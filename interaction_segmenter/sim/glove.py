@@ -24,7 +24,7 @@ labels format of DESIGN.md (hand-object intervals from the first to the last hel
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -46,7 +46,8 @@ from interaction_segmenter.sim.motion import (
 )
 from interaction_segmenter.sim.tracker import TrackerStyle, quantized_stamps, track_body
 
-HAND, CUP, BOX = "hand", "cup", "box"
+HAND, CUP, BOX, BALL = "hand", "cup", "box", "ball"
+OBJECTS = (CUP, BOX, BALL)
 JOINT_STATE_TOPIC = "/glove/joint_states"
 JOINT_NAMES = (
     "thumb_rotation",
@@ -87,9 +88,13 @@ GRASP_POSTURE = {
         1.1, 0.4, 0.3, 0.7, 0.7, 0.6, 0.3, 0.65, 0.55, 0.3, 0.15,
         0.4, 0.5, 0.3, 0.1, 0.35, 0.45, 0.25, 0.1, 0.2, -0.1, 0.1,
     ]),
+    BALL: np.array([  # spherical grasp: every finger half closed, spread
+        0.8, 0.5, 0.4, 0.6, 0.6, 0.75, 0.45, 0.6, 0.8, 0.45, 0.2,
+        0.6, 0.8, 0.45, 0.2, 0.6, 0.75, 0.4, 0.2, 0.3, 0.05, -0.05,
+    ]),
 }
 # fmt: on
-OBJECT_HEIGHT = {CUP: 0.05, BOX: 0.03}
+OBJECT_HEIGHT = {CUP: 0.05, BOX: 0.03, BALL: 0.04}
 
 
 @dataclass(frozen=True)
@@ -108,11 +113,53 @@ class GloveStyle:
     hand_drift_m: float = 0.003
     min_frames: int = 350
     max_frames: int = 2000
+    # Person and session style (the defaults reproduce the original two-object sequences).
+    n_objects: int = 2  # 2 or 3 (cup, box, ball)
+    speed: float = 1.0  # divides every duration above
+    calibration_gain: tuple[float, float] = (1.0, 1.0)  # per joint, uniform in this range
+    calibration_offset_rad: float = 0.0  # per joint, normal spread of the sensor offset
+    regrasp_probability: float = 0.0  # per pick: put down, let go, grasp again, carry on
+    target_frames: tuple[int, int] | None = None  # picks are added until inside this range
     tracker: TrackerStyle = field(
         default_factory=lambda: TrackerStyle(
             occlusions_per_minute=1.0, single_flip_probability=0.02
         )
     )
+
+
+# Named styles: train on one person, test on others (issue 9).
+GLOVE_STYLES: dict[str, GloveStyle] = {
+    "default": GloveStyle(),
+    # the training person: short sequences like the paper's (350-400 frames)
+    "person_a": GloveStyle(target_frames=(350, 400), idle_s=(0.6, 1.5)),
+    # another person: other calibration, faster, re-grasps, longer idle periods
+    "person_b": GloveStyle(
+        target_frames=(350, 400),
+        speed=1.25,
+        calibration_gain=(0.92, 1.08),
+        calibration_offset_rad=0.04,
+        regrasp_probability=0.35,
+        idle_s=(0.8, 2.5),
+    ),
+    "person_b_long": GloveStyle(
+        target_frames=(1450, 1550),
+        speed=1.25,
+        calibration_gain=(0.92, 1.08),
+        calibration_offset_rad=0.04,
+        regrasp_probability=0.35,
+        idle_s=(0.8, 2.5),
+    ),
+    # slower, with a third object (ball)
+    "person_c_3obj": GloveStyle(
+        target_frames=(350, 400),
+        n_objects=3,
+        speed=0.9,
+        calibration_gain=(0.95, 1.05),
+        calibration_offset_rad=0.03,
+        regrasp_probability=0.2,
+        idle_s=(0.6, 1.5),
+    ),
+}
 
 
 @dataclass
@@ -132,7 +179,7 @@ class SimulatedGlove:
             "family": "glove",
             "rate_hz": self.style.rate_hz,
             "hand": HAND,
-            "objects": [CUP, BOX],
+            "objects": list(glove_objects(self.style)),
             "joint_names": list(JOINT_NAMES),
             "frames": {"times": joint.stamps.tolist(), "label": list(self.frame_labels)},
             "phases": [
@@ -142,14 +189,65 @@ class SimulatedGlove:
         }
 
 
+def glove_objects(style: GloveStyle) -> tuple[str, ...]:
+    if style.n_objects not in (2, 3):
+        raise ValueError("the glove simulator has 2 or 3 objects")
+    return OBJECTS[: style.n_objects]
+
+
 def glove_scene(style: GloveStyle) -> Scene:
     return Scene(
         rate_hz=style.rate_hz,
         pose_topic="/mocap/{body}/pose",
         hands={},
-        objects=(HAND, CUP, BOX),
+        objects=(HAND, *glove_objects(style)),
         joint_state_topic=JOINT_STATE_TOPIC,
     )
+
+
+def _scaled(style: GloveStyle) -> GloveStyle:
+    """Durations divided by the style's speed."""
+    if style.speed == 1.0:
+        return style
+    k = 1.0 / style.speed
+    return replace(
+        style,
+        reach_s=(style.reach_s[0] * k, style.reach_s[1] * k),
+        close_s=(style.close_s[0] * k, style.close_s[1] * k),
+        carry_s=(style.carry_s[0] * k, style.carry_s[1] * k),
+        hold_s=(style.hold_s[0] * k, style.hold_s[1] * k),
+        open_s=(style.open_s[0] * k, style.open_s[1] * k),
+        idle_s=(style.idle_s[0] * k, style.idle_s[1] * k),
+    )
+
+
+def _pick_order(rng: np.random.Generator, style: GloveStyle, objects: tuple[str, ...]) -> list[str]:
+    if style.target_frames is None:
+        picks_of = {
+            obj: int(rng.integers(style.picks_per_object[0], style.picks_per_object[1] + 1))
+            for obj in objects
+        }
+        order = [obj for obj in objects for _ in range(picks_of[obj])]
+        rng.shuffle(order)
+        return order
+    # Enough picks for the target length (mean pick duration from the style), objects in turn
+    # in a random order, never the same object twice in a row.
+    mean = (
+        sum(sum(r) / 2 for r in (style.reach_s, style.close_s, style.carry_s, style.open_s))
+        + sum(style.reach_s) / 2
+        + 1.3 * sum(style.hold_s) / 2
+        + sum(style.idle_s) / 2
+        + 0.1
+    ) * (1.0 + 0.5 * style.regrasp_probability)
+    wanted = sum(style.target_frames) / 2 / style.rate_hz - sum(style.idle_s) / 2
+    count = max(len(objects), int(round(wanted / mean)))
+    order: list[str] = []
+    while len(order) < count:
+        batch = list(rng.permutation(objects))
+        if order and batch[0] == order[-1]:
+            batch.reverse()
+        order.extend(str(o) for o in batch)
+    return order[:count]
 
 
 @dataclass(frozen=True)
@@ -161,30 +259,28 @@ class _Pick:
 
 def simulate_glove(seed: int, style: GloveStyle | None = None) -> SimulatedGlove:
     """One glove demonstration, deterministic per (seed, style); 350-2000 glove frames."""
-    style = style or GloveStyle()
+    given = style or GloveStyle()
+    style = _scaled(given)
+    objects = glove_objects(style)
     rng = np.random.default_rng(seed)
-    picks_of = {
-        obj: int(rng.integers(style.picks_per_object[0], style.picks_per_object[1] + 1))
-        for obj in (CUP, BOX)
-    }
-    order = [obj for obj in (CUP, BOX) for _ in range(picks_of[obj])]
-    rng.shuffle(order)
+    order = _pick_order(rng, style, objects)
     # Objects lie on the table in front of the hand; spots alternate as they are moved.
     spots = {
         CUP: [np.array([0.35, 0.15]), np.array([0.45, 0.30])],
         BOX: [np.array([0.40, -0.15]), np.array([0.50, -0.02])],
+        BALL: [np.array([0.60, 0.10]), np.array([0.62, -0.12])],
     }
     object_rest = {
         obj: (
             np.append(spots[obj][0] + rng.normal(0, 0.02, 2), OBJECT_HEIGHT[obj] / 2),
             Rotation.from_euler("z", rng.uniform(-0.6, 0.6)),
         )
-        for obj in (CUP, BOX)
+        for obj in objects
     }
     initial_pose = dict(object_rest)
     rest_position = np.array([0.15, 0.0, 0.12])
     palm_down = Rotation.from_euler("x", np.pi)
-    grasp_height = {CUP: 0.05, BOX: 0.06}  # hand frame above the object's centre
+    grasp_height = {CUP: 0.05, BOX: 0.06, BALL: 0.05}  # hand frame above the object's centre
 
     # Hand keyframes and grasp events.
     key_times = [0.0]
@@ -193,7 +289,7 @@ def simulate_glove(seed: int, style: GloveStyle | None = None) -> SimulatedGlove
     picks: list[_Pick] = []
     lifts: list[tuple[float, float, float]] = []  # carry start, end, lift height
     postures: list[tuple[float, float, FloatArray, FloatArray]] = []  # t0, t1, from, to
-    where = {obj: 0 for obj in (CUP, BOX)}
+    where = {obj: 0 for obj in objects}
     t = rng.uniform(*style.idle_s)
     key_times.append(t)
     key_positions.append(rest_position)
@@ -230,6 +326,35 @@ def simulate_glove(seed: int, style: GloveStyle | None = None) -> SimulatedGlove
         key_times.append(t)
         key_positions.append(key_positions[-1])
         key_rotations.append(key_rotations[-1])
+        if style.regrasp_probability > 0 and rng.random() < style.regrasp_probability:
+            # Re-grasp: let go on the spot, close again and carry it a little further.
+            opening = rng.uniform(*style.open_s)
+            picks.append(_Pick(obj, float(closed), float(t)))
+            postures.append((t, t + opening, grasp, OPEN_POSTURE))
+            t += opening + rng.uniform(0.3, 0.8) / style.speed
+            key_times.append(t)
+            key_positions.append(key_positions[-1])
+            key_rotations.append(key_rotations[-1])
+            grasp = GRASP_POSTURE[obj] + rng.normal(0.0, style.posture_spread_rad, len(JOINT_NAMES))
+            closing = rng.uniform(*style.close_s)
+            postures.append((t, t + closing, OPEN_POSTURE, grasp))
+            closed = t + closing
+            t = closed + 0.1
+            key_times.append(t)
+            key_positions.append(key_positions[-1])
+            key_rotations.append(key_rotations[-1])
+            carry_start = t
+            step_xy = rng.normal(0, 0.04, 2)
+            t += rng.uniform(*style.carry_s) * 0.6
+            lifts.append((carry_start, t, rng.uniform(0.03, 0.06)))
+            key_times.append(t)
+            key_positions.append(key_positions[-1] + np.append(step_xy, 0.0))
+            key_rotations.append(key_rotations[-1])
+            new_position = new_position + np.append(step_xy, 0.0)
+            t += rng.uniform(*style.hold_s) * 0.5
+            key_times.append(t)
+            key_positions.append(key_positions[-1])
+            key_rotations.append(key_rotations[-1])
         opening = rng.uniform(*style.open_s)
         picks.append(_Pick(obj, float(closed), float(t)))
         postures.append((t, t + opening, grasp, OPEN_POSTURE))
@@ -247,9 +372,8 @@ def simulate_glove(seed: int, style: GloveStyle | None = None) -> SimulatedGlove
         key_times.append(t)
         key_positions.append(key_positions[-1])
         key_rotations.append(palm_down)
-    duration = float(
-        np.clip(t, style.min_frames / style.rate_hz + 0.5, style.max_frames / style.rate_hz - 0.5)
-    )
+    low, high = style.target_frames or (style.min_frames, style.max_frames)
+    duration = float(np.clip(t, low / style.rate_hz + 0.5, high / style.rate_hz - 0.5))
     if duration > t:
         key_times.append(duration)
         key_positions.append(key_positions[-1])
@@ -269,15 +393,17 @@ def simulate_glove(seed: int, style: GloveStyle | None = None) -> SimulatedGlove
     hand_rotations = hand_path.rotations_at(fine)
     body_positions = {HAND: hand_positions}
     body_quaternions = {HAND: hand_rotations.as_quat()}
-    held = {obj: np.zeros(n, dtype=bool) for obj in (CUP, BOX)}
-    for obj in (CUP, BOX):
+    held = {obj: np.zeros(n, dtype=bool) for obj in objects}
+    for obj in objects:
         first_position, first_rotation = initial_pose[obj]
         positions = np.tile(first_position, (n, 1))
         rotations = np.tile(first_rotation.as_quat(), (n, 1))
         current_position, current_rotation = first_position, first_rotation
         for pick in (p for p in picks if p.obj == obj):
             start = int(np.searchsorted(fine, pick.closed))
-            end = int(np.searchsorted(fine, pick.opening))
+            end = min(int(np.searchsorted(fine, pick.opening)), n - 1)
+            if start >= n:
+                continue
             positions[start:] = current_position
             rotations[start:] = current_rotation.as_quat()
             # Rigid with the hand from the closing on: offset fixed at the first held frame.
@@ -299,13 +425,13 @@ def simulate_glove(seed: int, style: GloveStyle | None = None) -> SimulatedGlove
 
     step = round(style.internal_rate_hz / style.rate_hz)
     coarse = fine[::step]
-    bodies = (HAND, CUP, BOX)
+    bodies = (HAND, *objects)
     truth = PoseTracks(
         bodies=bodies,
         times=coarse,
         positions=np.stack([body_positions[b][::step] for b in bodies]),
         quaternions=np.stack([sign_continuous(body_quaternions[b][::step]) for b in bodies]),
-        valid=np.ones((3, len(coarse)), dtype=bool),
+        valid=np.ones((len(bodies), len(coarse)), dtype=bool),
     )
     samples = {
         body: track_body(
@@ -335,6 +461,11 @@ def simulate_glove(seed: int, style: GloveStyle | None = None) -> SimulatedGlove
     joints += smooth_noise(
         rng, len(glove_times), len(JOINT_NAMES), style.rate_hz, 3.0, style.joint_noise_rad
     )
+    if style.calibration_gain != (1.0, 1.0) or style.calibration_offset_rad > 0:
+        # The person's calibration: the glove reads gain * angle + offset per joint.
+        gain = rng.uniform(*style.calibration_gain, len(JOINT_NAMES))
+        offset = rng.normal(0.0, style.calibration_offset_rad, len(JOINT_NAMES))
+        joints = joints * gain + offset
     labels = [""] * len(glove_times)
     for pick in picks:
         for i in np.flatnonzero((glove_times >= pick.closed) & (glove_times <= pick.opening)):
@@ -345,7 +476,7 @@ def simulate_glove(seed: int, style: GloveStyle | None = None) -> SimulatedGlove
             obj,
             [(p.closed, p.opening) for p in picks if p.obj == obj],
         )
-        for obj in (CUP, BOX)
+        for obj in objects
     ]
     streams = {JOINT_STATE_TOPIC: StreamSamples(glove_times, joints, JOINT_NAMES)}
-    return SimulatedGlove(seed, style, glove_scene(style), truth, samples, streams, labels, phases)
+    return SimulatedGlove(seed, given, glove_scene(style), truth, samples, streams, labels, phases)

@@ -50,20 +50,21 @@ Solver = Literal["async", "blocked"]
 class ClmSettings:
     prototypes: int = 160
     lam: float | None = None  # None: `lam_position` between the bounds
-    lam_position: float = 0.5  # 0 = lower bound, 1 = upper bound
+    lam_position: float = 0.05  # 0 = lower bound, 1 = upper bound
     interactions: InteractionKind = "continuous"
-    extra_layers: int = 1  # layers beyond the number of labels (may stay empty)
+    extra_layers: int = 0  # layers beyond the number of labels (may stay empty)
     seed: int = 0
     max_kmeans_pairs: int = 40_000
     anchors_per_label: int = 40
     solver: Solver = "async"
+    index_weight: float = 0.0  # weight of the frame-index proximity (docs/clm.md)
 
 
 @dataclass
 class ClmModel:
     feature_names: tuple[str, ...]
     labels: tuple[str, ...]  # sorted training labels
-    scale: FloatArray
+    scaling: FeatureScaling
     neutral: FloatArray
     prototypes: FloatArray
     same: FloatArray  # c+
@@ -118,7 +119,7 @@ def train(
         if len(labels) != features.n_frames:
             raise ValueError("one label per glove frame is needed")
     labels_all = sorted({label for _, labels in sequences for label in frame_labels(labels)})
-    scaling = FeatureScaling.fit([f for f, _ in sequences])
+    scaling = FeatureScaling.fit([f for f, _ in sequences], settings.index_weight)
     rng = np.random.default_rng(settings.seed)
     labelled = [
         LabelledSequence(scaling.apply(f), f.evidence, _targets(frame_labels(lab), labels_all))
@@ -148,7 +149,7 @@ def train(
     return ClmModel(
         feature_names=names,
         labels=tuple(labels_all),
-        scale=scaling.scale,
+        scaling=scaling,
         neutral=neutral,
         prototypes=prototypes,
         same=stats.same,
@@ -185,7 +186,7 @@ def scaled_features(model: ClmModel, features: ActionFeatures) -> FloatArray:
             f"the model was trained on features {list(model.feature_names)}, these are "
             f"{list(features.names)} (another set of objects?)"
         )
-    return features.values / model.scale
+    return model.scaling.apply(features)
 
 
 def anchor_affinity(
@@ -279,7 +280,9 @@ class StreamingSegmenter:
         n = len(self._times)
         values = self._values.copy()
         values[:, -1] -= values[0, -1]  # frame index from the window start
-        scaled = values / self.model.scale
+        scaled = self.model.scaling.apply(
+            ActionFeatures(self._times, values, self._evidence, self.model.feature_names)
+        )
         new = slice(kept_old, n)
         f = np.zeros((n, n))
         f[:kept_old, :kept_old] = f_old

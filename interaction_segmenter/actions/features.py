@@ -16,8 +16,8 @@ glove frames (both ends must be resampled), so a frame's features depend only on
 ``max_gap`` after its stamp: the live node can compute them with a fixed latency
 (`FeatureStream`) and gets the batch result (`compute_features`) exactly.
 
-Scaling (`FeatureScaling`) is learned on training data (per column standard deviation over the
-frames with evidence) and stored in the model.
+Scaling (`FeatureScaling`: log compression of the motion columns, then per column standard
+deviation over the frames with evidence) is learned on training data and stored in the model.
 """
 
 from __future__ import annotations
@@ -274,27 +274,63 @@ def concatenate(blocks: Sequence[ActionFeatures]) -> ActionFeatures:
     )
 
 
+MOTION_REFERENCE_QUANTILE = 0.1
+
+
 @dataclass(frozen=True)
 class FeatureScaling:
-    """Per-column divisor learned on training features (standard deviation over evidence)."""
+    """Scaling learned on training features and stored in the model.
+
+    The motion columns (speeds and dot products: every column but f0, f1 and the frame index)
+    are compressed first, x -> sign(x) log(1 + |x| / r) with r their 10 % quantile of |x| in
+    training: whether something moves matters more for "same action?" than how fast, and the
+    squared differences of raw speeds are dominated by the fastest moments. Then every column
+    is divided by its standard deviation over the frames with evidence; the frame index is
+    multiplied by ``index_weight`` after that (0 turns its proximity off; docs/clm.md).
+    """
 
     scale: FloatArray  # (D,)
+    reference: FloatArray  # (D,) compression reference r (1 where not compressed)
+    index_weight: float = 0.0
+
+    @staticmethod
+    def motion_columns(n_columns: int) -> slice:
+        return slice(2, n_columns - 1)
 
     @classmethod
-    def fit(cls, features: Sequence[ActionFeatures]) -> FeatureScaling:
+    def fit(cls, features: Sequence[ActionFeatures], index_weight: float = 0.0) -> FeatureScaling:
         values = np.concatenate([f.values for f in features])
         evidence = np.concatenate([f.evidence for f in features])
-        scale = np.ones(values.shape[1])
-        for column in range(values.shape[1]):
-            kept = values[evidence[:, column], column]
+        n_columns = values.shape[1]
+        reference = np.ones(n_columns)
+        motion = range(n_columns)[cls.motion_columns(n_columns)]
+        for column in motion:
+            kept = np.abs(values[evidence[:, column], column])
+            r = float(np.quantile(kept, MOTION_REFERENCE_QUANTILE)) if kept.size else 0.0
+            reference[column] = r if r > 1e-9 else max(float(kept.mean()) if kept.size else 0, 1e-6)
+        compressed = _compress(values, reference, cls.motion_columns(n_columns))
+        scale = np.ones(n_columns)
+        for column in range(n_columns):
+            kept = compressed[evidence[:, column], column]
             spread = float(np.std(kept)) if kept.size > 1 else 0.0
             scale[column] = spread if spread > 1e-12 else 1.0
-        return cls(scale)
+        return cls(scale, reference, index_weight)
 
     def apply(self, features: ActionFeatures) -> FloatArray:
-        if features.values.shape[1] != len(self.scale):
+        n_columns = features.values.shape[1]
+        if n_columns != len(self.scale):
             raise ValueError(
-                f"features have {features.values.shape[1]} columns, the model {len(self.scale)}"
+                f"features have {n_columns} columns, the model {len(self.scale)}"
                 " (another number of objects?)"
             )
-        return features.values / self.scale
+        scaled = _compress(features.values, self.reference, self.motion_columns(n_columns))
+        scaled /= self.scale
+        scaled[:, -1] *= self.index_weight
+        return scaled
+
+
+def _compress(values: FloatArray, reference: FloatArray, columns: slice) -> FloatArray:
+    out = values.astype(float, copy=True)
+    part = out[:, columns]
+    out[:, columns] = np.sign(part) * np.log1p(np.abs(part) / reference[columns])
+    return out

@@ -1,0 +1,30 @@
+"""Must show 1: accuracy after the optimal label permutation on simulated glove sequences.
+
+Trained on one sequence of one person (style "person_a", ~385 frames); scored on sequences
+of another person (other calibration, faster, re-grasps: "person_b") including ~1500-frame
+ones, with the paper's FFNN and a 3-state Gaussian HMM on the same features in the same run.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from interaction_segmenter.actions import clm
+from interaction_segmenter.actions.evaluation import score
+from test.support.glove_features import labelled
+
+
+def test_clm_accuracy_on_training_and_new_sequences() -> None:
+    train = labelled(1, "person_a")
+    short = [labelled(seed, "person_b") for seed in (11, 12, 13)]
+    long = [labelled(seed, "person_b_long") for seed in (21,)]
+    assert 350 <= train[0].n_frames <= 400 and 1400 <= long[0][0].n_frames <= 1600
+    scores = score(train, [*short, *long], clm.ClmSettings())
+    print(
+        f"\ntrain: CLM {scores.clm_train:.3f} FFNN {scores.ffnn_train:.3f}\n"
+        f"new:   CLM {np.round(scores.clm_new, 3)} FFNN {np.round(scores.ffnn_new, 3)} "
+        f"HMM {np.round(scores.hmm_new, 3)}"
+    )
+    assert scores.clm_train >= 0.95
+    assert np.mean(scores.clm_new) >= 0.90
+    assert scores.clm_new[-1] >= 0.90  # the ~1500-frame sequence

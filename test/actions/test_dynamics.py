@@ -1,0 +1,90 @@
+"""CLM dynamics: known attractors, consistency at convergence, the solvers agree."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from interaction_segmenter.actions.dynamics import (
+    choose_j,
+    consistent,
+    one_hot,
+    solve_async,
+    solve_blocked,
+    solve_euler,
+    wta_bound,
+)
+from interaction_segmenter.actions.layers import permutation_accuracy, runs
+
+
+def block_interactions(groups: list[int], noise: float, seed: int) -> np.ndarray:
+    """+1 within a group, -1 across, symmetric noise, zero diagonal."""
+    g = np.repeat(np.arange(len(groups)), groups)
+    f = np.where(g[:, None] == g[None, :], 1.0, -1.0)
+    rng = np.random.default_rng(seed)
+    e = rng.normal(0, noise, f.shape)
+    f = f + (e + e.T) / 2
+    np.fill_diagonal(f, 0.0)
+    return f
+
+
+def test_hand_built_interactions_have_the_groups_as_attractor() -> None:
+    f = block_interactions([12, 20, 9], noise=0.3, seed=0)
+    truth = np.repeat(np.arange(3), [12, 20, 9])
+    for solver in (solve_async, solve_blocked):
+        for seed in range(4):
+            result = solver(f, 3, seed=seed, init_kind="random")
+            assert result.converged
+            assert permutation_accuracy(result.winners, [str(t) for t in truth], 3) == 1.0
+    euler = solve_euler(f, 3, seed=0, init_kind="random")
+    assert euler.converged
+    assert permutation_accuracy(euler.winners, [str(t) for t in truth], 3) == 1.0
+    # Columnar winner-take-all: one active unit per column, near h.
+    active = (euler.activity > 1e-3).sum(axis=1)
+    assert np.all(active == 1)
+    assert np.all(euler.activity.max(axis=1) > 0.9)
+
+
+def test_consistency_conditions_hold_at_convergence() -> None:
+    rng = np.random.default_rng(4)
+    a = rng.normal(size=(60, 60))
+    f = (a + a.T) / 2
+    np.fill_diagonal(f, 0.0)
+    for seed in range(3):
+        result = solve_async(f, 4, seed=seed, init_kind="random")
+        assert result.converged
+        assert consistent(f, result.winners, 4)
+        support = f @ one_hot(result.winners, 4)
+        np.testing.assert_allclose(result.support, support)
+        winner_support = support[np.arange(60), result.winners]
+        assert np.all(support <= winner_support[:, None] + 1e-9)
+
+
+def test_the_truth_started_state_is_a_fixed_point_when_consistent() -> None:
+    f = block_interactions([10, 10], noise=0.0, seed=1)
+    truth = np.repeat([0, 1], 10)
+    result = solve_async(f, 2, init=truth)
+    assert result.iterations == 1 and np.array_equal(result.winners, truth)
+
+
+def test_deterministic_for_a_seed_and_warm_start_keeps_layer_ids() -> None:
+    f = block_interactions([15, 15, 15], noise=0.6, seed=2)
+    a = solve_async(f, 3, seed=7, init_kind="random")
+    b = solve_async(f, 3, seed=7, init_kind="random")
+    np.testing.assert_array_equal(a.winners, b.winners)
+    permuted = (a.winners + 1) % 3  # same partition, other ids: kept as given
+    warm = solve_async(f, 3, init=permuted)
+    np.testing.assert_array_equal(warm.winners, permuted)
+
+
+def test_j_rule_is_above_the_largest_positive_support() -> None:
+    f = block_interactions([5, 8], noise=0.2, seed=3)
+    p = max(np.clip(row, 0, None).sum() for row in f)
+    assert wta_bound(f) == p
+    assert choose_j(f) > p
+
+
+def test_surplus_layers_may_stay_empty_and_runs_are_segments() -> None:
+    f = block_interactions([7, 9], noise=0.1, seed=5)
+    result = solve_async(f, 4)
+    assert len(set(result.winners.tolist())) == 2
+    assert [(s, e) for s, e, _ in runs(result.winners)] == [(0, 6), (7, 15)]

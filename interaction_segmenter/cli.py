@@ -32,6 +32,10 @@ register("evaluate", "evaluate", "score a model's phases and constraints against
 register("analyze", "analyze", "offline analysis of a bag: results.json, results.mcap, plots")
 register("replay", "replay", "publish a bag on the live ROS graph (with /clock)")
 register("run", "run", "start the node suite (and a replay when --bag is given)")
+register("train-clm", "train_clm", "learn CLM action interactions from labelled glove bags")
+register(
+    "segment", "segment", "split a glove recording into actions (CLM): segments.json/.mcap/.png"
+)
 register(
     "learn-controller",
     "learn_controller",

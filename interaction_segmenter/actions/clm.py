@@ -207,9 +207,7 @@ def solve(model: ClmModel, f: FloatArray, init: IntArray | None = None) -> ClmRe
 def finish(
     model: ClmModel, times: FloatArray, result: ClmResult, affinity: FloatArray
 ) -> Segmentation:
-    names = name_layers_by_prototypes(
-        result.winners, affinity, model.anchor_labels, model.n_layers
-    )
+    names = name_layers_by_prototypes(result.winners, affinity, model.anchor_labels, model.n_layers)
     margin = support_margin(result.support, result.winners)
     return Segmentation(
         times, result.winners, names, margin, segments(result.winners, names, margin), result
@@ -221,8 +219,9 @@ def segment(model: ClmModel, features: ActionFeatures) -> Segmentation:
     scaled = scaled_features(model, features)
     f = lateral.matrix(scaled, features.evidence)
     result = solve(model, f)
-    return finish(model, features.times, result, anchor_affinity(model, lateral, scaled,
-                                                                 features.evidence))
+    return finish(
+        model, features.times, result, anchor_affinity(model, lateral, scaled, features.evidence)
+    )
 
 
 class StreamingSegmenter:
@@ -287,9 +286,7 @@ class StreamingSegmenter:
         f = np.zeros((n, n))
         f[:kept_old, :kept_old] = f_old
         if n > kept_old:
-            rows = self._lateral.between(
-                scaled[new], self._evidence[new], scaled, self._evidence
-            )
+            rows = self._lateral.between(scaled[new], self._evidence[new], scaled, self._evidence)
             rows[np.arange(n - kept_old), np.arange(kept_old, n)] = 0.0
             f[new, :] = rows
             f[:, new] = rows.T

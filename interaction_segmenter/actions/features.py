@@ -39,9 +39,7 @@ def feature_names(objects: Sequence[str]) -> tuple[str, ...]:
     names = ["f0_joint_sum", "f1_joint_sum_rate", "speed_hand"]
     names += [f"speed_{o}" for o in objects]
     names += [f"dot_hand_{o}" for o in objects]
-    names += [
-        f"dot_{a}_{b}" for i, a in enumerate(objects) for b in objects[i + 1 :]
-    ]
+    names += [f"dot_{a}_{b}" for i, a in enumerate(objects) for b in objects[i + 1 :]]
     names.append("frame_index")
     return tuple(names)
 
@@ -85,9 +83,8 @@ def resample_positions(
     gap = stamps[a] - stamps[b]
     bracketed &= gap <= max_gap
     weight = np.where(bracketed & (gap > 0), (times - stamps[b]) / np.where(gap > 0, gap, 1.0), 0)
-    out[bracketed] = (
-        positions[b[bracketed]]
-        + weight[bracketed, None] * (positions[a[bracketed]] - positions[b[bracketed]])
+    out[bracketed] = positions[b[bracketed]] + weight[bracketed, None] * (
+        positions[a[bracketed]] - positions[b[bracketed]]
     )
     out[exact] = positions[a[exact]]
     valid = bracketed | exact
@@ -223,7 +220,9 @@ class FeatureStream:
             ready.append(self._glove.popleft())
         if not ready:
             return ActionFeatures(
-                np.zeros(0), np.zeros((0, len(self.names))), np.zeros((0, len(self.names)), bool),
+                np.zeros(0),
+                np.zeros((0, len(self.names))),
+                np.zeros((0, len(self.names)), bool),
                 self.names,
             )
         times = np.array([r[0] for r in ready])

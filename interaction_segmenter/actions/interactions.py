@@ -49,13 +49,12 @@ def pair_chunks(n: int, chunk: int = PAIR_CHUNK) -> Iterator[tuple[IntArray, Int
     """All pairs (i, j), i < j, of n frames, in chunks of about ``chunk`` pairs (row blocks)."""
     start = 0
     while start < n - 1:
-        rows = []
         count = 0
         stop = start
         while stop < n - 1 and (count == 0 or count + (n - 1 - stop) <= chunk):
             count += n - 1 - stop
             stop += 1
-        rows = np.arange(start, stop)
+        rows: IntArray = np.arange(start, stop, dtype=np.intp)
         lengths = n - 1 - rows
         i = np.repeat(rows, lengths)
         offsets = np.arange(len(i)) - np.repeat(np.cumsum(lengths) - lengths, lengths)
@@ -81,7 +80,9 @@ class LabelledSequence:
     targets: FloatArray  # (N, L) one-hot (or soft) label vectors
 
 
-def neutral_proximity(sequences: Sequence[LabelledSequence], rng: np.random.Generator) -> FloatArray:
+def neutral_proximity(
+    sequences: Sequence[LabelledSequence], rng: np.random.Generator
+) -> FloatArray:
     """Per column median of the proximity over (a sample of) the training pairs with evidence."""
     samples = []
     for seq in sequences:

@@ -56,9 +56,7 @@ def support_margin(support: FloatArray, winners: IntArray) -> FloatArray:
     return np.clip((win - second) / scale, 0.0, 1.0)
 
 
-def segments(
-    winners: IntArray, names: Sequence[str], margin: FloatArray
-) -> list[Segment]:
+def segments(winners: IntArray, names: Sequence[str], margin: FloatArray) -> list[Segment]:
     return [
         Segment(s, e, layer, names[layer], float(margin[s : e + 1].mean()))
         for s, e, layer in runs(winners)
@@ -71,7 +69,8 @@ def assign_layers_to_labels(
     names = sorted(set(labels))
     index = {name: i for i, name in enumerate(names)}
     agree = np.zeros((n_layers, len(names)))
-    np.add.at(agree, (winners, [index[label] for label in labels]), 1.0)
+    label_ids = np.array([index[label] for label in labels], dtype=np.intp)
+    np.add.at(agree, (np.asarray(winners, dtype=np.intp), label_ids), 1.0)
     rows, cols = linear_sum_assignment(-agree)
     return {int(r): names[c] for r, c in zip(rows, cols, strict=True) if agree[r, c] > 0}
 

@@ -227,9 +227,9 @@ def _pick_order(rng: np.random.Generator, style: GloveStyle, objects: tuple[str,
             obj: int(rng.integers(style.picks_per_object[0], style.picks_per_object[1] + 1))
             for obj in objects
         }
-        order = [obj for obj in objects for _ in range(picks_of[obj])]
-        rng.shuffle(order)
-        return order
+        shuffled = [obj for obj in objects for _ in range(picks_of[obj])]
+        rng.shuffle(shuffled)
+        return shuffled
     # Enough picks for the target length (mean pick duration from the style), objects in turn
     # in a random order, never the same object twice in a row.
     mean = (
@@ -240,7 +240,7 @@ def _pick_order(rng: np.random.Generator, style: GloveStyle, objects: tuple[str,
         + 0.1
     ) * (1.0 + 0.5 * style.regrasp_probability)
     wanted = sum(style.target_frames) / 2 / style.rate_hz - sum(style.idle_s) / 2
-    count = max(len(objects), int(round(wanted / mean)))
+    count = max(len(objects), round(wanted / mean))
     order: list[str] = []
     while len(order) < count:
         batch = list(rng.permutation(objects))

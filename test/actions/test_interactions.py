@@ -28,7 +28,9 @@ def small_sequence(seed: int, n: int = 23, d: int = 3, labels: int = 3) -> Label
 
 def test_pair_chunks_cover_every_pair_once() -> None:
     for n, chunk in [(1, 5), (2, 1), (7, 3), (40, 100), (41, 7)]:
-        pairs = [p for i, j in pair_chunks(n, chunk) for p in zip(i.tolist(), j.tolist())]
+        pairs = [
+            p for i, j in pair_chunks(n, chunk) for p in zip(i.tolist(), j.tolist(), strict=False)
+        ]
         assert sorted(pairs) == [(i, j) for i in range(n) for j in range(i + 1, n)]
 
 

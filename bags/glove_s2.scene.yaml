@@ -1,5 +1,6 @@
 rate_hz: 30
 pose_topic: /mocap/{body}/pose
 hands: {}
-objects: [hand, cup, box]
+objects: [cup, box]
 joint_state_topic: /glove/joint_states
+glove_body: hand

@@ -3,31 +3,23 @@ rosbag2_bagfile_information:
   compression_mode: ''
   custom_data: null
   duration:
-    nanoseconds: 24998812091
+    nanoseconds: 12805857035
   files:
   - duration:
-      nanoseconds: 24998812091
-    message_count: 2667
+      nanoseconds: 12805857035
+    message_count: 1309
     path: glove_s1.mcap
     starting_time:
-      nanoseconds_since_epoch: 2762537
-  message_count: 2667
+      nanoseconds_since_epoch: 5068526
+  message_count: 1309
   relative_file_paths:
   - glove_s1.mcap
   ros_distro: rosbags
   starting_time:
-    nanoseconds_since_epoch: 2762537
+    nanoseconds_since_epoch: 5068526
   storage_identifier: mcap
   topics_with_message_count:
-  - message_count: 661
-    topic_metadata:
-      name: /mocap/hand/pose
-      offered_qos_profiles: []
-      serialization_format: cdr
-      type: geometry_msgs/msg/PoseStamped
-      type_description_hash: 
-        RIHS01_10f3786d7d40fd2b54367835614bff85d4ad3b5dab62bf8bca0cc232d73b4cd8
-  - message_count: 609
+  - message_count: 314
     topic_metadata:
       name: /mocap/cup/pose
       offered_qos_profiles: []
@@ -35,7 +27,7 @@ rosbag2_bagfile_information:
       type: geometry_msgs/msg/PoseStamped
       type_description_hash: 
         RIHS01_10f3786d7d40fd2b54367835614bff85d4ad3b5dab62bf8bca0cc232d73b4cd8
-  - message_count: 646
+  - message_count: 296
     topic_metadata:
       name: /mocap/box/pose
       offered_qos_profiles: []
@@ -43,7 +35,15 @@ rosbag2_bagfile_information:
       type: geometry_msgs/msg/PoseStamped
       type_description_hash: 
         RIHS01_10f3786d7d40fd2b54367835614bff85d4ad3b5dab62bf8bca0cc232d73b4cd8
-  - message_count: 751
+  - message_count: 314
+    topic_metadata:
+      name: /mocap/hand/pose
+      offered_qos_profiles: []
+      serialization_format: cdr
+      type: geometry_msgs/msg/PoseStamped
+      type_description_hash: 
+        RIHS01_10f3786d7d40fd2b54367835614bff85d4ad3b5dab62bf8bca0cc232d73b4cd8
+  - message_count: 385
     topic_metadata:
       name: /glove/joint_states
       offered_qos_profiles: []

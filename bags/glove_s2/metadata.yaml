@@ -3,31 +3,23 @@ rosbag2_bagfile_information:
   compression_mode: ''
   custom_data: null
   duration:
-    nanoseconds: 24470363769
+    nanoseconds: 12812337640
   files:
   - duration:
-      nanoseconds: 24470363769
-    message_count: 2583
+      nanoseconds: 12812337640
+    message_count: 1287
     path: glove_s2.mcap
     starting_time:
-      nanoseconds_since_epoch: 12824867
-  message_count: 2583
+      nanoseconds_since_epoch: 3301503
+  message_count: 1287
   relative_file_paths:
   - glove_s2.mcap
   ros_distro: rosbags
   starting_time:
-    nanoseconds_since_epoch: 12824867
+    nanoseconds_since_epoch: 3301503
   storage_identifier: mcap
   topics_with_message_count:
-  - message_count: 608
-    topic_metadata:
-      name: /mocap/hand/pose
-      offered_qos_profiles: []
-      serialization_format: cdr
-      type: geometry_msgs/msg/PoseStamped
-      type_description_hash: 
-        RIHS01_10f3786d7d40fd2b54367835614bff85d4ad3b5dab62bf8bca0cc232d73b4cd8
-  - message_count: 637
+  - message_count: 296
     topic_metadata:
       name: /mocap/cup/pose
       offered_qos_profiles: []
@@ -35,7 +27,7 @@ rosbag2_bagfile_information:
       type: geometry_msgs/msg/PoseStamped
       type_description_hash: 
         RIHS01_10f3786d7d40fd2b54367835614bff85d4ad3b5dab62bf8bca0cc232d73b4cd8
-  - message_count: 603
+  - message_count: 303
     topic_metadata:
       name: /mocap/box/pose
       offered_qos_profiles: []
@@ -43,7 +35,15 @@ rosbag2_bagfile_information:
       type: geometry_msgs/msg/PoseStamped
       type_description_hash: 
         RIHS01_10f3786d7d40fd2b54367835614bff85d4ad3b5dab62bf8bca0cc232d73b4cd8
-  - message_count: 735
+  - message_count: 303
+    topic_metadata:
+      name: /mocap/hand/pose
+      offered_qos_profiles: []
+      serialization_format: cdr
+      type: geometry_msgs/msg/PoseStamped
+      type_description_hash: 
+        RIHS01_10f3786d7d40fd2b54367835614bff85d4ad3b5dab62bf8bca0cc232d73b4cd8
+  - message_count: 385
     topic_metadata:
       name: /glove/joint_states
       offered_qos_profiles: []

@@ -19,15 +19,23 @@ Solvers (all deterministic for a seed; x entries are 0 or h):
   O(N) column update per change, so a sweep costs O(N L) plus O(N) per change. Each change
   raises E = sum_a x_a^T f x_a (f symmetric, zero diagonal), so the sweeps end; they stop when
   the consistency conditions sum_t' f_tt' x_t'b <= sum_t' f_tt' x_t'a^ hold in every column.
+  Column updates alone stop in local optima where a whole segment sits in a wrong layer
+  (moving any single frame of it lowers E). With ``run_moves`` (default) the converged state
+  is then improved by moving one whole run of consecutive frames of a layer to another layer
+  (or an empty one) when that raises E, followed by column sweeps again, until no run move
+  helps; the result still satisfies the consistency conditions.
 * `solve_blocked` -- the vectorised variant: columns in blocks of ``block`` are updated
   together from one matrix product (block = 1 is `solve_async`); it falls back to single
   columns when a block sweep does not raise E.
 * `solve_euler` -- plain explicit Euler integration of the ODE above (the benchmark baseline
   and the check that the discrete schemes find the ODE's attractors).
 
-Initial state: ``init`` given (warm start), else the *greedy* pass: frames in time order join
-the layer with the largest positive support among the occupied ones, or open an empty layer
-when none is positive (``init="random"``: seeded random layers).
+Initial state: ``init`` given (warm start), else the *greedy* pass: frames in a given order
+join the layer with the largest positive support among the occupied ones, or open an empty
+layer when none is positive (``init="random"``: seeded random layers). `solve_async` runs
+greedy starts from several orders (time order, reversed, seeded random ones) and keeps the
+converged state with the largest E: single starts end in local optima often enough to cost
+several points of accuracy on new sequences (docs/clm.md).
 """
 
 from __future__ import annotations
@@ -121,6 +129,148 @@ def _initial(
     return greedy_init(f, n_layers)
 
 
+def _column_sweeps(
+    f: FloatArray,
+    winners: IntArray,
+    support: FloatArray,
+    rng: np.random.Generator,
+    max_sweeps: int,
+    block: int,
+) -> tuple[int, bool]:
+    """Column updates in place (``block`` columns at a time) until none changes."""
+    n = len(support)
+    sweeps = 0
+    while sweeps < max_sweeps:
+        sweeps += 1
+        changed = 0
+        order = rng.permutation(n)
+        if block <= 1:
+            for t in order:
+                s = support[t]
+                current = winners[t]
+                best = int(np.argmax(s))
+                if s[best] > s[current]:
+                    _move(f, winners, support, t, best)
+                    changed += 1
+        else:
+            for start in range(0, n, block):
+                changed += _block_update(f, winners, support, order[start : start + block])
+        if changed == 0:
+            return sweeps, True
+    return sweeps, False
+
+
+def _move(f: FloatArray, winners: IntArray, support: FloatArray, t: int, layer: int) -> None:
+    column = f[:, t] * H
+    support[:, winners[t]] -= column
+    support[:, layer] += column
+    winners[t] = layer
+
+
+def _block_update(f: FloatArray, winners: IntArray, support: FloatArray, cols: IntArray) -> int:
+    """Move the columns of a block to their winners at once if that raises E, else one by one."""
+    best = np.argmax(support[cols], axis=1)
+    move = support[cols, best] > support[cols, winners[cols]]
+    if not move.any():
+        return 0
+    cols, best = cols[move], best[move]
+    old = winners[cols]
+    delta = np.zeros((len(cols), support.shape[1]))
+    delta[np.arange(len(cols)), best] += H
+    delta[np.arange(len(cols)), old] -= H
+    change = f[:, cols] @ delta
+    # E change of the joint move: 2 sum_t dx_t . s_t + sum_{t,t' in block} dx_t . f_tt' dx_t'.
+    gain = 2.0 * float((delta * support[cols]).sum()) + float((delta * change[cols]).sum())
+    if gain > 0:
+        support += change
+        winners[cols] = best
+        return len(cols)
+    moved = 0
+    for t, b in zip(cols, best, strict=True):
+        if support[t, b] > support[t, winners[t]]:
+            _move(f, winners, support, int(t), int(b))
+            moved += 1
+    return moved
+
+
+def _best_run_move(
+    f: FloatArray, winners: IntArray, support: FloatArray
+) -> tuple[int, int, int] | None:
+    """The move of one whole run of a layer to another layer that raises E the most.
+
+    Moving the frames S from layer a to b changes E = sum_a x_a^T f x_a by
+    2 (sum_S s_b - sum_S s_a + f(S, S)) (f symmetric, zero diagonal).
+    """
+    edges = np.flatnonzero(np.diff(winners)) + 1
+    starts = np.concatenate([[0], edges])
+    stops = np.concatenate([edges, [len(winners)]])
+    best: tuple[float, int, int, int] | None = None
+    for start, stop in zip(starts, stops, strict=True):
+        layer = winners[start]
+        block = f[start:stop, start:stop]
+        gains = support[start:stop].sum(axis=0) - support[start:stop, layer].sum() + block.sum()
+        gains[layer] = -np.inf
+        target = int(np.argmax(gains))
+        if gains[target] > 1e-9 and (best is None or gains[target] > best[0]):
+            best = (float(gains[target]), int(start), int(stop), target)
+    return None if best is None else best[1:]
+
+
+def _solve(
+    f: FloatArray,
+    n_layers: int,
+    *,
+    seed: int,
+    init: IntArray | None,
+    init_kind: InitKind,
+    max_sweeps: int,
+    run_moves: bool,
+    restarts: int,
+    block: int,
+) -> ClmResult:
+    n = len(f)
+    if init is None and init_kind == "greedy" and restarts > 1 and n > 1:
+        rng = np.random.default_rng(seed)
+        orders = [np.arange(n), np.arange(n)[::-1]]
+        orders += [rng.permutation(n) for _ in range(restarts - 2)]
+        results = [
+            _solve(
+                f,
+                n_layers,
+                seed=seed + k,
+                init=greedy_init(f, n_layers, order),
+                init_kind=init_kind,
+                max_sweeps=max_sweeps,
+                run_moves=run_moves,
+                restarts=1,
+                block=block,
+            )
+            for k, order in enumerate(orders[:restarts])
+        ]
+        best = max(results, key=lambda r: energy(r.support, r.winners))
+        best.iterations = sum(r.iterations for r in results)
+        return best
+    rng = np.random.default_rng(seed)
+    winners = _initial(f, n_layers, init, init_kind, rng)
+    support = f @ one_hot(winners, n_layers)
+    if n == 0:
+        return ClmResult(winners, one_hot(winners, n_layers), 0, True, support)
+    sweeps, converged = _column_sweeps(f, winners, support, rng, max_sweeps, block)
+    while run_moves and converged and sweeps < max_sweeps:
+        move = _best_run_move(f, winners, support)
+        if move is None:
+            break
+        start, stop, target = move
+        for t in range(start, stop):
+            _move(f, winners, support, t, target)
+        more, converged = _column_sweeps(f, winners, support, rng, max_sweeps - sweeps, block)
+        sweeps += more
+    if block > 1 and converged:  # make sure: single-column consistency
+        more, converged = _column_sweeps(f, winners, support, rng, max_sweeps, 1)
+        sweeps += more
+    return ClmResult(winners, one_hot(winners, n_layers), sweeps, converged, support)
+
+
 def solve_async(
     f: FloatArray,
     n_layers: int,
@@ -129,28 +279,21 @@ def solve_async(
     init: IntArray | None = None,
     init_kind: InitKind = "greedy",
     max_sweeps: int = 200,
+    run_moves: bool = True,
+    restarts: int = 8,
 ) -> ClmResult:
-    rng = np.random.default_rng(seed)
-    n = len(f)
-    winners = _initial(f, n_layers, init, init_kind, rng)
-    support = f @ one_hot(winners, n_layers)
-    sweeps = 0
-    converged = n == 0
-    while not converged and sweeps < max_sweeps:
-        sweeps += 1
-        changed = 0
-        for t in rng.permutation(n):
-            s = support[t]
-            current = winners[t]
-            best = int(np.argmax(s))
-            if s[best] > s[current]:
-                column = f[:, t] * H
-                support[:, current] -= column
-                support[:, best] += column
-                winners[t] = best
-                changed += 1
-        converged = changed == 0
-    return ClmResult(winners, one_hot(winners, n_layers), sweeps, converged, support)
+    """Asynchronous column updates, run moves and greedy restarts (see the module doc)."""
+    return _solve(
+        f,
+        n_layers,
+        seed=seed,
+        init=init,
+        init_kind=init_kind,
+        max_sweeps=max_sweeps,
+        run_moves=run_moves,
+        restarts=restarts,
+        block=1,
+    )
 
 
 def solve_blocked(
@@ -158,55 +301,30 @@ def solve_blocked(
     n_layers: int,
     *,
     seed: int = 0,
-    block: int = 16,
+    block: int = 32,
     init: IntArray | None = None,
     init_kind: InitKind = "greedy",
     max_sweeps: int = 200,
+    run_moves: bool = True,
+    restarts: int = 8,
 ) -> ClmResult:
-    rng = np.random.default_rng(seed)
-    n = len(f)
-    winners = _initial(f, n_layers, init, init_kind, rng)
-    support = f @ one_hot(winners, n_layers)
-    sweeps = 0
-    converged = n == 0
-    rows = np.arange(n)
-    while not converged and sweeps < max_sweeps:
-        sweeps += 1
-        changed = 0
-        order = rng.permutation(n)
-        for start in range(0, n, block):
-            cols = order[start : start + block]
-            best = np.argmax(support[cols], axis=1)
-            gain = support[cols, best] - support[cols, winners[cols]]
-            move = gain > 0
-            if not move.any():
-                continue
-            cols, best = cols[move], best[move]
-            energy_before = _energy(support, winners, rows)
-            old = winners[cols].copy()
-            delta = np.zeros((len(cols), n_layers))
-            delta[np.arange(len(cols)), best] += H
-            delta[np.arange(len(cols)), old] -= H
-            new_support = support + f[:, cols] @ delta
-            new_winners = winners.copy()
-            new_winners[cols] = best
-            if _energy(new_support, new_winners, rows) > energy_before:
-                support, winners = new_support, new_winners
-                changed += len(cols)
-            else:  # moves that block each other: one column at a time
-                for t, b in zip(cols, best, strict=True):
-                    if support[t, b] > support[t, winners[t]]:
-                        column = f[:, t] * H
-                        support[:, winners[t]] -= column
-                        support[:, b] += column
-                        winners[t] = b
-                        changed += 1
-        converged = changed == 0
-    return ClmResult(winners, one_hot(winners, n_layers), sweeps, converged, support)
+    """The vectorised variant: ``block`` columns per update (block = 1 is `solve_async`)."""
+    return _solve(
+        f,
+        n_layers,
+        seed=seed,
+        init=init,
+        init_kind=init_kind,
+        max_sweeps=max_sweeps,
+        run_moves=run_moves,
+        restarts=restarts,
+        block=block,
+    )
 
 
-def _energy(support: FloatArray, winners: IntArray, rows: IntArray) -> float:
-    return float(support[rows, winners].sum())
+def energy(support: FloatArray, winners: IntArray) -> float:
+    """E = sum_a x_a^T f x_a from the supports S = f x (x = h one-hot)."""
+    return H * float(support[np.arange(len(winners)), winners].sum())
 
 
 def solve_euler(
@@ -220,8 +338,15 @@ def solve_euler(
     dt: float | None = None,
     max_steps: int = 200_000,
     check_every: int = 50,
+    tolerance: float = 1e-3,
 ) -> ClmResult:
-    """Explicit Euler on the ODE from the same initial winners (x = 0.9 h there, 0.05 h else)."""
+    """Explicit Euler on the ODE from the same initial winners (x = 0.9 h there, 0.05 h else).
+
+    Converged: max |dx/dt| < ``tolerance`` h, the winners unchanged since the last check and
+    the consistency conditions hold for them. (Columns whose two best supports lie within
+    about h of each other keep two active units at the ODE's fixed point; the discrete
+    solvers decide them.)
+    """
     rng = np.random.default_rng(seed)
     n = len(f)
     j_value = choose_j(f) if j is None else j
@@ -240,8 +365,9 @@ def solve_euler(
             x += step * (-x + np.maximum(drive, 0.0))
         steps += check_every
         current = np.argmax(x, axis=1)
-        second = np.sort(x, axis=1)[:, -2] if n_layers > 1 else np.zeros(n)
-        settled = bool(np.all(second < 1e-3 * H)) and np.array_equal(current, previous)
+        drive = j_value * (H - x.sum(axis=1, keepdims=True)) + f @ x
+        speed = float(np.max(np.abs(-x + np.maximum(drive, 0.0))))
+        settled = speed < tolerance and np.array_equal(current, previous)
         converged = settled and consistent(f, current, n_layers)
         previous = current
     return ClmResult(previous, x, steps, converged, f @ one_hot(previous, n_layers))

@@ -26,7 +26,7 @@ import numpy as np
 
 from interaction_segmenter.actions.clm import EMPTY, ClmModel, Segmentation
 from interaction_segmenter.actions.features import FeatureScaling
-from interaction_segmenter.io.errors import FileFormatError, load_json_file
+from interaction_segmenter.common.errors import FileFormatError, load_json_file
 
 FORMAT = "interaction_segmenter/clm_model"
 VERSION = 1

@@ -9,8 +9,8 @@ from interaction_segmenter.actions.features import (
     ActionFeatures,
     compute_features,
 )
-from interaction_segmenter.core.types import Recording, Scene
-from interaction_segmenter.errors import UserFacingError
+from interaction_segmenter.common.errors import UserFacingError
+from interaction_segmenter.common.types import Recording, Scene
 
 
 @dataclass(frozen=True)

@@ -6,14 +6,14 @@ import argparse
 import json
 from pathlib import Path
 
-from interaction_segmenter import paths
 from interaction_segmenter.actions import clm
 from interaction_segmenter.actions.files import load_model, read_labels, segments_dict
 from interaction_segmenter.actions.layers import label_accuracy, permutation_accuracy
 from interaction_segmenter.actions.messages import write_segments_bag
 from interaction_segmenter.actions.plots import plot_segments
 from interaction_segmenter.actions.recording import features_of_recording
-from interaction_segmenter.errors import UserFacingError
+from interaction_segmenter.common import paths
+from interaction_segmenter.common.errors import UserFacingError
 from interaction_segmenter.io.bag_reader import read_recording
 from interaction_segmenter.io.scene import load_scene
 

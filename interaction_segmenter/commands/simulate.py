@@ -4,7 +4,7 @@
         [--third-hand] --out DIR [--name NAME] [--plot]
     interaction-segmenter simulate --family kinesthetic --seed 1 [--task grating|stations|wiping] \\
         [--demonstrations N] --out DIR
-    interaction-segmenter simulate --family glove --seed 2 --out DIR
+    interaction-segmenter simulate --family glove --seed 2 [--glove-style person_b] --out DIR
     interaction-segmenter simulate --shipped-set --out bags [--plot]
 
 Each demonstration becomes ``DIR/NAME/`` (rosbag2, MCAP), ``DIR/NAME.scene.yaml`` and its
@@ -21,6 +21,7 @@ from pathlib import Path
 
 from interaction_segmenter.common.errors import UserFacingError
 from interaction_segmenter.sim import STYLES, AssemblyStyle
+from interaction_segmenter.sim.glove import GLOVE_STYLES
 from interaction_segmenter.sim.kinesthetic import TASKS as KINESTHETIC_TASKS
 
 FAMILIES = ("assembly", "kinesthetic", "glove")
@@ -47,8 +48,10 @@ SHIPPED_SET = (
     ShippedItem("assembly", 8, "assembly_s8_hesitant", "hesitant", 3),
     ShippedItem("kinesthetic", 1, "kinesthetic_s1", demonstrations=6),
     ShippedItem("kinesthetic", 2, "kinesthetic_wiping_s2", task="wiping"),
-    ShippedItem("glove", 1, "glove_s1"),
-    ShippedItem("glove", 2, "glove_s2"),
+    # Glove (CLM): train on glove_s1 (one person), test on the others (another person).
+    ShippedItem("glove", 1, "glove_s1", "person_a"),
+    ShippedItem("glove", 11, "glove_s2", "person_b"),
+    ShippedItem("glove", 21, "glove_long", "person_b_long"),
 )
 
 
@@ -60,6 +63,12 @@ def configure(parser: argparse.ArgumentParser) -> None:
         default="default",
         choices=sorted([*STYLES, "demo"]),
         help="assembly demonstrator style (default: %(default)s)",
+    )
+    parser.add_argument(
+        "--glove-style",
+        default="default",
+        choices=sorted(GLOVE_STYLES),
+        help="glove: demonstrator style (default: %(default)s)",
     )
     parser.add_argument("--parts", type=int, help="assembly: number of parts, 3-6")
     parser.add_argument(
@@ -143,7 +152,7 @@ def _simulate_one(item: ShippedItem, out: Path, plot: bool, demonstrations: int 
         return f"{out / item.name}_demo*: {len(written)} demonstrations"
     from interaction_segmenter.sim import simulate_glove
 
-    glove = simulate_glove(item.seed)
+    glove = simulate_glove(item.seed, GLOVE_STYLES[item.style])
     files = bags.write_glove(glove, out, item.name)
     if plot:
         plots.plot_glove(glove, out / f"{item.name}.png")
@@ -169,13 +178,14 @@ def run(args: argparse.Namespace) -> int:
             ):
                 if value:
                     raise UserFacingError(f"{option} applies to the assembly family only")
+        if args.family != "glove" and args.glove_style != "default":
+            raise UserFacingError("--glove-style applies to the glove family only")
         name = args.name or f"{args.family}_s{args.seed}"
         if args.family != "kinesthetic" and args.task != "grating":
             raise UserFacingError("--task applies to the kinesthetic family only")
+        style = args.glove_style if args.family == "glove" else args.style
         items = [
-            ShippedItem(
-                args.family, args.seed, name, args.style, args.parts, args.third_hand, args.task
-            )
+            ShippedItem(args.family, args.seed, name, style, args.parts, args.third_hand, args.task)
         ]
     out.mkdir(parents=True, exist_ok=True)
     for number, item in enumerate(items, start=1):

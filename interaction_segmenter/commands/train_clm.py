@@ -8,7 +8,7 @@ from pathlib import Path
 from interaction_segmenter.actions import clm
 from interaction_segmenter.actions.files import read_labels, save_model
 from interaction_segmenter.actions.recording import features_of_recording
-from interaction_segmenter.errors import UserFacingError
+from interaction_segmenter.common.errors import UserFacingError
 from interaction_segmenter.io.bag_reader import read_recording
 from interaction_segmenter.io.scene import load_scene
 

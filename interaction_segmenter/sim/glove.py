@@ -200,8 +200,9 @@ def glove_scene(style: GloveStyle) -> Scene:
         rate_hz=style.rate_hz,
         pose_topic="/mocap/{body}/pose",
         hands={},
-        objects=(HAND, *glove_objects(style)),
+        objects=glove_objects(style),
         joint_state_topic=JOINT_STATE_TOPIC,
+        glove_body=HAND,
     )
 
 

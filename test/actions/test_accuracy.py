@@ -8,10 +8,10 @@ ones, with the paper's FFNN and a 3-state Gaussian HMM on the same features in t
 from __future__ import annotations
 
 import numpy as np
+from support.glove_features import labelled
 
 from interaction_segmenter.actions import clm
 from interaction_segmenter.actions.evaluation import score
-from test.support.glove_features import labelled
 
 
 def test_clm_accuracy_on_training_and_new_sequences() -> None:

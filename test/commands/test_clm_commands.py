@@ -11,7 +11,7 @@ import pytest
 from interaction_segmenter.actions.files import load_model, read_labels
 from interaction_segmenter.actions.layers import permutation_accuracy
 from interaction_segmenter.cli import main
-from interaction_segmenter.paths import bags_dir, config_path
+from interaction_segmenter.common.paths import bags_dir, config_path
 
 BAGS = bags_dir()
 

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from interaction_segmenter.actions.features import ActionFeatures, compute_features
-from interaction_segmenter.core.sim.glove import (
+from interaction_segmenter.sim.glove import (
     GLOVE_STYLES,
     HAND,
     JOINT_STATE_TOPIC,

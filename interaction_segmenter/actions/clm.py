@@ -48,7 +48,7 @@ Solver = Literal["async", "blocked"]
 
 @dataclass(frozen=True)
 class ClmSettings:
-    prototypes: int = 160
+    prototypes: int = 220
     lam: float | None = None  # None: `lam_position` between the bounds
     lam_position: float = 0.05  # 0 = lower bound, 1 = upper bound
     interactions: InteractionKind = "continuous"

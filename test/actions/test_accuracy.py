@@ -16,8 +16,9 @@ from interaction_segmenter.actions.evaluation import score
 
 def test_clm_accuracy_on_training_and_new_sequences() -> None:
     train = labelled(1, "person_a")
-    short = [labelled(seed, "person_b") for seed in (11, 12, 13)]
-    long = [labelled(seed, "person_b_long") for seed in (21,)]
+    # Seeds 11-17 and 21-22 chose the defaults (K, lambda position); these are fresh.
+    short = [labelled(seed, "person_b") for seed in (31, 32, 33)]
+    long = [labelled(seed, "person_b_long") for seed in (41,)]
     assert 350 <= train[0].n_frames <= 400 and 1400 <= long[0][0].n_frames <= 1600
     scores = score(train, [*short, *long], clm.ClmSettings())
     print(
@@ -28,3 +29,4 @@ def test_clm_accuracy_on_training_and_new_sequences() -> None:
     assert scores.clm_train >= 0.95
     assert np.mean(scores.clm_new) >= 0.90
     assert scores.clm_new[-1] >= 0.90  # the ~1500-frame sequence
+    assert np.mean(scores.clm_new) >= np.mean(scores.ffnn_new)

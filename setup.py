@@ -22,6 +22,7 @@ NODES = {
     # console script name -> module with a main()
     "interaction_node": "interaction_segmenter.phases.node",
     "controller_node": "interaction_segmenter.control.node",
+    "action_node": "interaction_segmenter.actions.node",
 }
 
 setup(

@@ -25,6 +25,8 @@ from launch_ros.actions import Node
 PACKAGE = "interaction_segmenter"
 # (node name, console script, shipped parameter file under config/)
 NODES = (("interaction_node", "interaction_node", "interaction_node.yaml"),)
+# Started too when the scene has a data glove (joint_state_topic), as `run` does.
+GLOVE_NODES = (("action_node", "action_node", "action_node.yaml"),)
 REPLAY_WAIT_S = "30.0"
 
 
@@ -85,7 +87,13 @@ def launch_setup(context: LaunchContext) -> list:
         overrides["scene_file"] = os.path.abspath(scene_file)
 
     actions: list = []
-    for name, executable, config in NODES:
+    nodes = list(NODES)
+    if scene_file:
+        from interaction_segmenter.io.scene import load_scene
+
+        if load_scene(scene_file).joint_state_topic:
+            nodes += GLOVE_NODES
+    for name, executable, config in nodes:
         parameters: list = [os.path.join(config_dir, config)]
         if params_file:
             parameters.append(os.path.abspath(params_file))

@@ -17,8 +17,15 @@ from typing import Literal
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.optimize import linear_sum_assignment
 
-from interaction_segmenter.actions.dynamics import ClmResult, solve_async, solve_blocked
+from interaction_segmenter.actions.dynamics import (
+    ClmResult,
+    energy,
+    one_hot,
+    solve_async,
+    solve_blocked,
+)
 from interaction_segmenter.actions.features import ActionFeatures, FeatureScaling
 from interaction_segmenter.actions.interactions import (
     CellStatistics,
@@ -198,10 +205,25 @@ def anchor_affinity(
     return lateral.between(scaled, evidence, anchors, anchor_evidence)
 
 
-def solve(model: ClmModel, f: FloatArray, init: IntArray | None = None) -> ClmResult:
+def solve(
+    model: ClmModel, f: FloatArray, init: IntArray | None = None, restarts: int = 8
+) -> ClmResult:
     if model.solver == "blocked":
-        return solve_blocked(f, model.n_layers, seed=model.seed, init=init)
-    return solve_async(f, model.n_layers, seed=model.seed, init=init)
+        return solve_blocked(f, model.n_layers, seed=model.seed, init=init, restarts=restarts)
+    return solve_async(f, model.n_layers, seed=model.seed, init=init, restarts=restarts)
+
+
+def relabel_like(winners: IntArray, previous: IntArray, n_layers: int) -> IntArray:
+    """``winners`` with layer ids permuted to agree most with ``previous`` (-1: no previous)."""
+    known = previous >= 0
+    if not known.any():
+        return winners
+    overlap = np.zeros((n_layers, n_layers))
+    np.add.at(overlap, (winners[known], previous[known]), 1.0)
+    rows, cols = linear_sum_assignment(-overlap)
+    mapping = np.arange(n_layers)
+    mapping[rows] = cols
+    return mapping[winners]
 
 
 def finish(
@@ -230,14 +252,24 @@ class StreamingSegmenter:
     Frame indices inside the window are counted from the window's first frame, as in the
     batch run of the same window (`ActionFeatures.window`). ``push`` returns the new
     `Segmentation` of the window when it was re-solved, else None.
+
+    Each update solves twice: warm (the previous winners, new frames greedy) and cold from
+    ``restarts`` greedy orders (time order, reversed, ...: frames arriving in time order make
+    the warm start a time-ordered greedy start, which alone can stick in a local optimum);
+    the state of larger E wins, its layer ids permuted to agree with the previous window.
+    ``solve_now(final=True)`` uses the offline number of restarts, so the last window of a
+    recording shorter than the window is solved as `segment` solves it.
     """
 
-    def __init__(self, model: ClmModel, window: int = 400, every: int = 10) -> None:
+    def __init__(
+        self, model: ClmModel, window: int = 400, every: int = 10, restarts: int = 2
+    ) -> None:
         if window < 2 or every < 1:
             raise ValueError("window must be >= 2 frames and every >= 1")
         self.model = model
         self.window = window
         self.every = every
+        self.restarts = restarts
         self._lateral = model.lateral()
         d = len(model.feature_names)
         self._times = np.zeros(0)
@@ -261,7 +293,7 @@ class StreamingSegmenter:
             return None
         return self.solve_now()
 
-    def solve_now(self) -> Segmentation | None:
+    def solve_now(self, final: bool = False) -> Segmentation | None:
         n_total = len(self._times)
         if n_total == 0:
             return None
@@ -297,7 +329,18 @@ class StreamingSegmenter:
             ]
         )
         init = np.concatenate([winners_old, np.full(n - kept_old, -1, dtype=np.intp)])
-        result = solve(self.model, f, init=init if kept_old else None)
+        cold = solve(self.model, f, restarts=8 if final else self.restarts)
+        result = cold
+        if kept_old:
+            warm = solve(self.model, f, init=init)
+            if energy(warm.support, warm.winners) >= energy(cold.support, cold.winners):
+                result = warm
+            else:
+                winners = relabel_like(cold.winners, init, self.model.n_layers)
+                support = f @ one_hot(winners, self.model.n_layers)
+                result = ClmResult(
+                    winners, one_hot(winners, self.model.n_layers), cold.iterations, True, support
+                )
         self._f, self._affinity, self._winners = f, affinity, result.winners
         self._pending = 0
         self.last = finish(self.model, self._times.copy(), result, affinity)

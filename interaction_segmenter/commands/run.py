@@ -74,6 +74,16 @@ SUITE: tuple[SuiteNode, ...] = (
 )
 
 
+# Started besides SUITE when the scene has a data glove (joint_state_topic): the CLM action
+# node (issue 9). The launch file's GLOVE_NODES names the same.
+GLOVE_NODE = SuiteNode(
+    name="action_node",
+    module="interaction_segmenter.actions.node",
+    executable="action_node",
+    config="action_node.yaml",
+)
+
+
 @dataclass(frozen=True)
 class ChildSpec:
     name: str
@@ -219,6 +229,8 @@ def build_children(args: argparse.Namespace, suite: Sequence[SuiteNode] = SUITE)
     params_file = args.params_file.resolve() if args.params_file is not None else None
     if params_file is not None and not params_file.is_file():
         raise UserFacingError(f"{params_file}: no such parameter file")
+    if scene is not None and scene.joint_state_topic and suite is SUITE:
+        suite = (*suite, GLOVE_NODE)
     for node in suite:
         if not node.params_file().is_file():
             raise UserFacingError(f"{node.params_file()}: the config of {node.name} is missing")

@@ -22,6 +22,7 @@ from scipy.optimize import linear_sum_assignment
 from interaction_segmenter.actions.dynamics import (
     ClmResult,
     energy,
+    greedy_init,
     one_hot,
     solve_async,
     solve_blocked,
@@ -253,10 +254,11 @@ class StreamingSegmenter:
     batch run of the same window (`ActionFeatures.window`). ``push`` returns the new
     `Segmentation` of the window when it was re-solved, else None.
 
-    Each update solves twice: warm (the previous winners, new frames greedy) and cold from
-    ``restarts`` greedy orders (time order, reversed, ...: frames arriving in time order make
-    the warm start a time-ordered greedy start, which alone can stick in a local optimum);
-    the state of larger E wins, its layer ids permuted to agree with the previous window.
+    Each update solves twice: warm (the previous winners, new frames greedy) and cold from a
+    greedy start in reversed time order (frames arriving in time order make the warm start a
+    time-ordered greedy start, which alone can stick in a local optimum); the state of larger
+    E wins, its layer ids permuted to agree with the previous window. The first window is
+    solved from ``restarts`` greedy starts.
     ``solve_now(final=True)`` uses the offline number of restarts, so the last window of a
     recording shorter than the window is solved as `segment` solves it.
     """
@@ -329,7 +331,11 @@ class StreamingSegmenter:
             ]
         )
         init = np.concatenate([winners_old, np.full(n - kept_old, -1, dtype=np.intp)])
-        cold = solve(self.model, f, restarts=8 if final else self.restarts)
+        if final or not kept_old:
+            cold = solve(self.model, f, restarts=8 if final else self.restarts)
+        else:  # the reversed greedy start: the one the time-ordered warm start is not
+            reversed_start = greedy_init(f, self.model.n_layers, np.arange(n)[::-1])
+            cold = solve(self.model, f, init=reversed_start)
         result = cold
         if kept_old:
             warm = solve(self.model, f, init=init)

@@ -342,10 +342,11 @@ def solve_euler(
 ) -> ClmResult:
     """Explicit Euler on the ODE from the same initial winners (x = 0.9 h there, 0.05 h else).
 
-    Converged: max |dx/dt| < ``tolerance`` h, the winners unchanged since the last check and
-    the consistency conditions hold for them. (Columns whose two best supports lie within
-    about h of each other keep two active units at the ODE's fixed point; the discrete
-    solvers decide them.)
+    Converged: max |dx/dt| < ``tolerance`` h, the winners (largest activity per column)
+    unchanged since the last check, and the consistency conditions hold on the continuous
+    state (no layer's support f x exceeds the winner's). Columns whose two best supports lie
+    within about h of each other can keep two active units at the ODE's fixed point; the
+    discrete solvers decide those, so the two may differ in such boundary frames.
     """
     rng = np.random.default_rng(seed)
     n = len(f)
@@ -368,6 +369,8 @@ def solve_euler(
         drive = j_value * (H - x.sum(axis=1, keepdims=True)) + f @ x
         speed = float(np.max(np.abs(-x + np.maximum(drive, 0.0))))
         settled = speed < tolerance and np.array_equal(current, previous)
-        converged = settled and consistent(f, current, n_layers)
+        support = f @ x  # the consistency conditions on the continuous state
+        lead = support[np.arange(n), current][:, None] - support
+        converged = settled and bool(np.all(lead >= -tolerance))
         previous = current
     return ClmResult(previous, x, steps, converged, f @ one_hot(previous, n_layers))

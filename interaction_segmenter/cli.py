@@ -36,6 +36,7 @@ register("train-clm", "train_clm", "learn CLM action interactions from labelled 
 register(
     "segment", "segment", "split a glove recording into actions (CLM): segments.json/.mcap/.png"
 )
+register("sweep-clm", "sweep_clm", "the CLM paper's experiments: lambda x K sweep, CLM vs FFNN")
 register(
     "learn-controller",
     "learn_controller",

@@ -218,6 +218,16 @@ class LateralInteractions:
             out[start : start + rows] = self.values[cell].reshape(len(a), len(scaled_b))
         return out
 
+    def cells(self, scaled: FloatArray, evidence: NDArray[np.bool_]) -> IntArray:
+        """N x N prototype index of every pair (diagonal -1): f = values[cells] for any values."""
+        n = len(scaled)
+        out = np.full((n, n), -1, dtype=np.intp)
+        for i, j in pair_chunks(n):
+            _, cell = self._tree.query(proximity(scaled, evidence, i, j, self.neutral))
+            out[i, j] = cell
+            out[j, i] = cell
+        return out
+
     def matrix(self, scaled: FloatArray, evidence: NDArray[np.bool_]) -> FloatArray:
         """Symmetric N x N interaction matrix of one sequence (zero diagonal), chunked pairs."""
         n = len(scaled)

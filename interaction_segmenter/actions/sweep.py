@@ -63,7 +63,7 @@ def sweep_run(
         for kind in ("binary", "continuous"):
             for position in positions:
                 lam = low + position * (high - low)
-                values = interaction_values(coefficients(model.stats, lam), kind)  # type: ignore[arg-type]
+                values = interaction_values(coefficients(model.stats, lam), kind)
                 accuracies = [_accuracy(model, cells, values, lab) for cells, lab in sequences]
                 points.append(SweepPoint(run, k, kind, float(position), float(lam), *accuracies))
     return points
@@ -80,7 +80,7 @@ class TableRow:
 def table_run(run: int, train: Labelled, new: Labelled, settings: clm.ClmSettings) -> TableRow:
     results = {}
     for kind in ("binary", "continuous"):
-        model = clm.train([train], replace(settings, interactions=kind, seed=run))  # type: ignore[arg-type]
+        model = clm.train([train], replace(settings, interactions=kind, seed=run))
         results[kind] = (clm_accuracy(model, *train), clm_accuracy(model, *new))
     scaled_train = model.scaling.apply(train[0])
     network = train_ffnn(scaled_train, clm.frame_labels(train[1]), run)

@@ -9,8 +9,10 @@ from interaction_segmenter.cli import main
 
 
 def test_sweep_writes_points_tables_and_figure(tmp_path: Path) -> None:
-    assert main(["sweep-clm", "--out", str(tmp_path), "--runs", "1", "--ks", "40",
-                 "--lambdas", "2"]) == 0
+    assert (
+        main(["sweep-clm", "--out", str(tmp_path), "--runs", "1", "--ks", "40", "--lambdas", "2"])
+        == 0
+    )
     data = json.loads((tmp_path / "sweep.json").read_text())
     points = data["points"]
     assert len(points) == 1 * 1 * 2 * 2  # runs x K x kinds x lambdas

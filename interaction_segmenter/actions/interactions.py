@@ -120,8 +120,9 @@ def sample_pairs(
 def fit_prototypes(pairs: FloatArray, k: int, seed: int) -> FloatArray:
     """K prototypes in proximity space (scikit-learn k-means, k-means++ seeding, one run).
 
-    scikit-learn rather than `scipy.cluster.vq.kmeans2`: on 150 k pairs x 9 features, K = 160,
-    it took 6.3 s against kmeans2's 20.3 s on this project's 2-core machine (docs/clm.md).
+    scikit-learn rather than `scipy.cluster.vq.kmeans2`: on the same 40 k proximity vectors
+    and K = 220 it takes about 0.3x kmeans2's time at a slightly lower inertia
+    (test/bench/test_bench_clm.py; docs/clm.md).
     """
     if len(pairs) < k:
         raise ValueError(f"{len(pairs)} frame pairs cannot make {k} prototypes")

@@ -79,3 +79,40 @@ def test_node_update_of_a_400_frame_window() -> None:
         f"{np.percentile(ms, 99):.2f} ms, max {ms.max():.2f} ms; batch segment of the window "
         f"{batch * 1e3:.1f} ms; p99 / batch = {np.percentile(ms, 99) / (batch * 1e3):.3f}"
     )
+
+
+def test_kmeans_implementations_on_proximity_vectors() -> None:
+    """The prototypes' k-means: scikit-learn (used) against scipy.cluster.vq.kmeans2."""
+    from scipy.cluster.vq import kmeans2
+    from sklearn.cluster import KMeans
+
+    from interaction_segmenter.actions.features import FeatureScaling
+    from interaction_segmenter.actions.interactions import (
+        LabelledSequence,
+        neutral_proximity,
+        sample_pairs,
+    )
+
+    features, _ = labelled(1, "person_a")
+    scaling = FeatureScaling.fit([features])
+    sequence = LabelledSequence(scaling.apply(features), features.evidence, np.zeros((1, 1)))
+    rng = np.random.default_rng(0)
+    pairs = sample_pairs([sequence], neutral_proximity([sequence], rng), 40_000, rng)
+    k = clm.ClmSettings().prototypes
+
+    def inertia(centroids: np.ndarray) -> float:
+        d = ((pairs[:, None, :] - centroids[None]) ** 2).sum(axis=2)
+        return float(d.min(axis=1).sum())
+
+    start = time.perf_counter()
+    ours = KMeans(n_clusters=k, n_init=1, random_state=0, max_iter=100).fit(pairs)
+    sklearn_s = time.perf_counter() - start
+    start = time.perf_counter()
+    centroids, _ = kmeans2(pairs, k, iter=30, minit="++", seed=np.random.default_rng(0))
+    scipy_s = time.perf_counter() - start
+    print(
+        f"\nk-means, {len(pairs)} proximity vectors x {pairs.shape[1]}, K = {k}: scikit-learn "
+        f"{sklearn_s:.2f} s (inertia {inertia(ours.cluster_centers_):.4g}), scipy kmeans2 "
+        f"{scipy_s:.2f} s (inertia {inertia(centroids):.4g}); sklearn / scipy = "
+        f"{sklearn_s / scipy_s:.2f}"
+    )

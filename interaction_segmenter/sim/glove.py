@@ -149,15 +149,15 @@ GLOVE_STYLES: dict[str, GloveStyle] = {
         regrasp_probability=0.35,
         idle_s=(0.8, 2.5),
     ),
-    # slower, with a third object (ball)
+    # brisk, with a third object (ball)
     "person_c_3obj": GloveStyle(
         target_frames=(350, 400),
         n_objects=3,
-        speed=0.9,
+        speed=1.5,
         calibration_gain=(0.95, 1.05),
         calibration_offset_rad=0.03,
         regrasp_probability=0.2,
-        idle_s=(0.6, 1.5),
+        idle_s=(0.5, 1.0),
     ),
 }
 

@@ -30,3 +30,14 @@ def test_clm_accuracy_on_training_and_new_sequences() -> None:
     assert np.mean(scores.clm_new) >= 0.90
     assert scores.clm_new[-1] >= 0.90  # the ~1500-frame sequence
     assert np.mean(scores.clm_new) >= np.mean(scores.ffnn_new)
+
+
+def test_three_objects_work_end_to_end_but_less_well() -> None:
+    """13 features with a third object (ball): the pipeline runs; accuracy is lower (docs)."""
+    train = labelled(1, "person_c_3obj")
+    new = [labelled(seed, "person_c_3obj") for seed in (2, 3)]
+    assert train[0].values.shape[1] == 13
+    scores = score(train, new, clm.ClmSettings(), peers=False)
+    print(f"\n3 objects: train {scores.clm_train:.3f}, new {np.round(scores.clm_new, 3)}")
+    assert scores.clm_train >= 0.85
+    assert min(scores.clm_new) >= 0.75

@@ -27,6 +27,7 @@ import numpy as np
 from interaction_segmenter.actions.clm import EMPTY, ClmModel, Segmentation
 from interaction_segmenter.actions.features import FeatureScaling
 from interaction_segmenter.common.errors import FileFormatError, load_json_file
+from interaction_segmenter.io.outputs import write_text_atomic
 
 FORMAT = "interaction_segmenter/clm_model"
 VERSION = 1
@@ -68,7 +69,7 @@ def model_to_dict(model: ClmModel) -> dict[str, Any]:
 
 
 def save_model(model: ClmModel, path: str | Path) -> None:
-    Path(path).write_text(json.dumps(model_to_dict(model), indent=1) + "\n", encoding="utf-8")
+    write_text_atomic(path, json.dumps(model_to_dict(model), indent=1) + "\n")  # never half
 
 
 def _array(data: dict[str, Any], key: str, source: str, ndim: int) -> np.ndarray:

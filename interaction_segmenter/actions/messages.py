@@ -8,6 +8,7 @@ from typing import Any
 from rosbags.rosbag2 import StoragePlugin, Writer
 
 from interaction_segmenter.actions.layers import Segment
+from interaction_segmenter.io.outputs import build_dir_atomic
 from interaction_segmenter.io.typestore import project_typestore
 
 ACTION_SEGMENT_ARRAY = "interaction_segmenter_msgs/msg/ActionSegmentArray"
@@ -47,10 +48,14 @@ def write_segments_bag(
 ) -> None:
     """One `ActionSegmentArray` (the final segmentation) on /action_segments at ``stamp``."""
     store = project_typestore()
-    if path.exists():
-        raise FileExistsError(f"{path} exists; remove it first")
     message = segment_array(stamp, segments, times)
-    with Writer(path, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
-        connection = writer.add_connection(SEGMENTS_TOPIC, ACTION_SEGMENT_ARRAY, typestore=store)
-        data = store.serialize_cdr(message, ACTION_SEGMENT_ARRAY)
-        writer.write(connection, round(stamp * 1e9), bytes(data))
+    data = bytes(store.serialize_cdr(message, ACTION_SEGMENT_ARRAY))
+
+    def build(folder: Path) -> None:
+        with Writer(folder, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+            connection = writer.add_connection(
+                SEGMENTS_TOPIC, ACTION_SEGMENT_ARRAY, typestore=store
+            )
+            writer.write(connection, round(stamp * 1e9), data)
+
+    build_dir_atomic(path, build)  # replaces an earlier bag only when complete

@@ -14,6 +14,7 @@ import numpy as np
 
 from interaction_segmenter.actions.clm import Segmentation
 from interaction_segmenter.actions.features import ActionFeatures
+from interaction_segmenter.io.outputs import atomic_path
 
 
 def _band(ax: plt.Axes, times: np.ndarray, labels: Sequence[str], colours: dict[str, Any]) -> None:
@@ -56,5 +57,6 @@ def plot_segments(
     axes[1].legend(handles, names, fontsize=7, ncol=len(names), loc="upper right")
     axes[-1].set_xlabel("time (s)")
     fig.tight_layout()
-    fig.savefig(path, dpi=90)
+    with atomic_path(path) as temporary:
+        fig.savefig(temporary, dpi=90, format="png")
     plt.close(fig)

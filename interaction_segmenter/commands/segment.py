@@ -15,6 +15,7 @@ from interaction_segmenter.actions.recording import features_of_recording
 from interaction_segmenter.common import paths
 from interaction_segmenter.common.errors import UserFacingError
 from interaction_segmenter.io.bag_reader import read_recording
+from interaction_segmenter.io.outputs import check_output_dir, write_text_atomic
 from interaction_segmenter.io.scene import load_scene
 
 DEFAULT_MODEL = "default_clm_model.json"
@@ -28,9 +29,11 @@ def configure(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--labels", type=Path, help="glove labels JSON: plot and score against it")
     parser.add_argument("--out", required=True, type=Path, help="output folder")
+    parser.add_argument("--force", action="store_true", help="write into a non-empty --out")
 
 
 def run(args: argparse.Namespace) -> int:
+    check_output_dir(args.out, args.force)
     model = load_model(args.model or paths.config_path(DEFAULT_MODEL))
     scene = load_scene(args.scene)
     recording, _ = read_recording(args.bag, scene)
@@ -41,17 +44,10 @@ def run(args: argparse.Namespace) -> int:
         raise UserFacingError(str(error)) from error
     labels = read_labels(args.labels, features.times) if args.labels else None
     args.out.mkdir(parents=True, exist_ok=True)
-    (args.out / "segments.json").write_text(
-        json.dumps(segments_dict(segmentation), indent=1) + "\n", encoding="utf-8"
+    write_text_atomic(
+        args.out / "segments.json", json.dumps(segments_dict(segmentation), indent=1) + "\n"
     )
     bag_path = args.out / "segments.mcap"
-    if bag_path.exists():
-        if bag_path.is_dir():
-            for child in bag_path.iterdir():
-                child.unlink()
-            bag_path.rmdir()
-        else:
-            bag_path.unlink()
     write_segments_bag(
         bag_path, float(features.times[-1]), segmentation.segments, features.times.tolist()
     )

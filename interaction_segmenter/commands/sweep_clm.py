@@ -26,11 +26,13 @@ from interaction_segmenter.actions import clm
 from interaction_segmenter.actions.features import ActionFeatures, compute_features
 from interaction_segmenter.actions.sweep import SweepPoint, TableRow, sweep_run, table_run
 from interaction_segmenter.common.errors import UserFacingError
+from interaction_segmenter.io.outputs import atomic_path, check_output_dir, write_text_atomic
 from interaction_segmenter.sim.glove import GLOVE_STYLES, HAND, JOINT_STATE_TOPIC, simulate_glove
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", required=True, type=Path, help="output folder")
+    parser.add_argument("--force", action="store_true", help="write into a non-empty --out")
     parser.add_argument("--runs", type=int, default=3, help="runs (seeds); the paper: 30")
     parser.add_argument("--ks", default="100,160,220,280", help="prototype counts K, comma list")
     parser.add_argument("--full-grid", action="store_true", help="K = 100..280 step 20")
@@ -61,6 +63,7 @@ def run(args: argparse.Namespace) -> int:
         raise UserFacingError(f"--ks: not a comma list of integers: {args.ks}") from error
     if args.runs < 1 or args.lambdas < 1 or min(ks) < 2:
         raise UserFacingError("--runs and --lambdas must be >= 1 and every K >= 2")
+    check_output_dir(args.out, args.force)
     settings = clm.ClmSettings()
     points: list[SweepPoint] = []
     rows: list[TableRow] = []
@@ -76,7 +79,8 @@ def run(args: argparse.Namespace) -> int:
         + f" --lambdas {args.lambdas} --train-style {args.train_style} "
         f"--new-style {args.new_style}"
     )
-    (args.out / "sweep.json").write_text(
+    write_text_atomic(
+        args.out / "sweep.json",
         json.dumps(
             {
                 "command": command,
@@ -86,11 +90,10 @@ def run(args: argparse.Namespace) -> int:
             indent=1,
         )
         + "\n",
-        encoding="utf-8",
     )
     _plot(points, ks, args.out / "fig5.png")
     text = _tables(rows, command, settings)
-    (args.out / "tables.md").write_text(text, encoding="utf-8")
+    write_text_atomic(args.out / "tables.md", text)
     print(text)
     print(f"wrote {args.out}/sweep.json, fig5.png, tables.md")
     return 0
@@ -147,5 +150,6 @@ def _plot(points: list[SweepPoint], ks: list[int], path: Path) -> None:
     axes[0].set_ylabel("accuracy (solid: new sequence, dotted: training)")
     axes[1].legend(fontsize=7)
     fig.tight_layout()
-    fig.savefig(path, dpi=90)
+    with atomic_path(path) as temporary:
+        fig.savefig(temporary, dpi=90, format="png")
     plt.close(fig)

@@ -10,6 +10,7 @@ from interaction_segmenter.actions.files import read_labels, save_model
 from interaction_segmenter.actions.recording import features_of_recording
 from interaction_segmenter.common.errors import UserFacingError
 from interaction_segmenter.io.bag_reader import read_recording
+from interaction_segmenter.io.outputs import check_output_file
 from interaction_segmenter.io.scene import load_scene
 
 
@@ -55,6 +56,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    check_output_file(args.out, force=True)  # writable before the work (it is replaced)
     bags, labels = args.bag, args.labels
     scenes = args.scene if len(args.scene) > 1 else args.scene * len(bags)
     if not (len(scenes) == len(bags) == len(labels)):
@@ -82,7 +84,6 @@ def run(args: argparse.Namespace) -> int:
     )
     if not low < model.lam < high:
         print("warning: lambda is outside its bounds")
-    args.out.parent.mkdir(parents=True, exist_ok=True)
     save_model(model, args.out)
     print(f"wrote {args.out}")
     return 0

@@ -143,3 +143,22 @@ def test_segment_labels_format_reads_frames_outside_as_empty(tmp_path: Path) -> 
     path = tmp_path / "l.json"
     path.write_text('{"segments": [{"t_start": 1.0, "t_end": 2.0, "label": "cup"}]}')
     assert read_labels(path, np.array([0.5, 1.0, 1.5, 2.5])) == ["empty", "cup", "cup", "empty"]
+
+
+def test_segment_refuses_a_non_empty_out_without_force(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    (tmp_path / "old.txt").write_text("keep me")
+    args = [
+        "segment",
+        "--scene",
+        str(BAGS / "glove_s2.scene.yaml"),
+        "--bag",
+        str(BAGS / "glove_s2"),
+        "--out",
+        str(tmp_path),
+    ]
+    assert main(args) == 2
+    assert "--force" in capsys.readouterr().err
+    assert main([*args, "--force"]) == 0
+    assert (tmp_path / "segments.json").is_file() and (tmp_path / "old.txt").is_file()

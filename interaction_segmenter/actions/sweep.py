@@ -5,7 +5,9 @@ scores, for ``n_lambdas`` equally spaced lambdas strictly inside the model's bou
 interaction kinds, the accuracy after the optimal permutation on the training and on the new
 sequence. The interaction matrices are built once per model and sequence (prototype index per
 pair; f = values[index]), since lambda changes only the prototype values. `table_run` scores
-the default settings: binary CLM, continuous CLM and the FFNN.
+the default settings: binary CLM, continuous CLM and the FFNN (accuracy after the optimal
+one-to-one layer -> label permutation; FFNN: its own labels), and the continuous CLM with one
+surplus layer by the labels its layers are named with.
 """
 
 from __future__ import annotations
@@ -75,6 +77,9 @@ class TableRow:
     clm_binary: tuple[float, float]  # (training sequence, new sequence)
     clm_continuous: tuple[float, float]
     ffnn: tuple[float, float]
+    # Continuous CLM with one surplus layer, scored by the labels its layers are named with
+    # through the prototypes (what `segment` writes; several layers may share a label).
+    clm_surplus_named: tuple[float, float] = (float("nan"), float("nan"))
 
 
 def table_run(run: int, train: Labelled, new: Labelled, settings: clm.ClmSettings) -> TableRow:
@@ -88,4 +93,14 @@ def table_run(run: int, train: Labelled, new: Labelled, settings: clm.ClmSetting
         label_accuracy(ffnn_labels(network, scaled_train), clm.frame_labels(train[1])),
         label_accuracy(ffnn_labels(network, model.scaling.apply(new[0])), clm.frame_labels(new[1])),
     )
-    return TableRow(run, results["binary"], results["continuous"], ffnn)
+    surplus = clm.train(
+        [train],
+        replace(
+            settings, interactions="continuous", seed=run, extra_layers=settings.extra_layers + 1
+        ),
+    )
+    named = tuple(
+        label_accuracy(clm.segment(surplus, features).labels, clm.frame_labels(labels))
+        for features, labels in (train, new)
+    )
+    return TableRow(run, results["binary"], results["continuous"], ffnn, (named[0], named[1]))

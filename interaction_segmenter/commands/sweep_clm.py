@@ -115,6 +115,7 @@ def _tables(rows: list[TableRow], command: str, settings: clm.ClmSettings) -> st
         ("CLM, binary interactions", "clm_binary"),
         ("CLM, continuous interactions", "clm_continuous"),
         ("FFNN (9 hidden, lr 0.2, decay 0.005)", "ffnn"),
+        ("CLM, continuous, 1 surplus layer, layer names (not a permutation)", "clm_surplus_named"),
     ):
         train = [getattr(r, key)[0] for r in rows]
         new = [getattr(r, key)[1] for r in rows]

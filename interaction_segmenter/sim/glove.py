@@ -7,13 +7,22 @@ flex to the object's grasp posture: a power grasp for the cup, a precision pinch
 box), carries it (the object moves rigidly with the hand), puts it down, opens and goes back
 to rest. Each object is picked 1-2 times; the order and the timing vary per seed.
 
+Styles (`GloveStyle`, named presets in `GLOVE_STYLES`) vary the person and the session: 2 or
+3 objects (cup, box, ball: a spherical grasp), a speed factor on every duration, the glove's
+per-joint calibration (the glove reads gain * angle + offset, gain uniform in a range, offset
+normal), re-grasps (the object is put down, let go, grasped again on the spot and carried a
+little further: two held intervals with a short empty gap), idle periods, and a target length
+(``target_frames``: picks are added, objects in turn, until the sequence is that long, e.g.
+350-400 or ~1500 frames). The default style reproduces the original two-object sequences
+exactly. The scene names the hand as ``glove_body``; ``objects`` are the objects only.
+
 Ground truth, per glove frame (one label per JointState message): "" (empty hand) or the name
 of the held object, from the moment the hand has closed on it until it starts opening.
 An object moves only while it is held.
 
 Ground-truth JSON (``<name>.truth.json``)::
 
-    {"family": "glove", "rate_hz": 30.0, "hand": "hand", "objects": ["cup", "box"],
+    {"family": "glove", "rate_hz": 30.0, "hand": "hand", "objects": ["cup", "box", ...],
      "joint_names": ["thumb_rotation", ...],
      "frames": {"times": [0.013, 0.046, ...], "label": ["", "", "cup", ...]},
      "phases": [{"a": "hand", "b": "cup", "intervals": [[t0, t1], ...]}, ...]}

@@ -90,19 +90,20 @@ def one_hot(winners: IntArray, n_layers: int) -> FloatArray:
 def greedy_init(f: FloatArray, n_layers: int, order: IntArray | None = None) -> IntArray:
     n = len(f)
     winners = np.full(n, -1, dtype=np.intp)
-    support = np.zeros((n, n_layers))
+    support = np.zeros((n_layers, n))  # layer-major: adding a row of f is contiguous
     used = 0
     for t in order if order is not None else range(n):
-        s = support[t, :used]
-        if used and s.max() > 0:
-            layer = int(np.argmax(s))
+        s = support[:used, t].tolist()  # a handful of layers: plain Python is faster here
+        best = max(range(used), key=s.__getitem__) if used else -1
+        if used and s[best] > 0:
+            layer = best
         elif used < n_layers:
             layer = used
             used += 1
         else:
-            layer = int(np.argmax(s))
+            layer = best
         winners[t] = layer
-        support[:, layer] += f[:, t] * H
+        support[layer] += f[t] * H  # f symmetric: row t is column t
     return winners
 
 
@@ -122,7 +123,7 @@ def _initial(
             support = f @ x
             for t in np.flatnonzero(unset):
                 winners[t] = int(np.argmax(support[t]))
-                support[:, winners[t]] += f[:, t] * H
+                support[:, winners[t]] += f[t] * H
         return winners
     if kind == "random":
         return rng.integers(0, n_layers, len(f)).astype(np.intp)
@@ -148,7 +149,7 @@ def _column_sweeps(
             for t in order:
                 s = support[t]
                 current = winners[t]
-                best = int(np.argmax(s))
+                best = int(s.argmax())
                 if s[best] > s[current]:
                     _move(f, winners, support, t, best)
                     changed += 1
@@ -161,7 +162,7 @@ def _column_sweeps(
 
 
 def _move(f: FloatArray, winners: IntArray, support: FloatArray, t: int, layer: int) -> None:
-    column = f[:, t] * H
+    column = f[t] * H  # f symmetric: its row t is column t, and contiguous
     support[:, winners[t]] -= column
     support[:, layer] += column
     winners[t] = layer
@@ -178,7 +179,7 @@ def _block_update(f: FloatArray, winners: IntArray, support: FloatArray, cols: I
     delta = np.zeros((len(cols), support.shape[1]))
     delta[np.arange(len(cols)), best] += H
     delta[np.arange(len(cols)), old] -= H
-    change = f[:, cols] @ delta
+    change = f[cols].T @ delta  # f symmetric
     # E change of the joint move: 2 sum_t dx_t . s_t + sum_{t,t' in block} dx_t . f_tt' dx_t'.
     gain = 2.0 * float((delta * support[cols]).sum()) + float((delta * change[cols]).sum())
     if gain > 0:

@@ -33,7 +33,7 @@
   <exec_depend>python3-tqdm</exec_depend>
   <exec_depend>python3-sklearn</exec_depend>
   <exec_depend>python3-threadpoolctl</exec_depend>
-  <!-- rosbags and dtaidistance have no rosdep key: installed with pip (see README). -->
+  <!-- rosbags, dtaidistance and hmmlearn have no rosdep key: installed with pip (see README). -->
 
   <test_depend>python3-pytest</test_depend>
 

@@ -173,7 +173,8 @@ class FeatureStream:
     `ActionFeatures` block, frame index counted from the first glove frame) whose stamp is at
     least ``max_gap`` older than the newest glove stamp: any pose sample that could change
     them has then arrived (poses come in stamp order). ``flush()`` returns the rest.
-    Samples not newer than their stream's last one are dropped and counted in ``dropped``.
+    Samples not newer than their stream's last one, non-finite values and glove messages of
+    another width than the first are dropped and counted in ``dropped``.
     """
 
     def __init__(self, objects: Sequence[str], max_gap: float = DEFAULT_MAX_GAP_S) -> None:
@@ -188,15 +189,18 @@ class FeatureStream:
         self._glove: deque[tuple[float, float]] = deque()  # (stamp, joint sum) not yet emitted
         self._poses: list[deque[tuple[float, FloatArray]]] = [deque() for _ in range(n_bodies)]
         self._last_glove: float = -np.inf
+        self._width: int | None = None
         self._last_pose = [-np.inf] * n_bodies
         self._previous: tuple[float, float, FloatArray, BoolArray] | None = None
         self._next_index = 0
 
     def push_glove(self, stamp: float, joint_angles: FloatArray) -> None:
-        values = np.asarray(joint_angles, dtype=float)
-        if not stamp > self._last_glove or not np.all(np.isfinite(values)):
-            self.dropped += 1
+        values = np.asarray(joint_angles, dtype=float).ravel()
+        width_changed = self._width is not None and values.size != self._width
+        if not stamp > self._last_glove or not np.all(np.isfinite(values)) or width_changed:
+            self.dropped += 1  # as the bag reader: out of order, non-finite or another width
             return
+        self._width = values.size
         self._last_glove = stamp
         self._glove.append((stamp, float(values.sum())))
 

@@ -77,3 +77,14 @@ def test_stream_equals_batch() -> None:
     np.testing.assert_array_equal(live.times, batch.times)
     np.testing.assert_array_equal(live.evidence, batch.evidence)
     np.testing.assert_allclose(live.values, batch.values, rtol=0, atol=1e-12)
+
+
+def test_stream_drops_bad_glove_messages_and_counts_them() -> None:
+    stream = FeatureStream(["a"], max_gap=0.1)
+    stream.push_glove(0.0, np.ones(4))
+    stream.push_glove(0.0, np.ones(4))  # same stamp
+    stream.push_glove(0.1, np.array([1.0, np.nan, 1.0, 1.0]))
+    stream.push_glove(0.2, np.ones(5))  # another width
+    stream.push_glove(0.3, np.ones(4))
+    assert stream.dropped == 3
+    assert stream.flush().n_frames == 2

@@ -560,7 +560,8 @@ def test_package_xml_lists_every_runtime_dependency_the_code_imports() -> None:
         "sklearn": "python3-sklearn",
         "threadpoolctl": "python3-threadpoolctl",
     }
-    no_rosdep_key = {"rosbags", "dtaidistance"}  # pip-installed, said in package.xml, README
+    # pip-installed, said in package.xml and the README
+    no_rosdep_key = {"rosbags", "dtaidistance", "hmmlearn"}
     # Optional: imported only by `analyze --scheduler` (setup.py extra "cluster").
     no_rosdep_key |= {"distributed"}
     tree = ElementTree.parse(REPO / "package.xml")

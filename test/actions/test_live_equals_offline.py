@@ -4,9 +4,11 @@
 scene has a glove) and `replay` plays the shipped glove bag into it, each in its own process
 on a test-isolated graph; this process records the node's `action_segments`. After the replay
 the node segments the frames still waiting (idle flush) and publishes the final window, which
-covers the whole 385-frame bag (window 400). Tolerance: the same frames, and at least 97 % of
-them in corresponding layers after the optimal matching of layer ids (the live run is
-warm-started window by window, the offline run starts cold: boundary frames may differ).
+covers the whole 385-frame bag (window 400). Input QoS reliable (as in the interaction node's
+live test), so that a loaded machine drops no glove message. Tolerance: the same frames, and
+at least 97 % of them in corresponding layers after the optimal matching of layer ids (the
+live run is warm-started window by window, the offline run starts cold: boundary frames may
+differ).
 """
 
 from __future__ import annotations
@@ -20,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 from support.ros_env import isolated_ros_env, joined_context
 
 from interaction_segmenter.actions import clm
@@ -63,7 +66,13 @@ def test_live_action_segments_equal_offline(tmp_path: Path) -> None:
     spinner = threading.Thread(target=executor.spin, daemon=True)
     spinner.start()
     cli = [sys.executable, "-m", "interaction_segmenter.cli"]
-    suite = subprocess.Popen([*cli, "run", "--scene", str(scene_path)], env=env)
+    # Reliable input: a replay on one machine then loses nothing, so both sides see every frame.
+    params = tmp_path / "params.yaml"
+    params.write_text(
+        yaml.safe_dump({"action_node": {"ros__parameters": {"reliability": "reliable"}}})
+    )
+    run = [*cli, "run", "--scene", str(scene_path), "--params-file", str(params)]
+    suite = subprocess.Popen(run, env=env)
     try:
         topics = [
             scene.joint_state_topic or "",

@@ -26,8 +26,6 @@ from functools import partial
 from typing import Any
 
 import numpy as np
-import rclpy
-import rclpy.executors
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped
 from interaction_segmenter_msgs.msg import ActionSegment, ActionSegmentArray
@@ -48,6 +46,7 @@ from interaction_segmenter.common.errors import UserFacingError
 from interaction_segmenter.common.stamps import NS_PER_S, stamp_seconds
 from interaction_segmenter.io.cdr import decode_pose_stamped
 from interaction_segmenter.io.scene import load_scene
+from interaction_segmenter.ros.node_main import run_node
 from interaction_segmenter.ros.parameters import declare_all
 
 WINDOW = 4096  # update times kept for the percentiles in /diagnostics
@@ -231,22 +230,7 @@ def _time(seconds: float) -> Any:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    rclpy.init(args=list(sys.argv if argv is None else argv))
-    node = None
-    try:
-        node = ActionNode()
-        rclpy.spin(node)
-    except (UserFacingError, OSError) as error:
-        print(f"{NODE_NAME}: error: {error}", file=sys.stderr)
-        return 2
-    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
-    return 0
+    return run_node(ActionNode, NODE_NAME, argv)
 
 
 if __name__ == "__main__":

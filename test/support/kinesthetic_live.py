@@ -72,8 +72,10 @@ class StandInCompliance(Node):
         self.history.extend((now, p.name, float(p.value)) for p in parameters)
         return SetParametersResult(successful=True)
 
-    def requests(self, gap_s: float = 0.02) -> list[tuple[float, dict[str, float]]]:
-        """The values set, grouped into requests (entries closer than `gap_s`)."""
+    def requests(self, gap_s: float = 0.1) -> list[tuple[float, dict[str, float]]]:
+        """The values set, grouped into requests (entries closer than `gap_s`: rclpy may call the
+        parameter callback once per parameter, and a loaded machine spreads those; the bridge
+        sends at most a few requests a second, so requests are much further apart)."""
         groups: list[tuple[float, dict[str, float]]] = []
         for t, name, value in self.history:
             if groups and t - groups[-1][0] < gap_s and name not in groups[-1][1]:

@@ -162,7 +162,7 @@ def analyze_bag(
         expected_frame_id=settings["expected_frame_id"],
     )
     step("phases and constraints")
-    return analysis_of(tracks, scene, model, settings, report.summary(), bag)
+    return analysis_of(tracks, scene, model, settings, report.summary(), bag, step)
 
 
 def analyze_segments(
@@ -201,11 +201,16 @@ def analysis_of(
     settings: dict[str, Any],
     read_summary: str,
     bag: Path,
+    progress: Any = None,
 ) -> Analysis:
     if tracks.n_frames == 0:
         raise UserFacingError(f"{bag}: no frame could be formed from the scene's pose topics")
     results, trace = analyze_tracks(
-        tracks, scene, model, constraint_period_s=settings["constraint_period"]
+        tracks,
+        scene,
+        model,
+        constraint_period_s=settings["constraint_period"],
+        progress=progress,
     )
     layout = PairLayout.for_scene(scene)
     pair_valid = trace.observed
@@ -535,7 +540,8 @@ def run(args: argparse.Namespace) -> int:
     with tqdm(total=len(stages), desc="analyze", unit="step", file=sys.stderr) as bar:
 
         def progress(label: str) -> None:
-            if bar.n or label != stages[0]:
+            # analyze_tracks reports its stages too: they only rename the current step.
+            if label in stages[1:]:
                 bar.update(1)
             bar.set_postfix_str(label)
 

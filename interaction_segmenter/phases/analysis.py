@@ -8,6 +8,7 @@ constraints.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -91,10 +92,16 @@ def model_scores(
 
 
 def _crf_decisions(
-    tracks: PoseTracks, scene: Scene, model: InteractionModel, rate_hz: float | None
+    tracks: PoseTracks,
+    scene: Scene,
+    model: InteractionModel,
+    rate_hz: float | None,
+    step: Callable[[str], None],
 ) -> tuple[FloatArray, FloatArray]:
     """Filtered and decided (filtered or fixed-lag smoothed) p(x = 1), both (P, T)."""
+    step("features and CRF scores")
     layout, scores = model_scores(tracks, scene, model, rate_hz)
+    step("CRF filtering and smoothing")
     n_pairs, n_frames = len(layout.pair_a), tracks.n_frames
     rate = float(rate_hz if rate_hz is not None else scene.rate_hz)
     filtered = np.zeros((n_pairs, n_frames))
@@ -225,12 +232,15 @@ def analyze_tracks(
     model: InteractionModel,
     rate_hz: float | None = None,
     constraint_period_s: float = 1.0,
+    progress: Callable[[str], None] | None = None,
 ) -> tuple[Results, PhaseTrace]:
     """Phases, constraints and assembly order of a recording, plus the per-frame trace.
 
     `constraint_period_s` is the live node's `constraint_period`: the trace's
-    constraint_updates are the publications the node would make with it.
+    constraint_updates are the publications the node would make with it. `progress(label)`
+    is called as each stage begins (the analyze benchmark prints the time of each).
     """
+    step = progress or (lambda label: None)
     rate = float(rate_hz if rate_hz is not None else scene.rate_hz)
     layout = PairLayout.for_scene(scene)
     ordered = scene_tracks(tracks, scene)
@@ -240,9 +250,11 @@ def analyze_tracks(
     objects = layout.object_pairs
     object_names = [layout.names[p] for p in objects]
     rigid: _ObjectPhases | None = None
-    filtered, decided = _crf_decisions(tracks, scene, model, rate_hz)
+    filtered, decided = _crf_decisions(tracks, scene, model, rate_hz, step)
     if model.object_phases == "rigid" and objects.size:
+        step("rigid attachments")
         rigid = _rigid_object_phases(ordered, layout, scene, model, rate, constraint_period_s)
+    step("stillness, votes, constraints")
     states = hysteresis(decided, model.threshold, model.release)
     states[:, max(n_frames - lag, 0) :] = False  # never decided (no lag successors)
     if model.stillness is not None:
@@ -269,6 +281,7 @@ def analyze_tracks(
     else:
         outcome = None
 
+    step("results and trace")
     names = layout.names
     phases: list[PairPhases] = []
     object_row = {int(p): k for k, p in enumerate(objects)}

@@ -4,15 +4,19 @@ Baselines, measured in the same run on the same bag:
 * rosbags reading every raw message and `deserialize_cdr` of each one;
 * `deserialize_cdr` alone (the raw messages read beforehand).
 Ours: the whole `analyze` (read, frame clock, features, CRF filtering of every pair, votes,
-constraints, results.json, results.mcap, phases.png, assembly.png).
-Target: analyze / deserialize <= 1.0 (issue 5).
+constraints, results.json, results.mcap, phases.png, assembly.png), with the time of each
+stage (the `progress` marks of `analyze_bag`) and the peak resident memory of `analyze`.
+Target: analyze / deserialize <= 2.0 (issue 11; the long-term aim is 1.0).
 
-Run: ``make bench`` or ``.venv/bin/python -m pytest test/bench/test_bench_analyze.py -s``
+Run: ``make bench`` or ``.venv/bin/python -m pytest test/bench/test_bench_analyze.py -s``;
+``BENCH_ANALYZE_SECONDS=120`` for a shorter bag while iterating (the target is for 600 s).
 """
 
 from __future__ import annotations
 
 import itertools
+import os
+import resource
 import shutil
 import time
 from pathlib import Path
@@ -20,11 +24,30 @@ from pathlib import Path
 from rosbags.highlevel import AnyReader
 from support.bench_data import write_benchmark_bag
 
-from interaction_segmenter.commands.analyze import analyze_bag, write_outputs
+from interaction_segmenter.commands.analyze import analyze_bag, plot_outputs, write_outputs
 from interaction_segmenter.io.typestore import project_typestore
 
 BODIES = 16
-DURATION_S = 600.0
+DURATION_S = float(os.environ.get("BENCH_ANALYZE_SECONDS", "600"))
+TARGET = 2.0
+
+
+def _reset_peak_rss() -> bool:
+    """Restart the kernel's resident-set high-water mark (Linux: VmHWM), so that the peak of
+    `analyze` is not that of the baseline's message list; False where that is not possible."""
+    try:
+        Path("/proc/self/clear_refs").write_text("5")
+    except OSError:
+        return False
+    return True
+
+
+def _peak_rss_mib(reset: bool) -> float:
+    if reset:
+        for line in Path("/proc/self/status").read_text().splitlines():
+            if line.startswith("VmHWM:"):
+                return int(line.split()[1]) / 1024
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024  # whole process
 
 
 def test_analyze_against_deserialize(tmp_path: Path) -> None:
@@ -50,6 +73,7 @@ def test_analyze_against_deserialize(tmp_path: Path) -> None:
     del raw
 
     out = tmp_path / "out"
+    reset = _reset_peak_rss()
     begin = time.perf_counter()
     marks: list[tuple[str, float]] = []
     analysis = analyze_bag(
@@ -58,19 +82,30 @@ def test_analyze_against_deserialize(tmp_path: Path) -> None:
     analyzed_s = time.perf_counter() - begin
     marks.append(("end", time.perf_counter()))
     begin = time.perf_counter()
-    write_outputs(analysis, out, None, plots=True, force=False)
+    write_outputs(analysis, out, None, plots=False, force=False)
     written_s = time.perf_counter() - begin
-    ours = analyzed_s + written_s
+    begin = time.perf_counter()
+    plot_outputs(analysis, out, None)
+    plotted_s = time.perf_counter() - begin
+    peak_mib = _peak_rss_mib(reset)
+    ours = analyzed_s + written_s + plotted_s
     shutil.rmtree(tmp_path / "data")
 
     pairs = len(analysis.trace.pairs) + len(analysis.trace.hand_pairs)
     print(f"messages: {count}, frames: {analysis.tracks.n_frames}, pairs: {pairs}")
-    print(f"rosbags raw read of every message      {read_s:7.2f} s")
-    print(f"rosbags deserialize_cdr of every msg   {deserialize_s:7.2f} s")
-    print(f"analyze: read + phases + constraints   {analyzed_s:7.2f} s")
+    print(f"rosbags raw read of every message        {read_s:7.2f} s")
+    print(f"rosbags deserialize_cdr of every msg     {deserialize_s:7.2f} s")
+    print(f"analyze: read + phases + constraints     {analyzed_s:7.2f} s")
     for (label, at), (_, until) in itertools.pairwise(marks):
-        print(f"  of which {label:28s} {until - at:7.2f} s")
-    print(f"analyze: results.json/.mcap + plots    {written_s:7.2f} s")
-    print(f"ratio analyze / deserialize            = {ours / deserialize_s:.2f}  (target <= 1.0)")
-    print(f"ratio analyze / (read + deserialize)   = {ours / (read_s + deserialize_s):.2f}")
+        print(f"  of which {label:30s} {until - at:7.2f} s")
+    print(f"analyze: results.json + results.mcap     {written_s:7.2f} s")
+    print(f"analyze: phases.png + assembly.png       {plotted_s:7.2f} s")
+    print(f"analyze: total                           {ours:7.2f} s")
+    scope = "analyze" if reset else "whole benchmark process"
+    print(f"peak resident memory ({scope}) {peak_mib:7.0f} MiB")
+    print(
+        f"ratio analyze / deserialize              = {ours / deserialize_s:.2f}  "
+        f"(target <= {TARGET:.1f}, issue 11; long-term aim 1.0)"
+    )
+    print(f"ratio analyze / (read + deserialize)     = {ours / (read_s + deserialize_s):.2f}")
     assert analysis.tracks.n_frames >= DURATION_S * 120 - 2

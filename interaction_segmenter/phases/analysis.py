@@ -23,6 +23,12 @@ from interaction_segmenter.common.types import (
     Results,
     Scene,
 )
+from interaction_segmenter.phases.attachment_batch import (
+    AttachmentSettingsFrames,
+    NearToleranceError,
+    attachment_history,
+    publication_updates,
+)
 from interaction_segmenter.phases.constraint_timeline import (
     ConstraintUpdate,
     PublicationSchedule,
@@ -35,7 +41,11 @@ from interaction_segmenter.phases.features import pair_feature_blocks, pair_sign
 from interaction_segmenter.phases.layout import PairLayout, scene_tracks
 from interaction_segmenter.phases.model import PAIR_KINDS, InteractionModel
 from interaction_segmenter.phases.stillness import GateFrames, gate_still_phases
-from interaction_segmenter.phases.tracker import attachment_tracker, finger_hands
+from interaction_segmenter.phases.tracker import (
+    attachment_patience,
+    attachment_tracker,
+    finger_hands,
+)
 from interaction_segmenter.phases.voting import hysteresis
 
 
@@ -151,11 +161,83 @@ def _rigid_object_phases(
     rate: float,
     constraint_period_s: float,
 ) -> _ObjectPhases:
-    """The tracker's sequential attachment detector fed frame by frame, with its
-    constraint publications on the node's schedule."""
+    """The tracker's sequential attachment detector over the recording, with its constraint
+    publications on the node's schedule: in bulk (`phases.attachment_batch`), or fed frame
+    by frame when a tolerance test is too close to call that way."""
+    rel_signal, pair_valid = _object_pair_signals(ordered, layout)
+    try:
+        return _rigid_in_bulk(
+            ordered, layout, scene, model, rate, constraint_period_s, rel_signal, pair_valid
+        )
+    except NearToleranceError:
+        return _rigid_frame_by_frame(
+            ordered, layout, scene, model, rate, constraint_period_s, rel_signal, pair_valid
+        )
+
+
+def _rigid_in_bulk(
+    ordered: PoseTracks,
+    layout: PairLayout,
+    scene: Scene,
+    model: InteractionModel,
+    rate: float,
+    constraint_period_s: float,
+    rel_signal: FloatArray,
+    pair_valid: BoolArray,
+) -> _ObjectPhases:
     objects = layout.object_pairs
     names = [layout.names[p] for p in objects]
-    rel_signal, pair_valid = _object_pair_signals(ordered, layout)
+    times = ordered.times
+    settings = model.attachment
+    history = attachment_history(
+        pair_valid,
+        rel_signal,
+        ordered.positions,
+        layout.pair_a[objects],
+        layout.pair_b[objects],
+        times,
+        AttachmentSettingsFrames(
+            settings.position_tolerance_m,
+            settings.angle_tolerance_rad,
+            attachment_patience(settings, rate),
+            settings.joint_motion_m,
+        ),
+    )
+    schedule = PublicationSchedule(constraint_period_s)
+    established: list[bool] = np.asarray(history.established.any(axis=0)).tolist()
+    updated: list[bool] = np.asarray(history.updated.any(axis=0)).tolist()
+    due = [
+        t
+        for t, stamp in enumerate(times.tolist())
+        if schedule.due(stamp, established[t], updated[t])
+    ]
+    last = len(times) - 1
+    published = publication_updates(history, names, scene.objects, times, [*due, last])
+    updates = [
+        ConstraintUpdate(float(times[t]), estimates, order)
+        for t, estimates, order in published[: len(due)]
+    ]
+    return _ObjectPhases(
+        states=history.in_phase,
+        intervals=history.intervals,
+        constraints=published[-1][1],
+        first_times=history.first_phase,
+        updates=updates,
+    )
+
+
+def _rigid_frame_by_frame(
+    ordered: PoseTracks,
+    layout: PairLayout,
+    scene: Scene,
+    model: InteractionModel,
+    rate: float,
+    constraint_period_s: float,
+    rel_signal: FloatArray,
+    pair_valid: BoolArray,
+) -> _ObjectPhases:
+    objects = layout.object_pairs
+    names = [layout.names[p] for p in objects]
     times = ordered.times
     attachments = attachment_tracker(names, model.attachment, rate)
     pos_a = ordered.positions[layout.pair_a[objects]]

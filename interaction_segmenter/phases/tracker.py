@@ -296,9 +296,14 @@ def attachment_tracker(
         [b for _, b in names],
         position_tolerance_m=settings.position_tolerance_m,
         angle_tolerance_rad=settings.angle_tolerance_rad,
-        patience=max(1, round(settings.patience_s * rate_hz)),
+        patience=attachment_patience(settings, rate_hz),
         joint_motion_m=settings.joint_motion_m,
     )
+
+
+def attachment_patience(settings: AttachmentSettings, rate_hz: float) -> int:
+    """The attachment patience in frames at this rate."""
+    return max(1, round(settings.patience_s * rate_hz))
 
 
 def results_of_tracker(

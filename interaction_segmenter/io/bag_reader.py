@@ -60,7 +60,9 @@ Warnings are collected in ``report.warnings`` and, with ``warn=True``, also issu
 `FileFormatWarning`.
 
 PoseStamped and WrenchStamped are decoded in bulk with numpy (`io.cdr`); rosbags reads the raw
-bytes and decodes the variable-layout types and anything the bulk decoder declines.
+bytes and decodes the variable-layout types and anything the bulk decoder declines. The raw
+bytes of an indexed MCAP file are read in bulk from its indexes (`io.mcap_bulk`, the same
+messages in the same order as rosbags); any other bag is read by rosbags.
 """
 
 from __future__ import annotations
@@ -98,6 +100,7 @@ from interaction_segmenter.io.cdr import (
     decode_pose_stamped,
     decode_stamped_doubles,
 )
+from interaction_segmenter.io.mcap_bulk import read_bulk
 from interaction_segmenter.io.pose_gate import (
     NDArrayInt,
     PoseCandidates,
@@ -294,7 +297,12 @@ def _read_raw(
             # Bound list appends per connection: this loop runs once per message.
             append_data = {c.id: raw[c.topic].data.append for c in connections}
             append_stamp = {c.id: raw[c.topic].receive_ns.append for c in connections}
-            if connections:
+            bulk = read_bulk(reader, connections) if connections else None
+            if bulk is not None:  # an indexed MCAP file: read in bulk (io.mcap_bulk)
+                for connection in connections:
+                    raw[connection.topic].data += bulk.data[connection.id]
+                    raw[connection.topic].receive_ns += bulk.receive_ns[connection.id]
+            elif connections:
                 for connection, receive_ns, data in reader.messages(connections=connections):
                     append_data[connection.id](data)
                     append_stamp[connection.id](receive_ns)

@@ -1,0 +1,218 @@
+"""Raw messages of an indexed MCAP bag in bulk: what `rosbags.rosbag2.Reader.messages` yields,
+in the same order, without a Python step per message.
+
+Why this is hand-written: rosbags reads a chunk record by record in Python (a few
+microseconds per message: 3-4 s of the 1.1 million messages of a 10-minute, 16-body, 120 Hz
+recording, the largest part of `analyze`). An MCAP file that has a summary lists, for every
+chunk, a message index per channel: the log time and the byte offset of each of its messages
+in the decompressed chunk (MCAP specification, "Message Index" and "Chunk Index"). So a
+chunk is decompressed and checked by rosbags' own `decompress` (size and CRC), the
+message headers at the indexed offsets are read with numpy, and only the slicing of each
+message's bytes remains per message.
+
+The order is rosbags': storage file by storage file; within one, by log time, ties by chunk
+(file offset) and then by position in the chunk (rosbags merges the chunks, each sorted
+stably by log time); only messages whose log time lies in their chunk's declared time range.
+Anything else declines (returns None, and the caller reads with rosbags): not MCAP, no chunk
+index or message index, per-message compression, an indexed record that is not the message
+the index says, or message counts that differ from the file's statistics.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+from rosbags.interfaces import Connection
+from rosbags.rosbag2 import Reader
+
+_MESSAGE = 0x05
+_MESSAGE_INDEX = 0x07
+_RECORD_HEADER = 9  # opcode (1) + record length (8)
+_MESSAGE_HEADER = 22  # channel id (2) + sequence (4) + log time (8) + publish time (8)
+
+
+@dataclass
+class BulkMessages:
+    """Per connection id (of the caller's connections): log times (ns) and raw bytes."""
+
+    receive_ns: dict[int, list[int]]
+    data: dict[int, list[bytes]]
+
+
+def read_bulk(reader: Reader, connections: Sequence[Connection]) -> BulkMessages | None:
+    """The raw messages of `connections` (of the open `reader`), or None (see the module
+    docstring)."""
+    if len({c.topic for c in connections}) != len(connections):
+        return None  # one topic on several connections: rosbags interleaves them
+    try:
+        storages = _mcap_storages(reader)
+        if storages is None:
+            return None
+        parts = []
+        for storage in storages:
+            part = _storage_messages(storage, connections)
+            if part is None:
+                return None
+            parts.append(part)
+    except Exception:  # a damaged chunk, an odd record: rosbags reads it and reports it
+        return None
+    out = BulkMessages({c.id: [] for c in connections}, {c.id: [] for c in connections})
+    for part in parts:
+        for cid, (times, data) in part.items():
+            out.receive_ns[cid] += times
+            out.data[cid] += data
+    return out
+
+
+def _mcap_storages(reader: Reader) -> list[Any] | None:
+    """rosbags' open MCAP storage readers of the bag, or None when it is not (only) MCAP or
+    its messages are compressed one by one."""
+    from rosbags.rosbag2.reader import DirectoryReader
+    from rosbags.rosbag2.storage_mcap import McapReader
+
+    storage = reader.storage
+    storages: list[Any]
+    if isinstance(storage, DirectoryReader):
+        if storage.metadata.compression_mode == "message":
+            return None
+        storages = list(storage.storages)
+    else:
+        storages = [storage]
+    if not storages or not all(isinstance(s, McapReader) for s in storages):
+        return None
+    if not all(s.chunks and s.statistics for s in storages):
+        return None  # no chunk index / statistics: rosbags scans the file
+    return storages
+
+
+def _storage_messages(
+    storage: Any, connections: Sequence[Connection]
+) -> dict[int, tuple[list[int], list[bytes]]] | None:
+    """One MCAP file: per wanted connection id, its messages in rosbags' order."""
+    from rosbags.rosbag2.storage_mcap import decompress
+
+    # The file's channels that are the wanted connections (rosbags matches them the same way).
+    wanted: dict[int, int] = {}
+    for own in storage.connections:
+        for conn in connections:
+            if conn.topic == own.topic and conn.msgtype == own.msgtype and conn.ext == own.ext:
+                wanted[own.id] = conn.id
+                break
+    if not wanted:
+        return {}
+    bio = storage.bio
+    # Per channel, chunk by chunk (in file order): log times, (chunk offset, position) keys
+    # and the messages' bytes.
+    parts: dict[int, list[tuple[NDArray[np.int64], int, NDArray[np.int64], list[bytes]]]] = {
+        cid: [] for cid in wanted
+    }
+    for chunk in sorted(storage.chunks, key=lambda c: c.chunk_start_offset):
+        channels = [cid for cid in wanted if chunk.channel_count.get(cid, 0)]
+        if not channels:
+            continue
+        bio.seek(chunk.chunk_start_offset + _RECORD_HEADER + 24)
+        crc = int.from_bytes(bio.read(4), "little")
+        bio.seek(chunk.chunk_start_offset + _RECORD_HEADER + 40 + len(chunk.compression))
+        compressed = bio.read(chunk.compressed_size)
+        raw = decompress(compressed, chunk.compression, chunk.uncompressed_size, crc)
+        bio.seek(chunk.chunk_start_offset + chunk.chunk_length)
+        indexes = _message_indexes(bio.read(chunk.message_index_length), set(channels))
+        if indexes is None:
+            return None
+        for cid in channels:
+            log_times, offsets = indexes.get(cid, (np.zeros(0, np.int64), np.zeros(0, np.int64)))
+            starts, ends = _checked_records(raw, cid, log_times, offsets)
+            if starts is None or ends is None:
+                return None
+            keep = (log_times >= chunk.message_start_time) & (log_times <= chunk.message_end_time)
+            if not keep.all():
+                starts, ends, log_times, offsets = (
+                    starts[keep],
+                    ends[keep],
+                    log_times[keep],
+                    offsets[keep],
+                )
+            data = [raw[s:e] for s, e in zip(starts.tolist(), ends.tolist(), strict=True)]
+            parts[cid].append((log_times, chunk.chunk_start_offset, offsets, data))
+    out: dict[int, tuple[list[int], list[bytes]]] = {}
+    counts = storage.statistics.channel_message_counts
+    for cid, conn_id in wanted.items():
+        times, data = _in_rosbags_order(parts[cid])
+        if len(data) != counts.get(cid, 0):
+            return None  # the index and the statistics disagree: let rosbags read it
+        out[conn_id] = (times, data)
+    return out
+
+
+def _in_rosbags_order(
+    parts: list[tuple[NDArray[np.int64], int, NDArray[np.int64], list[bytes]]],
+) -> tuple[list[int], list[bytes]]:
+    """One channel's messages by (log time, chunk offset, position in the chunk); usually
+    they already are (chunks in time order, messages in order within them)."""
+    if not parts:
+        return [], []
+    times = np.concatenate([p[0] for p in parts])
+    data = [item for p in parts for item in p[3]]
+    step = np.diff(times)
+    if np.all(step > 0):
+        return times.tolist(), data
+    chunk = np.concatenate([np.full(p[0].size, p[1]) for p in parts])
+    position = np.concatenate([p[2] for p in parts])
+    order = np.lexsort((position, chunk, times))
+    return times[order].tolist(), [data[i] for i in order.tolist()]
+
+
+def _message_indexes(
+    block: bytes, channels: set[int]
+) -> dict[int, tuple[NDArray[np.int64], NDArray[np.int64]]] | None:
+    """The message index records after a chunk: channel -> (log times, offsets)."""
+    out = {}
+    at = 0
+    while at < len(block):
+        if block[at] != _MESSAGE_INDEX or at + _RECORD_HEADER > len(block):
+            return None
+        length = int.from_bytes(block[at + 1 : at + 9], "little")
+        body = block[at + _RECORD_HEADER : at + _RECORD_HEADER + length]
+        at += _RECORD_HEADER + length
+        if len(body) != length or length < 6:
+            return None
+        cid = int.from_bytes(body[0:2], "little")
+        size = int.from_bytes(body[2:6], "little")
+        if size % 16 or 6 + size > length:
+            return None
+        if cid in channels:
+            pairs = np.frombuffer(body, dtype="<u8", count=size // 8, offset=6).reshape(-1, 2)
+            out[cid] = (pairs[:, 0].astype(np.int64), pairs[:, 1].astype(np.int64))
+    return out
+
+
+def _checked_records(
+    raw: bytes, cid: int, log_times: NDArray[np.int64], offsets: NDArray[np.int64]
+) -> tuple[NDArray[np.int64], NDArray[np.int64]] | tuple[None, None]:
+    """Where the messages' bytes are in the decompressed chunk, after checking that each
+    indexed offset holds a message record of that channel and log time."""
+    buffer = np.frombuffer(raw, dtype=np.uint8)
+    head = _RECORD_HEADER + _MESSAGE_HEADER
+    if offsets.size == 0:
+        return offsets, offsets
+    if offsets.min() < 0 or offsets.max() + head > buffer.size:
+        return None, None
+    header = buffer[offsets[:, None] + np.arange(_RECORD_HEADER + 14)]  # to the log time
+    length = np.ascontiguousarray(header[:, 1:9]).view("<u8")[:, 0].astype(np.int64)
+    channel = np.ascontiguousarray(header[:, 9:11]).view("<u2")[:, 0]
+    log_time = np.ascontiguousarray(header[:, 15:23]).view("<u8")[:, 0].astype(np.int64)
+    ends = offsets + _RECORD_HEADER + length
+    good = (
+        (header[:, 0] == _MESSAGE)
+        & (length >= _MESSAGE_HEADER)
+        & (ends <= buffer.size)
+        & (channel == cid)
+        & (log_time == log_times)
+    )
+    if not good.all():
+        return None, None
+    return offsets + head, ends

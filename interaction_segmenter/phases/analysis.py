@@ -37,7 +37,7 @@ from interaction_segmenter.phases.constraint_timeline import (
 )
 from interaction_segmenter.phases.constraints import ConstraintAccumulator, assembly_order
 from interaction_segmenter.phases.crf import filter_and_smooth
-from interaction_segmenter.phases.features import pair_feature_blocks, pair_signals, window_samples
+from interaction_segmenter.phases.features import SIGNAL_DIMS, pair_feature_rows, window_samples
 from interaction_segmenter.phases.layout import PairLayout, scene_tracks
 from interaction_segmenter.phases.model import PAIR_KINDS, InteractionModel
 from interaction_segmenter.phases.stillness import GateFrames, gate_still_phases
@@ -68,21 +68,27 @@ class PhaseTrace:
 
 
 def model_scores(
-    tracks: PoseTracks, scene: Scene, model: InteractionModel, rate_hz: float | None = None
+    tracks: PoseTracks,
+    scene: Scene,
+    model: InteractionModel,
+    rate_hz: float | None = None,
+    relative_out: FloatArray | None = None,
+    relative_row: np.ndarray | None = None,
 ) -> tuple[PairLayout, FloatArray]:
     """CRF unary scores w . phi (P, T') of every pair at every CRF step of a recording.
 
     Only the scores are needed, and the raw features of a long recording are large (105 pairs
     x 10 min x 120 Hz x 18 features is 1.1 GB): they are scored block by block as they are
     made. The transform is per feature, so the score is a sum over the windows' columns.
+    `relative_out` / `relative_row`: keep relative signals (see `pair_feature_rows`).
     """
     rate = float(rate_hz if rate_hz is not None else scene.rate_hz)
     tracks = scene_tracks(tracks, scene)
     layout = PairLayout.for_scene(scene)
     step = model.decimation
     scores = np.zeros((len(layout.pair_a), len(range(0, tracks.n_frames, step))))
-    weights = np.stack([model.crfs[name].state_weights for name in PAIR_KINDS])[layout.kind]
-    for block in pair_feature_blocks(
+    weights = [model.crfs[name].state_weights for name in PAIR_KINDS]
+    for rows in pair_feature_rows(
         tracks.positions,
         tracks.quaternions,
         tracks.valid,
@@ -90,14 +96,21 @@ def model_scores(
         layout.pair_b,
         window_samples(model.windows_s, rate),
         rate,
+        relative_out,
+        relative_row,
     ):
-        first = -(-block.frames.start // step)  # the first CRF step in the block
-        offset = first * step - block.frames.start
-        prepared = model.prepare(block.values[:, offset::step], block.columns)
-        columns = slice(first, first + prepared.shape[1])
-        scores[block.pairs, columns] += np.einsum(
-            "ptk,pk->pt", prepared, weights[block.pairs, block.columns]
-        )
+        first = -(-rows.frames.start // step)  # the first CRF step in the block
+        offset = first * step - rows.frames.start
+        values = rows.values[:, :, offset::step]
+        columns = slice(first, first + values.shape[2])
+        kinds = layout.kind[rows.pairs]
+        for kind in np.unique(kinds):
+            mine = kinds == kind
+            block = values if mine.all() else values[:, mine]
+            pairs = np.arange(rows.pairs.start, rows.pairs.stop)[mine]
+            scores[pairs, columns] += model.feature_score(
+                block, rows.columns, weights[int(kind)][rows.columns]
+            )
     return layout, scores
 
 
@@ -107,10 +120,13 @@ def _crf_decisions(
     model: InteractionModel,
     rate_hz: float | None,
     step: Callable[[str], None],
+    relative_out: FloatArray | None = None,
+    relative_row: np.ndarray | None = None,
 ) -> tuple[FloatArray, FloatArray]:
-    """Filtered and decided (filtered or fixed-lag smoothed) p(x = 1), both (P, T)."""
+    """Filtered and decided (filtered or fixed-lag smoothed) p(x = 1), both (P, T); with
+    `relative_out`, the relative signals of some pairs too (see `pair_feature_rows`)."""
     step("features and CRF scores")
-    layout, scores = model_scores(tracks, scene, model, rate_hz)
+    layout, scores = model_scores(tracks, scene, model, rate_hz, relative_out, relative_row)
     step("CRF filtering and smoothing")
     n_pairs, n_frames = len(layout.pair_a), tracks.n_frames
     rate = float(rate_hz if rate_hz is not None else scene.rate_hz)
@@ -140,19 +156,6 @@ class _ObjectPhases:
     updates: list[ConstraintUpdate]
 
 
-def _object_pair_signals(ordered: PoseTracks, layout: PairLayout) -> tuple[FloatArray, BoolArray]:
-    """Relative signals (Q, T, 7) of the object-object pairs and their validity (Q, T)."""
-    objects = layout.object_pairs
-    _, rel_signal, pair_valid = pair_signals(
-        ordered.positions,
-        ordered.quaternions,
-        ordered.valid,
-        layout.pair_a[objects],
-        layout.pair_b[objects],
-    )
-    return rel_signal, pair_valid
-
-
 def _rigid_object_phases(
     ordered: PoseTracks,
     layout: PairLayout,
@@ -160,11 +163,13 @@ def _rigid_object_phases(
     model: InteractionModel,
     rate: float,
     constraint_period_s: float,
+    rel_signal: FloatArray,
+    pair_valid: BoolArray,
 ) -> _ObjectPhases:
     """The tracker's sequential attachment detector over the recording, with its constraint
     publications on the node's schedule: in bulk (`phases.attachment_batch`), or fed frame
-    by frame when a tolerance test is too close to call that way."""
-    rel_signal, pair_valid = _object_pair_signals(ordered, layout)
+    by frame when a tolerance test is too close to call that way. rel_signal (Q, T, 7) and
+    pair_valid (Q, T): the object pairs' relative poses (as `pair_signals`)."""
     try:
         return _rigid_in_bulk(
             ordered, layout, scene, model, rate, constraint_period_s, rel_signal, pair_valid
@@ -274,11 +279,12 @@ def _crf_object_constraints(
     states: BoolArray,
     lag: int,
     constraint_period_s: float,
+    rel_signal: FloatArray,
+    pair_valid: BoolArray,
 ) -> _ObjectPhases:
     """Constraints over the frames the object CRF decided in phase ('crf' mode)."""
     objects = layout.object_pairs
     names = [layout.names[p] for p in objects]
-    rel_signal, pair_valid = _object_pair_signals(ordered, layout)
     times = ordered.times
     n_frames = len(times)
     rel_pos, rel_quat = rel_signal[..., :3], rel_signal[..., 3:]
@@ -332,10 +338,19 @@ def analyze_tracks(
     objects = layout.object_pairs
     object_names = [layout.names[p] for p in objects]
     rigid: _ObjectPhases | None = None
-    filtered, decided = _crf_decisions(tracks, scene, model, rate_hz, step)
+    # The object pairs' relative poses, kept from the feature pass for their constraints.
+    object_signals = np.empty((objects.size, n_frames, SIGNAL_DIMS))
+    signal_row = np.full(n_pairs, -1, dtype=np.int64)
+    signal_row[objects] = np.arange(objects.size)
+    object_valid = ordered.valid[layout.pair_a[objects]] & ordered.valid[layout.pair_b[objects]]
+    filtered, decided = _crf_decisions(
+        tracks, scene, model, rate_hz, step, object_signals, signal_row
+    )
     if model.object_phases == "rigid" and objects.size:
         step("rigid attachments")
-        rigid = _rigid_object_phases(ordered, layout, scene, model, rate, constraint_period_s)
+        rigid = _rigid_object_phases(
+            ordered, layout, scene, model, rate, constraint_period_s, object_signals, object_valid
+        )
     step("stillness, votes, constraints")
     states = hysteresis(decided, model.threshold, model.release)
     states[:, max(n_frames - lag, 0) :] = False  # never decided (no lag successors)
@@ -358,7 +373,14 @@ def analyze_tracks(
         states[objects] = rigid.states
     elif objects.size:
         outcome = _crf_object_constraints(
-            ordered, layout, scene, states[objects], lag, constraint_period_s
+            ordered,
+            layout,
+            scene,
+            states[objects],
+            lag,
+            constraint_period_s,
+            object_signals,
+            object_valid,
         )
     else:
         outcome = None

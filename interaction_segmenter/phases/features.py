@@ -97,18 +97,6 @@ def safe_quaternions(quaternions: FloatArray, valid: BoolArray) -> FloatArray:
     return np.where(valid[..., None], quaternions, identity)
 
 
-# The offline functions below process a recording in blocks of streams (bodies or pairs) and,
-# for the window statistics, of frames: each temporary then has about this many bytes and
-# stays in the processor's cache, instead of tens of full-recording arrays streaming through
-# main memory. Blocks change no number: every statistic is per stream and per frame chunk.
-_BLOCK_BYTES = 1 << 20
-
-
-def _stream_blocks(n_streams: int, bytes_per_stream: int) -> list[slice]:
-    size = max(1, _BLOCK_BYTES // max(bytes_per_stream, 1))
-    return [slice(lo, min(lo + size, n_streams)) for lo in range(0, n_streams, size)]
-
-
 def _unit_quaternions(quaternions: FloatArray) -> FloatArray:
     """Quaternions (..., 4) scaled to unit norm, as scipy's Rotation.from_quat does."""
     quaternions = np.asarray(quaternions, dtype=np.float64)
@@ -119,37 +107,51 @@ def _unit_quaternions(quaternions: FloatArray) -> FloatArray:
     return quaternions / norm[..., None]
 
 
-def _relative_pose_of_units(
-    offset: FloatArray, unit_a: FloatArray, unit_b: FloatArray
-) -> tuple[FloatArray, FloatArray]:
-    """(R_A^T offset, q_A^-1 q_B) for unit quaternions, offset = p_B - p_A; leading axes any.
+def _relative_rows(
+    offset: Sequence[FloatArray], unit_a: Sequence[FloatArray], unit_b: Sequence[FloatArray]
+) -> list[FloatArray]:
+    """The 7 components [R_A^T offset, q_A^-1 q_B] from the components of offset = p_B - p_A
+    and of the unit quaternions (arrays of any one shape).
 
     Plain numpy on the components instead of scipy's Rotation: on the 1.5 million pair
     samples of a 2-minute, 105-pair recording, Rotation's from_quat / inv / apply / compose,
     each copying and re-normalising whole arrays, took over a second (composing alone 0.7 s);
-    these array operations on cache-sized blocks take a tenth of that. The formulas are
-    scipy's, in its order of operations — R_A^T is the matrix of the conjugate quaternion,
-    the composition a Hamilton product that is renormalised — so the numbers equal
-    Rotation's (bitwise, with numpy 2.4 / scipy 1.17; the tests allow rounding).
+    these array operations take a tenth of that. The formulas are scipy's, in its order of
+    operations — R_A^T is the matrix of the conjugate quaternion, the composition a Hamilton
+    product that is renormalised — so the numbers equal Rotation's (bitwise, with numpy 2.4 /
+    scipy 1.17; the tests allow rounding).
     """
-    x, y, z, w = (unit_a[..., i] for i in range(4))
+    x, y, z, w = unit_a
     x, y, z = -x, -y, -z  # q_A^-1: the conjugate of a unit quaternion
     xx, yy, zz, ww = x * x, y * y, z * z, w * w
     xy, zw, xz, yw, yz, xw = x * y, z * w, x * z, y * w, y * z, x * w
-    d0, d1, d2 = offset[..., 0], offset[..., 1], offset[..., 2]
+    d0, d1, d2 = offset
     # Rows of the rotation matrix of q_A^-1; each product summed as (0 + 2) + 1, numpy's
     # einsum order that scipy's Rotation.apply inherits.
-    rel_pos = np.empty((*offset.shape[:-1], 3))
-    rel_pos[..., 0] = ((xx - yy - zz + ww) * d0 + 2 * (xz + yw) * d2) + 2 * (xy - zw) * d1
-    rel_pos[..., 1] = (2 * (xy + zw) * d0 + 2 * (yz - xw) * d2) + (-xx + yy - zz + ww) * d1
-    rel_pos[..., 2] = (2 * (xz - yw) * d0 + (-xx - yy + zz + ww) * d2) + 2 * (yz + xw) * d1
-    bx, by, bz, bw = (unit_b[..., i] for i in range(4))
-    rel_quat = np.empty((*unit_a.shape[:-1], 4))
-    rel_quat[..., 0] = w * bx + bw * x + (y * bz - z * by)
-    rel_quat[..., 1] = w * by + bw * y + (z * bx - x * bz)
-    rel_quat[..., 2] = w * bz + bw * z + (x * by - y * bx)
-    rel_quat[..., 3] = w * bw - x * bx - y * by - z * bz
-    return rel_pos, _unit_quaternions(rel_quat)
+    p0 = ((xx - yy - zz + ww) * d0 + 2 * (xz + yw) * d2) + 2 * (xy - zw) * d1
+    p1 = (2 * (xy + zw) * d0 + 2 * (yz - xw) * d2) + (-xx + yy - zz + ww) * d1
+    p2 = (2 * (xz - yw) * d0 + (-xx - yy + zz + ww) * d2) + 2 * (yz + xw) * d1
+    bx, by, bz, bw = unit_b
+    q0 = w * bx + bw * x + (y * bz - z * by)
+    q1 = w * by + bw * y + (z * bx - x * bz)
+    q2 = w * bz + bw * z + (x * by - y * bx)
+    q3 = w * bw - x * bx - y * by - z * bz
+    norm = np.sqrt(q0 * q0 + q1 * q1 + q2 * q2 + q3 * q3)  # as `_unit_quaternions`
+    if np.any(norm == 0.0):
+        raise ValueError("Found zero norm quaternions in `quat`.")
+    return [p0, p1, p2, q0 / norm, q1 / norm, q2 / norm, q3 / norm]
+
+
+def _relative_pose_of_units(
+    offset: FloatArray, unit_a: FloatArray, unit_b: FloatArray
+) -> tuple[FloatArray, FloatArray]:
+    """(R_A^T offset, q_A^-1 q_B) for unit quaternions, offset = p_B - p_A; leading axes any."""
+    rows = _relative_rows(
+        [offset[..., i] for i in range(3)],
+        [unit_a[..., i] for i in range(4)],
+        [unit_b[..., i] for i in range(4)],
+    )
+    return np.stack(rows[:3], axis=-1), np.stack(rows[3:], axis=-1)
 
 
 def relative_pose(
@@ -204,131 +206,314 @@ def moments_to_stats(
 ) -> tuple[FloatArray, FloatArray]:
     """Per-dimension variance and regression slope (per second) from masked window moments.
 
-    count / sum_tau / sum_tau2 have the shape of the leading axes; the others add a last axis.
+    Dimensions first: count / sum_tau / sum_tau2 have some shape S, the others (D, *S).
     """
-    # In place where possible, and masks applied by leading index (no broadcast over D).
-    n = count[..., None]
-    safe_n = np.maximum(n, 1.0)
+    # In place where possible, and masks applied by trailing index (no broadcast over D).
+    safe_n = np.maximum(count, 1.0)
     mean = sum_z / safe_n
     variance = sum_z2 / safe_n
     variance -= np.square(mean, out=mean)
     np.maximum(variance, 0.0, out=variance)
-    variance[~(count > 0)] = 0.0
+    empty = ~(count > 0)
+    if empty.any():
+        variance[:, empty] = 0.0
     denominator = count * sum_tau2 - sum_tau * sum_tau
     unusable = ~(denominator > 0.5)  # integer-valued: 0 unless two distinct valid frames
-    slope = n * sum_tau_z
-    slope -= sum_tau[..., None] * sum_z
-    slope /= np.where(unusable, 1.0, denominator)[..., None]
-    slope[unusable] = 0.0
+    slope = count * sum_tau_z
+    slope -= sum_tau * sum_z
+    if unusable.any():
+        slope /= np.where(unusable, 1.0, denominator)
+        slope[:, unusable] = 0.0
+    else:
+        slope /= denominator
     slope *= rate_hz
     return variance, slope
 
 
-def _window_sums(series: FloatArray, lead: int, window: int) -> FloatArray:
-    """Sums over the last `window` frames along axis 1, for the frames from `lead` on."""
-    total = np.cumsum(series, axis=1)
-    n_frames = series.shape[1]
-    n_full = max(n_frames - window, 0)  # frames with a whole window before them (no lead)
-    sums = np.empty((series.shape[0], n_frames - lead, *series.shape[2:]))
-    split = n_frames - lead - n_full
-    sums[:, :split] = total[:, lead : n_frames - n_full]
-    np.subtract(total[:, n_frames - n_full :], total[:, :n_full], out=sums[:, split:])
-    return sums
+# ------------------------------------------------------------------------------ offline
+#
+# A whole recording is processed feature-major ("dimensions first": a D-dimensional signal of n
+# streams over L frames is a (D, n, L) array, so every per-dimension operation runs over
+# contiguous memory), in blocks of `_PAIR_BLOCK` pairs and chunks of `_CHUNK` frames: each
+# array then has some 100 KB and the working set stays in the processor's cache instead of
+# tens of full-recording arrays streaming through main memory. What a frame needs from the
+# past is carried from chunk to chunk: the last sample of the sign continuity and the window's
+# earlier frames. Each chunk's sums are centred on its own mean, so that they stay small and
+# window differences keep their digits. Every number is computed by the same operations in
+# the same order as the earlier stream-major implementation (the centring mean added in frame
+# order, the same chunks), so the features are the same bits; the layout only makes each
+# operation run over contiguous memory.
 
-
-def _chunk_stats(
-    values: FloatArray, valid: BoolArray, window: int, rate_hz: float, start: int, stop: int
-) -> tuple[FloatArray, FloatArray]:
-    """Variance and slope (S, stop - start, D) of frames start..stop-1 of (S, T, D) signals.
-
-    The chunk's cumulative sums start `lead` frames earlier (its first windows) and are
-    centred on the chunk's mean, so the sums stay small and window differences keep digits.
-    """
-    lead = min(window - 1, start)
-    seg_valid = valid[:, start - lead : stop].astype(np.float64)
-    seg_values = values[:, start - lead : stop]
-    mask = seg_valid[..., None]
-    counts = seg_valid.sum(axis=1)
-    reference = (seg_values * mask).sum(axis=1) / np.maximum(counts, 1.0)[:, None]
-    z = seg_values - reference[:, None, :]
-    z *= mask
-    k = np.arange(seg_valid.shape[1], dtype=np.float64)
-    valid_k = seg_valid * k
-    count = _window_sums(seg_valid, lead, window)
-    sum_k = _window_sums(valid_k, lead, window)
-    sum_k2 = _window_sums(valid_k * k, lead, window)
-    sum_z = _window_sums(z, lead, window)
-    sum_kz = _window_sums(z * k[None, :, None], lead, window)
-    sum_z2 = _window_sums(np.square(z, out=z), lead, window)
-    # Window-relative time tau = k - end keeps the regression sums small and exact.
-    end = np.arange(lead, seg_valid.shape[1], dtype=np.float64)[None, :]
-    sum_tau = sum_k - end * count
-    sum_tau2 = sum_k2 - 2.0 * end * sum_k + end * end * count
-    sum_tau_z = sum_kz
-    sum_tau_z -= end[..., None] * sum_z
-    return moments_to_stats(count, sum_tau, sum_tau2, sum_z, sum_z2, sum_tau_z, rate_hz)
+_CHUNK = 4096  # frames per chunk of cumulative sums (each chunk centred on its mean)
+_PAIR_BLOCK = 4  # pairs per block
 
 
 def _frame_chunks(n_frames: int, chunk: int) -> list[tuple[int, int]]:
     return [(start, min(start + chunk, n_frames)) for start in range(0, n_frames, chunk)]
 
 
-def _chunk_bytes(window: int, chunk: int, n_dims: int) -> int:
-    """Bytes of one stream's (frames, dims) temporary in `_chunk_stats`."""
-    return (chunk + window) * n_dims * 8
-
-
-_CHUNK = 4096  # frames per chunk of cumulative sums (each chunk centred on its mean)
-
-
-def _batch_window_stats(
-    values: FloatArray, valid: BoolArray, window: int, rate_hz: float, chunk: int = _CHUNK
+def _window_rows(
+    values: FloatArray, valid: BoolArray, window: int, first: int, rate_hz: float
 ) -> tuple[FloatArray, FloatArray]:
-    """Masked sliding-window variance and slope of (S, T, D) signals over the last `window` frames.
+    """Variance and slope (D, n, L - first) over the last `window` frames, of the frames
+    first..L-1 of a segment of signals (D, n, L) / valid (n, L) that starts `first` frames
+    (at most window - 1; fewer at the start of the recording) before them."""
+    length = valid.shape[-1]
+    mask = valid.astype(np.float64)
+    full = bool(valid.all())
+    counts = mask.sum(axis=-1)
+    # The centring mean, added in frame order (a cumulative sum: a reduction along the
+    # contiguous frame axis would add pairwise). A mask of ones changes no bit, so a block
+    # whose frames are all valid skips it.
+    masked = values if full else values * mask
+    reference = np.cumsum(masked, axis=-1)[..., -1] / np.maximum(counts, 1.0)
+    z = values - reference[..., None]
+    if not full:
+        z *= mask
+    k = np.arange(length, dtype=np.float64)
+    reach = max(first, window)  # frames whose window starts inside the segment
 
-    Cumulative sums run chunk by chunk, each chunk centred on its own mean, so the sums stay
-    small and the window differences keep their digits.
-    """
-    n_streams, n_frames, n_dims = values.shape
-    variance = np.empty((n_streams, n_frames, n_dims))
-    slope = np.empty((n_streams, n_frames, n_dims))
-    for streams in _stream_blocks(n_streams, _chunk_bytes(window, chunk, n_dims)):
-        for start, stop in _frame_chunks(n_frames, chunk):
-            var, slp = _chunk_stats(values[streams], valid[streams], window, rate_hz, start, stop)
-            variance[streams, start:stop] = var
-            slope[streams, start:stop] = slp
-    return variance, slope
+    def window_sums(series: FloatArray) -> FloatArray:
+        """Sums over the last `window` frames, for the frames first..L-1."""
+        total = np.cumsum(series, axis=-1)
+        if reach >= length:
+            return total[..., first:]
+        sums = np.empty((*total.shape[:-1], length - first))
+        sums[..., : reach - first] = total[..., first:reach]
+        np.subtract(
+            total[..., reach:],
+            total[..., reach - window : length - window],
+            out=sums[..., reach - first :],
+        )
+        return sums
+
+    if full:
+        # Every frame valid: the frame counts and index sums of the windows are the integers
+        # the cumulative sums would give, exactly.
+        t = np.arange(first, length, dtype=np.int64)
+        low = np.maximum(t - window + 1, 0)
+        shape = (valid.shape[0], length - first)
+        count = np.broadcast_to((t - low + 1).astype(np.float64), shape)
+        sum_k = np.broadcast_to(((low + t) * (t - low + 1) // 2).astype(np.float64), shape)
+        squares = t * (t + 1) * (2 * t + 1) // 6 - (low - 1) * low * (2 * low - 1) // 6
+        sum_k2 = np.broadcast_to(squares.astype(np.float64), shape)
+    else:
+        valid_k = mask * k
+        count = window_sums(mask)
+        sum_k = window_sums(valid_k)
+        sum_k2 = window_sums(valid_k * k)
+    sum_z = window_sums(z)
+    sum_kz = window_sums(z * k)
+    sum_z2 = window_sums(np.square(z, out=z))
+    # Window-relative time tau = k - end keeps the regression sums small and exact.
+    end = k[first:]
+    sum_tau = sum_k - end * count
+    sum_tau2 = sum_k2 - 2.0 * end * sum_k + end * end * count
+    sum_tau_z = sum_kz
+    sum_tau_z -= end * sum_z
+    return moments_to_stats(count, sum_tau, sum_tau2, sum_z, sum_z2, sum_tau_z, rate_hz)
 
 
-def _body_signals(
+def _feature_rows(var: FloatArray, slope: FloatArray) -> FloatArray:
+    """The 9 features of one source, feature-major (9, ...), from var / slope (7, ...)."""
+    out = np.empty((9, *var.shape[1:]))
+    out[0] = var[0] + var[1] + var[2]
+    out[1] = var[3] + var[4] + var[5] + var[6]
+    np.abs(slope, out=out[2:])
+    return out
+
+
+class _SignCarry:
+    """`sign_continuous` chunk by chunk: the last valid raw sample of each stream and the
+    sign that was applied to it."""
+
+    def __init__(self, n_streams: int):
+        self.last = np.zeros((4, n_streams))
+        self.sign = np.ones(n_streams)
+        self.seen = np.zeros(n_streams, dtype=bool)
+
+    def apply(self, quaternions: FloatArray, valid: BoolArray) -> None:
+        """Flip quaternions (4, n, L) in place so that consecutive valid samples, across
+        chunks too, have a non-negative dot product (see `sign_continuous`)."""
+        n, length = valid.shape
+        index = np.arange(length)
+        last_valid = np.maximum.accumulate(np.where(valid, index, -1), axis=-1)
+        previous = np.concatenate([np.full((n, 1), -1), last_valid[:, :-1]], axis=1)
+        dots = np.zeros((n, length))
+        if valid.all():  # the previous sample is the previous frame's (or the carried one)
+            for i in range(4):
+                dots[:, 1:] += quaternions[i, :, 1:] * quaternions[i, :, :-1]
+                dots[:, 0] += quaternions[i, :, 0] * self.last[i]
+        else:
+            gathered = np.maximum(previous, 0)
+            for i in range(4):
+                before = np.take_along_axis(quaternions[i], gathered, axis=1)
+                before = np.where(previous >= 0, before, self.last[i][:, None])
+                dots += quaternions[i] * before
+        has_previous = valid & ((previous >= 0) | self.seen[:, None])
+        factors = np.where(has_previous & (dots < 0), -1.0, 1.0)
+        signs = self.sign[:, None] * np.cumprod(factors, axis=-1)
+        any_valid = last_valid[:, -1] >= 0
+        rows = np.flatnonzero(any_valid)
+        final = last_valid[rows, -1]
+        self.last[:, rows] = quaternions[:, rows, final]
+        self.sign[rows] = signs[rows, final]
+        self.seen |= any_valid
+        quaternions *= signs
+
+
+def _body_rows(
     positions: FloatArray, quaternions: FloatArray, valid: BoolArray, bodies: IntArray
 ) -> tuple[FloatArray, FloatArray]:
-    """Body signals (B, T, 7) [position, sign-continuous quaternion] and, for `bodies`, their
-    unit quaternions (B, T, 4; zeros elsewhere)."""
+    """Body signals (7, B, T) [position, sign-continuous quaternion] and, for `bodies`, the
+    unit quaternions (4, B, T; zeros elsewhere), feature-major."""
     body_quat = sign_continuous(safe_quaternions(quaternions, valid), valid)
-    body_signal = np.concatenate([positions, body_quat], axis=-1)
+    signal = np.concatenate(
+        [np.moveaxis(positions, -1, 0), np.moveaxis(body_quat, -1, 0)], axis=0
+    )  # (7, B, T)
+    unit = np.zeros((4, *valid.shape))
     # Unit quaternions once per body (of a pair), not once per pair.
-    unit = np.zeros_like(body_quat)
-    unit[bodies] = _unit_quaternions(body_quat[bodies])
-    return body_signal, unit
+    unit[:, bodies] = np.moveaxis(_unit_quaternions(body_quat[bodies]), -1, 0)
+    return np.ascontiguousarray(signal), unit
 
 
-def _relative_signals(
-    positions: FloatArray, unit: FloatArray, a: IntArray, b: IntArray, pair_valid: BoolArray
-) -> FloatArray:
-    """Relative signals (P, T, 7) of B in A's frame, sign-continuous, for pairs (a, b)."""
-    n_frames = pair_valid.shape[-1]
-    out = np.empty((len(a), n_frames, SIGNAL_DIMS))
-    # The pose is per frame: computed over cache-sized runs of frames (a pose takes some forty
-    # array operations); only the sign continuity needs the whole recording at once.
-    run = max(1, _BLOCK_BYTES // (8 * 4 * max(len(a), 1)))
-    for start in range(0, n_frames, run):
-        frames = slice(start, start + run)
-        out[:, frames, :3], out[:, frames, 3:] = _relative_pose_of_units(
-            positions[b, frames] - positions[a, frames], unit[a, frames], unit[b, frames]
-        )
-    out[..., 3:] = sign_continuous(out[..., 3:], pair_valid)
+def _body_stats(
+    signal: FloatArray, valid: BoolArray, windows: Sequence[int], rate_hz: float
+) -> list[tuple[FloatArray, FloatArray]]:
+    """Per window, the variance and |slope| of each body's signal dimension (7, B, T) each; a
+    pair's summed features add those of its two bodies, dimension by dimension."""
+    n_frames = valid.shape[-1]
+    out = [(np.empty(signal.shape), np.empty(signal.shape)) for _ in windows]
+    for start, stop in _frame_chunks(n_frames, _CHUNK):
+        for (variance, abs_slope), window in zip(out, windows, strict=True):
+            lead = min(window - 1, start)
+            var, slope = _window_rows(
+                signal[..., start - lead : stop],
+                valid[:, start - lead : stop],
+                window,
+                lead,
+                rate_hz,
+            )
+            variance[..., start:stop] = var
+            np.abs(slope, out=abs_slope[..., start:stop])
     return out
+
+
+@dataclass(frozen=True)
+class FeatureRows:
+    """Features of some pairs over some frames for one window, feature-major."""
+
+    pairs: slice
+    frames: slice
+    window: int  # index into the windows
+    values: FloatArray  # (18, pairs, frames)
+
+    @property
+    def columns(self) -> slice:
+        """Their columns in the (P, T, K) layout of `batch_pair_features`."""
+        return slice(FEATURES_PER_WINDOW * self.window, FEATURES_PER_WINDOW * (self.window + 1))
+
+
+class _RelativeChunks:
+    """Relative signals of a block of pairs chunk by chunk (7, n, L), sign-continuous over the
+    whole recording, with each chunk's `lead` earlier frames in front of it."""
+
+    def __init__(
+        self,
+        positions: FloatArray,
+        unit: FloatArray,
+        valid: BoolArray,
+        a: IntArray,
+        b: IntArray,
+        lead: int,
+    ):
+        self.positions, self.unit = positions, unit  # (3, B, T), (4, B, T)
+        self.a, self.b, self.lead = a, b, lead
+        self.pair_valid = valid[a] & valid[b]
+        self.signs = _SignCarry(len(a))
+        self.previous = np.zeros((7, len(a), 0))
+        self.previous_valid = np.zeros((len(a), 0), dtype=bool)
+
+    def chunk(self, start: int, stop: int) -> tuple[FloatArray, BoolArray, int]:
+        """The frames start..stop-1 after up to `lead` earlier ones: signals, valid, lead."""
+        a, b, frames = self.a, self.b, slice(start, stop)
+        rows = _relative_rows(
+            [self.positions[i][b, frames] - self.positions[i][a, frames] for i in range(3)],
+            [self.unit[i][a, frames] for i in range(4)],
+            [self.unit[i][b, frames] for i in range(4)],
+        )
+        lead = self.previous.shape[-1]
+        segment = np.empty((SIGNAL_DIMS, len(a), lead + stop - start))
+        segment[..., :lead] = self.previous
+        for i, row in enumerate(rows):
+            segment[i, :, lead:] = row
+        valid = self.pair_valid[:, frames]
+        self.signs.apply(segment[3:, :, lead:], valid)
+        segment_valid = np.concatenate([self.previous_valid, valid], axis=-1)
+        keep = min(self.lead, segment.shape[-1])
+        self.previous = segment[..., segment.shape[-1] - keep :]
+        self.previous_valid = segment_valid[:, segment.shape[-1] - keep :]
+        return segment, segment_valid, lead
+
+
+def pair_feature_rows(
+    positions: FloatArray,
+    quaternions: FloatArray,
+    valid: BoolArray,
+    pair_a: Sequence[int] | IntArray,
+    pair_b: Sequence[int] | IntArray,
+    windows: Sequence[int],
+    rate_hz: float,
+    relative_out: FloatArray | None = None,
+    relative_row: IntArray | None = None,
+) -> Iterator[FeatureRows]:
+    """The features of `batch_pair_features`, block of pairs by chunk of frames: every
+    (pair, frame, window) exactly once, feature-major.
+
+    Each block is small, so a caller that only needs, say, a weighted sum of the features
+    never holds the whole (P, T, K) array: for 105 pairs of a 10-minute 120 Hz recording that
+    is over a gigabyte. With `relative_out` (R, T, 7) and `relative_row` (P,) (the row of each
+    pair there, -1: none), the pairs' relative signals (as `pair_signals`) are kept too.
+    """
+    a = np.asarray(pair_a, dtype=np.int64)
+    b = np.asarray(pair_b, dtype=np.int64)
+    n_pairs, n_frames = len(a), np.shape(valid)[-1]
+    body_signal, unit = _body_rows(positions, quaternions, valid, np.unique(np.concatenate([a, b])))
+    body_stats = _body_stats(body_signal, valid, windows, rate_hz)
+    lead = max(windows) - 1
+    for lo in range(0, n_pairs, _PAIR_BLOCK):
+        pairs = slice(lo, min(lo + _PAIR_BLOCK, n_pairs))
+        block_a, block_b = a[pairs], b[pairs]
+        chunks = _RelativeChunks(body_signal[:3], unit, valid, block_a, block_b, lead)
+        kept = None if relative_row is None else relative_row[pairs]
+        for start, stop in _frame_chunks(n_frames, _CHUNK):
+            segment, segment_valid, have = chunks.chunk(start, stop)
+            pair_valid = segment_valid[:, have:]
+            if relative_out is not None and kept is not None and np.any(kept >= 0):
+                rows = np.flatnonzero(kept >= 0)
+                relative_out[kept[rows], start:stop] = np.moveaxis(segment[:, rows, have:], 0, -1)
+            for index, window in enumerate(windows):
+                first = min(window - 1, have)
+                var, slope = _window_rows(
+                    segment[..., have - first :],
+                    segment_valid[:, have - first :],
+                    window,
+                    first,
+                    rate_hz,
+                )
+                values = np.empty((FEATURES_PER_WINDOW, block_a.size, stop - start))
+                variance, abs_slope = body_stats[index]
+                frames = slice(start, stop)
+                summed = variance[:, block_a, frames] + variance[:, block_b, frames]
+                values[0] = summed[0] + summed[1] + summed[2]
+                values[1] = summed[3] + summed[4] + summed[5] + summed[6]
+                np.add(
+                    abs_slope[:, block_a, frames], abs_slope[:, block_b, frames], out=values[2:9]
+                )
+                values[9:] = _feature_rows(var, slope)
+                if not pair_valid.all():
+                    values[:, ~pair_valid] = 0.0
+                yield FeatureRows(pairs, slice(start, stop), index, values)
 
 
 def pair_signals(
@@ -342,76 +527,18 @@ def pair_signals(
 
     Signals are [position, sign-continuous quaternion]; relative ones are B's pose in A's frame.
     """
-    body_signal, unit = _body_signals(
-        positions, quaternions, valid, np.unique(np.concatenate([pair_a, pair_b]))
-    )
-    pair_valid = valid[pair_a] & valid[pair_b]
-    n_pairs, n_frames = pair_valid.shape
-    rel_signal = np.empty((n_pairs, n_frames, SIGNAL_DIMS))
-    for pairs in _stream_blocks(n_pairs, n_frames * SIGNAL_DIMS * 8):
-        rel_signal[pairs] = _relative_signals(
-            positions, unit, pair_a[pairs], pair_b[pairs], pair_valid[pairs]
-        )
-    return body_signal, rel_signal, pair_valid
-
-
-@dataclass(frozen=True)
-class FeatureBlock:
-    """Features of some pairs over some frames, for some of the columns (one window)."""
-
-    pairs: slice
-    frames: slice
-    columns: slice
-    values: FloatArray  # (pairs, frames, 18)
-
-
-def pair_feature_blocks(
-    positions: FloatArray,
-    quaternions: FloatArray,
-    valid: BoolArray,
-    pair_a: Sequence[int] | IntArray,
-    pair_b: Sequence[int] | IntArray,
-    windows: Sequence[int],
-    rate_hz: float,
-) -> Iterator[FeatureBlock]:
-    """`batch_pair_features` block by block: every (pair, frame, column) exactly once.
-
-    Each block is small (about `_BLOCK_BYTES` per temporary), so a caller that only needs,
-    say, a weighted sum of the features never holds the whole (P, T, K) array: for 105 pairs
-    of a 10-minute 120 Hz recording that is over a gigabyte.
-    """
     a = np.asarray(pair_a, dtype=np.int64)
     b = np.asarray(pair_b, dtype=np.int64)
-    body_signal, unit = _body_signals(
-        positions, quaternions, valid, np.unique(np.concatenate([a, b]))
-    )
-    pair_valid = valid[a] & valid[b]
-    n_pairs, n_frames = pair_valid.shape
-    body_stats = [
-        _batch_window_stats(body_signal, valid, window, rate_hz, _CHUNK) for window in windows
-    ]
-    block_bytes = max(_chunk_bytes(window, _CHUNK, SIGNAL_DIMS) for window in windows)
-    for pairs in _stream_blocks(n_pairs, block_bytes):
-        rel_signal = _relative_signals(positions, unit, a[pairs], b[pairs], pair_valid[pairs])
-        for index, (window, (body_var, body_slope)) in enumerate(
-            zip(windows, body_stats, strict=True)
-        ):
-            columns = slice(FEATURES_PER_WINDOW * index, FEATURES_PER_WINDOW * (index + 1))
-            for start, stop in _frame_chunks(n_frames, _CHUNK):
-                frames = slice(start, stop)
-                rel_var, rel_slope = _chunk_stats(
-                    rel_signal, pair_valid[pairs], window, rate_hz, start, stop
-                )
-                values = assemble_features(
-                    body_var[:, frames],
-                    body_slope[:, frames],
-                    rel_var,
-                    rel_slope,
-                    a[pairs],
-                    b[pairs],
-                    pair_valid[pairs, frames],
-                )
-                yield FeatureBlock(pairs, frames, columns, values)
+    body_signal, unit = _body_rows(positions, quaternions, valid, np.unique(np.concatenate([a, b])))
+    n_frames = np.shape(valid)[-1]
+    rel_signal = np.empty((len(a), n_frames, SIGNAL_DIMS))
+    for lo in range(0, len(a), _PAIR_BLOCK):
+        pairs = slice(lo, min(lo + _PAIR_BLOCK, len(a)))
+        chunks = _RelativeChunks(body_signal[:3], unit, valid, a[pairs], b[pairs], 0)
+        for start, stop in _frame_chunks(n_frames, _CHUNK):
+            segment, _, _ = chunks.chunk(start, stop)
+            rel_signal[pairs, start:stop] = np.moveaxis(segment, 0, -1)
+    return np.moveaxis(body_signal, 0, -1), rel_signal, valid[a] & valid[b]
 
 
 def batch_pair_features(
@@ -430,10 +557,8 @@ def batch_pair_features(
     """
     n_frames = np.shape(valid)[-1]
     features = np.empty((len(pair_a), n_frames, FEATURES_PER_WINDOW * len(windows)))
-    for block in pair_feature_blocks(
-        positions, quaternions, valid, pair_a, pair_b, windows, rate_hz
-    ):
-        features[block.pairs, block.frames, block.columns] = block.values
+    for rows in pair_feature_rows(positions, quaternions, valid, pair_a, pair_b, windows, rate_hz):
+        features[rows.pairs, rows.frames, rows.columns] = np.moveaxis(rows.values, 0, -1)
     return features
 
 

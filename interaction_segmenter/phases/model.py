@@ -108,3 +108,21 @@ class InteractionModel:
             np.sqrt(scaled, out=scaled)
             scaled -= 1.0
         return scaled
+
+    def feature_score(self, rows: FloatArray, columns: slice, weights: FloatArray) -> FloatArray:
+        """weights . prepare(features) for feature-major rows (K, ...) of the K features
+        `columns`: a CRF's unary score w . phi, without the (..., K) array of `prepare`.
+
+        The same transform, row by row, then one weighted sum over the rows (a BLAS
+        product; it adds in another order than `prepare` and an einsum, so the scores agree
+        to rounding).
+        """
+        count = rows.shape[0]
+        scaled = rows.reshape(count, -1) / self.feature_scale[columns][:, None]
+        if self.feature_transform == "sqrt":
+            np.abs(scaled, out=scaled)
+            scaled += 1.0
+            np.sqrt(scaled, out=scaled)
+            scaled -= 1.0
+        score = np.asarray(weights, dtype=np.float64) @ scaled
+        return np.asarray(score).reshape(rows.shape[1:])

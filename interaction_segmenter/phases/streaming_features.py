@@ -96,15 +96,16 @@ class _RunningWindowMoments:
         self.sum_tau_z = np.einsum("t,tsd->sd", tau, z)
 
     def stats(self, rate_hz: float) -> tuple[FloatArray, FloatArray]:
-        return moments_to_stats(
+        variance, slope = moments_to_stats(  # dimensions first
             self.count,
             self.sum_tau,
             self.sum_tau2,
-            self.sum_z,
-            self.sum_z2,
-            self.sum_tau_z,
+            self.sum_z.T,
+            self.sum_z2.T,
+            self.sum_tau_z.T,
             rate_hz,
         )
+        return variance.T, slope.T
 
 
 @dataclass

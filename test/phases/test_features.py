@@ -113,14 +113,16 @@ def test_streaming_equals_batch_to_1e9() -> None:
     assert np.max(np.abs(batch)) > 0.1  # not a comparison of zeros
 
 
-@pytest.mark.parametrize("block_bytes", [1, 1 << 20])
+@pytest.mark.parametrize("pair_block", [1, 3])
 def test_batch_matches_brute_force_on_sampled_frames_of_a_long_recording(
-    block_bytes: int, monkeypatch: pytest.MonkeyPatch
+    pair_block: int, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    """Several cumulative-sum chunks (4096 frames each), windows shorter and longer than a
-    chunk, blocks of one stream or of several (the remainder block shorter), quaternions not
-    of unit norm: sampled (pair, frame) points against the definition."""
-    monkeypatch.setattr(features, "_BLOCK_BYTES", block_bytes)
+    """Several chunks of frames (4096 each; what a frame needs from earlier chunks carried
+    over), windows shorter and longer than a chunk, blocks of one pair or of several (the
+    remainder block shorter), quaternions not of unit norm: sampled (pair, frame) points
+    against the definition."""
+    monkeypatch.setattr(features, "_PAIR_BLOCK", pair_block)
+    chunk = features._CHUNK
     positions, quats, valid = random_motion(6, 9000, seed=7, drop=0.15)
     quats[valid] *= np.random.default_rng(8).uniform(0.98, 1.02, (valid.sum(), 1))  # not unit
     pair_a, pair_b = [0, 0, 1, 2, 3, 4, 5], [1, 2, 3, 3, 4, 5, 0]
@@ -128,7 +130,8 @@ def test_batch_matches_brute_force_on_sampled_frames_of_a_long_recording(
     batch = batch_pair_features(positions, quats, valid, pair_a, pair_b, windows, RATE)
     rng = np.random.default_rng(10)
     # chunk edges and the first frames, plus random points
-    frames = [0, 1, 36, 4095, 4096, 4097, 8191, 8192, 8999, *rng.integers(0, 9000, 6)]
+    edges = [chunk - 1, chunk, chunk + 1, 2 * chunk - 1, 2 * chunk]
+    frames = [0, 1, 36, *edges, 8999, *rng.integers(0, 9000, 6)]
     checked = 0
     for t in frames:
         p = int(rng.integers(len(pair_a)))

@@ -102,15 +102,16 @@ def model_scores(
         first = -(-rows.frames.start // step)  # the first CRF step in the block
         offset = first * step - rows.frames.start
         values = rows.values[:, :, offset::step]
+        valid = rows.valid[:, offset::step]
         columns = slice(first, first + values.shape[2])
         kinds = layout.kind[rows.pairs]
         for kind in np.unique(kinds):
             mine = kinds == kind
             block = values if mine.all() else values[:, mine]
             pairs = np.arange(rows.pairs.start, rows.pairs.stop)[mine]
-            scores[pairs, columns] += model.feature_score(
-                block, rows.columns, weights[int(kind)][rows.columns]
-            )
+            score = model.feature_score(block, rows.columns, weights[int(kind)][rows.columns])
+            # A frame without both bodies carries no evidence: exactly 0 (as the tracker's).
+            scores[pairs, columns] += np.where(valid[mine], score, 0.0)
     return layout, scores
 
 
@@ -139,6 +140,9 @@ def _crf_decisions(
         params = model.crfs[name]
         kind_lag = model.kind_lag_frames(name, rate)
         kind_filtered, kind_decided = filter_and_smooth(scores[pairs], params.transition, kind_lag)
+        if model.decimation == 1:
+            filtered[pairs], decided[pairs] = kind_filtered, kind_decided
+            continue
         # Hold each decision until the next CRF step, as the tracker does.
         filtered[pairs] = np.repeat(kind_filtered, model.decimation, axis=1)[:, :n_frames]
         decided[pairs] = np.repeat(kind_decided, model.decimation, axis=1)[:, :n_frames]

@@ -183,26 +183,40 @@ def transfer_matrices(score: FloatArray, transition: FloatArray) -> FloatArray:
     return out
 
 
-def _matmul(a: FloatArray, b: FloatArray) -> FloatArray:
-    """a @ b for matrices in the (2, 2, ...) layout, rescaled to entries summing to 1."""
-    out = np.stack(
-        [
-            np.stack([a[i, 0] * b[0, 0] + a[i, 1] * b[1, 0], a[i, 0] * b[0, 1] + a[i, 1] * b[1, 1]])
-            for i in range(2)
-        ]
-    )
-    return np.asarray(out / (out[0, 0] + out[0, 1] + out[1, 0] + out[1, 1]))
+def _matmul(a: FloatArray, b: FloatArray, out: FloatArray | None = None) -> FloatArray:
+    """a @ b for matrices in the (2, 2, ...) layout, rescaled to entries summing to 1 (into
+    `out` when given; it must not be a or b)."""
+    shape = np.broadcast_shapes(a.shape, b.shape)
+    out = np.empty(shape) if out is None else out
+    for i in range(2):
+        for j in range(2):
+            np.multiply(a[i, 0], b[0, j], out=out[i, j])
+            out[i, j] += a[i, 1] * b[1, j]
+    total = out[0, 0] + out[0, 1]
+    total += out[1, 0]
+    total += out[1, 1]
+    out /= total
+    return out
 
 
-def _matvec(a: FloatArray, v: FloatArray) -> FloatArray:
-    """a @ v, matrices (2, 2, ...) and vectors (2, ...)."""
-    return np.stack([a[0, 0] * v[0] + a[0, 1] * v[1], a[1, 0] * v[0] + a[1, 1] * v[1]])
+def _matvec(a: FloatArray, v: FloatArray, out: FloatArray | None = None) -> FloatArray:
+    """a @ v, matrices (2, 2, ...) and vectors (2, ...) (into `out` when given; not v)."""
+    out = np.empty((2, *np.broadcast_shapes(a.shape[2:], v.shape[1:]))) if out is None else out
+    for i in range(2):
+        np.multiply(a[i, 0], v[0], out=out[i])
+        out[i] += a[i, 1] * v[1]
+    return out
 
 
-def _vecmat(v: FloatArray, a: FloatArray) -> FloatArray:
-    """v @ a, vectors (2, ...) and matrices (2, 2, ...), rescaled to entries summing to 1."""
-    out = np.stack([v[0] * a[0, 0] + v[1] * a[1, 0], v[0] * a[0, 1] + v[1] * a[1, 1]])
-    return np.asarray(out / (out[0] + out[1]))
+def _vecmat(v: FloatArray, a: FloatArray, out: FloatArray | None = None) -> FloatArray:
+    """v @ a, vectors (2, ...) and matrices (2, 2, ...), rescaled to entries summing to 1
+    (into `out` when given; it must not be v)."""
+    out = np.empty((2, *np.broadcast_shapes(v.shape[1:], a.shape[2:]))) if out is None else out
+    for j in range(2):
+        np.multiply(v[0], a[0, j], out=out[j])
+        out[j] += v[1] * a[1, j]
+    out /= out[0] + out[1]
+    return out
 
 
 def _identity(shape: tuple[int, ...]) -> FloatArray:
@@ -314,16 +328,18 @@ def filter_and_smooth(
     by_position = np.ascontiguousarray(padded.reshape(n_pairs, n_blocks, block).transpose(2, 0, 1))
     matrices = transfer_matrices(by_position, transition)  # (2, 2, block, P, K)
 
-    def to_time(values: FloatArray) -> FloatArray:  # (2, block, P, K) -> (2, P, T padded)
-        return values.transpose(0, 2, 3, 1).reshape(2, n_pairs, n_blocks * block)
+    def to_time(values: FloatArray) -> FloatArray:  # (S, block, P, K) -> (S, P, T padded)
+        return values.transpose(0, 2, 3, 1).reshape(len(values), n_pairs, n_blocks * block)
 
     # Filtered: alpha_t ~ 1 M_0 M_1 ... M_t with M_0 = diag(psi_0) (no transition into frame 0).
     first = matrices[:, :, 0, :, 0].copy()
     psi_0 = _state_potentials(score[:, 0])
     matrices[:, :, 0, :, 0] = _identity((n_pairs,)) * psi_0[None, :, :]
+    # (Products into preallocated buffers, two taking turns: no array per step.)
     totals = matrices[:, :, 0]
+    turns = [np.empty(totals.shape), np.empty(totals.shape)]
     for r in range(1, block):
-        totals = _matmul(totals, matrices[:, :, r])
+        totals = _matmul(totals, matrices[:, :, r], out=turns[r % 2])
     carry = np.empty((2, n_pairs, n_blocks))
     current = np.full((2, n_pairs), 0.5)
     for k in range(n_blocks):
@@ -331,10 +347,8 @@ def filter_and_smooth(
         current = _vecmat(current, totals[:, :, :, k])
     alpha = np.empty((2, block, n_pairs, n_blocks))
     for r in range(block):
-        carry = _vecmat(carry, matrices[:, :, r])
-        alpha[:, r] = carry
-    alpha_time = to_time(alpha)[:, :, :n_frames]
-    filtered = np.ascontiguousarray(alpha_time[1])
+        carry = _vecmat(carry, matrices[:, :, r], out=alpha[:, r])
+    filtered = np.ascontiguousarray(to_time(alpha[1:])[0, :, :n_frames])
     smoothed = np.zeros((n_pairs, n_frames))
     if lag == 0:
         return filtered, filtered.copy()
@@ -346,18 +360,24 @@ def filter_and_smooth(
     # block k, P = prefix products of block k + 1 (P[0] = I).
     heads = np.empty((2, block, n_pairs, n_blocks))  # P_k[r] 1
     prefix = _identity((n_pairs, n_blocks))
+    turns = [np.empty(prefix.shape), np.empty(prefix.shape)]
     for r in range(block):
-        heads[:, r] = prefix.sum(axis=1)
-        prefix = _matmul(prefix, matrices[:, :, r])
+        np.add(prefix[:, 0], prefix[:, 1], out=heads[:, r])  # prefix applied to 1
+        prefix = _matmul(prefix, matrices[:, :, r], out=turns[r % 2])
     # beta for s = kL + r - 1, with the suffix products S_k[r] made on the way back. The block
     # after the last one only lends its P[0] 1 = 1 (to a window that ends at the end).
     beta = np.empty((2, block, n_pairs, n_blocks))
     following = np.ones((2, n_pairs, n_blocks))
     suffix = _identity((n_pairs, n_blocks))
     for r in range(block - 1, -1, -1):
-        suffix = _matmul(matrices[:, :, r], suffix)
+        suffix = _matmul(matrices[:, :, r], suffix, out=turns[r % 2])
         following[..., :-1] = heads[:, r, :, 1:]
-        beta[:, r] = _matvec(suffix, following)
-    beta_time = to_time(beta)[:, :, 1 : n_decided + 1]
-    smoothed[:, :n_decided] = _posterior_one(alpha_time[:, :, :n_decided], beta_time)
+        _matvec(suffix, following, out=beta[:, r])
+    # p(x_s = 1) for s = kL + r - 1 in the block layout (alpha of s: position r - 1 of block
+    # k, or the last position of block k - 1), then onto the time axis.
+    posterior = np.empty((1, block, n_pairs, n_blocks))
+    posterior[0, 1:] = _posterior_one(alpha[:, :-1], beta[:, 1:])
+    posterior[0, 0, :, 1:] = _posterior_one(alpha[:, -1, :, :-1], beta[:, 0, :, 1:])
+    posterior[0, 0, :, 0] = 0.0  # s = -1: no frame
+    smoothed[:, :n_decided] = to_time(posterior)[0, :, 1 : n_decided + 1]
     return filtered, smoothed

@@ -407,6 +407,7 @@ class FeatureRows:
     frames: slice
     window: int  # index into the windows
     values: FloatArray  # (18, pairs, frames)
+    valid: BoolArray  # (pairs, frames) both bodies seen (elsewhere the features are zero)
 
     @property
     def columns(self) -> slice:
@@ -513,7 +514,7 @@ def pair_feature_rows(
                 values[9:] = _feature_rows(var, slope)
                 if not pair_valid.all():
                     values[:, ~pair_valid] = 0.0
-                yield FeatureRows(pairs, slice(start, stop), index, values)
+                yield FeatureRows(pairs, slice(start, stop), index, values, pair_valid)
 
 
 def pair_signals(

@@ -113,9 +113,8 @@ class InteractionModel:
         """weights . prepare(features) for feature-major rows (K, ...) of the K features
         `columns`: a CRF's unary score w . phi, without the (..., K) array of `prepare`.
 
-        The same transform, row by row, then one weighted sum over the rows (a BLAS
-        product; it adds in another order than `prepare` and an einsum, so the scores agree
-        to rounding).
+        The transform is `prepare`'s, row by row; the weighted sum is the live tracker's own
+        matrix-vector product on (frames, K) rows, so that the scores are its scores.
         """
         count = rows.shape[0]
         scaled = rows.reshape(count, -1) / self.feature_scale[columns][:, None]
@@ -124,5 +123,5 @@ class InteractionModel:
             scaled += 1.0
             np.sqrt(scaled, out=scaled)
             scaled -= 1.0
-        score = np.asarray(weights, dtype=np.float64) @ scaled
+        score = np.ascontiguousarray(scaled.T) @ np.asarray(weights, dtype=np.float64)
         return np.asarray(score).reshape(rows.shape[1:])

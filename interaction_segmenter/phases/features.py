@@ -362,41 +362,60 @@ class _SignCarry:
         quaternions *= signs
 
 
-def _body_rows(
-    positions: FloatArray, quaternions: FloatArray, valid: BoolArray, bodies: IntArray
-) -> tuple[FloatArray, FloatArray]:
-    """Body signals (7, B, T) [position, sign-continuous quaternion] and, for `bodies`, the
-    unit quaternions (4, B, T; zeros elsewhere), feature-major."""
-    body_quat = sign_continuous(safe_quaternions(quaternions, valid), valid)
-    signal = np.concatenate(
-        [np.moveaxis(positions, -1, 0), np.moveaxis(body_quat, -1, 0)], axis=0
-    )  # (7, B, T)
-    unit = np.zeros((4, *valid.shape))
-    # Unit quaternions once per body (of a pair), not once per pair.
-    unit[:, bodies] = np.moveaxis(_unit_quaternions(body_quat[bodies]), -1, 0)
-    return np.ascontiguousarray(signal), unit
+class _Lead:
+    """The last `keep` frames of a chunked signal (D, n, L) and its validity, to go in front of
+    the next chunk (the windows reaching back into the previous one)."""
+
+    def __init__(self, dims: int, n_streams: int, keep: int):
+        self.keep = keep
+        self.signal = np.zeros((dims, n_streams, 0))
+        self.valid = np.zeros((n_streams, 0), dtype=bool)
+
+    def segment(
+        self, rows: Sequence[FloatArray], valid: BoolArray
+    ) -> tuple[FloatArray, BoolArray, int]:
+        """This chunk's rows (D arrays (n, L)) after the carried frames: (D, n, lead + L),
+        its validity, and lead; what the next chunk needs is kept."""
+        lead = self.signal.shape[-1]
+        segment = np.empty((len(rows), valid.shape[0], lead + valid.shape[-1]))
+        segment[..., :lead] = self.signal
+        for i, row in enumerate(rows):
+            segment[i, :, lead:] = row
+        segment_valid = np.concatenate([self.valid, valid], axis=-1)
+        keep = min(self.keep, segment.shape[-1])
+        self.signal = segment[..., segment.shape[-1] - keep :]
+        self.valid = segment_valid[:, segment.shape[-1] - keep :]
+        return segment, segment_valid, lead
 
 
-def _body_stats(
-    signal: FloatArray, valid: BoolArray, windows: Sequence[int], rate_hz: float
-) -> list[tuple[FloatArray, FloatArray]]:
-    """Per window, the variance and |slope| of each body's signal dimension (7, B, T) each; a
-    pair's summed features add those of its two bodies, dimension by dimension."""
-    n_frames = valid.shape[-1]
-    out = [(np.empty(signal.shape), np.empty(signal.shape)) for _ in windows]
-    for start, stop in _frame_chunks(n_frames, _CHUNK):
-        for (variance, abs_slope), window in zip(out, windows, strict=True):
-            lead = min(window - 1, start)
-            var, slope = _window_rows(
-                signal[..., start - lead : stop],
-                valid[:, start - lead : stop],
-                window,
-                lead,
-                rate_hz,
-            )
-            variance[..., start:stop] = var
-            np.abs(slope, out=abs_slope[..., start:stop])
-    return out
+class _BodyChunks:
+    """Body signals chunk by chunk: positions (3, B, L), sign-continuous quaternions over the
+    whole recording, their unit quaternions for the bodies of pairs, and the window
+    statistics of each body (a pair's summed features add those of its two bodies)."""
+
+    def __init__(self, n_bodies: int, bodies: IntArray, lead: int):
+        self.bodies = bodies
+        self.signs = _SignCarry(n_bodies)
+        self.lead = _Lead(SIGNAL_DIMS, n_bodies, lead)
+
+    def chunk(
+        self, positions: FloatArray, quaternions: FloatArray, valid: BoolArray
+    ) -> tuple[FloatArray, FloatArray, FloatArray, BoolArray, int]:
+        """positions (B, L, 3), quaternions (B, L, 4), valid (B, L) of the chunk -> its
+        positions (3, B, L), unit quaternions (4, B, L), and the body signal segment (7, B,
+        lead + L) with its validity and lead."""
+        quats = np.moveaxis(safe_quaternions(quaternions, valid), -1, 0).copy()  # (4, B, L)
+        self.signs.apply(quats, valid)
+        rows = [*np.moveaxis(positions, -1, 0), *quats]
+        segment, segment_valid, lead = self.lead.segment(rows, valid)
+        unit = np.zeros(quats.shape)
+        # Unit quaternions once per body (of a pair), not once per pair (`_unit_quaternions`).
+        x, y, z, w = (quats[i][self.bodies] for i in range(4))
+        norm = np.sqrt(x * x + y * y + z * z + w * w)
+        if np.any(norm == 0.0):
+            raise ValueError("Found zero norm quaternions in `quat`.")
+        unit[:, self.bodies] = quats[:, self.bodies] / norm
+        return segment[:3, :, lead:], unit, segment, segment_valid, lead
 
 
 @dataclass(frozen=True)
@@ -419,42 +438,41 @@ class _RelativeChunks:
     """Relative signals of a block of pairs chunk by chunk (7, n, L), sign-continuous over the
     whole recording, with each chunk's `lead` earlier frames in front of it."""
 
-    def __init__(
-        self,
-        positions: FloatArray,
-        unit: FloatArray,
-        valid: BoolArray,
-        a: IntArray,
-        b: IntArray,
-        lead: int,
-    ):
-        self.positions, self.unit = positions, unit  # (3, B, T), (4, B, T)
-        self.a, self.b, self.lead = a, b, lead
-        self.pair_valid = valid[a] & valid[b]
+    def __init__(self, a: IntArray, b: IntArray, lead: int):
+        self.a, self.b = a, b
         self.signs = _SignCarry(len(a))
-        self.previous = np.zeros((7, len(a), 0))
-        self.previous_valid = np.zeros((len(a), 0), dtype=bool)
+        self.lead = _Lead(SIGNAL_DIMS, len(a), lead)
 
-    def chunk(self, start: int, stop: int) -> tuple[FloatArray, BoolArray, int]:
-        """The frames start..stop-1 after up to `lead` earlier ones: signals, valid, lead."""
-        a, b, frames = self.a, self.b, slice(start, stop)
+    def chunk(
+        self, positions: FloatArray, unit: FloatArray, valid: BoolArray
+    ) -> tuple[FloatArray, BoolArray, int]:
+        """The chunk (body positions (3, B, L), unit quaternions (4, B, L), valid (B, L))
+        after up to `lead` earlier frames: signals (7, n, lead + L), valid, lead."""
+        a, b = self.a, self.b
         rows = _relative_rows(
-            [self.positions[i][b, frames] - self.positions[i][a, frames] for i in range(3)],
-            [self.unit[i][a, frames] for i in range(4)],
-            [self.unit[i][b, frames] for i in range(4)],
+            [positions[i][b] - positions[i][a] for i in range(3)],
+            [unit[i][a] for i in range(4)],
+            [unit[i][b] for i in range(4)],
         )
-        lead = self.previous.shape[-1]
-        segment = np.empty((SIGNAL_DIMS, len(a), lead + stop - start))
-        segment[..., :lead] = self.previous
-        for i, row in enumerate(rows):
-            segment[i, :, lead:] = row
-        valid = self.pair_valid[:, frames]
-        self.signs.apply(segment[3:, :, lead:], valid)
-        segment_valid = np.concatenate([self.previous_valid, valid], axis=-1)
-        keep = min(self.lead, segment.shape[-1])
-        self.previous = segment[..., segment.shape[-1] - keep :]
-        self.previous_valid = segment_valid[:, segment.shape[-1] - keep :]
+        pair_valid = valid[a] & valid[b]
+        segment, segment_valid, lead = self.lead.segment(rows, pair_valid)
+        self.signs.apply(segment[3:, :, lead:], pair_valid)
         return segment, segment_valid, lead
+
+
+def _body_stats(
+    segment: FloatArray, valid: BoolArray, lead: int, windows: Sequence[int], rate_hz: float
+) -> list[tuple[FloatArray, FloatArray]]:
+    """Per window, the variance and |slope| (7, B, L) of each body's signal dimension over
+    the chunk that follows `lead` frames of the segment."""
+    out = []
+    for window in windows:
+        first = min(window - 1, lead)
+        var, slope = _window_rows(
+            segment[..., lead - first :], valid[:, lead - first :], window, first, rate_hz
+        )
+        out.append((var, np.abs(slope, out=slope)))
+    return out
 
 
 def pair_feature_rows(
@@ -468,7 +486,7 @@ def pair_feature_rows(
     relative_out: FloatArray | None = None,
     relative_row: IntArray | None = None,
 ) -> Iterator[FeatureRows]:
-    """The features of `batch_pair_features`, block of pairs by chunk of frames: every
+    """The features of `batch_pair_features`, chunk of frames by block of pairs: every
     (pair, frame, window) exactly once, feature-major.
 
     Each block is small, so a caller that only needs, say, a weighted sum of the features
@@ -479,20 +497,31 @@ def pair_feature_rows(
     a = np.asarray(pair_a, dtype=np.int64)
     b = np.asarray(pair_b, dtype=np.int64)
     n_pairs, n_frames = len(a), np.shape(valid)[-1]
-    body_signal, unit = _body_rows(positions, quaternions, valid, np.unique(np.concatenate([a, b])))
-    body_stats = _body_stats(body_signal, valid, windows, rate_hz)
     lead = max(windows) - 1
-    for lo in range(0, n_pairs, _PAIR_BLOCK):
-        pairs = slice(lo, min(lo + _PAIR_BLOCK, n_pairs))
-        block_a, block_b = a[pairs], b[pairs]
-        chunks = _RelativeChunks(body_signal[:3], unit, valid, block_a, block_b, lead)
-        kept = None if relative_row is None else relative_row[pairs]
-        for start, stop in _frame_chunks(n_frames, _CHUNK):
-            segment, segment_valid, have = chunks.chunk(start, stop)
+    bodies = _BodyChunks(len(valid), np.unique(np.concatenate([a, b])), lead)
+    blocks = [
+        (
+            slice(lo, min(lo + _PAIR_BLOCK, n_pairs)),
+            a[lo : lo + _PAIR_BLOCK],
+            b[lo : lo + _PAIR_BLOCK],
+        )
+        for lo in range(0, n_pairs, _PAIR_BLOCK)
+    ]
+    relative = [_RelativeChunks(block_a, block_b, lead) for _, block_a, block_b in blocks]
+    for start, stop in _frame_chunks(n_frames, _CHUNK):
+        frames = slice(start, stop)
+        chunk_valid = valid[:, frames]
+        body_positions, unit, body_segment, body_valid, body_lead = bodies.chunk(
+            positions[:, frames], quaternions[:, frames], chunk_valid
+        )
+        body_stats = _body_stats(body_segment, body_valid, body_lead, windows, rate_hz)
+        for (pairs, block_a, block_b), chunks in zip(blocks, relative, strict=True):
+            segment, segment_valid, have = chunks.chunk(body_positions, unit, chunk_valid)
             pair_valid = segment_valid[:, have:]
+            kept = None if relative_row is None else relative_row[pairs]
             if relative_out is not None and kept is not None and np.any(kept >= 0):
                 rows = np.flatnonzero(kept >= 0)
-                relative_out[kept[rows], start:stop] = np.moveaxis(segment[:, rows, have:], 0, -1)
+                relative_out[kept[rows], frames] = np.moveaxis(segment[:, rows, have:], 0, -1)
             for index, window in enumerate(windows):
                 first = min(window - 1, have)
                 var, slope = _window_rows(
@@ -504,17 +533,14 @@ def pair_feature_rows(
                 )
                 values = np.empty((FEATURES_PER_WINDOW, block_a.size, stop - start))
                 variance, abs_slope = body_stats[index]
-                frames = slice(start, stop)
-                summed = variance[:, block_a, frames] + variance[:, block_b, frames]
+                summed = variance[:, block_a] + variance[:, block_b]
                 values[0] = summed[0] + summed[1] + summed[2]
                 values[1] = summed[3] + summed[4] + summed[5] + summed[6]
-                np.add(
-                    abs_slope[:, block_a, frames], abs_slope[:, block_b, frames], out=values[2:9]
-                )
+                np.add(abs_slope[:, block_a], abs_slope[:, block_b], out=values[2:9])
                 values[9:] = _feature_rows(var, slope)
                 if not pair_valid.all():
                     values[:, ~pair_valid] = 0.0
-                yield FeatureRows(pairs, slice(start, stop), index, values, pair_valid)
+                yield FeatureRows(pairs, frames, index, values, pair_valid)
 
 
 def pair_signals(
@@ -530,16 +556,20 @@ def pair_signals(
     """
     a = np.asarray(pair_a, dtype=np.int64)
     b = np.asarray(pair_b, dtype=np.int64)
-    body_signal, unit = _body_rows(positions, quaternions, valid, np.unique(np.concatenate([a, b])))
     n_frames = np.shape(valid)[-1]
+    bodies = _BodyChunks(len(valid), np.unique(np.concatenate([a, b])), 0)
+    relative = _RelativeChunks(a, b, 0)
+    body_signal = np.empty((len(valid), n_frames, SIGNAL_DIMS))
     rel_signal = np.empty((len(a), n_frames, SIGNAL_DIMS))
-    for lo in range(0, len(a), _PAIR_BLOCK):
-        pairs = slice(lo, min(lo + _PAIR_BLOCK, len(a)))
-        chunks = _RelativeChunks(body_signal[:3], unit, valid, a[pairs], b[pairs], 0)
-        for start, stop in _frame_chunks(n_frames, _CHUNK):
-            segment, _, _ = chunks.chunk(start, stop)
-            rel_signal[pairs, start:stop] = np.moveaxis(segment, 0, -1)
-    return np.moveaxis(body_signal, 0, -1), rel_signal, valid[a] & valid[b]
+    for start, stop in _frame_chunks(n_frames, _CHUNK):
+        frames = slice(start, stop)
+        body_positions, unit, body_segment, _, _ = bodies.chunk(
+            positions[:, frames], quaternions[:, frames], valid[:, frames]
+        )
+        body_signal[:, frames] = np.moveaxis(body_segment, 0, -1)
+        segment, _, _ = relative.chunk(body_positions, unit, valid[:, frames])
+        rel_signal[:, frames] = np.moveaxis(segment, 0, -1)
+    return body_signal, rel_signal, valid[a] & valid[b]
 
 
 def batch_pair_features(

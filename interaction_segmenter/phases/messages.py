@@ -206,8 +206,19 @@ class PhaseArrayEncoder:
         """Write little-endian `values` (F, occurrences) at the field's byte offsets."""
         little = np.ascontiguousarray(values, dtype=values.dtype.newbyteorder("<"))
         width = little.dtype.itemsize
+        offsets = self._offsets[name]
+        if offsets.size == 0:  # no pairs
+            return
+        base = int(offsets[0]) % width
+        if np.all(offsets % width == base):
+            # The occurrences lie on a grid of `width` bytes (CDR aligns each field to its
+            # size): write whole values through a view of that grid, not byte by byte.
+            length = (out.shape[1] - base) // width
+            grid = out[:, base : base + length * width].view(f"<u{width}")
+            grid[:, (offsets - base) // width] = little.view(f"<u{width}")
+            return
         as_bytes = little.view(np.uint8).reshape(len(out), -1, width)
-        columns = self._offsets[name][:, None] + _ranges(width)
+        columns = offsets[:, None] + _ranges(width)
         out[:, columns] = as_bytes
 
 

@@ -101,3 +101,24 @@ def test_shape_mismatch_is_a_clear_error() -> None:
             np.zeros((1, 3)),
             np.zeros((1, 4), bool),
         )
+
+
+def test_an_empty_pair_list_encodes_like_rosbags() -> None:
+    """A scene without pairs of a kind (no objects, no hands) still gets its messages."""
+    store = project_typestore()
+    types = store.types
+    header, time = types["std_msgs/msg/Header"], types["builtin_interfaces/msg/Time"]
+    message = types[PHASE_ARRAY_TYPE](
+        header=header(stamp=time(sec=12, nanosec=500_000_000), frame_id=""),
+        frame_index=3,
+        phases=[],
+    )
+    expected = bytes(store.serialize_cdr(message, PHASE_ARRAY_TYPE))
+    rows = PhaseArrayEncoder([]).encode_many(
+        np.array([3]),
+        np.array([12.5]),
+        np.zeros((1, 0), bool),
+        np.zeros((1, 0)),
+        np.zeros((1, 0), bool),
+    )
+    assert bytes(rows[0]) == expected

@@ -217,6 +217,7 @@ class _Run:
         started_at = self.next[pairs].copy()
         seen = self.seen[rows, frames] & in_range
         signal = _unit_signal(self.signal[rows, frames])  # (n, W, 7)
+        np.copyto(signal, 0.0, where=~seen[..., None])  # what is not seen never enters
         count = self.count[pairs]
 
         # Frozen: the first frames against the run's statistics as they stand. A frozen
@@ -311,7 +312,9 @@ class _Run:
         offset[:, 0] = positions[:, 0] - start_sum / np.maximum(count, 1)[:, None]
         offset[:, 1:] = positions[:, 1:] - sums[:, :-1] / np.maximum(before[:, 1:], 1)[..., None]
         distance_sq = _row_dots(offset, offset)
-        means, dots, flips = self._running_means(pairs, units, taken, before, count, fresh)
+        sums_q, norms_q, dots, flips = self._running_means(
+            pairs, units, taken, before, count, fresh
+        )
         outside, unsure = self._outside(taken & (before > 0), distance_sq, dots)
         ended = outside.any(axis=1)
         end = np.where(ended, np.argmax(outside, axis=1), width)
@@ -342,7 +345,9 @@ class _Run:
         self.sum_translation[pairs] = np.where(
             update[:, None], sums[rows, last], self.sum_translation[pairs]
         )
-        self.mean[pairs] = np.where(any_inside[:, None], means[rows, last], self.mean[pairs])
+        with np.errstate(invalid="ignore", divide="ignore"):
+            mean = sums_q[rows, last] / norms_q[rows, last][:, None]
+        self.mean[pairs] = np.where(any_inside[:, None], mean, self.mean[pairs])
         self.strikes[pairs] = np.where(any_inside, 0, self.strikes[pairs])
         self._start_phases(pairs, frames, inside)
         self.next[pairs] = np.where(
@@ -360,10 +365,10 @@ class _Run:
         before: IntArray,
         count: IntArray,
         fresh: BoolArray,
-    ) -> tuple[FloatArray, FloatArray, BoolArray]:
-        """The tracker's mean quaternion after each frame (n, W, 4) if every taken frame is
-        added, the dot of each frame with the mean before it, and which frames are added
-        flipped (q ~ -q). Weights: see the module docstring."""
+    ) -> tuple[FloatArray, FloatArray, FloatArray, BoolArray]:
+        """If every taken frame is added: the sums V after each frame (n, W, 4) and their norms
+        (the tracker's mean quaternion is V / |V|), the dot of each frame with the mean before
+        it, and which frames are added flipped (q ~ -q). Weights: see the module docstring."""
         n, width = taken.shape
         mean = self.mean[pairs]
         # Side of each sample: that of the run's mean (a fresh run: of its first sample);
@@ -375,25 +380,24 @@ class _Run:
         start_norm = np.sqrt(np.einsum("nd,nd->n", start, start))
         weights = np.ones((n, width))
         has_run = before > 0
-        for done in range(_MEAN_PASSES):
-            added = np.where(taken[..., None], (weights * signs)[..., None] * units, 0.0)
+        for _ in range(_MEAN_PASSES):
+            added = np.where(taken, weights * signs, 0.0)[..., None] * units  # unseen: zeros
             added[:, 0] += start
             sums = np.cumsum(added, axis=1)  # V after each frame
             norms = np.sqrt(np.einsum("nwd,nwd->nw", sums, sums))
             norms_before = np.concatenate([start_norm[:, None], norms[:, :-1]], axis=1)
             new = np.where(has_run, norms_before / np.maximum(before, 1), 1.0)
-            converged = done > 0 and np.max(np.abs(new - weights), initial=0.0) < 1e-15
+            converged = np.max(np.abs(new - weights), initial=0.0) < 1e-15
             weights = new
             if converged:
                 break
         with np.errstate(invalid="ignore", divide="ignore"):
-            means = sums / norms[..., None]
             dots = np.empty((n, width))
             dots[:, 0] = np.einsum("nd,nd->n", units[:, 0], start) / start_norm
             dots[:, 1:] = np.einsum("nwd,nwd->nw", units[:, 1:], sums[:, :-1]) / norms[:, :-1]
         # A run's first sample is added as it is (the tracker sets its dot to 1).
         dots = np.where(has_run, dots, 1.0)
-        return means, dots, signs < 0
+        return sums, norms, dots, signs < 0
 
     def _start_phases(self, pairs: IntArray, frames: IntArray, inside: BoolArray) -> None:
         """A phase starts at the first inside frame with either body moved far enough."""

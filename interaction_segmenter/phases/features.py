@@ -314,13 +314,15 @@ def _window_rows(
     return moments_to_stats(count, sum_tau, sum_tau2, sum_z, sum_z2, sum_tau_z, rate_hz)
 
 
-def _feature_rows(var: FloatArray, slope: FloatArray) -> FloatArray:
-    """The 9 features of one source, feature-major (9, ...), from var / slope (7, ...)."""
-    out = np.empty((9, *var.shape[1:]))
-    out[0] = var[0] + var[1] + var[2]
-    out[1] = var[3] + var[4] + var[5] + var[6]
+def _feature_rows(var: FloatArray, slope: FloatArray, out: FloatArray) -> None:
+    """The 9 features of one source, feature-major, into out (9, ...) from var / slope
+    (7, ...)."""
+    np.add(var[0], var[1], out=out[0])
+    out[0] += var[2]
+    np.add(var[3], var[4], out=out[1])
+    out[1] += var[5]
+    out[1] += var[6]
     np.abs(slope, out=out[2:])
-    return out
 
 
 class _SignCarry:
@@ -534,12 +536,15 @@ def pair_feature_rows(
                 values = np.empty((FEATURES_PER_WINDOW, block_a.size, stop - start))
                 variance, abs_slope = body_stats[index]
                 summed = variance[:, block_a] + variance[:, block_b]
-                values[0] = summed[0] + summed[1] + summed[2]
-                values[1] = summed[3] + summed[4] + summed[5] + summed[6]
+                np.add(summed[0], summed[1], out=values[0])
+                values[0] += summed[2]
+                np.add(summed[3], summed[4], out=values[1])
+                values[1] += summed[5]
+                values[1] += summed[6]
                 np.add(abs_slope[:, block_a], abs_slope[:, block_b], out=values[2:9])
-                values[9:] = _feature_rows(var, slope)
+                _feature_rows(var, slope, out=values[9:])
                 if not pair_valid.all():
-                    values[:, ~pair_valid] = 0.0
+                    np.copyto(values, 0.0, where=~pair_valid)
                 yield FeatureRows(pairs, frames, index, values, pair_valid)
 
 

@@ -97,7 +97,10 @@ class PairLayout:
 
 
 def scene_tracks(tracks: PoseTracks, scene: Scene) -> PoseTracks:
-    """The tracks reordered to scene.bodies (missing bodies: never valid)."""
+    """The tracks reordered to scene.bodies (missing bodies: never valid); the tracks
+    themselves when they are in that order already (not a copy)."""
+    if tuple(tracks.bodies) == tuple(scene.bodies):
+        return tracks
     n_frames = tracks.n_frames
     index = {name: i for i, name in enumerate(tracks.bodies)}
     bodies = scene.bodies

@@ -18,6 +18,7 @@ Training (maximum likelihood, L-BFGS) is in `phases.crf_training`.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -306,6 +307,9 @@ class OnlineFilter:
         return _posterior_one(target, self._beta)
 
 
+_GROUP_ENTRIES = 1 << 18  # (frames x pairs) per group of blocks: temporaries of a few MB
+
+
 def filter_and_smooth(
     score: FloatArray, transition: FloatArray, lag: int
 ) -> tuple[FloatArray, FloatArray]:
@@ -316,68 +320,132 @@ def filter_and_smooth(
     then every block's frames in parallel); the smoother uses the same blocks of `lag` frames
     as `OnlineFilter`. Frames without `lag` successors are undecided (0). Equal to the
     log-space recursions to rounding (tested).
+
+    The blocks are taken a group at a time (each group's arrays a few megabytes instead of
+    some ten arrays the size of the recording); a group's products are those of the whole.
     """
     n_pairs, n_frames = score.shape
     if n_frames == 0:
         return np.zeros((n_pairs, 0)), np.zeros((n_pairs, 0))
     block = lag if lag else max(1, math.isqrt(n_frames))
     n_blocks = -(-n_frames // block)
-    padded = np.zeros((n_pairs, n_blocks * block))
-    padded[:, :n_frames] = score
-    # Frame k * block + r at [r, pair, k]: one step over r treats every block at once.
-    by_position = np.ascontiguousarray(padded.reshape(n_pairs, n_blocks, block).transpose(2, 0, 1))
-    matrices = transfer_matrices(by_position, transition)  # (2, 2, block, P, K)
-
-    def to_time(values: FloatArray) -> FloatArray:  # (S, block, P, K) -> (S, P, T padded)
-        return values.transpose(0, 2, 3, 1).reshape(len(values), n_pairs, n_blocks * block)
-
-    # Filtered: alpha_t ~ 1 M_0 M_1 ... M_t with M_0 = diag(psi_0) (no transition into frame 0).
-    first = matrices[:, :, 0, :, 0].copy()
+    group = max(1, _GROUP_ENTRIES // (block * max(n_pairs, 1)))
     psi_0 = _state_potentials(score[:, 0])
-    matrices[:, :, 0, :, 0] = _identity((n_pairs,)) * psi_0[None, :, :]
-    # (Products into preallocated buffers, two taking turns: no array per step.)
-    totals = matrices[:, :, 0]
-    turns = [np.empty(totals.shape), np.empty(totals.shape)]
-    for r in range(1, block):
-        totals = _matmul(totals, matrices[:, :, r], out=turns[r % 2])
-    carry = np.empty((2, n_pairs, n_blocks))
+    start_0 = _identity((n_pairs,)) * psi_0[None, :, :]  # M_0: no transition into frame 0
+
+    def matrices_of(k0: int, k1: int) -> FloatArray:
+        """M of blocks k0..k1-1 (2, 2, block, P, k1 - k0); frame k L + r at [r, pair, k]."""
+        lo, hi = k0 * block, min(k1 * block, n_frames)
+        padded = np.zeros((n_pairs, (k1 - k0) * block))
+        padded[:, : hi - lo] = score[:, lo:hi]
+        by_position = padded.reshape(n_pairs, k1 - k0, block).transpose(2, 0, 1)
+        return transfer_matrices(np.ascontiguousarray(by_position), transition)
+
+    def to_time(values: FloatArray) -> FloatArray:  # (S, block, P, g) -> (S, P, g block)
+        s, _, pairs, count = values.shape
+        return values.transpose(0, 2, 3, 1).reshape(s, pairs, count * block)
+
+    # Filtered: alpha_t ~ 1 M_0 M_1 ... M_t. Each block's product first ...
+    totals = np.empty((2, 2, n_pairs, n_blocks))
+    groups = [(k0, min(k0 + group, n_blocks)) for k0 in range(0, n_blocks, group)]
+    for k0, k1 in groups:
+        matrices = matrices_of(k0, k1)
+        if k0 == 0:
+            matrices[:, :, 0, :, 0] = start_0
+        # (Products into preallocated buffers, two taking turns: no array per step.)
+        product = matrices[:, :, 0]
+        turns = [np.empty(product.shape), np.empty(product.shape)]
+        for r in range(1, block):
+            product = _matmul(product, matrices[:, :, r], out=turns[r % 2])
+        totals[..., k0:k1] = product
+    # ... then the short sequential carry from block to block ...
+    carries = np.empty((2, n_pairs, n_blocks))
     current = np.full((2, n_pairs), 0.5)
     for k in range(n_blocks):
-        carry[:, :, k] = current
+        carries[:, :, k] = current
         current = _vecmat(current, totals[:, :, :, k])
-    alpha = np.empty((2, block, n_pairs, n_blocks))
-    for r in range(block):
-        carry = _vecmat(carry, matrices[:, :, r], out=alpha[:, r])
-    filtered = np.ascontiguousarray(to_time(alpha[1:])[0, :, :n_frames])
+    filtered = np.empty((n_pairs, n_frames))
     smoothed = np.zeros((n_pairs, n_frames))
+    n_decided = n_frames - lag
+    smoothing = lag > 0 and n_decided > 0
+    # ... and every block's frames from its carry; the smoother per group as well.
+    previous_alpha: FloatArray | None = None
+    for k0, k1 in groups:
+        # With smoothing, one block more: its prefix products lend to this group's last.
+        k_end = min(k1 + 1, n_blocks) if smoothing else k1
+        matrices = matrices_of(k0, k_end)
+        first = matrices[:, :, 0, :, 0].copy()
+        if k0 == 0:
+            matrices[:, :, 0, :, 0] = start_0
+        alpha = np.empty((2, block, n_pairs, k1 - k0))
+        carry = carries[:, :, k0:k1]
+        for r in range(block):
+            carry = _vecmat(carry, matrices[:, :, r, :, : k1 - k0], out=alpha[:, r])
+        lo, hi = k0 * block, min(k1 * block, n_frames)
+        filtered[:, lo:hi] = to_time(alpha[1:])[0, :, : hi - lo]
+        if not smoothing:
+            continue
+        if k0 == 0:
+            matrices[:, :, 0, :, 0] = first
+        _smooth_group(
+            matrices, alpha, k0, k1, k_end, block, n_decided, smoothed, to_time, previous_alpha
+        )
+        previous_alpha = alpha[:, -1, :, -1].copy()
     if lag == 0:
         return filtered, filtered.copy()
-    n_decided = n_frames - lag
-    if n_decided <= 0:
-        return filtered, smoothed
-    matrices[:, :, 0, :, 0] = first
-    # Smoothing: for s + 1 = k L + r, beta_s = S_k[r] (P_{k+1}[r] 1), S = suffix products of
-    # block k, P = prefix products of block k + 1 (P[0] = I).
-    heads = np.empty((2, block, n_pairs, n_blocks))  # P_k[r] 1
-    prefix = _identity((n_pairs, n_blocks))
+    return filtered, smoothed
+
+
+def _smooth_group(
+    matrices: FloatArray,
+    alpha: FloatArray,
+    k0: int,
+    k1: int,
+    k_end: int,
+    block: int,
+    n_decided: int,
+    smoothed: FloatArray,
+    to_time: Callable[[FloatArray], FloatArray],
+    previous_alpha: FloatArray | None,
+) -> None:
+    """Fixed-lag posteriors of the frames s = kL + r - 1 of blocks k0..k1-1 into `smoothed`:
+    beta_s = S_k[r] (P_{k+1}[r] 1), S = suffix products of block k, P = prefix products of
+    block k + 1 (P[0] = I); `matrices` hold blocks k0..k_end-1 (the next block, when there is
+    one, to lend its prefix products); `previous_alpha` (2, P): the filtered probabilities of
+    the frame before the group (None for the first)."""
+    n_pairs = alpha.shape[2]
+    count, count_end = k1 - k0, k_end - k0
+    heads = np.empty((2, block, n_pairs, count_end))  # P_k[r] 1
+    prefix = _identity((n_pairs, count_end))
     turns = [np.empty(prefix.shape), np.empty(prefix.shape)]
     for r in range(block):
         np.add(prefix[:, 0], prefix[:, 1], out=heads[:, r])  # prefix applied to 1
         prefix = _matmul(prefix, matrices[:, :, r], out=turns[r % 2])
     # beta for s = kL + r - 1, with the suffix products S_k[r] made on the way back. The block
     # after the last one only lends its P[0] 1 = 1 (to a window that ends at the end).
-    beta = np.empty((2, block, n_pairs, n_blocks))
-    following = np.ones((2, n_pairs, n_blocks))
-    suffix = _identity((n_pairs, n_blocks))
+    beta = np.empty((2, block, n_pairs, count))
+    following = np.ones((2, n_pairs, count))
+    suffix = _identity((n_pairs, count))
+    turns = [np.empty(suffix.shape), np.empty(suffix.shape)]
     for r in range(block - 1, -1, -1):
-        suffix = _matmul(matrices[:, :, r], suffix, out=turns[r % 2])
-        following[..., :-1] = heads[:, r, :, 1:]
+        suffix = _matmul(matrices[:, :, r, :, :count], suffix, out=turns[r % 2])
+        if k_end > k1:  # the next block is here
+            following[...] = heads[:, r, :, 1:]
+        else:
+            following[..., :-1] = heads[:, r, :, 1:]
         _matvec(suffix, following, out=beta[:, r])
     # p(x_s = 1) for s = kL + r - 1 in the block layout (alpha of s: position r - 1 of block
-    # k, or the last position of block k - 1), then onto the time axis.
-    posterior = np.empty((1, block, n_pairs, n_blocks))
+    # k, or the last position of block k - 1: of the previous group for the first block),
+    # then onto the time axis.
+    posterior = np.empty((1, block, n_pairs, count))
     posterior[0, 1:] = _posterior_one(alpha[:, :-1], beta[:, 1:])
     posterior[0, 0, :, 1:] = _posterior_one(alpha[:, -1, :, :-1], beta[:, 0, :, 1:])
-    posterior[0, 0, :, 0] = 0.0  # s = -1: no frame
-    smoothed[:, :n_decided] = to_time(posterior)[0, :, 1 : n_decided + 1]
-    return filtered, smoothed
+    if previous_alpha is None:
+        posterior[0, 0, :, 0] = 0.0  # s = -1: no frame
+    else:
+        posterior[0, 0, :, 0] = _posterior_one(previous_alpha, beta[:, 0, :, 0])
+    times = to_time(posterior)[0]  # the frames s = k0 L - 1, k0 L, ...
+    lo = k0 * block - 1
+    first, stop = max(lo, 0), min(k1 * block - 1, n_decided)
+    if stop > first:
+        smoothed[:, first:stop] = times[:, first - lo : stop - lo]

@@ -24,6 +24,7 @@
   <exec_depend>interaction_segmenter_msgs</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
   <exec_depend>tf2_msgs</exec_depend>
+  <exec_depend>visualization_msgs</exec_depend>
   <exec_depend>launch</exec_depend>
   <exec_depend>launch_ros</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
@@ -33,7 +34,8 @@
   <exec_depend>python3-tqdm</exec_depend>
   <exec_depend>python3-sklearn</exec_depend>
   <exec_depend>python3-threadpoolctl</exec_depend>
-  <!-- rosbags, dtaidistance and hmmlearn have no rosdep key: installed with pip (see README). -->
+  <!-- rosbags, backports.zstd (rosbags' own dependency, also used for results.mcap),
+       dtaidistance and hmmlearn have no rosdep key: installed with pip (see README). -->
 
   <test_depend>python3-pytest</test_depend>
 

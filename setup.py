@@ -36,7 +36,15 @@ setup(
         (f"share/{PACKAGE}/launch", glob("launch/*.py")),
         *tree_data_files("bags"),
     ],
-    install_requires=["setuptools", "numpy", "scipy", "pyyaml", "rosbags", "matplotlib"],
+    install_requires=[
+        "setuptools",
+        "numpy",
+        "scipy",
+        "pyyaml",
+        "rosbags",
+        "matplotlib",
+        'backports.zstd; python_version < "3.14"',  # results.mcap chunks (io/mcap_file.py)
+    ],
     # `analyze --scheduler tcp://host:8786` runs the batch on a Dask cluster.
     extras_require={"cluster": ["distributed"]},
     zip_safe=True,

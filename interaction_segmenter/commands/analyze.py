@@ -2,7 +2,9 @@
 
 Writes into DIR:
   results.json   phases (hand-object, finger-object, object-object), constraints, assembly order
-  results.mcap   the interaction node's output topics (see io/results_bag.py)
+  results.mcap   one MCAP file for Foxglove and replay: input poses, /tf, markers, the node's
+                 outputs, constraints on /tf_static (phases/results_bag.py); --no-mcap skips it
+  foxglove_layout.json  a Foxglove layout for this scene's results.mcap
   phases.png     per finger-object pair the phase probability; hand phases (vs labels)
   assembly.png   object-object phases, assembly order and constraints
 and prints a summary table. Settings come from the same params file as the live node
@@ -39,16 +41,14 @@ from interaction_segmenter.io.labels import (
     load_results,
     save_results,
 )
-from interaction_segmenter.io.outputs import check_output_dir
+from interaction_segmenter.io.outputs import check_output_dir, write_text_atomic
 from interaction_segmenter.io.scene import load_scene
 from interaction_segmenter.phases.analysis import PhaseTrace, analyze_tracks
 from interaction_segmenter.phases.constraint_messages import constraint_array_bytes
+from interaction_segmenter.phases.foxglove_layout import foxglove_layout_json
 from interaction_segmenter.phases.layout import PairLayout
 from interaction_segmenter.phases.messages import (
-    PhaseArrayEncoder,
-    hand_pair_specs,
     hand_pairs_observed,
-    pair_specs,
 )
 from interaction_segmenter.phases.model import InteractionModel
 from interaction_segmenter.phases.plots import plot_run
@@ -58,7 +58,7 @@ from interaction_segmenter.phases.reporting import (
     ratio,
     results_table,
 )
-from interaction_segmenter.phases.results_bag import write_results_bag
+from interaction_segmenter.phases.results_bag import ResultsContent, write_results_file
 from interaction_segmenter.phases.scoring import TransitionScore, evaluate_results
 from interaction_segmenter.phases.settings import (
     NODE_NAME,
@@ -108,6 +108,12 @@ def configure(parser: argparse.ArgumentParser) -> None:
         help="interaction node parameters (default: config/interaction_node.yaml)",
     )
     parser.add_argument("--no-plots", action="store_true", help="skip phases.png, assembly.png")
+    parser.add_argument(
+        "--no-mcap",
+        action="store_true",
+        help="skip results.mcap and foxglove_layout.json (the Foxglove / replay file; it takes "
+        "about a tenth of the analysis time, see docs/foxglove.md)",
+    )
     parser.add_argument("--force", action="store_true", help="overwrite results in --out")
     parser.add_argument(
         "--split-on-time-jump",
@@ -132,6 +138,7 @@ class Analysis:
     frame_indices: np.ndarray  # (T,)
     constraint_messages: list[tuple[float, bytes]]
     read_summary: str
+    frame_id: str = "world"  # the input poses' frame (the world frame of results.mcap)
 
 
 def node_settings(params_file: Path | None) -> dict[str, Any]:
@@ -162,7 +169,7 @@ def analyze_bag(
         expected_frame_id=settings["expected_frame_id"],
     )
     step("phases and constraints")
-    return analysis_of(tracks, scene, model, settings, report.summary(), bag)
+    return analysis_of(tracks, scene, model, settings, report.summary(), bag, report.frame_id)
 
 
 def analyze_segments(
@@ -189,6 +196,7 @@ def analyze_segments(
             settings,
             report.summary(),
             bag,
+            report.frame_id,
         )
         for recording in recordings
     ]
@@ -201,6 +209,7 @@ def analysis_of(
     settings: dict[str, Any],
     read_summary: str,
     bag: Path,
+    frame_id: str | None = None,
 ) -> Analysis:
     if tracks.n_frames == 0:
         raise UserFacingError(f"{bag}: no frame could be formed from the scene's pose topics")
@@ -225,42 +234,53 @@ def analysis_of(
         frame_indices=np.round(tracks.times * scene.rate_hz).astype(np.int64),
         constraint_messages=messages,
         read_summary=read_summary,
+        frame_id=frame_id or "world",
     )
 
 
 def write_outputs(
-    analysis: Analysis, out: Path, labels: Results | None, plots: bool, force: bool
+    analysis: Analysis,
+    out: Path,
+    labels: Results | None,
+    plots: bool,
+    force: bool,
+    mcap: bool = True,
 ) -> list[Path]:
     out.mkdir(parents=True, exist_ok=True)
-    written = [out / "results.json", out / "results.mcap"]
+    written = [out / "results.json"]
+    if mcap:
+        written += [out / "results.mcap", out / "foxglove_layout.json"]
     for path in written:
         if path.exists() and not force:
             raise UserFacingError(f"{path} exists (use --force to overwrite)")
     save_results(analysis.results, written[0])
-    if written[1].exists():
-        _remove_tree(written[1])
-    trace, layout = analysis.trace, analysis.layout
-    write_results_bag(
-        written[1],
-        analysis.frame_indices,
-        analysis.tracks.times,
-        (
-            PhaseArrayEncoder(pair_specs(layout)),
-            trace.states,
-            trace.probabilities,
-            analysis.pair_observed,
-        ),
-        (
-            PhaseArrayEncoder(hand_pair_specs(layout)),
-            trace.hand_states,
-            trace.hand_probabilities,
-            analysis.hand_observed,
-        ),
-        analysis.constraint_messages,
-    )
+    if mcap:
+        write_results_mcap(analysis, written[1])
+        write_text_atomic(written[2], foxglove_layout_json(analysis.scene, analysis.frame_id))
     if plots:
         written += plot_outputs(analysis, out, labels)
     return written
+
+
+def results_content(analysis: Analysis) -> ResultsContent:
+    return ResultsContent(
+        scene=analysis.scene,
+        tracks=analysis.tracks,
+        frame_indices=analysis.frame_indices,
+        trace=analysis.trace,
+        layout=analysis.layout,
+        pair_observed=analysis.pair_observed,
+        hand_observed=analysis.hand_observed,
+        constraint_messages=analysis.constraint_messages,
+        frame_id=analysis.frame_id,
+    )
+
+
+def write_results_mcap(analysis: Analysis, path: Path) -> None:
+    """results.mcap, replacing an existing one (a file, or the folder older versions wrote)."""
+    if path.exists():
+        _remove_tree(path)
+    write_results_file(path, results_content(analysis))
 
 
 def plot_outputs(analysis: Analysis, out: Path, labels: Results | None) -> list[Path]:
@@ -295,6 +315,7 @@ class BagJob:
     params_file: Path | None
     plots: bool
     force: bool
+    mcap: bool = True
 
 
 @dataclasses.dataclass(frozen=True)
@@ -375,6 +396,7 @@ def batch_jobs(args: argparse.Namespace) -> list[BagJob]:
                 args.params_file,
                 not args.no_plots,
                 args.force,
+                not args.no_mcap,
             )
         )
     return jobs
@@ -405,7 +427,7 @@ def analyze_job(job: BagJob) -> BagSummary:
         labels = checked_labels(job)
         analysis = analyze_bag(job.scene, job.bag, job.model, job.params_file)
         _check_times(labels, analysis, job)
-        write_outputs(analysis, job.out, labels, job.plots, job.force)
+        write_outputs(analysis, job.out, labels, job.plots, job.force, job.mcap)
     except (UserFacingError, OSError) as error:
         return BagSummary(job.name, error=str(error).splitlines()[0])
     results, scene = analysis.results, analysis.scene
@@ -517,7 +539,7 @@ def check_out(out: Path, force: bool) -> None:
     """Before any work: `out` can hold the results (not a file, writable), and results
     already there are only replaced with --force."""
     check_output_dir(out, force=True)
-    for name in ("results.json", "results.mcap", "summary.txt"):
+    for name in ("results.json", "results.mcap", "foxglove_layout.json", "summary.txt"):
         if (out / name).exists() and not force:
             raise UserFacingError(f"{out / name} exists (use --force to overwrite)")
 
@@ -542,7 +564,9 @@ def run(args: argparse.Namespace) -> int:
         analysis = analyze_bag(job.scene, job.bag, job.model, job.params_file, progress)
         _check_times(labels, analysis, job)
         progress("writing results")
-        written = write_outputs(analysis, args.out, labels, not args.no_plots, args.force)
+        written = write_outputs(
+            analysis, args.out, labels, not args.no_plots, args.force, not args.no_mcap
+        )
         bar.update(1)
     print(analysis.read_summary)
     print(summary_table(analysis))
@@ -575,7 +599,9 @@ def run_segments(args: argparse.Namespace, jobs: list[Any]) -> int:
         out = args.out / f"segment_{index}"
         check_out(out, args.force)
         segment_labels = labels if labels is not None and len(analyses) == 1 else None
-        written = write_outputs(analysis, out, segment_labels, not args.no_plots, args.force)
+        written = write_outputs(
+            analysis, out, segment_labels, not args.no_plots, args.force, not args.no_mcap
+        )
         times = analysis.tracks.times
         print(f"segment {index}: {times[0]:.3f} to {times[-1]:.3f} s")
         print(summary_table(analysis))

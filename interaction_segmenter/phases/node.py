@@ -10,6 +10,9 @@ pair, finger vote per hand, constraints) and publishes, per frame:
 * `hand_phases` (InteractionPhaseArray): hand-object pairs, from the finger vote;
 * `constraints` (ConstraintArray, transient-local: a late subscriber gets the current
   assembly) whenever a constraint is established or its estimate changes;
+* `/tf_static` (tf2_msgs/TFMessage, transient-local, the tf_static convention: one message
+  with every current constraint, re-sent with each `constraints` message): each constraint
+  as the frame PARENT/constraint/CHILD in the parent's frame (`phases.visualization`);
 * `/diagnostics` (DiagnosticArray) every `diagnostics_period` seconds: frames, accepted /
   invalid / out-of-order / late / foreign-frame samples per body, processing time.
 
@@ -73,6 +76,7 @@ from interaction_segmenter.phases.settings import (
     prepare_model,
 )
 from interaction_segmenter.phases.tracker import InteractionTracker
+from interaction_segmenter.phases.visualization import constraint_tf_bytes
 from interaction_segmenter.ros.node_main import run_node
 from interaction_segmenter.ros.parameters import accept_live_changes, declare_all
 
@@ -143,6 +147,8 @@ class InteractionNode(Node):
             durability=DurabilityPolicy.TRANSIENT_LOCAL,
         )
         self.constraint_pub = self.create_publisher(ConstraintArray, "constraints", latched)
+        # Absolute: tf listeners read /tf_static whatever the node's namespace.
+        self.tf_static_pub = self.create_publisher(TFMessage, "/tf_static", latched)
         self.diagnostics_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
 
         self.model_file = Path(model_file)
@@ -350,11 +356,11 @@ class InteractionNode(Node):
         self.latencies_ms.append((done - arrival) * 1e3)
 
     def publish_constraints(self, stamp: float) -> None:
+        constraints = self.tracker.current_constraints()
         self.constraint_pub.publish(
-            constraint_array_bytes(
-                self.tracker.current_constraints(), self.tracker.assembly_order(), stamp
-            )
+            constraint_array_bytes(constraints, self.tracker.assembly_order(), stamp)
         )
+        self.tf_static_pub.publish(constraint_tf_bytes(constraints, stamp))
 
     # --- health ---------------------------------------------------------------------
 

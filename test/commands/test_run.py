@@ -561,7 +561,7 @@ def test_package_xml_lists_every_runtime_dependency_the_code_imports() -> None:
         "threadpoolctl": "python3-threadpoolctl",
     }
     # pip-installed, said in package.xml and the README
-    no_rosdep_key = {"rosbags", "dtaidistance", "hmmlearn"}
+    no_rosdep_key = {"rosbags", "backports", "dtaidistance", "hmmlearn"}
     # Optional: imported only by `analyze --scheduler` (setup.py extra "cluster").
     no_rosdep_key |= {"distributed"}
     tree = ElementTree.parse(REPO / "package.xml")

@@ -1,0 +1,358 @@
+"""One ROS 2 MCAP file written in numpy batches (results.mcap: over a million messages).
+
+Why not rosbags' `Writer` (used for every other bag here) or the `mcap` package: both write
+one message per Python call, about 5 us each with their index bookkeeping (measured on this
+project's machine: 5.4 us for rosbags 0.11.9 and for mcap 1.6.0 with 22 channels), and the
+results file of a 10-minute 16-body recording holds 1.4 million messages: 8-12 s of writing,
+as much as half the analysis. Here the messages of a batch (fixed-size CDR rows from
+`io.cdr_template`, plus a few single messages) are laid out as MCAP records with a handful of
+numpy operations, so writing costs about the zstd compression of the bytes.
+
+The file follows the MCAP specification (mcap.dev, format version 0) with the ROS 2
+conventions rosbag2 uses, so rosbags, Foxglove and `ros2 bag play FILE.mcap` read it:
+
+* header profile ``ros2``; one schema per message type (encoding ``ros2msg``, the definition
+  text rosbags generates from the project type store), one channel per topic (encoding
+  ``cdr``; metadata ``offered_qos_profiles`` as rosbag2 writes it, and ``topic_type_hash``);
+* schemas and channels at the start of the data section; then chunks of up to `CHUNK_BYTES`
+  of message records (zstd-compressed unless ``compress=False``), each followed by its
+  message index records (log time, offset) per channel;
+* a summary section (schemas, channels, chunk indexes, statistics, summary offsets) and the
+  footer, so readers seek by index. CRC fields are 0 ("not computed", allowed by the spec).
+
+Messages must be written in non-decreasing log time across batches; within a batch they are
+ordered by (log time, rank, order of adding), so a caller lays out each frame's topics in a
+fixed order. The tests read every file written here back with rosbags' reader (an independent
+implementation) and compare each message.
+
+API
+---
+``with McapFile(path, compress=True) as out``: ``out.add_channel(topic, msgtype, latched=False)
+-> id``; ``batch = MessageBatch()``, ``batch.add(channel, log_ns, rows, rank)`` (rows: (n, L)
+uint8, one message per row) / ``batch.add_bytes(channel, log_ns, data, rank)``;
+``out.write(batch)``. The file is complete when the block ends without an error.
+"""
+
+from __future__ import annotations
+
+import struct
+import sys
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from types import TracebackType
+from typing import BinaryIO
+
+import numpy as np
+import yaml
+from numpy.typing import NDArray
+from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability
+from rosbags.interfaces import QosTime as _QosTime
+from rosbags.rosbag2.metadata import dump_qos_v9
+
+from interaction_segmenter.io.typestore import project_typestore
+
+if sys.version_info >= (3, 14):  # pragma: no cover
+    from compression import zstd
+else:  # the backport rosbags itself compresses MCAP chunks with
+    from backports import zstd
+
+MAGIC = b"\x89MCAP0\r\n"
+CHUNK_BYTES = 4 << 20  # uncompressed message records per chunk (Foxglove reads ~MB chunks)
+LIBRARY = "interaction_segmenter"
+# Level 1: on results.mcap's messages as small as level 3 (0.528 vs 0.529 MB per 3.2 MB of
+# phase arrays) at twice the speed (575 vs 261 MB/s on this machine).
+ZSTD_LEVEL = 1
+_OP_HEADER, _OP_FOOTER, _OP_SCHEMA, _OP_CHANNEL = 0x01, 0x02, 0x03, 0x04
+_OP_CHUNK, _OP_MESSAGE_INDEX, _OP_CHUNK_INDEX = 0x06, 0x07, 0x08
+_OP_STATISTICS, _OP_SUMMARY_OFFSET, _OP_DATA_END = 0x0B, 0x0E, 0x0F
+# Message record: opcode, record length, channel id, sequence, log time, publish time, data.
+_MESSAGE_HEADER = np.dtype(
+    [("op", "u1"), ("length", "<u8"), ("channel", "<u2"), ("sequence", "<u4"), ("log", "<u8"),
+     ("publish", "<u8")]
+)  # fmt: skip
+_INDEX_ENTRY = np.dtype([("log", "<u8"), ("offset", "<u8")])
+
+LATCHED_QOS = Qos(  # as the node's latched publishers: /constraints, /tf_static
+    QosHistory.KEEP_LAST,
+    1,
+    QosReliability.RELIABLE,
+    QosDurability.TRANSIENT_LOCAL,
+    _QosTime(0, 0),
+    _QosTime(0, 0),
+    QosLiveliness.AUTOMATIC,
+    _QosTime(0, 0),
+    False,
+)
+
+
+def _string(text: str) -> bytes:
+    data = text.encode("utf-8")
+    return struct.pack("<I", len(data)) + data
+
+
+def _map(entries: dict[str, str]) -> bytes:
+    body = b"".join(_string(k) + _string(v) for k, v in entries.items())
+    return struct.pack("<I", len(body)) + body
+
+
+def _record(opcode: int, content: bytes) -> bytes:
+    return struct.pack("<BQ", opcode, len(content)) + content
+
+
+@dataclass
+class MessageBatch:
+    """Messages to write, each part a set of rows of one size (see the module docstring)."""
+
+    channels: list[NDArray[np.uint16]] = field(default_factory=list)
+    log_ns: list[NDArray[np.int64]] = field(default_factory=list)
+    ranks: list[NDArray[np.int64]] = field(default_factory=list)
+    rows: list[NDArray[np.uint8]] = field(default_factory=list)
+
+    def add(
+        self, channel: int, log_ns: NDArray[np.int64], rows: NDArray[np.uint8], rank: int = 0
+    ) -> None:
+        rows = np.asarray(rows, dtype=np.uint8)
+        if rows.ndim != 2 or len(rows) != len(log_ns):
+            raise ValueError(f"rows {rows.shape} for {len(log_ns)} log times")
+        if len(rows):
+            self.channels.append(np.full(len(rows), channel, dtype=np.uint16))
+            self.log_ns.append(np.asarray(log_ns, dtype=np.int64))
+            self.ranks.append(np.full(len(rows), rank, dtype=np.int64))
+            self.rows.append(rows)
+
+    def add_bytes(self, channel: int, log_ns: int, data: bytes, rank: int = 0) -> None:
+        self.add(channel, np.array([log_ns]), np.frombuffer(data, dtype=np.uint8)[None, :], rank)
+
+
+class McapFile:
+    """Writes one MCAP file (see the module docstring)."""
+
+    def __init__(self, path: str | Path, *, compress: bool = True) -> None:
+        self.path = Path(path)
+        self.compress = compress
+        self._file: BinaryIO = self.path.open("wb")
+        self._store = project_typestore()
+        self._schemas: dict[str, int] = {}
+        self._schema_records: list[bytes] = []
+        self._channel_records: list[bytes] = []
+        self._topics: set[str] = set()
+        self._counts: dict[int, int] = {}
+        self._chunk_indexes: list[bytes] = []
+        self._start = 2**63 - 1
+        self._end = 0
+        self._last_log = -(2**63)
+        self._data_started = False
+        self._file.write(MAGIC + _record(_OP_HEADER, _string("ros2") + _string(LIBRARY)))
+
+    def __enter__(self) -> McapFile:
+        return self
+
+    def __exit__(
+        self,
+        kind: type[BaseException] | None,
+        error: BaseException | None,
+        traceback: TracebackType | None,
+    ) -> None:
+        if kind is None:
+            self.close()
+        else:
+            self._file.close()
+
+    def add_channel(self, topic: str, msgtype: str, latched: bool = False) -> int:
+        """A channel (topic) of `msgtype`, before any message is written; returns its id."""
+        if self._data_started:
+            raise ValueError("add every channel before writing messages")
+        if topic in self._topics:
+            raise ValueError(f"topic {topic} added twice")
+        self._topics.add(topic)
+        if msgtype not in self._schemas:
+            schema_id = len(self._schemas) + 1
+            self._schemas[msgtype] = schema_id
+            definition, _ = self._store.generate_msgdef(msgtype, ros_version=2)
+            content = (
+                struct.pack("<H", schema_id)
+                + _string(msgtype)
+                + _string("ros2msg")
+                + _string(definition)  # bytes field: u32 length + data, as a string
+            )
+            self._schema_records.append(_record(_OP_SCHEMA, content))
+        channel_id = len(self._counts) + 1
+        qos = yaml.safe_dump(
+            dump_qos_v9([LATCHED_QOS] if latched else []), default_flow_style=False
+        )
+        metadata = {
+            "offered_qos_profiles": qos.strip(),
+            "topic_type_hash": self._store.hash_rihs01(msgtype),
+        }
+        content = (
+            struct.pack("<HH", channel_id, self._schemas[msgtype])
+            + _string(topic)
+            + _string("cdr")
+            + _map(metadata)
+        )
+        self._channel_records.append(_record(_OP_CHANNEL, content))
+        self._counts[channel_id] = 0
+        return channel_id
+
+    # --- messages ----------------------------------------------------------------------
+
+    def write(self, batch: MessageBatch) -> None:
+        if not batch.rows:
+            return
+        if not self._data_started:
+            self._file.write(b"".join(self._schema_records + self._channel_records))
+            self._data_started = True
+        channels = np.concatenate(batch.channels)
+        log_ns = np.concatenate(batch.log_ns)
+        ranks = np.concatenate(batch.ranks)
+        order = np.lexsort((np.arange(len(log_ns)), ranks, log_ns))
+        position = np.empty_like(order)
+        position[order] = np.arange(len(order))  # where each added message goes
+        sizes = np.concatenate([np.full(len(r), r.shape[1], dtype=np.int64) for r in batch.rows])
+        record_sizes = sizes[order] + _MESSAGE_HEADER.itemsize
+        starts = np.concatenate([[0], np.cumsum(record_sizes)])
+        ordered_log = log_ns[order]
+        if ordered_log[0] < self._last_log:
+            raise ValueError("messages must be written in non-decreasing log time")
+        header = np.zeros(len(order), dtype=_MESSAGE_HEADER)
+        header["op"] = 0x05
+        header["length"] = record_sizes - 9  # the record's content after opcode and length
+        header["channel"] = channels[order]
+        header["log"] = ordered_log
+        header["publish"] = ordered_log
+        # Header and data of each message, in order, joined in one copy: every row is a view
+        # (no per-message encoding), and bytes.join copies at memory speed.
+        rows = [row for part in batch.rows for row in part]
+        pieces: list[object] = [None] * (2 * len(order))
+        pieces[0::2] = list(header.view(np.uint8).reshape(len(order), -1))
+        pieces[1::2] = [rows[i] for i in order.tolist()]
+        buffer = np.frombuffer(b"".join(pieces), dtype=np.uint8)  # type: ignore[arg-type]
+        self._write_chunks(buffer, starts, channels[order], ordered_log)
+        self._last_log = int(ordered_log[-1])
+
+    def _write_chunks(
+        self,
+        buffer: NDArray[np.uint8],
+        starts: NDArray[np.int64],
+        channels: NDArray[np.uint16],
+        log_ns: NDArray[np.int64],
+    ) -> None:
+        """Cut the laid-out records into chunks of at most CHUNK_BYTES (at least one message)."""
+        n = len(log_ns)
+        begin = 0
+        while begin < n:
+            limit = starts[begin] + CHUNK_BYTES
+            end = max(begin + 1, int(np.searchsorted(starts, limit, side="right")) - 1)
+            end = min(end, n)
+            self._chunk(
+                buffer[starts[begin] : starts[end]],
+                starts[begin:end] - starts[begin],
+                channels[begin:end],
+                log_ns[begin:end],
+            )
+            begin = end
+
+    def _chunk(
+        self,
+        records: NDArray[np.uint8],
+        offsets: NDArray[np.int64],
+        channels: NDArray[np.uint16],
+        log_ns: NDArray[np.int64],
+    ) -> None:
+        raw = records.tobytes()
+        compression = "zstd" if self.compress else ""
+        data = zstd.compress(raw, level=ZSTD_LEVEL) if self.compress else raw
+        start, end = int(log_ns.min()), int(log_ns.max())
+        content = (
+            struct.pack("<QQQI", start, end, len(raw), 0)
+            + _string(compression)
+            + struct.pack("<Q", len(data))
+            + data
+        )
+        chunk_start = self._file.tell()
+        self._file.write(_record(_OP_CHUNK, content))
+        chunk_length = self._file.tell() - chunk_start
+        index_offsets = []
+        index_records = []
+        position = self._file.tell()
+        by_channel = np.argsort(channels, kind="stable")
+        ids, first = np.unique(channels[by_channel], return_index=True)
+        bounds = [*first.tolist(), len(by_channel)]
+        for k, channel in enumerate(ids.tolist()):
+            members = by_channel[bounds[k] : bounds[k + 1]]
+            entries = np.empty(len(members), dtype=_INDEX_ENTRY)
+            entries["log"] = log_ns[members]
+            entries["offset"] = offsets[members]
+            body = entries.tobytes()
+            record = _record(_OP_MESSAGE_INDEX, struct.pack("<HI", channel, len(body)) + body)
+            index_offsets.append(struct.pack("<HQ", channel, position))
+            index_records.append(record)
+            position += len(record)
+            self._counts[channel] += len(members)
+        indexes = b"".join(index_records)
+        self._file.write(indexes)
+        offsets_map = b"".join(index_offsets)
+        self._chunk_indexes.append(
+            _record(
+                _OP_CHUNK_INDEX,
+                struct.pack("<QQQQ", start, end, chunk_start, chunk_length)
+                + struct.pack("<I", len(offsets_map))
+                + offsets_map
+                + struct.pack("<Q", len(indexes))
+                + _string(compression)
+                + struct.pack("<QQ", len(data), len(raw)),
+            )
+        )
+        self._start, self._end = min(self._start, start), max(self._end, end)
+
+    # --- summary -----------------------------------------------------------------------
+
+    def close(self) -> None:
+        if not self._data_started:
+            self._file.write(b"".join(self._schema_records + self._channel_records))
+            self._data_started = True
+        self._file.write(_record(_OP_DATA_END, struct.pack("<I", 0)))
+        summary_start = self._file.tell()
+        groups: list[tuple[int, Sequence[bytes]]] = [
+            (_OP_SCHEMA, self._schema_records),
+            (_OP_CHANNEL, self._channel_records),
+            (_OP_CHUNK_INDEX, self._chunk_indexes),
+        ]
+        total = sum(self._counts.values())
+        counts = b"".join(struct.pack("<HQ", c, n) for c, n in sorted(self._counts.items()))
+        statistics = (
+            struct.pack(
+                "<QHIIIIQQ",
+                total,
+                len(self._schema_records),
+                len(self._channel_records),
+                0,
+                0,
+                len(self._chunk_indexes),
+                self._start if total else 0,
+                self._end if total else 0,
+            )
+            + struct.pack("<I", len(counts))
+            + counts
+        )
+        groups.append((_OP_STATISTICS, [_record(_OP_STATISTICS, statistics)]))
+        offsets = []
+        for opcode, records in groups:
+            if not records:
+                continue
+            group_start = self._file.tell()
+            self._file.write(b"".join(records))
+            offsets.append(
+                _record(
+                    _OP_SUMMARY_OFFSET,
+                    struct.pack("<BQQ", opcode, group_start, self._file.tell() - group_start),
+                )
+            )
+        summary_offset_start = self._file.tell()
+        self._file.write(b"".join(offsets))
+        self._file.write(
+            _record(_OP_FOOTER, struct.pack("<QQI", summary_start, summary_offset_start, 0))
+        )
+        self._file.write(MAGIC)
+        self._file.close()

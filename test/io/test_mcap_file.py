@@ -1,0 +1,116 @@
+"""The batch MCAP writer, read back with rosbags' reader (an independent implementation)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from rosbags.highlevel import AnyReader
+from rosbags.interfaces import QosDurability
+
+import interaction_segmenter.io.mcap_file as mcap_file
+from interaction_segmenter.io.bag_source import opened_selection
+from interaction_segmenter.io.mcap_file import McapFile, MessageBatch
+from interaction_segmenter.io.typestore import project_typestore
+
+STORE = project_typestore()
+STRING = "std_msgs/msg/String"
+POINT = "geometry_msgs/msg/Point"
+
+
+def string_cdr(text: str) -> bytes:
+    return bytes(STORE.serialize_cdr(STORE.types[STRING](data=text), STRING))
+
+
+def point_rows(values: np.ndarray) -> np.ndarray:
+    return np.stack(
+        [
+            np.frombuffer(bytes(STORE.serialize_cdr(STORE.types[POINT](*v), POINT)), dtype=np.uint8)
+            for v in values
+        ]
+    )
+
+
+@pytest.mark.parametrize("compress", [True, False])
+def test_every_message_reads_back_in_order_with_its_topic_time_and_bytes(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, compress: bool
+) -> None:
+    monkeypatch.setattr(mcap_file, "CHUNK_BYTES", 700)  # many chunks, some of one message
+    rng = np.random.default_rng(3)
+    path = tmp_path / "out.mcap"
+    expected: list[tuple[str, int, bytes]] = []
+    with McapFile(path, compress=compress) as out:
+        points = out.add_channel("/points", POINT)
+        more = out.add_channel("/more_points", POINT)
+        text = out.add_channel("/text", STRING, latched=True)
+        for batch_index in range(4):
+            batch = MessageBatch()
+            frames = 1_000_000_000 * batch_index + 10_000_000 * np.arange(25)
+            values = rng.normal(size=(25, 3))
+            rows = point_rows(values)
+            seen = rng.random(25) < 0.8
+            # Added out of time order: the batch orders by (log time, rank, order added).
+            batch.add(more, frames[::-1], rows[::-1], rank=1)
+            batch.add(points, frames[seen], rows[seen], rank=0)
+            words = [f"frame {batch_index}-{k}" + "!" * k for k in range(0, 25, 6)]
+            for k, word in zip(range(0, 25, 6), words, strict=True):
+                batch.add_bytes(text, int(frames[k]), string_cdr(word), rank=2)
+            out.write(batch)
+            for k in range(25):
+                if seen[k]:
+                    expected.append(("/points", int(frames[k]), rows[k].tobytes()))
+                expected.append(("/more_points", int(frames[k]), rows[k].tobytes()))
+                if k % 6 == 0:
+                    expected.append(("/text", int(frames[k]), string_cdr(words[k // 6])))
+    assert path.is_file()
+
+    with AnyReader([path], default_typestore=STORE) as reader:
+        got = [(c.topic, t, bytes(raw)) for c, t, raw in reader.messages()]
+        types = {c.topic: c.msgtype for c in reader.connections}
+        counts = {c.topic: c.msgcount for c in reader.connections}
+        durability = {
+            c.topic: [q.durability for q in c.ext.offered_qos_profiles] for c in reader.connections
+        }
+        # The stored definitions alone decode the messages (no default type store needed).
+        decoded = [reader.deserialize(raw, c.msgtype) for c, _t, raw in reader.messages()]
+    assert [(t, s) for t, s, _ in got] == [(t, s) for t, s, _ in expected]
+    assert got == expected
+    assert types == {"/points": POINT, "/more_points": POINT, "/text": STRING}
+    assert counts == {
+        topic: sum(1 for t, _, _ in expected if t == topic)
+        for topic in ("/points", "/more_points", "/text")
+    }
+    assert durability["/text"] == [QosDurability.TRANSIENT_LOCAL]
+    assert durability["/points"] == []
+    assert decoded[0].x == pytest.approx(float(np.frombuffer(expected[0][2][4:12], "<f8")[0]))
+    # The replay's reader sees the same topics, transient-local where latched, none lost.
+    with opened_selection(path) as selection:
+        assert {t.name: t.transient_local for t in selection.topics} == {
+            "/more_points": False,
+            "/points": False,
+            "/text": True,
+        }
+
+
+def test_time_must_not_go_back_and_channels_come_first(tmp_path: Path) -> None:
+    with McapFile(tmp_path / "a.mcap") as out:
+        channel = out.add_channel("/text", STRING)
+        batch = MessageBatch()
+        batch.add_bytes(channel, 2_000, string_cdr("late"))
+        out.write(batch)
+        earlier = MessageBatch()
+        earlier.add_bytes(channel, 1_000, string_cdr("early"))
+        with pytest.raises(ValueError, match="non-decreasing log time"):
+            out.write(earlier)
+        with pytest.raises(ValueError, match="before writing messages"):
+            out.add_channel("/other", STRING)
+
+
+def test_an_empty_file_is_a_valid_bag(tmp_path: Path) -> None:
+    path = tmp_path / "empty.mcap"
+    with McapFile(path) as out:
+        out.add_channel("/text", STRING)
+    with AnyReader([path], default_typestore=STORE) as reader:
+        assert [c.topic for c in reader.connections] == ["/text"]
+        assert list(reader.messages()) == []

@@ -53,4 +53,4 @@ def test_a_bag_with_a_stamp_jump_is_analysed_part_by_part_on_request(
     ends = [iv[1] for p in first["phases"] for iv in p["intervals"]]
     starts = [iv[0] for p in second["phases"] for iv in p["intervals"]]
     assert ends and starts and min(starts) > max(ends)  # the second part is 60 s later
-    assert (out / "segment_1" / "results.mcap").is_dir()
+    assert (out / "segment_1" / "results.mcap").is_file()

@@ -111,8 +111,8 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--no-mcap",
         action="store_true",
-        help="skip results.mcap and foxglove_layout.json (the Foxglove / replay file; it takes "
-        "about a tenth of the analysis time, see docs/foxglove.md)",
+        help="skip results.mcap and foxglove_layout.json (the Foxglove / replay file: about 5 s "
+        "for 10 minutes of 16 bodies, docs/foxglove.md)",
     )
     parser.add_argument("--force", action="store_true", help="overwrite results in --out")
     parser.add_argument(

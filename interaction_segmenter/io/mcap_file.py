@@ -3,10 +3,11 @@
 Why not rosbags' `Writer` (used for every other bag here) or the `mcap` package: both write
 one message per Python call, about 5 us each with their index bookkeeping (measured on this
 project's machine: 5.4 us for rosbags 0.11.9 and for mcap 1.6.0 with 22 channels), and the
-results file of a 10-minute 16-body recording holds 1.4 million messages: 8-12 s of writing,
-as much as half the analysis. Here the messages of a batch (fixed-size CDR rows from
+results file of a 10-minute 16-body recording holds 1.4 million messages. Fed the same encoded
+messages, rosbags' Writer took 10.5-11.7 s for that file and this writer 5.2-5.7 s, encoding
+included (docs/foxglove.md). Here the messages of a batch (fixed-size CDR rows from
 `io.cdr_template`, plus a few single messages) are laid out as MCAP records with a handful of
-numpy operations, so writing costs about the zstd compression of the bytes.
+numpy operations and one join, so writing costs little more than the zstd compression.
 
 The file follows the MCAP specification (mcap.dev, format version 0) with the ROS 2
 conventions rosbag2 uses, so rosbags, Foxglove and `ros2 bag play FILE.mcap` read it:

@@ -7,6 +7,10 @@ Ours: the whole `analyze` (read, frame clock, features, CRF filtering of every p
 constraints, results.json, results.mcap, phases.png, assembly.png).
 Target: analyze / deserialize <= 1.0 (issue 5).
 
+results.mcap (issue 12: input poses, /tf, markers, outputs, /tf_static; 1.4 M messages here)
+is timed on its own against a baseline of the same run: rosbags' Writer writing the same
+messages one call each (what a per-message writer costs; io/mcap_file.py says why).
+
 Run: ``make bench`` or ``.venv/bin/python -m pytest test/bench/test_bench_analyze.py -s``
 """
 
@@ -18,9 +22,11 @@ import time
 from pathlib import Path
 
 from rosbags.highlevel import AnyReader
+from rosbags.rosbag2 import StoragePlugin, Writer
+from rosbags.rosbag2.enums import CompressionFormat, CompressionMode
 from support.bench_data import write_benchmark_bag
 
-from interaction_segmenter.commands.analyze import analyze_bag, write_outputs
+from interaction_segmenter.commands.analyze import analyze_bag, write_outputs, write_results_mcap
 from interaction_segmenter.io.typestore import project_typestore
 
 BODIES = 16
@@ -62,6 +68,10 @@ def test_analyze_against_deserialize(tmp_path: Path) -> None:
     written_s = time.perf_counter() - begin
     ours = analyzed_s + written_s
     shutil.rmtree(tmp_path / "data")
+    begin = time.perf_counter()
+    write_results_mcap(analysis, tmp_path / "again.mcap")
+    mcap_s = time.perf_counter() - begin
+    results_messages, rosbags_write_s = _rosbags_rewrite(out / "results.mcap", tmp_path, store)
 
     pairs = len(analysis.trace.pairs) + len(analysis.trace.hand_pairs)
     print(f"messages: {count}, frames: {analysis.tracks.n_frames}, pairs: {pairs}")
@@ -71,6 +81,29 @@ def test_analyze_against_deserialize(tmp_path: Path) -> None:
     for (label, at), (_, until) in itertools.pairwise(marks):
         print(f"  of which {label:28s} {until - at:7.2f} s")
     print(f"analyze: results.json/.mcap + plots    {written_s:7.2f} s")
+    print(f"  of which results.mcap ({results_messages} messages) {mcap_s:7.2f} s")
+    print(f"rosbags Writer, the same messages       {rosbags_write_s:7.2f} s (one call each)")
+    print(f"ratio results.mcap / rosbags Writer    = {mcap_s / rosbags_write_s:.2f}")
     print(f"ratio analyze / deserialize            = {ours / deserialize_s:.2f}  (target <= 1.0)")
     print(f"ratio analyze / (read + deserialize)   = {ours / (read_s + deserialize_s):.2f}")
     assert analysis.tracks.n_frames >= DURATION_S * 120 - 2
+
+
+def _rosbags_rewrite(results: Path, tmp_path: Path, store: object) -> tuple[int, float]:
+    """Write every message of `results` again with rosbags' Writer (zstd chunks, as ours):
+    the time of the write calls (a pass that only reads is subtracted)."""
+    begin = time.perf_counter()
+    with AnyReader([results], default_typestore=store) as reader:  # type: ignore[arg-type]
+        count = sum(1 for _ in reader.messages())
+    read_s = time.perf_counter() - begin
+    writer = Writer(tmp_path / "rosbags_copy", version=9, storage_plugin=StoragePlugin.MCAP)
+    writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
+    begin = time.perf_counter()
+    with AnyReader([results], default_typestore=store) as reader, writer:  # type: ignore[arg-type]
+        connections = {
+            c.id: writer.add_connection(c.topic, c.msgtype, typestore=store)  # type: ignore[arg-type]
+            for c in reader.connections
+        }
+        for connection, log_ns, raw in reader.messages():
+            writer.write(connections[connection.id], log_ns, raw)
+    return count, time.perf_counter() - begin - read_s

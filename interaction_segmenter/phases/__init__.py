@@ -4,9 +4,10 @@ Algorithms (`features`, `crf`, `voting`, `constraints`, `constraint_timeline`, `
 `model`, `tracker` = streaming, `analysis` = batch, `stillness` (still hands), `training` with
 `hand_labels` (latent finger labels from hand-level labels), `scoring`), its files
 (`model_file`, `results_bag` = results.mcap, `foxglove_layout`), messages (`messages`,
-`constraint_messages`, `frame_outputs`, `live_results`, `visualization`), text and plots (`reporting`, `plots`), node settings (`settings`) and the live
-node (`node`, rclpy) with its output recorder (`recorder`, rclpy). Imports `common` and `io`;
-never another method. The re-exports below are the pure API (no rclpy).
+`constraint_messages`, `frame_outputs`, `live_results`, `visualization`), text and plots
+(`reporting`, `plots`), node settings (`settings`) and the live node (`node`, rclpy) with
+its output recorder (`recorder`, rclpy). Imports `common` and `io`; never another method.
+The re-exports below are the pure API (no rclpy).
 """
 
 from interaction_segmenter.phases.analysis import PhaseTrace, analyze_tracks

@@ -27,13 +27,11 @@ from typing import Any
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from geometry_msgs.msg import PoseStamped
 from interaction_segmenter_msgs.msg import ActionSegment, ActionSegmentArray
 from rclpy.clock import JumpThreshold, TimeJump
 from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
-from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 
 from interaction_segmenter.actions.clm import Segmentation, StreamingSegmenter
@@ -44,10 +42,10 @@ from interaction_segmenter.actions.settings import NODE_NAME, PARAMETERS
 from interaction_segmenter.common import paths
 from interaction_segmenter.common.errors import UserFacingError
 from interaction_segmenter.common.stamps import NS_PER_S, stamp_seconds
-from interaction_segmenter.io.cdr import decode_pose_stamped
 from interaction_segmenter.io.scene import load_scene
 from interaction_segmenter.ros.node_main import run_node
 from interaction_segmenter.ros.parameters import declare_all
+from interaction_segmenter.ros.pose_input import pose_decoder, pose_message_class
 
 WINDOW = 4096  # update times kept for the percentiles in /diagnostics
 
@@ -80,9 +78,14 @@ class ActionNode(Node):
             else QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
         )
         self.create_subscription(JointState, self.bodies.joint_state_topic, self.on_glove, qos)
+        self.decode_pose = pose_decoder(self.scene)
         for index, body in enumerate([self.bodies.hand, *self.bodies.objects]):
             self.create_subscription(
-                PoseStamped, self.scene.topic_of(body), partial(self.on_pose, index), qos, raw=True
+                pose_message_class(self.scene),
+                self.scene.topic_of(body),
+                partial(self.on_pose, index),
+                qos,
+                raw=True,
             )
         self.create_timer(self.config["diagnostics_period"], self.publish_diagnostics)
         if self.config["idle_flush"] > 0:
@@ -138,23 +141,13 @@ class ActionNode(Node):
 
     def on_pose(self, body: int, raw: bytes) -> None:
         try:
-            pose = decode_pose_stamped(raw)
-            if pose is None:
-                msg = deserialize_message(raw, PoseStamped)
-                p = msg.pose.position
-                sec, nanosec, position = (
-                    msg.header.stamp.sec,
-                    msg.header.stamp.nanosec,
-                    (p.x, p.y, p.z),
-                )
-            else:
-                sec, nanosec, position = pose.sec, pose.nanosec, pose.position
-            stamp = self._stamp(sec, nanosec)
-            if stamp is None:
+            pose = self.decode_pose(raw)
+            stamp = None if pose is None else self._stamp(pose.sec, pose.nanosec)
+            if pose is None or stamp is None:  # not a pose message, or a bad stamp
                 self.dropped += 1
                 return
             before = self.features.dropped
-            self.features.push_pose(body, stamp, np.asarray(position, dtype=float))
+            self.features.push_pose(body, stamp, np.asarray(pose.position, dtype=float))
             self.dropped += self.features.dropped - before
         except Exception as error:
             self.callback_errors += 1

@@ -10,12 +10,19 @@ Conventions (the design's contracts):
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
+
+# The per-body pose message types a scene may name (`pose_type`), by their ROS type name.
+POSE_TYPES = {
+    "PoseStamped": "geometry_msgs/msg/PoseStamped",
+    "TransformStamped": "geometry_msgs/msg/TransformStamped",
+}
 
 
 @dataclass(frozen=True)
@@ -35,6 +42,8 @@ class Scene:
     body_topics: dict[str, str] = field(default_factory=dict)
     glove_body: str | None = None  # the tracked body that wears the data glove
     end_effector: str | None = None  # the robot's end-effector body (kinesthetic demos)
+    # Message type of the per-body pose topics (`pose_topic`, `body_topics`): see POSE_TYPES.
+    pose_type: str = "PoseStamped"
 
     @property
     def fingers(self) -> tuple[str, ...]:
@@ -56,6 +65,11 @@ class Scene:
         """The pose topic of `body`: its `body_topics` entry, else the `pose_topic` pattern."""
         override = self.body_topics.get(body)
         return override if override is not None else self.pose_topic.format(body=body)
+
+    @property
+    def pose_msgtype(self) -> str:
+        """The ROS type of the per-body pose topics, e.g. ``geometry_msgs/msg/PoseStamped``."""
+        return POSE_TYPES[self.pose_type]
 
     def hand_of(self, finger: str) -> str:
         for hand, fingers in self.hands.items():
@@ -123,6 +137,11 @@ class PoseTracks:
         return len(self.times)
 
 
+def pair_name(a: str, b: str) -> str:
+    """How every table, plot and message of this project writes a pair: ``a – b``."""
+    return f"{a} – {b}"
+
+
 @dataclass
 class PairPhases:
     """Interaction phases of one pair: `a` a hand, finger or object; `b` an object."""
@@ -153,3 +172,6 @@ class Results:
     phases: list[PairPhases] = field(default_factory=list)
     constraints: list[ConstraintEstimate] = field(default_factory=list)
     assembly_order: list[str] = field(default_factory=list)
+    # What produced the file and how to read it (results files; labels need none): schema
+    # version, t0 (the time origin tables and plots use), units, sources. See io.labels.
+    metadata: dict[str, Any] = field(default_factory=dict)

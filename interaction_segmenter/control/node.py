@@ -30,7 +30,7 @@ from typing import Any
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from geometry_msgs.msg import PoseStamped, WrenchStamped
+from geometry_msgs.msg import WrenchStamped
 from interaction_segmenter_msgs.msg import CartesianStiffness
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import SetParameters
@@ -48,6 +48,7 @@ from interaction_segmenter.control.tracker import Limits
 from interaction_segmenter.io.scene import load_scene
 from interaction_segmenter.ros.node_main import run_node
 from interaction_segmenter.ros.parameters import declare_all
+from interaction_segmenter.ros.pose_input import pose_decoder, pose_message_class
 
 WINDOW = 4096
 
@@ -94,10 +95,15 @@ class ControllerNode(Node):
             else QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
         )
         ee = self.scene.end_effector
-        self.create_subscription(PoseStamped, self.scene.topic_of(ee), self.on_end_effector, qos)
+        pose_class = pose_message_class(self.scene)
+        self.decode_pose = pose_decoder(self.scene)
+        self.undecodable_poses = 0
+        self.create_subscription(
+            pose_class, self.scene.topic_of(ee), self.on_end_effector, qos, raw=True
+        )
         for name in self.model.features.objects:
             self.create_subscription(
-                PoseStamped, self.scene.topic_of(name), partial(self.on_object, name), qos
+                pose_class, self.scene.topic_of(name), partial(self.on_object, name), qos, raw=True
             )
         if self.scene.wrench_topic:
             self.create_subscription(WrenchStamped, self.scene.wrench_topic, self.on_wrench, qos)
@@ -133,19 +139,25 @@ class ControllerNode(Node):
 
     # --- inputs ---------------------------------------------------------------------
 
-    def on_end_effector(self, msg: PoseStamped) -> None:
+    def on_end_effector(self, raw: bytes) -> None:
         self.last_input_wall = time.monotonic()
-        p, q = msg.pose.position, msg.pose.orientation
+        pose = self.decode_pose(raw)
+        if pose is None:  # bytes that are not a pose message: counted in /diagnostics
+            self.undecodable_poses += 1
+            return
         self._guarded(
             self.runtime.on_end_effector,
             self.now(),
-            np.array([p.x, p.y, p.z]),
-            np.array([q.x, q.y, q.z, q.w]),
+            np.array(pose.position),
+            np.array(pose.orientation),
         )
 
-    def on_object(self, name: str, msg: PoseStamped) -> None:
-        p = msg.pose.position
-        self._guarded(self.runtime.on_object, name, self.now(), np.array([p.x, p.y, p.z]))
+    def on_object(self, name: str, raw: bytes) -> None:
+        pose = self.decode_pose(raw)
+        if pose is None:
+            self.undecodable_poses += 1
+            return
+        self._guarded(self.runtime.on_object, name, self.now(), np.array(pose.position))
 
     def on_wrench(self, msg: WrenchStamped) -> None:
         if self.wrench_frame is None:
@@ -245,6 +257,7 @@ class ControllerNode(Node):
         values: dict[str, str] = {k: str(v) for k, v in self.runtime.counts.items()}
         values["callback_errors"] = str(self.callback_errors)
         values["wrench_foreign_frame"] = str(self.wrench_foreign_frame)
+        values["undecodable_poses"] = str(self.undecodable_poses)
         values["bridge"] = self.config["bridge"]
         values["bridge_calls"] = str(self.bridge_calls)
         values["bridge_skipped_not_ready"] = str(self.bridge_skipped)

@@ -18,7 +18,8 @@ API
 
 Sources
 -------
-* poses: one ``geometry_msgs/msg/PoseStamped`` topic per body (``scene.pose_topic`` with
+* poses: one ``geometry_msgs/msg/PoseStamped`` (or, with ``pose_type: TransformStamped``,
+  ``geometry_msgs/msg/TransformStamped``) topic per body (``scene.pose_topic`` with
   ``{body}``), or, when ``scene.tf_topic`` is set, ``tf2_msgs/msg/TFMessage`` on that topic
   with ``child_frame_id`` = body name (a leading ``/`` is ignored);
 * ``scene.wrench_topic``: ``geometry_msgs/msg/WrenchStamped`` -> values (N, 6)
@@ -85,6 +86,7 @@ from interaction_segmenter.common.stamps import (
     stamp_seconds,
 )
 from interaction_segmenter.common.types import (
+    POSE_TYPES,
     BoolArray,
     FloatArray,
     PoseTracks,
@@ -97,6 +99,7 @@ from interaction_segmenter.io.cdr import (
     WRENCH_STAMPED_DOUBLES,
     decode_pose_stamped,
     decode_stamped_doubles,
+    decode_transform_stamped,
 )
 from interaction_segmenter.io.pose_gate import (
     NDArrayInt,
@@ -119,6 +122,7 @@ from interaction_segmenter.io.typestore import project_typestore
 
 POSE_STAMPED = "geometry_msgs/msg/PoseStamped"
 TF_MESSAGE = "tf2_msgs/msg/TFMessage"
+TRANSFORM_STAMPED = "geometry_msgs/msg/TransformStamped"
 WRENCH_STAMPED = "geometry_msgs/msg/WrenchStamped"
 FLOAT32_MULTI_ARRAY = "std_msgs/msg/Float32MultiArray"
 JOINT_STATE = "sensor_msgs/msg/JointState"
@@ -133,6 +137,7 @@ def _stamped_doubles(
     stamps: StampSource,
     counts: TopicCounts,
     frame_id: str | None = None,
+    child_frame: bool = False,
 ) -> tuple[FloatArray, FloatArray, BoolArray]:
     """Stamps (N,), values (N, n_doubles) and a usable mask of fixed-layout stamped messages.
 
@@ -142,7 +147,7 @@ def _stamped_doubles(
     node drops them.
     """
     counts.messages += len(raw.data)
-    decoded = decode_stamped_doubles(raw.data, n_doubles, frame_id)
+    decoded = decode_stamped_doubles(raw.data, n_doubles, frame_id, child_frame)
     usable = decoded.decoded.copy()
     in_frame = decoded.frame_matches
     for i in np.flatnonzero(~decoded.decoded):
@@ -182,11 +187,16 @@ def _first_frame_id(pose_raw: Sequence[RawTopic], typestore: Typestore) -> str |
     )
     for _, topic, i in arrivals:
         data = pose_raw[topic].data[i]
-        pose = decode_pose_stamped(data)
+        msgtype = pose_raw[topic].msgtype
+        pose = (
+            decode_transform_stamped(data)
+            if msgtype == TRANSFORM_STAMPED
+            else decode_pose_stamped(data)
+        )
         if pose is not None:
             return pose.frame_id
         try:
-            message: Any = typestore.deserialize_cdr(data, POSE_STAMPED)
+            message: Any = typestore.deserialize_cdr(data, msgtype)
             return str(message.header.frame_id)
         except Exception:  # garbage bytes: the next message decides
             continue
@@ -196,6 +206,11 @@ def _first_frame_id(pose_raw: Sequence[RawTopic], typestore: Typestore) -> str |
 def _pose_doubles(message: Any) -> list[float]:
     p, q = message.pose.position, message.pose.orientation
     return [p.x, p.y, p.z, q.x, q.y, q.z, q.w]
+
+
+def _transform_doubles(message: Any) -> list[float]:
+    t, r = message.transform.translation, message.transform.rotation
+    return [t.x, t.y, t.z, r.x, r.y, r.z, r.w]
 
 
 def _wrench_doubles(message: Any) -> list[float]:
@@ -260,6 +275,14 @@ def _open_error(source: str, error: Exception) -> FileFormatError:
     )
 
 
+def _pose_type_hint(msgtype: str) -> str:
+    """The scene setting that reads `msgtype` as poses, when there is one."""
+    for name, pose_msgtype in POSE_TYPES.items():
+        if msgtype == pose_msgtype:
+            return f" (a scene with pose_type: {name} reads it)"
+    return ""
+
+
 def _read_raw(
     bag_path: Path, source: str, wanted: dict[str, str], report: ReadReport, allow_damaged: bool
 ) -> tuple[dict[str, RawTopic], dict[str, str], dict[str, int]]:
@@ -284,6 +307,7 @@ def _read_raw(
                         raise FileFormatError(
                             f"{source}: topic {connection.topic}: message type "
                             f"{connection.msgtype}, the scene expects {expected}"
+                            + _pose_type_hint(connection.msgtype)
                         )
                     connections.append(connection)
                 else:
@@ -343,7 +367,7 @@ def _read(
     pose_topics: dict[str, str] = (
         {scene.tf_topic: TF_MESSAGE}
         if scene.tf_topic
-        else {scene.topic_of(b): POSE_STAMPED for b in scene.tracked_bodies}
+        else {scene.topic_of(b): scene.pose_msgtype for b in scene.tracked_bodies}
     )
     stream_topics = {
         topic: msgtype
@@ -381,14 +405,16 @@ def _read(
         candidates = {}
         for name, body_raw in zip(scene.tracked_bodies, pose_raw, strict=True):
             counts = report.bodies[name]
+            transforms = scene.pose_msgtype == TRANSFORM_STAMPED
             times, poses, usable = _stamped_doubles(
                 body_raw,
                 POSE_STAMPED_DOUBLES,
-                _pose_doubles,
+                _transform_doubles if transforms else _pose_doubles,
                 typestore,
                 stamps,
                 counts,
                 report.frame_id,
+                child_frame=transforms,
             )
             candidates[name] = pose_candidates(times, poses, usable, body_raw.receive_ns, counts)
     n_segments = gate_stamps(candidates, report.bodies, max_stamp_jump_s, report)

@@ -16,7 +16,11 @@ alignment counts from the end of the 4-byte encapsulation header)::
     4 + align8(12 + L)        n float64 (position x y z, orientation x y z w / force, torque)
 
 so a well-formed message is exactly ``4 + align8(12 + L) + 8 n`` bytes and the doubles are its
-last ``8 n`` bytes. `frame_id` varies in length between messages: messages are grouped by total
+last ``8 n`` bytes. ``geometry_msgs/msg/TransformStamped`` has a second string between the two
+(``child_frame_id``, its uint32 length at ``4 + align4(12 + L)``, then M bytes), and its 7 doubles
+(translation xyz, rotation xyzw) start at ``4 + align8(align4(12 + L) + 4 + M)``.
+
+`frame_id` varies in length between messages: messages are grouped by total
 length and each group is decoded as one 2-D byte array. A message that is not little-endian
 CDR or whose size disagrees with its string length is reported as not decoded; the caller
 decodes it with rosbags instead (or counts it as undecodable), so correctness never rests on
@@ -25,7 +29,9 @@ this fast path alone.
 API
 ---
 ``decode_stamped_doubles(messages, n_doubles) -> StampedDoubles``
+``decode_stamped_doubles(messages, 7, child_frame=True)``: TransformStamped
 ``decode_pose_stamped(message) -> DecodedPose | None`` (one message, for the live node)
+``decode_transform_stamped(message) -> DecodedPose | None`` (likewise)
 """
 
 from __future__ import annotations
@@ -46,6 +52,7 @@ _CDR_LITTLE_ENDIAN = (0x00, 0x01)
 _HEADER_END = 16  # encapsulation (4) + sec (4) + nanosec (4) + frame_id length (4)
 _HEADER = Struct("<2BxxiII")  # encapsulation kind, options; sec, nanosec, frame_id length
 _POSE = Struct("<7d")
+_CHILD_LENGTH = Struct("<I")
 
 
 _Length = TypeVar("_Length", int, NDArray[np.int64])
@@ -55,6 +62,16 @@ def _doubles_offset(string_length: _Length) -> _Length:
     """Where the doubles start for a frame_id of `string_length` bytes (int or int array):
     4 + align8(12 + L), CDR alignment counted after the encapsulation header."""
     return 4 + ((12 + string_length + 7) // 8) * 8
+
+
+def _child_length_offset(string_length: _Length) -> _Length:
+    """Where TransformStamped's child_frame_id length sits: 4 + align4(12 + L)."""
+    return 4 + ((12 + string_length + 3) // 4) * 4
+
+
+def _doubles_after_child(child_at: _Length, child_length: _Length) -> _Length:
+    """Where TransformStamped's doubles start: 4 + align8(child_at - 4 + 4 + M)."""
+    return 4 + ((child_at + child_length + 7) // 8) * 8
 
 
 @dataclass
@@ -70,10 +87,14 @@ class StampedDoubles:
 
 
 def decode_stamped_doubles(
-    messages: Sequence[bytes | memoryview], n_doubles: int, frame_id: str | None = None
+    messages: Sequence[bytes | memoryview],
+    n_doubles: int,
+    frame_id: str | None = None,
+    child_frame: bool = False,
 ) -> StampedDoubles:
     """Decode `Header` + `n_doubles` float64 messages in bulk (see the module docstring);
-    with `frame_id`, `frame_matches` says which decoded messages carry exactly that frame."""
+    with `frame_id`, `frame_matches` says which decoded messages carry exactly that frame;
+    `child_frame`: a string follows the header (TransformStamped's child_frame_id)."""
     count = len(messages)
     result = StampedDoubles(
         sec=np.zeros(count, dtype=np.int64),
@@ -94,11 +115,21 @@ def decode_stamped_doubles(
         block = np.frombuffer(b"".join([messages[int(i)] for i in rows]), dtype=np.uint8)
         block = block.reshape(rows.size, int(length))
         string_length = np.ascontiguousarray(block[:, 12:16]).view("<u4")[:, 0].astype(np.int64)
-        expected = _doubles_offset(string_length) + tail
+        strings_ok = string_length >= 1
+        if child_frame:
+            child_at = _child_length_offset(string_length)
+            inside = child_at + 4 <= length
+            columns = np.where(inside, child_at, 0)[:, None] + np.arange(4)
+            child_bytes = np.take_along_axis(block, columns, axis=1)
+            child_length = np.ascontiguousarray(child_bytes).view("<u4")[:, 0].astype(np.int64)
+            strings_ok &= inside & (child_length >= 1)
+            expected = _doubles_after_child(child_at, child_length) + tail
+        else:
+            expected = _doubles_offset(string_length) + tail
         good = (
             (block[:, 0] == _CDR_LITTLE_ENDIAN[0])
             & (block[:, 1] == _CDR_LITTLE_ENDIAN[1])
-            & (string_length >= 1)
+            & strings_ok
             & (expected == length)
         )
         if not good.any():
@@ -141,6 +172,30 @@ def decode_pose_stamped(message: bytes | memoryview) -> DecodedPose | None:
         return None
     doubles_at = _doubles_offset(string_length)
     if len(message) != doubles_at + 8 * POSE_STAMPED_DOUBLES:
+        return None
+    frame_id = bytes(message[_HEADER_END : _HEADER_END + string_length - 1])
+    x, y, z, qx, qy, qz, qw = _POSE.unpack_from(message, doubles_at)
+    try:
+        name = frame_id.decode()
+    except UnicodeDecodeError:
+        return None
+    return DecodedPose(sec, nanosec, name, (x, y, z), (qx, qy, qz, qw))
+
+
+def decode_transform_stamped(message: bytes | memoryview) -> DecodedPose | None:
+    """One TransformStamped (translation as position, rotation as orientation) from its CDR
+    bytes, or None when it is not the plain little-endian layout (see the module docstring)."""
+    if len(message) < _HEADER_END + 8 + 8 * POSE_STAMPED_DOUBLES:
+        return None
+    kind, options, sec, nanosec, string_length = _HEADER.unpack_from(message, 0)
+    if (kind, options) != _CDR_LITTLE_ENDIAN or string_length < 1:
+        return None
+    child_at = _child_length_offset(string_length)
+    if child_at + 4 > len(message):
+        return None
+    (child_length,) = _CHILD_LENGTH.unpack_from(message, child_at)
+    doubles_at = _doubles_after_child(child_at, child_length)
+    if child_length < 1 or len(message) != doubles_at + 8 * POSE_STAMPED_DOUBLES:
         return None
     frame_id = bytes(message[_HEADER_END : _HEADER_END + string_length - 1])
     x, y, z, qx, qy, qz, qw = _POSE.unpack_from(message, doubles_at)

@@ -13,13 +13,16 @@ API
     Validate an already parsed mapping; `source` is the name used in messages.
 ``save_scene(scene, path)``
     Write a scene file that `load_scene` reads back to an equal `Scene`.
+``scene_next_to(bag) -> Path``
+    The scene file of a bag when none is given (`run`, `analyze`, the launch file alike).
 
 Format
 ------
 .. code-block:: yaml
 
     rate_hz: 120                          # nominal frame rate of the frame clock, > 0
-    pose_topic: "/mocap/{body}/pose"      # geometry_msgs/msg/PoseStamped per body
+    pose_topic: "/mocap/{body}/pose"      # one pose topic per body (natnet: "/{body}/pose_stamped")
+    pose_type: PoseStamped                # optional: or TransformStamped (geometry_msgs)
     hands:                                # optional; hand name -> its finger bodies
       right_hand: [right_thumb, right_index, right_middle]
     objects: [long_side_1, handle]        # optional; at least one body overall
@@ -51,11 +54,12 @@ import yaml
 
 from interaction_segmenter.common.errors import (
     FileFormatError,
+    UserFacingError,
     field_error,
     issue_warnings,
     read_text_file,
 )
-from interaction_segmenter.common.types import Scene
+from interaction_segmenter.common.types import POSE_TYPES, Scene
 from interaction_segmenter.io.outputs import write_text_atomic
 
 ROS_NAME_TOKEN = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
@@ -74,6 +78,7 @@ KNOWN_KEYS = (
     "body_topics",
     "glove_body",
     "end_effector",
+    "pose_type",
 )
 OPTIONAL_TOPIC_KEYS = ("wrench_topic", "tactile_topic", "joint_state_topic", "tf_topic")
 
@@ -268,6 +273,24 @@ def parse_scene(data: Mapping[str, Any], source: str) -> tuple[Scene, list[str]]
             )
         body_topics[name] = _topic(topic, source, f"body_topics.{name}")
 
+    pose_type = data.get("pose_type", "PoseStamped")
+    if not isinstance(pose_type, str) or pose_type not in POSE_TYPES:
+        close = difflib.get_close_matches(str(pose_type), list(POSE_TYPES), n=1)
+        hint = f" (did you mean {close[0]!r}?)" if close else ""
+        raise field_error(
+            source,
+            "pose_type",
+            f"{pose_type!r} is not a pose message type; expected one of "
+            f"{', '.join(POSE_TYPES)}{hint}",
+        )
+    if topics["tf_topic"] and "pose_type" in data:
+        raise field_error(
+            source,
+            "pose_type",
+            f"poses come as TFMessage on tf_topic {topics['tf_topic']!r}; pose_type applies "
+            "only to per-body pose topics",
+        )
+
     scene = Scene(
         rate_hz=float(rate),
         pose_topic=pose_topic,
@@ -280,6 +303,7 @@ def parse_scene(data: Mapping[str, Any], source: str) -> tuple[Scene, list[str]]
         body_topics=body_topics,
         glove_body=special["glove_body"],
         end_effector=special["end_effector"],
+        pose_type=str(pose_type),
     )
     for_other_methods = scene.glove_body or scene.end_effector or scene.joint_state_topic
     no_pairs = not (scene.fingers and scene.objects) and len(scene.objects) < 2
@@ -319,6 +343,8 @@ def scene_to_dict(scene: Scene) -> dict[str, Any]:
             data[key] = str(value)
     if scene.body_topics:
         data["body_topics"] = {str(b): str(t) for b, t in scene.body_topics.items()}
+    if scene.pose_type != "PoseStamped":
+        data["pose_type"] = scene.pose_type
     return data
 
 
@@ -328,3 +354,23 @@ def save_scene(scene: Scene, path: str | Path) -> None:
     parse_scene(data, str(path))
     text = yaml.safe_dump(data, sort_keys=False, default_flow_style=None, allow_unicode=True)
     write_text_atomic(path, text)
+
+
+def scene_next_to(bag: Path) -> Path:
+    """The scene file next to a bag: NAME.scene.yaml beside it (as `simulate` writes them),
+    scene.yaml inside a bag folder, or scene.yaml beside the bag. A `UserFacingError` names
+    what was looked for (or that the bag itself does not exist)."""
+    if not bag.exists():
+        raise UserFacingError(f"{bag}: no such bag (file or directory)")
+    name = bag.stem if bag.is_file() else bag.name
+    candidates = [bag.parent / f"{name}.scene.yaml"]
+    if bag.is_dir():
+        candidates.append(bag / "scene.yaml")
+    candidates.append(bag.parent / "scene.yaml")
+    for candidate in candidates:
+        if candidate.is_file():
+            return candidate
+    raise UserFacingError(
+        f"{bag}: no --scene given and no scene file next to the bag (looked for "
+        f"{', '.join(str(c) for c in candidates)})"
+    )

@@ -1,6 +1,7 @@
 """Live interaction node: mocap poses in, interaction phases and constraints out.
 
-Subscribes to one geometry_msgs/PoseStamped topic per scene body (sensor-data QoS by
+Subscribes to one geometry_msgs/PoseStamped (or, with the scene's `pose_type`,
+TransformStamped) topic per scene body, or to the scene's `tf_topic` (sensor-data QoS by
 default), assembles frames on the scene clock (`common.frames.FrameAssembler`: a body
 without a sample in a frame is a missing sample), runs the streaming interaction
 pipeline (`phases.tracker.InteractionTracker`: CRF per finger-object and object-object
@@ -30,7 +31,6 @@ from typing import Any
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from geometry_msgs.msg import PoseStamped
 from interaction_segmenter_msgs.msg import (
     ConstraintArray,
     InteractionPhaseArray,
@@ -46,7 +46,6 @@ from rclpy.qos import (
     ReliabilityPolicy,
     qos_profile_sensor_data,
 )
-from rclpy.serialization import deserialize_message
 from std_srvs.srv import Trigger
 from tf2_msgs.msg import TFMessage
 
@@ -59,7 +58,7 @@ from interaction_segmenter.common.health import (
 )
 from interaction_segmenter.common.params import ParameterError
 from interaction_segmenter.common.stamps import NS_PER_S, stamp_seconds
-from interaction_segmenter.io.cdr import DecodedPose, decode_pose_stamped
+from interaction_segmenter.io.cdr import DecodedPose
 from interaction_segmenter.io.scene import load_scene
 from interaction_segmenter.phases.constraint_messages import constraint_array_bytes
 from interaction_segmenter.phases.constraint_timeline import PublicationSchedule
@@ -75,6 +74,7 @@ from interaction_segmenter.phases.settings import (
 from interaction_segmenter.phases.tracker import InteractionTracker
 from interaction_segmenter.ros.node_main import run_node
 from interaction_segmenter.ros.parameters import accept_live_changes, declare_all
+from interaction_segmenter.ros.pose_input import pose_decoder, pose_message_class
 
 LEVELS = {
     "OK": DiagnosticStatus.OK,
@@ -158,9 +158,10 @@ class InteractionNode(Node):
             # One TFMessage topic carries every body (as the offline reader reads it).
             self.create_subscription(TFMessage, self.scene.tf_topic, self.on_tf, input_qos)
         else:
+            self.decode_pose = pose_decoder(self.scene)
             for index, body in enumerate(self.bodies):
                 self.create_subscription(
-                    PoseStamped,
+                    pose_message_class(self.scene),
                     self.scene.topic_of(body),
                     partial(self.on_pose, index),
                     input_qos,
@@ -199,21 +200,10 @@ class InteractionNode(Node):
         arrival = time.perf_counter()
         self.last_arrival[body_index] = time.monotonic()
         try:
-            pose = decode_pose_stamped(raw)
-            if pose is None:  # not the plain little-endian layout: the general deserialiser
-                try:
-                    msg = deserialize_message(raw, PoseStamped)
-                except Exception:  # bytes that are not a PoseStamped: a counted drop
-                    self.undecodable[body_index] += 1
-                    return
-                p, q, stamp = msg.pose.position, msg.pose.orientation, msg.header.stamp
-                pose = DecodedPose(
-                    stamp.sec,
-                    stamp.nanosec,
-                    msg.header.frame_id,
-                    (p.x, p.y, p.z),
-                    (q.x, q.y, q.z, q.w),
-                )
+            pose = self.decode_pose(raw)
+            if pose is None:  # bytes that are not a pose message: a counted drop
+                self.undecodable[body_index] += 1
+                return
             self.on_sample(body_index, pose, arrival)
         except Exception as error:  # one bad message must never stop the node
             self.callback_errors += 1

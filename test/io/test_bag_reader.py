@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import shutil
 import warnings
 from collections.abc import Iterable
@@ -21,12 +22,17 @@ from interaction_segmenter.common.frames import FrameAssembler, FrameClock, trac
 from interaction_segmenter.common.stamps import stamp_seconds
 from interaction_segmenter.common.types import Scene
 from interaction_segmenter.io.bag_reader import read_recording, read_segments, read_tracks
-from interaction_segmenter.io.cdr import decode_pose_stamped, decode_stamped_doubles
+from interaction_segmenter.io.cdr import (
+    decode_pose_stamped,
+    decode_stamped_doubles,
+    decode_transform_stamped,
+)
 from interaction_segmenter.io.scene import load_scene
 
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 T = TYPESTORE.types
 POSE = "geometry_msgs/msg/PoseStamped"
+TRANSFORM = "geometry_msgs/msg/TransformStamped"
 BASE_SEC = 1_700_000_000
 REPO = Path(__file__).resolve().parents[2]
 
@@ -256,6 +262,74 @@ def test_single_pose_decoder_agrees_with_rosbags_deserialiser() -> None:
     assert decode_pose_stamped(b"\x00\x01\x00\x00garbage") is None
     big_endian = TYPESTORE.serialize_cdr(message, POSE, little_endian=False)
     assert decode_pose_stamped(big_endian) is None  # left to the general deserialiser
+
+
+def transform_message(pose: Any, child_frame_id: str) -> Any:
+    """The TransformStamped carrying the same stamp, frame and pose as PoseStamped `pose`."""
+    p, q = pose.pose.position, pose.pose.orientation
+    return T[TRANSFORM](
+        header=pose.header,
+        child_frame_id=child_frame_id,
+        transform=T["geometry_msgs/msg/Transform"](
+            translation=T["geometry_msgs/msg/Vector3"](x=p.x, y=p.y, z=p.z),
+            rotation=T["geometry_msgs/msg/Quaternion"](x=q.x, y=q.y, z=q.z, w=q.w),
+        ),
+    )
+
+
+def test_transform_stamped_decoders_agree_with_rosbags_deserialiser() -> None:
+    """Every combination of frame_id and child_frame_id length (alignment cases 0-7 of both),
+    in bulk and one by one; malformed sizes are left to the general deserialiser."""
+    rng = np.random.default_rng(6)
+    raws, messages = [], []
+    for frame_length in range(0, 10):
+        for child_length in range(0, 10):
+            pose = pose_message(
+                rng.uniform(0, 100), rng.normal(size=3), rng.normal(size=4), "w" * frame_length
+            )
+            message = transform_message(pose, "c" * child_length)
+            messages.append(message)
+            raws.append(TYPESTORE.serialize_cdr(message, TRANSFORM))
+    pose_sized = TYPESTORE.serialize_cdr(pose_message(1.0, [1, 2, 3], [0, 0, 0, 1]), POSE)
+    malformed = [bytes(raws[0])[:-8], bytes(raws[5]) + bytes(8), bytes(pose_sized)]
+    big_endian = TYPESTORE.serialize_cdr(messages[3], TRANSFORM, little_endian=False)
+    decoded = decode_stamped_doubles([*raws, *malformed, big_endian], 7, child_frame=True)
+    np.testing.assert_array_equal(decoded.decoded, [True] * len(raws) + [False] * 4)
+    for i, message in enumerate(messages):
+        t, r = message.transform.translation, message.transform.rotation
+        expected = [t.x, t.y, t.z, r.x, r.y, r.z, r.w]
+        np.testing.assert_array_equal(decoded.values[i], expected)
+        stamp = (message.header.stamp.sec, message.header.stamp.nanosec)
+        assert (decoded.sec[i], decoded.nanosec[i]) == stamp
+        one = decode_transform_stamped(raws[i])
+        assert one is not None
+        assert (*one.position, *one.orientation) == tuple(expected)
+        assert (one.sec, one.nanosec, one.frame_id) == (*stamp, message.header.frame_id)
+    for bad in [*malformed, big_endian, b"\x00\x01\x00\x00garbage"]:
+        assert decode_transform_stamped(bad) is None
+
+
+def test_transform_stamped_topics_read_as_their_pose_stamped_twins(tmp_path: Path) -> None:
+    truth = make_truth(seed=8)
+    poses = pose_messages(truth)
+    transforms = [
+        Out(o.topic, TRANSFORM, o.receive_ns, transform_message(o.message, o.topic.split("/")[2]))
+        for o in poses
+    ]
+    for o in transforms[::3]:  # big-endian ones go through rosbags
+        o.message = TYPESTORE.serialize_cdr(o.message, TRANSFORM, little_endian=False)
+    by_pose, pose_report = read_recording(write_bag(tmp_path / "poses", poses), SCENE)
+    scene = dataclasses.replace(SCENE, pose_type="TransformStamped")
+    by_tf, tf_report = read_recording(write_bag(tmp_path / "transforms", transforms), scene)
+    assert tf_report.frame_id == pose_report.frame_id == "world"
+    for body in SCENE.tracked_bodies:
+        for field in ("stamps", "positions", "quaternions"):
+            np.testing.assert_array_equal(
+                getattr(by_tf.bodies[body], field), getattr(by_pose.bodies[body], field)
+            )
+    # Read with the default scene, the type mismatch says which setting reads it.
+    with pytest.raises(FileFormatError, match="pose_type: TransformStamped"):
+        read_recording(tmp_path / "transforms", SCENE)
 
 
 def test_missing_samples_and_sign_flips_on_the_frame_clock(tmp_path: Path) -> None:

@@ -54,6 +54,16 @@ def test_save_then_load_gives_equal_scene(tmp_path: Path) -> None:
     path = tmp_path / "out.yaml"
     save_scene(scene, path)
     assert load_scene(path) == scene
+    transforms = Scene(
+        rate_hz=120.0,
+        pose_topic="/{body}/pose_stamped",
+        hands={},
+        objects=("a", "b"),
+        pose_type="TransformStamped",
+    )
+    save_scene(transforms, path)
+    assert load_scene(path) == transforms
+    assert transforms.pose_msgtype == "geometry_msgs/msg/TransformStamped"
 
 
 def test_unknown_keys_warn_once_each_and_are_counted(tmp_path: Path) -> None:
@@ -145,6 +155,21 @@ def test_unknown_keys_warn_once_each_and_are_counted(tmp_path: Path) -> None:
         (
             "rate_hz: 1\npose_topic: '/{body}'\nhands: {h: [f]}\nend_effector: h\n",
             r"end_effector: 'h' is a hand",
+        ),
+        # pose message type
+        (
+            "rate_hz: 1\npose_topic: '/{body}'\nobjects: [a]\npose_type: TransformStampd\n",
+            r"pose_type: 'TransformStampd' is not a pose message type; expected one of "
+            r"PoseStamped, TransformStamped \(did you mean 'TransformStamped'\?\)",
+        ),
+        (
+            "rate_hz: 1\npose_topic: '/{body}'\nobjects: [a]\npose_type: [x]\n",
+            r"pose_type: \['x'\] is not a pose message type",
+        ),
+        (
+            "rate_hz: 1\npose_topic: '/{body}'\nobjects: [a]\ntf_topic: /tf\n"
+            "pose_type: PoseStamped\n",
+            r"pose_type: poses come as TFMessage on tf_topic '/tf'",
         ),
     ],
 )

@@ -401,8 +401,12 @@ def _run_node_on(tmp_path: Path, scene: Scene, send_frame) -> tuple[object, dict
         if scene.tf_topic:
             publishers = {"tf": recorder.create_publisher(TFMessage, scene.tf_topic, qos)}
         else:
+            message_class = (
+                TransformStamped if scene.pose_type == "TransformStamped" else PoseStamped
+            )
             publishers = {
-                b: recorder.create_publisher(PoseStamped, scene.topic_of(b), qos) for b in PUBLISHED
+                b: recorder.create_publisher(message_class, scene.topic_of(b), qos)
+                for b in PUBLISHED
             }
         spinner = BackgroundSpinner(recorder, context)
         deadline = time.monotonic() + 30
@@ -425,7 +429,9 @@ def _run_node_on(tmp_path: Path, scene: Scene, send_frame) -> tuple[object, dict
         node.wait(timeout=20)
 
 
-def test_tf_input_gives_the_same_phases_as_pose_stamped_input(tmp_path: Path) -> None:
+def test_tf_and_transform_stamped_input_give_the_same_phases_as_pose_stamped_input(
+    tmp_path: Path,
+) -> None:
     samples = motion(seconds=3.0)
     scene = dataclasses.replace(SCENE, objects=("box", "plate"))
 
@@ -444,27 +450,41 @@ def test_tf_input_gives_the_same_phases_as_pose_stamped_input(tmp_path: Path) ->
             q.x, q.y, q.z, q.w = quat
             publishers[body].publish(msg)
 
+    def transform(body: str, k: int, child_frame_id: str) -> TransformStamped:
+        (sec, nanosec), position, quat = pose(body, k)
+        message = TransformStamped()
+        message.header.frame_id = "world"
+        message.header.stamp.sec, message.header.stamp.nanosec = sec, nanosec
+        message.child_frame_id = child_frame_id
+        t = message.transform.translation
+        t.x, t.y, t.z = position
+        r = message.transform.rotation
+        r.x, r.y, r.z, r.w = quat
+        return message
+
     def send_tf(publishers, k: int) -> None:
         message = TFMessage()
         for body in (*PUBLISHED, "not_in_the_scene"):
-            (sec, nanosec), position, quat = pose(body if body in samples else "box", k)
-            transform = TransformStamped()
-            transform.header.frame_id = "world"
-            transform.header.stamp.sec, transform.header.stamp.nanosec = sec, nanosec
-            transform.child_frame_id = f"/{body}" if body == "box" else body  # leading / too
-            t = transform.transform.translation
-            t.x, t.y, t.z = position
-            r = transform.transform.rotation
-            r.x, r.y, r.z, r.w = quat
-            message.transforms.append(transform)
+            child = f"/{body}" if body == "box" else body  # a leading / too
+            message.transforms.append(transform(body if body in samples else "box", k, child))
         publishers["tf"].publish(message)
+
+    def send_transforms(publishers, k: int) -> None:
+        for body in PUBLISHED:
+            publishers[body].publish(transform(body, k, body))
 
     by_pose, pose_status = _run_node_on(tmp_path, scene, send_poses)
     by_tf, tf_status = _run_node_on(tmp_path, dataclasses.replace(scene, tf_topic="/tf"), send_tf)
-    assert pose_status["samples_accepted"] == tf_status["samples_accepted"] == str(5 * 360)
-    n = min(len(by_pose.frame_indices), len(by_tf.frame_indices))
-    assert n > 200
-    np.testing.assert_array_equal(by_tf.frame_indices[:n], by_pose.frame_indices[:n])
-    np.testing.assert_array_equal(by_tf.states[:, :n], by_pose.states[:, :n])
-    np.testing.assert_array_equal(by_tf.probabilities[:, :n], by_pose.probabilities[:, :n])
+    # natnet_ros2's layout: TransformStamped on /<body>/pose_stamped.
+    natnet = dataclasses.replace(
+        scene, pose_topic="/{body}/pose_stamped", pose_type="TransformStamped"
+    )
+    by_transforms, transforms_status = _run_node_on(tmp_path, natnet, send_transforms)
+    for other, status in ((by_tf, tf_status), (by_transforms, transforms_status)):
+        assert pose_status["samples_accepted"] == status["samples_accepted"] == str(5 * 360)
+        n = min(len(by_pose.frame_indices), len(other.frame_indices))
+        assert n > 200
+        np.testing.assert_array_equal(other.frame_indices[:n], by_pose.frame_indices[:n])
+        np.testing.assert_array_equal(other.states[:, :n], by_pose.states[:, :n])
+        np.testing.assert_array_equal(other.probabilities[:, :n], by_pose.probabilities[:, :n])
     assert by_pose.states.any()

@@ -3,10 +3,13 @@
     ros2 launch interaction_segmenter interaction_segmenter.launch.py \\
         [scene_file:=S.yaml] [params_file:=P.yaml] [use_sim_time:=true|false] [bag:=BAG] [rate:=R]
         [namespace:=NS] [log_level:=info|debug|warn|error] [remappings:=from:=to,from:=to]
+        [controller_file:=controller.json]
 
-The same nodes with the same config as `interaction-segmenter run` (its SUITE; a test checks
-that NODES below matches it): each node gets its shipped config/ file, then `params_file`
-(which overrides only what it sets), then `scene_file` and `use_sim_time` when given. With
+The same nodes with the same config as `interaction-segmenter run` (`run.suite_for`: the
+interaction node, the action node when the scene has a glove, the controller node with
+`controller_file`, then the interaction node only if the scene has hands): each node gets its
+shipped config/ file, then `params_file` (which overrides only what it sets), then `scene_file`
+and `use_sim_time` when given. With
 `bag`, the bag is replayed by `interaction-segmenter replay` once the nodes subscribe, the
 scene defaults to the one next to the bag and use_sim_time to true.
 """
@@ -15,6 +18,7 @@ from __future__ import annotations
 
 import os
 import shutil
+from pathlib import Path
 
 from ament_index_python.packages import get_package_share_directory
 from launch import LaunchContext, LaunchDescription
@@ -23,24 +27,18 @@ from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
 PACKAGE = "interaction_segmenter"
-# (node name, console script, shipped parameter file under config/)
-NODES = (("interaction_node", "interaction_node", "interaction_node.yaml"),)
-# Started too when the scene has a data glove (joint_state_topic), as `run` does.
-GLOVE_NODES = (("action_node", "action_node", "action_node.yaml"),)
 REPLAY_WAIT_S = "30.0"
 
 
 def scene_next_to(bag: str) -> str:
-    """The scene by the bag, looked up as `interaction-segmenter run` does."""
-    name = (
-        os.path.splitext(os.path.basename(bag))[0] if os.path.isfile(bag) else os.path.basename(bag)
-    )
-    folder = os.path.dirname(bag)
-    candidates = [os.path.join(folder, f"{name}.scene.yaml")]
-    if os.path.isdir(bag):
-        candidates.append(os.path.join(bag, "scene.yaml"))
-    candidates.append(os.path.join(folder, "scene.yaml"))
-    return next((c for c in candidates if os.path.isfile(c)), "")
+    """The scene by the bag, looked up as `interaction-segmenter run` does ("" when none)."""
+    from interaction_segmenter.commands.run import default_scene_for
+    from interaction_segmenter.common.errors import UserFacingError
+
+    try:
+        return str(default_scene_for(Path(bag)))
+    except UserFacingError:
+        return ""
 
 
 def package_executable(name: str) -> str:
@@ -78,6 +76,7 @@ def launch_setup(context: LaunchContext) -> list:
     namespace = LaunchConfiguration("namespace").perform(context)
     log_level = LaunchConfiguration("log_level").perform(context)
     remappings = parse_remappings(LaunchConfiguration("remappings").perform(context))
+    controller_file = LaunchConfiguration("controller_file").perform(context)
     if bag and not scene_file:
         scene_file = scene_next_to(os.path.abspath(bag))
     if use_sim_time == "auto":
@@ -86,23 +85,28 @@ def launch_setup(context: LaunchContext) -> list:
     if scene_file:
         overrides["scene_file"] = os.path.abspath(scene_file)
 
-    actions: list = []
-    nodes = list(NODES)
-    if scene_file:
-        from interaction_segmenter.io.scene import load_scene
+    # The nodes `interaction-segmenter run` starts for this scene (one list for both).
+    from interaction_segmenter.commands.run import CONTROLLER_NODE, scene_topics, suite_for
+    from interaction_segmenter.io.scene import load_scene
 
-        if load_scene(scene_file).joint_state_topic:
-            nodes += GLOVE_NODES
-    for name, executable, config in nodes:
-        parameters: list = [os.path.join(config_dir, config)]
+    scene = load_scene(scene_file) if scene_file else None
+    controller = os.path.abspath(controller_file) if controller_file else None
+    if controller is not None and scene is None:
+        raise ValueError("controller_file needs a scene (scene_file, or the one by the bag)")
+    nodes = suite_for(scene, Path(controller) if controller else None)
+    actions: list = []
+    for node in nodes:
+        parameters: list = [os.path.join(config_dir, str(node.config))]
         if params_file:
             parameters.append(os.path.abspath(params_file))
-        parameters.append(overrides)
+        parameters.append(
+            dict(overrides, controller_file=controller) if node is CONTROLLER_NODE else overrides
+        )
         actions.append(
             Node(
                 package=PACKAGE,
-                executable=executable,
-                name=name,
+                executable=node.executable,
+                name=node.name,
                 namespace=namespace,
                 parameters=parameters,
                 remappings=remappings,
@@ -114,12 +118,10 @@ def launch_setup(context: LaunchContext) -> list:
         replay = [package_executable("interaction-segmenter"), "replay", os.path.abspath(bag)]
         replay += ["--rate", rate]
         replay += ["--wait-for-subscribers", REPLAY_WAIT_S]
-        if scene_file:
-            # Start playing once the nodes subscribe to the scene's topics (as `run` does).
-            from interaction_segmenter.commands.run import scene_topics
-            from interaction_segmenter.io.scene import load_scene
-
-            replay += ["--wait-topics", *scene_topics(load_scene(scene_file))]
+        if scene is not None:
+            # Start playing once the nodes subscribe to their topics (as `run` does).
+            topics = scene_topics(scene, nodes, Path(controller) if controller else None)
+            replay += ["--wait-topics", *topics]
         actions.append(
             ExecuteProcess(
                 cmd=replay,
@@ -158,6 +160,11 @@ def generate_launch_description() -> LaunchDescription:
             ),
             DeclareLaunchArgument(
                 "remappings", default_value="", description="topic remappings: from:=to,..."
+            ),
+            DeclareLaunchArgument(
+                "controller_file",
+                default_value="",
+                description="controller.json (learn-controller): also start controller_node",
             ),
             OpaqueFunction(function=launch_setup),
         ]

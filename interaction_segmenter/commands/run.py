@@ -48,6 +48,10 @@ class SuiteNode:
     module: str  # Python module with main(), run as `python -m module`
     executable: str  # console script the launch file starts (setup.py console_scripts)
     config: str | Path  # parameter file: a file name under the shipped config/, or a path
+    # What the node subscribes to (the replay waits only for those topics): "poses" (the pose
+    # topics of the pair bodies, or tf_topic), "glove" (the glove and its hand's and objects'
+    # poses) or "controller" (end effector, the controller's objects, wrench, tactile).
+    inputs: str = "poses"
 
     def params_file(self) -> Path:
         config = Path(self.config)
@@ -60,6 +64,7 @@ CONTROLLER_NODE = SuiteNode(
     module="interaction_segmenter.control.node",
     executable="controller_node",
     config="controller_node.yaml",
+    inputs="controller",
 )
 
 # The node suite. Add a node here and to launch/interaction_segmenter.launch.py (a test checks
@@ -81,6 +86,7 @@ GLOVE_NODE = SuiteNode(
     module="interaction_segmenter.actions.node",
     executable="action_node",
     config="action_node.yaml",
+    inputs="glove",
 )
 
 
@@ -135,31 +141,57 @@ def configure(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def scene_topics(scene: Scene) -> list[str]:
-    """The topics the nodes subscribe to for `scene` (pose per body or tf, optional streams)."""
-    if scene.tf_topic:
-        topics = [scene.tf_topic]
-    else:
-        topics = [scene.topic_of(body) for body in scene.tracked_bodies]
-    optional = (scene.wrench_topic, scene.tactile_topic, scene.joint_state_topic)
-    return topics + [topic for topic in optional if topic]
+def suite_for(
+    scene: Scene | None, controller: Path | None, suite: Sequence[SuiteNode] = SUITE
+) -> list[SuiteNode]:
+    """The nodes started for `scene`: the suite, the action node when the scene has a glove,
+    the controller node with a controller file (and then the interaction node only when the
+    scene has hands). `run` and the launch file both start these."""
+    nodes = list(suite)
+    if scene is not None and scene.joint_state_topic and suite is SUITE:
+        nodes.append(GLOVE_NODE)
+    if controller is not None:
+        if scene is not None and not scene.hands:
+            nodes = [node for node in nodes if node.name != "interaction_node"]
+        nodes.append(CONTROLLER_NODE)
+    return nodes
+
+
+def subscribed_topics(node: SuiteNode, scene: Scene, controller: Path | None = None) -> list[str]:
+    """The topics `node` subscribes to for `scene` (as its node.py does)."""
+    if node.inputs == "poses":
+        if scene.tf_topic:
+            return [scene.tf_topic]
+        return [scene.topic_of(body) for body in scene.bodies]
+    if node.inputs == "glove":
+        from interaction_segmenter.actions.recording import glove_bodies
+
+        glove = glove_bodies(scene)
+        bodies = [glove.hand, *glove.objects]
+        return [glove.joint_state_topic, *(scene.topic_of(body) for body in bodies)]
+    if node.inputs == "controller":
+        from interaction_segmenter.control.model_file import load_controller
+
+        objects = load_controller(controller).features.objects if controller else ()
+        bodies = [b for b in (scene.end_effector, *objects) if b]
+        streams = [t for t in (scene.wrench_topic, scene.tactile_topic) if t]
+        return [*(scene.topic_of(body) for body in bodies), *streams]
+    raise ValueError(f"{node.name}: unknown inputs {node.inputs!r}")
+
+
+def scene_topics(
+    scene: Scene, nodes: Sequence[SuiteNode] = SUITE, controller: Path | None = None
+) -> list[str]:
+    """The topics that `nodes` subscribe to for `scene`, each once, in order."""
+    topics = (t for node in nodes for t in subscribed_topics(node, scene, controller))
+    return list(dict.fromkeys(topics))
 
 
 def default_scene_for(bag: Path) -> Path:
-    """The scene file next to a bag: NAME.scene.yaml beside it (as `simulate` writes them),
-    scene.yaml inside a bag folder, or scene.yaml beside the bag."""
-    name = bag.stem if bag.is_file() else bag.name
-    candidates = [bag.parent / f"{name}.scene.yaml"]
-    if bag.is_dir():
-        candidates.append(bag / "scene.yaml")
-    candidates.append(bag.parent / "scene.yaml")
-    for candidate in candidates:
-        if candidate.is_file():
-            return candidate
-    raise UserFacingError(
-        f"no --scene given and no scene file next to the bag (looked for "
-        f"{', '.join(str(c) for c in candidates)})"
-    )
+    """The scene file next to a bag (`io.scene.scene_next_to`)."""
+    from interaction_segmenter.io.scene import scene_next_to
+
+    return scene_next_to(bag)
 
 
 def _bag_topics(bag: Path) -> list[str]:
@@ -229,12 +261,6 @@ def build_children(args: argparse.Namespace, suite: Sequence[SuiteNode] = SUITE)
     params_file = args.params_file.resolve() if args.params_file is not None else None
     if params_file is not None and not params_file.is_file():
         raise UserFacingError(f"{params_file}: no such parameter file")
-    if scene is not None and scene.joint_state_topic and suite is SUITE:
-        suite = (*suite, GLOVE_NODE)
-    for node in suite:
-        if not node.params_file().is_file():
-            raise UserFacingError(f"{node.params_file()}: the config of {node.name} is missing")
-
     controller = getattr(args, "controller", None)
     if controller is not None:
         controller = controller.resolve()
@@ -242,22 +268,20 @@ def build_children(args: argparse.Namespace, suite: Sequence[SuiteNode] = SUITE)
             raise UserFacingError(f"{controller}: no such controller file")
         if scene is None:
             raise UserFacingError("--controller needs a scene (--scene, or the one by --bag)")
-        if not CONTROLLER_NODE.params_file().is_file():
-            raise UserFacingError(f"{CONTROLLER_NODE.params_file()}: the node config is missing")
-        if not scene.hands:
-            suite = [node for node in suite if node.name != "interaction_node"]
-    children = [
-        ChildSpec(node.name, node_command(node, scene_file, params_file, bag is not None))
-        for node in suite
-    ]
-    if controller is not None:
-        command = node_command(CONTROLLER_NODE, scene_file, params_file, bag is not None)
-        children.append(
-            ChildSpec(CONTROLLER_NODE.name, (*command, "-p", f"controller_file:={controller}"))
-        )
+    nodes = suite_for(scene, controller, suite)
+    for node in nodes:
+        if not node.params_file().is_file():
+            raise UserFacingError(f"{node.params_file()}: the config of {node.name} is missing")
+    children = []
+    for node in nodes:
+        command = node_command(node, scene_file, params_file, bag is not None)
+        if node is CONTROLLER_NODE:
+            command = (*command, "-p", f"controller_file:={controller}")
+        children.append(ChildSpec(node.name, command))
     if bag is not None:
         recorded = _bag_topics(bag)
-        wanted = scene_topics(scene) if scene is not None else []
+        # Only the topics a started node subscribes to: the replay waits for their subscribers.
+        wanted = scene_topics(scene, nodes, controller) if scene is not None else []
         listened = [topic for topic in wanted if topic in recorded]
         if scene is not None and not listened:
             raise UserFacingError(

@@ -27,7 +27,7 @@ from xml.etree import ElementTree
 
 import pytest
 from support.bags import write_bag
-from support.ros_env import REPO, VENV_PYTHON, isolated_ros_env
+from support.ros_env import REPO, VENV_PYTHON, isolated_ros_env, joined_context
 
 from interaction_segmenter.commands import run
 from interaction_segmenter.common import paths
@@ -402,25 +402,6 @@ def test_replay_options_without_a_bag_are_an_error(tmp_path: Path, option: list[
 # -- the launch file (launch_ros is not installed here: parse it, run it on recording stubs) --
 
 
-def test_launch_file_names_every_node_of_the_run_suite() -> None:
-    tree = ast.parse(LAUNCH_FILE.read_text(encoding="utf-8"))
-    nodes = next(
-        ast.literal_eval(statement.value)
-        for statement in tree.body
-        if isinstance(statement, ast.Assign)
-        and any(isinstance(t, ast.Name) and t.id == "NODES" for t in statement.targets)
-    )
-    assert list(nodes) == [(n.name, n.executable, str(n.config)) for n in run.SUITE]
-    node_calls = [
-        call
-        for call in ast.walk(tree)
-        if isinstance(call, ast.Call) and isinstance(call.func, ast.Name) and call.func.id == "Node"
-    ]
-    assert len(node_calls) == 1
-    keywords = {k.arg for k in node_calls[0].keywords}
-    assert {"package", "executable", "name", "parameters"} <= keywords
-
-
 class _Recorded:
     def __init__(self, *args: Any, **kwargs: Any) -> None:
         self.args, self.kwargs = args, kwargs
@@ -466,7 +447,7 @@ def test_launch_file_starts_the_suite_with_the_same_config_as_run(
     description = launch_file.generate_launch_description()
     declared = [a.args[0] for a in description.args[0] if a.args]
     assert declared[:5] == ["scene_file", "params_file", "use_sim_time", "bag", "rate"]
-    assert declared[5:] == ["namespace", "log_level", "remappings"]
+    assert declared[5:] == ["namespace", "log_level", "remappings", "controller_file"]
 
     (tmp_path / "scene.yaml").write_text(SCENE)
     write_bag(tmp_path / "bag", ["/mocap/cup/pose"], [START_NS])
@@ -481,6 +462,7 @@ def test_launch_file_starts_the_suite_with_the_same_config_as_run(
         "namespace": "",
         "log_level": "info",
         "remappings": "",
+        "controller_file": "",
     }
     node, replay = launch_file.launch_setup(context)
     expected, _replay = run.build_children(
@@ -537,6 +519,7 @@ def test_launch_file_takes_namespace_remaps_log_level_and_the_install_scripts(
         "namespace": "lab1",
         "log_level": "debug",
         "remappings": "/mocap/cup/pose:=/vrpn/cup/pose, /diagnostics:=/lab1/diagnostics",
+        "controller_file": "",
     }
     (node,) = launch_file.launch_setup(context)
     assert node.kwargs["namespace"] == "lab1"
@@ -580,3 +563,145 @@ def test_package_xml_lists_every_runtime_dependency_the_code_imports() -> None:
     }
     missing = sorted(name for name in third_party if rosdep_key.get(name, name) not in declared)
     assert missing == [], f"package.xml lacks exec_depend for: {missing}"
+
+
+# -- which nodes start, and which topics the replay waits for ---------------------------------
+
+
+def _live_subscriptions(children: list[run.ChildSpec], timeout_s: float = 60) -> set[str]:
+    """Start the node children (not the replay) and return every topic they subscribe to, as
+    the ROS graph reports it (rclpy's own parameter-event and clock topics left out)."""
+    from rclpy.node import Node
+
+    env = isolated_ros_env()
+    nodes = [c for c in children if not c.is_replay]
+    processes = [
+        subprocess.Popen(c.command, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+        for c in nodes
+    ]
+    context = joined_context(env)
+    own = {"/parameter_events", "/clock"}
+    try:
+        probe = Node("subscription_probe", context=context)
+
+        def subscribed() -> dict[str, set[str]]:
+            return {
+                c.name: {
+                    topic for topic, _ in probe.get_subscriber_names_and_types_by_node(c.name, "/")
+                }
+                - own
+                for c in nodes
+            }
+
+        deadline = time.monotonic() + timeout_s
+        while True:
+            for process, child in zip(processes, nodes, strict=True):
+                if process.poll() is not None:
+                    raise AssertionError(f"{child.name} ended: {process.stderr.read().decode()}")
+            up = {name for name, _ in probe.get_node_names_and_namespaces()}
+            if all(c.name in up for c in nodes):
+                first = subscribed()
+                time.sleep(1.0)  # settled: the graph reports the same twice
+                if all(first.values()) and subscribed() == first:
+                    break
+            assert time.monotonic() < deadline, "the nodes never subscribed"
+            time.sleep(0.2)
+        probe.destroy_node()
+        return set().union(*first.values())
+    finally:
+        context.try_shutdown()
+        for process in processes:
+            process.terminate()
+        for process in processes:
+            process.wait(timeout=20)
+
+
+def _wait_topics(children: list[run.ChildSpec]) -> list[str]:
+    replay = children[-1]
+    assert replay.is_replay
+    return list(replay.command[replay.command.index("--wait-topics") + 1 :])
+
+
+def test_the_replay_waits_for_exactly_the_topics_the_started_nodes_subscribe(
+    tmp_path: Path,
+) -> None:
+    """Kinesthetic demo without --controller: only the interaction node (object poses), not
+    wrench or tactile (nobody subscribes them); with --controller: the controller node's
+    topics; a glove scene: the interaction and the action node. The truth is the ROS graph."""
+    from support.kinesthetic_live import learned_setup
+
+    kinesthetic = paths.bags_dir() / "kinesthetic_s1_demo0"
+    children = run.build_children(parse_run("--bag", str(kinesthetic)))
+    assert [c.name for c in children] == ["interaction_node", "replay"]
+    wait = _wait_topics(children)
+    assert not {"/ft_sensor/wrench", "/tactile/pressure"} & set(wait)
+    assert set(wait) == _live_subscriptions(children)
+
+    setup = learned_setup(tmp_path)
+    children = run.build_children(
+        parse_run(
+            *("--bag", str(setup.held_out_bag), "--scene", str(setup.scene_file)),
+            *("--controller", str(setup.controller_file)),
+        )
+    )
+    assert [c.name for c in children] == ["controller_node", "replay"]
+    wait = _wait_topics(children)
+    assert setup.sim.scene.wrench_topic in wait
+    assert set(wait) == _live_subscriptions(children)
+
+    glove = paths.bags_dir() / "glove_s1"
+    children = run.build_children(parse_run("--bag", str(glove)))
+    assert [c.name for c in children] == ["interaction_node", "action_node", "replay"]
+    assert set(_wait_topics(children)) == _live_subscriptions(children)
+
+
+def test_launch_file_starts_the_nodes_run_starts_for_every_kind_of_scene(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Assembly, glove and kinesthetic scenes, with and without a controller file: the same
+    node names, executables, parameter files and wait topics as `run`."""
+    from support.kinesthetic_live import learned_setup
+
+    launch_file = load_launch_file(monkeypatch, share=paths.share_dir())
+    setup = learned_setup(tmp_path)
+    bags = paths.bags_dir()
+    cases = [
+        (bags / "assembly_demo", None),
+        (bags / "glove_s1", None),
+        (bags / "kinesthetic_s1_demo0", None),
+        (setup.held_out_bag, setup.controller_file),
+    ]
+    for bag, controller in cases:
+        scene = setup.scene_file if controller else run.default_scene_for(bag)
+        argv = ["--bag", str(bag), "--scene", str(scene)]
+        if controller:
+            argv += ["--controller", str(controller)]
+        expected = run.build_children(parse_run(*argv))
+        context = {
+            "scene_file": str(scene),
+            "params_file": "",
+            "use_sim_time": "auto",
+            "bag": str(bag),
+            "rate": "1.0",
+            "namespace": "",
+            "log_level": "info",
+            "remappings": "",
+            "controller_file": str(controller or ""),
+        }
+        *nodes, replay = launch_file.launch_setup(context)
+        assert [n.kwargs["name"] for n in nodes] == [c.name for c in expected[:-1]], bag
+        for node, child in zip(nodes, expected[:-1], strict=True):
+            suite_node = next(
+                n for n in (*run.SUITE, run.GLOVE_NODE, run.CONTROLLER_NODE) if n.name == child.name
+            )
+            assert node.kwargs["executable"] == suite_node.executable
+            files = [p for p in node.kwargs["parameters"] if isinstance(p, str)]
+            assert files == [
+                child.command[i + 1] for i, a in enumerate(child.command) if a == "--params-file"
+            ]
+            overrides = node.kwargs["parameters"][-1]
+            if child.name == "controller_node":
+                assert overrides["controller_file"] == str(controller)
+                assert f"controller_file:={controller}" in child.command
+        launch_wait = replay.kwargs["cmd"][replay.kwargs["cmd"].index("--wait-topics") + 1 :]
+        assert launch_wait == _wait_topics(expected), bag  # every one is in these bags

@@ -37,10 +37,11 @@ from interaction_segmenter.io.labels import (
     check_label_times,
     labels_for_scene,
     load_results,
+    results_metadata,
     save_results,
 )
 from interaction_segmenter.io.outputs import check_output_dir
-from interaction_segmenter.io.scene import load_scene
+from interaction_segmenter.io.scene import load_scene, scene_next_to
 from interaction_segmenter.phases.analysis import PhaseTrace, analyze_tracks
 from interaction_segmenter.phases.constraint_messages import constraint_array_bytes
 from interaction_segmenter.phases.layout import PairLayout
@@ -162,7 +163,21 @@ def analyze_bag(
         expected_frame_id=settings["expected_frame_id"],
     )
     step("phases and constraints")
-    return analysis_of(tracks, scene, model, settings, report.summary(), bag)
+    analysis = analysis_of(tracks, scene, model, settings, report.summary(), bag)
+    return with_metadata(analysis, bag, scene_path, model_path)
+
+
+def with_metadata(
+    analysis: Analysis, bag: Path, scene_path: Path, model_path: Path | None
+) -> Analysis:
+    """Record in the results where they came from and their time origin (results.json)."""
+    analysis.results.metadata = results_metadata(
+        float(analysis.tracks.times[0]),
+        bag=bag.name,
+        scene=scene_path.name,
+        model=model_path.name if model_path else "default_model.json (shipped)",
+    )
+    return analysis
 
 
 def analyze_segments(
@@ -182,13 +197,18 @@ def analyze_segments(
     )
     clock = frame_clock(scene, settings)
     return [
-        analysis_of(
-            tracks_from_samples(scene.tracked_bodies, recording.bodies, clock),
-            scene,
-            model,
-            settings,
-            report.summary(),
+        with_metadata(
+            analysis_of(
+                tracks_from_samples(scene.tracked_bodies, recording.bodies, clock),
+                scene,
+                model,
+                settings,
+                report.summary(),
+                bag,
+            ),
             bag,
+            scene_path,
+            model_path,
         )
         for recording in recordings
     ]
@@ -279,7 +299,8 @@ def _remove_tree(path: Path) -> None:
 def summary_table(analysis: Analysis) -> str:
     span = analysis.tracks.times[-1] - analysis.tracks.times[0]
     head = f"{analysis.tracks.n_frames} frames, {span:.1f} s, {len(analysis.scene.bodies)} bodies"
-    return head + "\n\n" + results_table(analysis.results, analysis.scene)
+    table = results_table(analysis.results, analysis.scene, float(analysis.tracks.times[0]))
+    return head + "\n\n" + table
 
 
 @dataclasses.dataclass(frozen=True)
@@ -353,12 +374,9 @@ def batch_jobs(args: argparse.Namespace) -> list[BagJob]:
     jobs = []
     single = len(bags) == 1 and not beside[0]
     for index, (bag, name) in enumerate(zip(bags, names, strict=True)):
-        if scenes:
-            scene = scenes[index] if len(scenes) > 1 else scenes[0]
-        else:
-            scene = _stem(bag).with_name(f"{name}.scene.yaml")
-            if not scene.is_file():
-                raise UserFacingError(f"{bag}: no --scene and no {scene.name} beside it")
+        # Without --scene, the scene by the bag, found as `run` finds it.
+        given_scene = scenes[index] if len(scenes) > 1 else scenes[0] if scenes else None
+        scene = given_scene or scene_next_to(bag)
         label: Path | None = labels[index] if labels else None
         if label is None and beside[index]:
             candidate = _stem(bag).with_name(f"{name}.labels.json")

@@ -107,7 +107,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, default=Path("demo_out"))
     args = parser.parse_args(argv)
 
-    from interaction_segmenter.io.labels import load_results, save_results
+    from interaction_segmenter.io.labels import load_results, results_metadata, save_results
     from interaction_segmenter.io.scene import load_scene
     from interaction_segmenter.phases.live_results import decode_phase_arrays, live_results
     from interaction_segmenter.phases.plots import plot_run
@@ -129,7 +129,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         f"{len(recorder.constraints)} constraint updates in {time.monotonic() - started:.1f} s\n"
     )
     print(node_health(recorder.health))
-    print(results_table(results, scene))
+    t0 = float(phases.times[0])
+    results.metadata = results_metadata(t0, bag=bag.name, scene=scene_path.name, source="live")
+    print(results_table(results, scene, t0))
     labels = load_results(labels_path) if labels_path.is_file() else None
     if labels is not None:
         print()

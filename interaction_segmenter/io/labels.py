@@ -25,6 +25,8 @@ API
     Every interval must lie within the recording's time span [first, last] (plus
     `LABEL_TIME_TOLERANCE_S`): labels on another clock (relative times for a bag stamped on
     an absolute clock) are a `FileFormatError`, not silently empty phases.
+``results_metadata(t0, **sources) -> dict``
+    The metadata block `analyze` and `make demo` write: ``schema_version``, ``t0``, ``units``.
 ``save_results(results, path)`` / ``results_to_dict(results)``
     Write (or build) the JSON; `load_results` reads it back to equal values (floats round-trip
     exactly because `json` writes the shortest repr).
@@ -33,7 +35,8 @@ Format (times in seconds on the bag / header clock)
 ------
 .. code-block:: json
 
-    {"phases": [{"a": "right_hand", "b": "handle", "intervals": [[t0, t1], ...]}],
+    {"metadata": {"schema_version": 1, "t0": 1700000000.0, "units": {...}, "bag": "..."},
+     "phases": [{"a": "right_hand", "b": "handle", "intervals": [[t0, t1], ...]}],
      "constraints": [{"parent": "long_side_1", "child": "handle",
                       "translation": [x, y, z], "rotation": [x, y, z, w],
                       "translation_spread": 0.001, "rotation_spread": 0.01,
@@ -41,7 +44,10 @@ Format (times in seconds on the bag / header clock)
      "assembly_order": ["long_side_1", "handle"]}
 
 Within a pair the intervals must be in increasing order and must not overlap (touching is
-allowed); a pair may be listed only once. Rotations are normalised on load; one whose norm is
+allowed); a pair may be listed only once. ``metadata`` (results files) is free-form apart from
+``schema_version`` (a file newer than this reader is refused) and ``t0`` (the first frame's
+time: tables and plots show times as t - t0; the file itself keeps the bag clock, like labels).
+Rotations are normalised on load; one whose norm is
 further than 1 % from 1 is rejected as a typo rather than silently rescaled.
 """
 
@@ -60,10 +66,27 @@ from interaction_segmenter.common.errors import (
     issue_warnings,
     load_json_file,
 )
-from interaction_segmenter.common.types import ConstraintEstimate, PairPhases, Results, Scene
+from interaction_segmenter.common.types import (
+    ConstraintEstimate,
+    PairPhases,
+    Results,
+    Scene,
+    pair_name,
+)
 from interaction_segmenter.io.outputs import write_text_atomic
 
-TOP_LEVEL_KEYS = ("phases", "constraints", "assembly_order")
+TOP_LEVEL_KEYS = ("metadata", "phases", "constraints", "assembly_order")
+# Version of the results format written here; a file of a newer version is refused rather than
+# half understood. 1: phases, constraints, assembly_order and this metadata block.
+SCHEMA_VERSION = 1
+# How to read a results file, written into its metadata (the conventions of common.types).
+UNITS = {
+    "time": "s on the bag's header clock (t0: the first frame; tables and plots show t - t0)",
+    "translation": "m, child origin in the parent frame",
+    "rotation": "unit quaternion, order x y z w, child orientation in the parent frame",
+    "translation_spread": "m (RMS)",
+    "rotation_spread": "rad (RMS)",
+}
 PHASE_KEYS = ("a", "b", "intervals")
 CONSTRAINT_KEYS = (
     "parent",
@@ -192,6 +215,42 @@ def _parse_constraint(
     )
 
 
+def _parse_metadata(value: object, source: str) -> dict[str, Any]:
+    """The metadata block: free-form, except `schema_version` (1 to SCHEMA_VERSION) and `t0`
+    (a finite number of seconds)."""
+    metadata = dict(_mapping(value, source, "metadata"))
+    if "schema_version" in metadata:
+        version = metadata["schema_version"]
+        if isinstance(version, bool) or not isinstance(version, int) or version < 1:
+            raise field_error(
+                source, "metadata.schema_version", f"expected a positive integer, got {version!r}"
+            )
+        if version > SCHEMA_VERSION:
+            raise field_error(
+                source,
+                "metadata.schema_version",
+                f"{version} is newer than this interaction_segmenter reads ({SCHEMA_VERSION}); "
+                "update it to read this file",
+            )
+    if "t0" in metadata:
+        metadata["t0"] = _number(metadata["t0"], source, "metadata.t0")
+    return metadata
+
+
+def results_metadata(t0: float, **sources: str) -> dict[str, Any]:
+    """The metadata of a results file: schema version, time origin, units and where the
+    results came from (`sources`: e.g. bag, scene and model file names)."""
+    from interaction_segmenter import __version__
+
+    return {
+        "schema_version": SCHEMA_VERSION,
+        "generator": f"interaction_segmenter {__version__}",
+        "t0": float(t0),
+        "units": dict(UNITS),
+        **sources,
+    }
+
+
 def parse_results(data: object, source: str) -> tuple[Results, list[str]]:
     """Validate a parsed labels / results JSON value; returns it and the warnings."""
     top = _mapping(data, source, "")
@@ -199,7 +258,7 @@ def parse_results(data: object, source: str) -> tuple[Results, list[str]]:
     if not any(key in top for key in TOP_LEVEL_KEYS):
         raise FileFormatError(f"{source}: holds none of {', '.join(TOP_LEVEL_KEYS)}")
 
-    results = Results()
+    results = Results(metadata=_parse_metadata(top.get("metadata", {}), source))
     phases_data = top.get("phases", [])
     if not isinstance(phases_data, list):
         raise field_error(source, "phases", "expected a list of phases")
@@ -211,7 +270,7 @@ def parse_results(data: object, source: str) -> tuple[Results, list[str]]:
             raise field_error(
                 source,
                 f"phases[{i}]",
-                f"pair ({phase.a}, {phase.b}) is listed twice "
+                f"pair {pair_name(phase.a, phase.b)} is listed twice "
                 f"(first at phases[{pairs_seen[pair]}])",
             )
         pairs_seen[pair] = i
@@ -268,7 +327,7 @@ def labels_for_scene(results: Results, scene: Scene, source: str) -> tuple[Resul
         if phase.a in actors and phase.b in objects:
             kept.append(phase)
         else:
-            missing.append(f"({phase.a}, {phase.b})")
+            missing.append(pair_name(phase.a, phase.b))
     if not results.phases:
         raise FileFormatError(f"{source}: phases: no phase is labelled")
     if not kept:
@@ -295,7 +354,8 @@ def check_label_times(results: Results, first: float, last: float, source: str) 
                 raise field_error(
                     source,
                     f"phases[{i}].intervals[{j}]",
-                    f"[{t0:.3f}, {t1:.3f}] ({phase.a}, {phase.b}) lies outside the recording "
+                    f"[{t0:.3f}, {t1:.3f}] ({pair_name(phase.a, phase.b)}) lies outside the "
+                    "recording "
                     f"[{first:.3f}, {last:.3f}] s (labels on another clock?)",
                 )
 
@@ -315,8 +375,11 @@ def load_results(path: str | Path) -> Results:
 
 
 def results_to_dict(results: Results) -> dict[str, Any]:
-    """The JSON value of `results` (all optional constraint fields included)."""
+    """The JSON value of `results` (all optional constraint fields included; the metadata
+    block only when there is one: label files need none)."""
+    metadata = {"metadata": dict(results.metadata)} if results.metadata else {}
     return {
+        **metadata,
         "phases": [
             {"a": p.a, "b": p.b, "intervals": [[float(t0), float(t1)] for t0, t1 in p.intervals]}
             for p in results.phases

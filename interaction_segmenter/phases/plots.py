@@ -20,11 +20,22 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.collections import PolyCollection
 
-from interaction_segmenter.common.types import ConstraintEstimate, FloatArray, Results, Scene
+from interaction_segmenter.common.types import (
+    ConstraintEstimate,
+    FloatArray,
+    Results,
+    Scene,
+    pair_name,
+)
 from interaction_segmenter.io.outputs import atomic_path
 
 Intervals = Sequence[tuple[float, float]]
 MAX_POINTS = 3000  # per probability row: a figure cannot show more, and drawing costs
+
+
+def time_axis_label(t0: float) -> str:
+    """The x label of every time axis: seconds since t0, the origin the tables use too."""
+    return f"time [s] since t0 = {t0:.3f} s (first frame, bag clock)"
 
 
 def _downsample_max(times: FloatArray, values: FloatArray) -> tuple[FloatArray, FloatArray]:
@@ -98,13 +109,13 @@ def plot_phases(
             color="tab:blue",
             alpha=0.6,
         )
-        labels.append("{}\n{}".format(*finger_pairs[pair_index]))
+        labels.append(pair_name(*finger_pairs[pair_index]).replace(" – ", " –\n"))
     labelled, detected = [], []
     for offset, pair in enumerate(hand_pairs):
         y = base(len(keep) + offset)
         labelled.append((y + 0.05, _shifted((hand_labels or {}).get(pair, []), t0)))
         detected.append((y + 0.2, _shifted(hand_detected.get(pair, []), t0)))
-        labels.append("{}\n{}".format(*pair))
+        labels.append(pair_name(*pair).replace(" – ", " –\n"))
     _interval_bars(axis, labelled, 0.9, facecolor="none", edgecolor="black", linewidth=1.0)
     _interval_bars(axis, detected, 0.6, facecolor="tab:orange", alpha=0.8)
     # Row separators; a darker one between the probability rows and the interval rows.
@@ -122,7 +133,7 @@ def plot_phases(
         label.set_fontweight("bold")
     duration = float(rel[-1]) if len(rel) and rel[-1] > 0 else 1.0
     axis.set_xlim(-0.02 * duration, 1.02 * duration)
-    axis.set_xlabel("time [s]")
+    axis.set_xlabel(time_axis_label(t0))
     title = (
         "interaction phases: finger-object phase probability (blue), hand-object detected (orange)"
     )
@@ -174,10 +185,10 @@ def plot_assembly(
     _interval_bars(timeline, labelled, 0.9, facecolor="none", edgecolor="black")
     _interval_bars(timeline, detected, 0.6, facecolor="tab:green", alpha=0.8)
     timeline.set_yticks(np.arange(len(pairs)) + 0.5)
-    timeline.set_yticklabels([f"{a} – {b}" for a, b in pairs], fontsize=8)
+    timeline.set_yticklabels([pair_name(a, b) for a, b in pairs], fontsize=8)
     timeline.set_ylim(0, max(len(pairs), 1))
     timeline.set_xlim(0, float(times[-1] - t0) if len(times) else 1.0)
-    timeline.set_xlabel("time [s]")
+    timeline.set_xlabel(time_axis_label(t0))
     timeline.set_title("object-object phases (detected filled, labelled outline)", fontsize=10)
 
     table.axis("off")
@@ -185,7 +196,7 @@ def plot_assembly(
     for c in sorted(constraints, key=lambda c: c.time_established):
         t = np.asarray(c.translation) * 1000
         lines.append(
-            f"{c.time_established - t0:6.1f} s  {c.parent} → {c.child}: "
+            f"{c.time_established - t0:6.1f} s  {pair_name(c.parent, c.child)}: "
             f"t = ({t[0]:.1f}, {t[1]:.1f}, {t[2]:.1f}) mm, "
             f"spread {c.translation_spread * 1000:.1f} mm / {np.degrees(c.rotation_spread):.2f}°, "
             f"n = {c.sample_count}"

@@ -7,7 +7,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from interaction_segmenter.common.types import Results, Scene
+from interaction_segmenter.common.types import Results, Scene, pair_name
 from interaction_segmenter.phases.analysis import PhaseTrace
 from interaction_segmenter.phases.scoring import (
     ConstraintEvaluation,
@@ -19,24 +19,37 @@ from interaction_segmenter.phases.scoring import (
 SHOWN_INTERVALS = 4
 
 
-def results_table(results: Results, scene: Scene) -> str:
-    """Hand-object and object-object phases, constraints and the assembly order."""
-    lines = [f"{'pair':<36} {'phases':>6} {'time [s]':>9}  intervals [s]"]
+def time_origin_line(t0: float) -> str:
+    """The one time origin of tables and plots: times are seconds since t0 (the first frame)."""
+    return f"times in s since t0 = {t0:.3f} s (the first frame, on the bag's header clock)"
+
+
+def results_table(results: Results, scene: Scene, t0: float) -> str:
+    """Hand-object and object-object phases, constraints and the assembly order; times as
+    seconds since `t0` (results.json keeps the bag clock and records t0 in its metadata)."""
+    lines = [
+        time_origin_line(t0),
+        "",
+        f"{'pair':<36} {'phases':>6} {'time [s]':>9}  intervals [s since t0]",
+    ]
     for phase in results.phases:
         if not phase.intervals or not (phase.a in scene.hands or phase.a in scene.objects):
             continue
-        total = sum(t1 - t0 for t0, t1 in phase.intervals)
-        shown = ", ".join(f"{t0:.2f}-{t1:.2f}" for t0, t1 in phase.intervals[:SHOWN_INTERVALS])
+        total = sum(t1 - t0_ for t0_, t1 in phase.intervals)
+        shown = ", ".join(
+            f"{a - t0:.2f}-{b - t0:.2f}" for a, b in phase.intervals[:SHOWN_INTERVALS]
+        )
         more = " ..." if len(phase.intervals) > SHOWN_INTERVALS else ""
-        pair = f"{phase.a} – {phase.b}"
+        pair = pair_name(phase.a, phase.b)
         lines.append(f"{pair:<36} {len(phase.intervals):>6} {total:>9.2f}  {shown}{more}")
-    lines += ["", "constraints (child pose in the parent's frame):"]
+    lines += ["", "constraints (parent – child: the child's pose in the parent's frame):"]
     for c in results.constraints:
         t = np.asarray(c.translation) * 1000
         q = ", ".join(f"{v:.3f}" for v in c.rotation)
         lines.append(
-            f"  {c.parent} → {c.child}: t = ({t[0]:.1f}, {t[1]:.1f}, {t[2]:.1f}) mm, q = ({q}), "
-            f"n = {c.sample_count}, from {c.time_established:.2f} s"
+            f"  {pair_name(c.parent, c.child)}: t = ({t[0]:.1f}, {t[1]:.1f}, {t[2]:.1f}) mm, "
+            f"q (x, y, z, w) = ({q}), n = {c.sample_count}, "
+            f"from {c.time_established - t0:.2f} s"
         )
     if not results.constraints:
         lines.append("  (none)")
@@ -80,7 +93,7 @@ def transition_table(pairs: list[PairEvaluation]) -> list[str]:
     for pair in pairs:
         s = pair.score
         lines.append(
-            f"{pair.a + ' / ' + pair.b:34s} {s.true_positives:4d} {s.false_positives:4d} "
+            f"{pair_name(pair.a, pair.b):34s} {s.true_positives:4d} {s.false_positives:4d} "
             f"{s.false_negatives:4d} {ratio(s.precision, 6, 2)} {ratio(s.recall, 6, 2)} "
             f"{s.timing_mean_ms:8.1f} {s.timing_std_ms:7.1f}"
         )
@@ -88,15 +101,15 @@ def transition_table(pairs: list[PairEvaluation]) -> list[str]:
 
 
 def constraint_table(constraints: list[ConstraintEvaluation]) -> list[str]:
-    lines = [f"{'parent / child':34s} {'found':>5s} {'trans mm':>9s} {'rot deg':>8s}"]
+    lines = [f"{'parent – child':34s} {'found':>5s} {'trans mm':>9s} {'rot deg':>8s}"]
     for c in constraints:
         if c.found:
             lines.append(
-                f"{c.parent + ' / ' + c.child:34s} {'yes':>5s} {c.translation_error * 1e3:9.2f} "
+                f"{pair_name(c.parent, c.child):34s} {'yes':>5s} {c.translation_error * 1e3:9.2f} "
                 f"{np.degrees(c.rotation_error):8.2f}"
             )
         else:
-            lines.append(f"{c.parent + ' / ' + c.child:34s} {'no':>5s} {'-':>9s} {'-':>8s}")
+            lines.append(f"{pair_name(c.parent, c.child):34s} {'no':>5s} {'-':>9s} {'-':>8s}")
     return lines
 
 

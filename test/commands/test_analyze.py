@@ -1,5 +1,6 @@
-"""`interaction-segmenter analyze` on one bag: output checks before the work, and a bag whose
-header stamps jump (an error, or analysed part by part with --split-on-time-jump)."""
+"""`interaction-segmenter analyze` on one bag: output checks before the work, a bag whose
+header stamps jump (an error, or analysed part by part with --split-on-time-jump), the time
+origin and metadata of the results, and finding the scene by the bag."""
 
 from __future__ import annotations
 
@@ -13,6 +14,8 @@ from support.bags import jumped_copy
 
 from interaction_segmenter.cli import main
 from interaction_segmenter.common import paths
+from interaction_segmenter.common.errors import FileFormatError
+from interaction_segmenter.io.labels import SCHEMA_VERSION, load_results
 
 BAG = paths.bags_dir() / "assembly_s5_brisk"
 SCENE = paths.bags_dir() / "assembly_s5_brisk.scene.yaml"
@@ -54,3 +57,54 @@ def test_a_bag_with_a_stamp_jump_is_analysed_part_by_part_on_request(
     starts = [iv[0] for p in second["phases"] for iv in p["intervals"]]
     assert ends and starts and min(starts) > max(ends)  # the second part is 60 s later
     assert (out / "segment_1" / "results.mcap").is_dir()
+
+
+def test_an_epoch_stamped_bag_gets_one_time_origin_and_its_scene_from_the_bag_folder(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Stamps on the epoch clock: results.json keeps the bag clock with t0 (and the schema
+    version, units, quaternion order) in its metadata; the table prints t - t0. No --scene:
+    the scene.yaml inside the bag folder is found, as `run` finds it."""
+    epoch = 1_700_000_000
+    bag = jumped_copy(BAG, tmp_path / "epoch", shift_s=epoch, after=-1.0)  # every stamp
+    shutil.copy(SCENE, bag / "scene.yaml")
+    out = tmp_path / "out"
+    assert main(["analyze", "--bag", str(bag), "--out", str(out), "--no-plots"]) == 0
+    printed = capsys.readouterr().out
+    data = json.loads((out / "results.json").read_text())
+    metadata = data["metadata"]
+    assert metadata["schema_version"] == SCHEMA_VERSION
+    assert metadata["t0"] == pytest.approx(epoch, abs=0.01)  # the first frame, bag clock
+    assert "x y z w" in metadata["units"]["rotation"]
+    assert metadata["bag"] == "epoch" and metadata["scene"] == "scene.yaml"
+    t0 = metadata["t0"]
+    assert f"times in s since t0 = {t0:.3f} s" in printed
+    hand = next(p for p in data["phases"] if p["a"] == "right_hand" and p["intervals"])
+    first, last = hand["intervals"][0]
+    assert first > epoch  # the file keeps the bag clock, as the labels do
+    row = next(
+        line for line in printed.splitlines() if line.startswith(f"right_hand – {hand['b']}")
+    )
+    assert f"{first - t0:.2f}-{last - t0:.2f}" in row  # the table: seconds since t0
+    assert "q (x, y, z, w) = (" in printed
+    loaded = load_results(out / "results.json")  # the file reads back, metadata included
+    assert loaded.metadata["t0"] == t0
+
+
+def test_results_files_of_a_newer_schema_are_refused(tmp_path: Path) -> None:
+    path = tmp_path / "results.json"
+    path.write_text(json.dumps({"metadata": {"schema_version": SCHEMA_VERSION + 1}, "phases": []}))
+    with pytest.raises(FileFormatError, match="newer than this interaction_segmenter reads"):
+        load_results(path)
+    path.write_text(json.dumps({"metadata": {"t0": "soon"}, "phases": []}))
+    with pytest.raises(FileFormatError, match=r"metadata.t0: expected a number"):
+        load_results(path)
+
+
+def test_a_missing_bag_is_named_as_such_not_as_a_missing_scene(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    for command in (["analyze", "--out", str(tmp_path / "o")], ["run"]):
+        assert main([*command, "--bag", str(tmp_path / "nope")]) == 2
+        err = capsys.readouterr().err
+        assert "nope: no such bag" in err and "scene" not in err, err

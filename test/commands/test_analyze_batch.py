@@ -95,7 +95,7 @@ def test_analyze_checks_labels_against_the_scene_and_the_bag(
     labels.write_text(json.dumps({"phases": [*truth["phases"], typo]}))
     args = ["analyze", "--scene", f"{name}.scene.yaml", "--bag", str(name), "--no-plots"]
     assert main([*args, "--labels", str(labels), "--out", str(tmp_path / "a")]) == 0
-    assert "not in the scene, ignored: (right_hand, handel)" in capsys.readouterr().err
+    assert "not in the scene, ignored: right_hand – handel" in capsys.readouterr().err
     late = tmp_path / "late.json"
     late.write_text(
         json.dumps(

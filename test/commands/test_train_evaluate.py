@@ -143,7 +143,7 @@ def test_hand_level_labels_train_and_unknown_pairs_are_listed(
     labels = _write_labels(tmp_path / "labels.json", [*hands, typo])
     assert main(_train_with_labels(demos, labels, tmp_path / "m.json")) == 0
     err = capsys.readouterr().err
-    assert "1 labelled pair(s) not in the scene, ignored: (right_hand, handel)" in err
+    assert "1 labelled pair(s) not in the scene, ignored: right_hand – handel" in err
     model = load_model(tmp_path / "m.json")
     counts = model.metadata["labelled_frames"]["finger_object"]
     assert counts["in_phase"] == counts["latent_in_phase"] > 0  # all inferred from hands

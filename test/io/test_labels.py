@@ -143,7 +143,7 @@ def with_constraint(**changes: object) -> dict[str, object]:
             with_phase(intervals=[[0, 2], [1, 3]]),
             r"phases\[1\].intervals\[1\]: starts at 1.0 before",
         ),
-        (with_phase(b="o"), r"phases\[1\]: pair \(h, o\) is listed twice"),
+        (with_phase(b="o"), r"phases\[1\]: pair h – o is listed twice"),
         ({"constraints": {}}, r"constraints: expected a list"),
         (with_constraint(child=None), r"constraints\[0\].child: expected"),
         ({"constraints": [{"parent": "p"}]}, r"constraints\[0\].child: missing"),

@@ -19,7 +19,8 @@ API
     their scene).
 ``labels_for_scene(results, scene, source) -> (Results, list[str])``
     For training and scoring: the phases whose pair the scene has (a hand, finger or object
-    with an object), and one warning listing the pairs it does not have. A file that
+    with an object), and one warning listing the pairs it does not have. A name the scene does
+    not have at all is an error with a "did you mean". A file that
     matches no pair of the scene, or that has no phase at all, is a `FileFormatError`.
 ``check_label_times(results, first, last, source)``
     Every interval must lie within the recording's time span [first, last] (plus
@@ -53,6 +54,7 @@ further than 1 % from 1 is rejected as a typo rather than silently rescaled.
 
 from __future__ import annotations
 
+import difflib
 import json
 import math
 from pathlib import Path
@@ -318,9 +320,22 @@ LABEL_TIME_TOLERANCE_S = 1.0
 
 
 def labels_for_scene(results: Results, scene: Scene, source: str) -> tuple[Results, list[str]]:
-    """The labelled phases of pairs the scene has, and a warning naming those it has not."""
+    """The labelled phases of pairs the scene has, and a warning naming those it has not.
+
+    A name that is no hand or body of the scene at all is an error (with a suggestion: a typo
+    would otherwise count as a missed phase); a pair of known names that the scene does not
+    pair (a hand with a hand, a finger as `b`) is only left out, with the warning."""
     objects = set(scene.objects)
     actors = objects | set(scene.hands) | set(scene.fingers)
+    known = sorted(actors | set(scene.tracked_bodies))
+    for i, phase in enumerate(results.phases):
+        for key, name in (("a", phase.a), ("b", phase.b)):
+            if name not in known:
+                close = difflib.get_close_matches(name, known, n=1)
+                hint = f" (did you mean {close[0]!r}?)" if close else ""
+                raise field_error(
+                    source, f"phases[{i}].{key}", f"{name!r} is no hand or body of the scene{hint}"
+                )
     kept: list[PairPhases] = []
     missing: list[str] = []
     for phase in results.phases:

@@ -13,6 +13,8 @@ import numpy as np
 from matplotlib.figure import Figure
 from scipy.spatial.transform import Rotation
 
+from interaction_segmenter.common.types import pair_name
+
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
 
@@ -35,7 +37,7 @@ def _phase_chart(axes: Axes, phases: list[PairPhases], end: float) -> None:
     for row, phase in enumerate(phases):
         spans = [(t0, max(t1 - t0, 1e-3)) for t0, t1 in phase.intervals]
         axes.broken_barh(spans, (row - 0.4, 0.8), color=colors(row % 10))
-    axes.set_yticks(range(len(phases)), [f"{p.a} - {p.b}" for p in phases], fontsize=7)
+    axes.set_yticks(range(len(phases)), [pair_name(p.a, p.b) for p in phases], fontsize=7)
     axes.set_ylim(-0.6, len(phases) - 0.4)
     axes.invert_yaxis()
     axes.set_xlim(0.0, end)

@@ -94,8 +94,16 @@ def test_analyze_checks_labels_against_the_scene_and_the_bag(
     labels = tmp_path / "typo.json"
     labels.write_text(json.dumps({"phases": [*truth["phases"], typo]}))
     args = ["analyze", "--scene", f"{name}.scene.yaml", "--bag", str(name), "--no-plots"]
+    # A name the scene does not have: an error with a suggestion, before any work.
+    assert main([*args, "--labels", str(labels), "--out", str(tmp_path / "a")]) == 2
+    err = capsys.readouterr().err
+    assert "phases[" in err and "'handel' is no hand or body of the scene" in err
+    assert "(did you mean 'handle'?)" in err
+    # Known names that the scene does not pair (a hand with a hand): left out, with a warning.
+    unpaired = {"a": "right_hand", "b": "left_hand", "intervals": [[1.0, 2.0]]}
+    labels.write_text(json.dumps({"phases": [*truth["phases"], unpaired]}))
     assert main([*args, "--labels", str(labels), "--out", str(tmp_path / "a")]) == 0
-    assert "not in the scene, ignored: right_hand – handel" in capsys.readouterr().err
+    assert "not in the scene, ignored: right_hand – left_hand" in capsys.readouterr().err
     late = tmp_path / "late.json"
     late.write_text(
         json.dumps(

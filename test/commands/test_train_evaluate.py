@@ -112,7 +112,11 @@ def _train_with_labels(demos: Path, labels: Path, out: Path) -> list[str]:
     ("phases", "message"),
     [
         ([], "no phase is labelled"),
-        ([{"a": "right_hand", "b": "handel", "intervals": [[1.0, 2.0]]}], "no labelled pair"),
+        ([{"a": "right_hand", "b": "left_hand", "intervals": [[1.0, 2.0]]}], "no labelled pair"),
+        (
+            [{"a": "right_hand", "b": "handel", "intervals": [[1.0, 2.0]]}],
+            "phases[0].b: 'handel' is no hand or body of the scene",
+        ),
         ([{"a": "right_hand", "b": "base_plate", "intervals": []}], "no pair of the scene has"),
         # Relative times for a bag on another clock: outside the recording.
         ([{"a": "right_hand", "b": "base_plate", "intervals": [[500.0, 510.0]]}], "outside"),
@@ -139,11 +143,11 @@ def test_hand_level_labels_train_and_unknown_pairs_are_listed(
 
     truth = json.loads((demos / "assembly_s51.labels.json").read_text())
     hands = [p for p in truth["phases"] if p["a"].endswith("_hand")]
-    typo = {"a": "right_hand", "b": "handel", "intervals": [[1.0, 2.0]]}
-    labels = _write_labels(tmp_path / "labels.json", [*hands, typo])
+    unpaired = {"a": "right_hand", "b": "left_hand", "intervals": [[1.0, 2.0]]}
+    labels = _write_labels(tmp_path / "labels.json", [*hands, unpaired])
     assert main(_train_with_labels(demos, labels, tmp_path / "m.json")) == 0
     err = capsys.readouterr().err
-    assert "1 labelled pair(s) not in the scene, ignored: right_hand – handel" in err
+    assert "1 labelled pair(s) not in the scene, ignored: right_hand – left_hand" in err
     model = load_model(tmp_path / "m.json")
     counts = model.metadata["labelled_frames"]["finger_object"]
     assert counts["in_phase"] == counts["latent_in_phase"] > 0  # all inferred from hands

@@ -24,7 +24,8 @@ from __future__ import annotations
 import sys
 import time
 from collections import deque
-from collections.abc import Sequence
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
 from functools import partial
 from pathlib import Path
 from typing import Any
@@ -74,7 +75,11 @@ from interaction_segmenter.phases.settings import (
 from interaction_segmenter.phases.tracker import InteractionTracker
 from interaction_segmenter.ros.node_main import run_node
 from interaction_segmenter.ros.parameters import accept_live_changes, declare_all
-from interaction_segmenter.ros.pose_input import pose_decoder, pose_message_class
+from interaction_segmenter.ros.pose_input import (
+    pose_decoder,
+    pose_message_class,
+    pose_of_transform,
+)
 
 LEVELS = {
     "OK": DiagnosticStatus.OK,
@@ -196,55 +201,40 @@ class InteractionNode(Node):
 
     # --- input ----------------------------------------------------------------------
 
-    def on_pose(self, body_index: int, raw: bytes) -> None:
+    @contextmanager
+    def _input_callback(self, what: Callable[[], str]) -> Iterator[float]:
+        """Around every input callback: yields the arrival time; an exception is counted and
+        logged (throttled), never raised (one bad message must never stop the node); the
+        callback's duration goes to the diagnostics."""
         arrival = time.perf_counter()
-        self.last_arrival[body_index] = time.monotonic()
         try:
+            yield arrival
+        except Exception as error:
+            self.callback_errors += 1
+            self.get_logger().error(f"dropped {what()}: {error!r}"[:300], throttle_duration_sec=5.0)
+        finally:
+            self.callback_ms.append((time.perf_counter() - arrival) * 1e3)
+
+    def on_pose(self, body_index: int, raw: bytes) -> None:
+        with self._input_callback(lambda: f"a pose of {self.bodies[body_index]}") as arrival:
+            self.last_arrival[body_index] = time.monotonic()
             pose = self.decode_pose(raw)
             if pose is None:  # bytes that are not a pose message: a counted drop
                 self.undecodable[body_index] += 1
                 return
             self.on_sample(body_index, pose, arrival)
-        except Exception as error:  # one bad message must never stop the node
-            self.callback_errors += 1
-            self.get_logger().error(
-                f"dropped a pose of {self.bodies[body_index]}: {error!r}"[:300],
-                throttle_duration_sec=5.0,
-            )
-        finally:
-            self.callback_ms.append((time.perf_counter() - arrival) * 1e3)
 
     def on_tf(self, message: Any) -> None:
         """`tf2_msgs/TFMessage` input (scene `tf_topic`): each transform whose child frame is a
         scene body is one pose sample of it (a leading / is ignored, as offline)."""
-        arrival = time.perf_counter()
-        try:
+        with self._input_callback(lambda: "a TF message") as arrival:
             for transform in message.transforms:
                 index = self.body_index.get(transform.child_frame_id.lstrip("/"))
                 if index is None:
                     self.ignored_tf_frames += 1
                     continue
                 self.last_arrival[index] = time.monotonic()
-                t, r, stamp = (
-                    transform.transform.translation,
-                    transform.transform.rotation,
-                    transform.header.stamp,
-                )
-                pose = DecodedPose(
-                    stamp.sec,
-                    stamp.nanosec,
-                    transform.header.frame_id,
-                    (t.x, t.y, t.z),
-                    (r.x, r.y, r.z, r.w),
-                )
-                self.on_sample(index, pose, arrival)
-        except Exception as error:  # one bad message must never stop the node
-            self.callback_errors += 1
-            self.get_logger().error(
-                f"dropped a TF message: {error!r}"[:300], throttle_duration_sec=5.0
-            )
-        finally:
-            self.callback_ms.append((time.perf_counter() - arrival) * 1e3)
+                self.on_sample(index, pose_of_transform(transform), arrival)
 
     def on_sample(self, body_index: int, pose: DecodedPose, arrival: float) -> None:
         """One decoded pose sample of a body, from any input: checked, gated, framed."""

@@ -37,7 +37,8 @@ def _from_pose_stamped(msg: Any) -> DecodedPose:
     )
 
 
-def _from_transform_stamped(msg: Any) -> DecodedPose:
+def pose_of_transform(msg: Any) -> DecodedPose:
+    """A TransformStamped message object (also one of a TFMessage) as a pose sample."""
     t, r, stamp = msg.transform.translation, msg.transform.rotation, msg.header.stamp
     return DecodedPose(
         stamp.sec, stamp.nanosec, msg.header.frame_id, (t.x, t.y, t.z), (r.x, r.y, r.z, r.w)
@@ -47,7 +48,7 @@ def _from_transform_stamped(msg: Any) -> DecodedPose:
 _DECODERS: dict[str, tuple[Callable[[bytes], DecodedPose | None], Callable[[Any], DecodedPose]]]
 _DECODERS = {
     "PoseStamped": (decode_pose_stamped, _from_pose_stamped),
-    "TransformStamped": (decode_transform_stamped, _from_transform_stamped),
+    "TransformStamped": (decode_transform_stamped, pose_of_transform),
 }
 
 

@@ -7,11 +7,13 @@ exactly those bytes, for every pair — the pairs of the bodies that got bad mes
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import math
 import subprocess
 import threading
 import time
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
@@ -254,137 +256,38 @@ def rss_mb(pid: int) -> float:
     raise AssertionError("no VmRSS")
 
 
-def test_a_pose_stamped_a_day_ahead_is_dropped_and_the_node_goes_on(tmp_path: Path) -> None:
-    scene_file = tmp_path / "scene.yaml"
-    # Without the never-seen body every frame is complete (and published) when its last
-    # sample arrives, instead of max_frame_skew later.
-    save_scene(dataclasses.replace(SCENE, objects=("box", "plate")), scene_file)
-    samples = motion(seconds=4.0)
-    env = isolated_ros_env()
-    node = start_node(env, scene_file, "-p", "diagnostics_period:=0.25")
-    context = joined_context(env)
-    spinner = None
-    try:
-        recorder = PhaseRecorder("outlier_recorder", context=context)
-        reports: list[DiagnosticArray] = []
-        recorder.create_subscription(DiagnosticArray, "/diagnostics", reports.append, 10)
-        qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
-        publishers = {
-            b: recorder.create_publisher(PoseStamped, SCENE.topic_of(b), qos) for b in PUBLISHED
-        }
-        spinner = BackgroundSpinner(recorder, context)
-        deadline = time.monotonic() + 30
-        while any(p.get_subscription_count() == 0 for p in publishers.values()):
-            assert time.monotonic() < deadline and node.poll() is None, "the node never subscribed"
-            time.sleep(0.1)
-        time.sleep(1.0)  # discovery both ways
-
-        def send(body: str, stamp: float, position: tuple, quat: tuple) -> None:
-            msg = PoseStamped()
-            msg.header.frame_id = "world"
-            msg.header.stamp.sec, msg.header.stamp.nanosec = to_time(stamp)
-            msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = position
-            q = msg.pose.orientation
-            q.x, q.y, q.z, q.w = quat
-            publishers[body].publish(msg)
-
-        n_frames = len(samples["box"])
-        outlier_at = n_frames // 2
-        rss_before = delay = None
-        for k in range(n_frames):
-            if k == outlier_at:
-                time.sleep(0.5)
-                rss_before = rss_mb(node.pid)
-                stamp, position, quat = samples["box"][k]
-                send("box", stamp + DAY_S, position, quat)  # the outlier
-                seen = len(recorder.phases)
-            for body in PUBLISHED:
-                send(body, *samples[body][k])
-            if k == outlier_at:
-                sent = time.monotonic()
-                while len(recorder.phases) == seen and time.monotonic() < sent + 5.0:
-                    time.sleep(0.0005)
-                delay = recorder.arrivals[seen] - sent if len(recorder.phases) > seen else None
-            time.sleep(1.0 / (2 * RATE))  # twice real time
-        time.sleep(1.0)
-        assert node.poll() is None, "the node died"
-        rss_after = rss_mb(node.pid)
-        status = {kv.key: kv.value for kv in reports[-1].status[0].values}
-    finally:
-        if spinner is not None:
-            spinner.stop()
-        context.try_shutdown()
-        node.terminate()
-        node.wait(timeout=20)
-    print(
-        f"\nnext frame published {1e3 * (delay or math.nan):.1f} ms after its samples; "
-        f"RSS {rss_before:.1f} -> {rss_after:.1f} MB"
-    )
-    assert status["samples_outlier_stamp"] == "1"
-    assert status["time_jumps"] == "0"
-    assert delay is not None
-    assert delay < 0.25  # published at once, not after a day of frames
-    assert rss_after - rss_before < 5.0
-    assert int(status["frames"]) >= n_frames - 20
+def pose_stamped(stamp: float, position: tuple, quat: tuple) -> PoseStamped:
+    msg = PoseStamped()
+    msg.header.frame_id = "world"
+    msg.header.stamp.sec, msg.header.stamp.nanosec = to_time(stamp)
+    msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = position
+    q = msg.pose.orientation
+    q.x, q.y, q.z, q.w = quat
+    return msg
 
 
-def test_header_stamps_jumping_back_start_a_new_segment(tmp_path: Path) -> None:
-    """The header clock of the driver jumps 30 s back (no /clock involved): after ten
-    agreeing samples the node resets and goes on from the new time, counted in diagnostics."""
-    scene_file = tmp_path / "scene.yaml"
-    save_scene(dataclasses.replace(SCENE, objects=("box", "plate")), scene_file)
-    samples = motion(seconds=3.0)
-    env = isolated_ros_env()
-    node = start_node(env, scene_file, "-p", "diagnostics_period:=0.25")
-    context = joined_context(env)
-    spinner = None
-    try:
-        recorder = PhaseRecorder("jump_recorder", context=context)
-        reports: list[DiagnosticArray] = []
-        recorder.create_subscription(DiagnosticArray, "/diagnostics", reports.append, 10)
-        qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
-        publishers = {
-            b: recorder.create_publisher(PoseStamped, SCENE.topic_of(b), qos) for b in PUBLISHED
-        }
-        spinner = BackgroundSpinner(recorder, context)
-        deadline = time.monotonic() + 30
-        while any(p.get_subscription_count() == 0 for p in publishers.values()):
-            assert time.monotonic() < deadline and node.poll() is None, "the node never subscribed"
-            time.sleep(0.1)
-        time.sleep(1.0)
-        n = len(samples["box"])
-        for k in range(n):
-            shift = -30.0 if k >= n // 2 else 0.0
-            for body in PUBLISHED:
-                stamp, position, quat = samples[body][k]
-                msg = PoseStamped()
-                msg.header.frame_id = "world"
-                msg.header.stamp.sec, msg.header.stamp.nanosec = to_time(stamp + shift)
-                msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = position
-                q = msg.pose.orientation
-                q.x, q.y, q.z, q.w = quat
-                publishers[body].publish(msg)
-            time.sleep(1.0 / (2 * RATE))
-        time.sleep(1.0)
-        assert node.poll() is None, "the node died"
-        status = {kv.key: kv.value for kv in reports[-1].status[0].values}
-        times = decode_phase_arrays(list(recorder.phases)).times
-    finally:
-        if spinner is not None:
-            spinner.stop()
-        context.try_shutdown()
-        node.terminate()
-        output = node.communicate(timeout=20)[0].decode()
-    assert status["time_jumps"] == "1" and status["resets_on_time_jump"] == "1"
-    assert status["samples_outlier_stamp"] == "0"  # the held samples started the new segment
-    assert "header stamps jumped" in output
-    start = samples["box"][0][0]
-    assert times.max() > start + 0.3 and times.min() < start - 25  # both segments published
+@dataclasses.dataclass
+class NodeSession:
+    """A live interaction node on a scene, with a recorder of its outputs and a publisher per
+    input topic (reliable, so the test controls every sample)."""
+
+    node: subprocess.Popen
+    recorder: PhaseRecorder
+    publishers: dict[str, object]
+    reports: list[DiagnosticArray]
+    output: str = ""  # the node's log, once the session has ended
+
+    def status(self) -> dict[str, str]:
+        return {kv.key: kv.value for kv in self.reports[-1].status[0].values}
+
+    def send(self, body: str, stamp: float, position: tuple, quat: tuple) -> None:
+        self.publishers[body].publish(pose_stamped(stamp, position, quat))
 
 
-def _run_node_on(tmp_path: Path, scene: Scene, send_frame) -> tuple[object, dict[str, str]]:
-    """Start the node on `scene`, call `send_frame(publishers, k)` for every frame of the
-    motion, return the decoded phases and the last diagnostics."""
+@contextlib.contextmanager
+def node_session(tmp_path: Path, scene: Scene) -> Iterator[NodeSession]:
+    """Start the node on `scene` (diagnostics every 0.25 s), wait until it subscribes, yield;
+    then stop it (its log in `output`)."""
     scene_file = (
         tmp_path / f"{scene.pose_topic.strip('/').split('/')[0]}_{bool(scene.tf_topic)}.yaml"
     )
@@ -413,20 +316,91 @@ def _run_node_on(tmp_path: Path, scene: Scene, send_frame) -> tuple[object, dict
         while any(p.get_subscription_count() == 0 for p in publishers.values()):
             assert time.monotonic() < deadline and node.poll() is None, "the node never subscribed"
             time.sleep(0.1)
-        time.sleep(1.0)
-        for k in range(int(3.0 * RATE)):
-            send_frame(publishers, k)
-            time.sleep(1.0 / (2 * RATE))
-        time.sleep(1.5)
-        assert node.poll() is None, "the node died"
-        status = {kv.key: kv.value for kv in reports[-1].status[0].values}
-        return decode_phase_arrays(list(recorder.phases)), status
+        time.sleep(1.0)  # discovery both ways
+        session = NodeSession(node, recorder, publishers, reports)
+        yield session
     finally:
         if spinner is not None:
             spinner.stop()
         context.try_shutdown()
         node.terminate()
-        node.wait(timeout=20)
+        log = node.communicate(timeout=20)[0]
+    session.output = log.decode() if log else ""
+
+
+def test_a_pose_stamped_a_day_ahead_is_dropped_and_the_node_goes_on(tmp_path: Path) -> None:
+    # Without the never-seen body every frame is complete (and published) when its last
+    # sample arrives, instead of max_frame_skew later.
+    samples = motion(seconds=4.0)
+    with node_session(tmp_path, dataclasses.replace(SCENE, objects=("box", "plate"))) as session:
+        recorder = session.recorder
+        n_frames = len(samples["box"])
+        outlier_at = n_frames // 2
+        rss_before = delay = None
+        for k in range(n_frames):
+            if k == outlier_at:
+                time.sleep(0.5)
+                rss_before = rss_mb(session.node.pid)
+                stamp, position, quat = samples["box"][k]
+                session.send("box", stamp + DAY_S, position, quat)  # the outlier
+                seen = len(recorder.phases)
+            for body in PUBLISHED:
+                session.send(body, *samples[body][k])
+            if k == outlier_at:
+                sent = time.monotonic()
+                while len(recorder.phases) == seen and time.monotonic() < sent + 5.0:
+                    time.sleep(0.0005)
+                delay = recorder.arrivals[seen] - sent if len(recorder.phases) > seen else None
+            time.sleep(1.0 / (2 * RATE))  # twice real time
+        time.sleep(1.0)
+        assert session.node.poll() is None, "the node died"
+        rss_after = rss_mb(session.node.pid)
+        status = session.status()
+    print(
+        f"\nnext frame published {1e3 * (delay or math.nan):.1f} ms after its samples; "
+        f"RSS {rss_before:.1f} -> {rss_after:.1f} MB"
+    )
+    assert status["samples_outlier_stamp"] == "1"
+    assert status["time_jumps"] == "0"
+    assert delay is not None
+    assert delay < 0.25  # published at once, not after a day of frames
+    assert rss_after - rss_before < 5.0
+    assert int(status["frames"]) >= n_frames - 20
+
+
+def test_header_stamps_jumping_back_start_a_new_segment(tmp_path: Path) -> None:
+    """The header clock of the driver jumps 30 s back (no /clock involved): after ten
+    agreeing samples the node resets and goes on from the new time, counted in diagnostics."""
+    samples = motion(seconds=3.0)
+    with node_session(tmp_path, dataclasses.replace(SCENE, objects=("box", "plate"))) as session:
+        n = len(samples["box"])
+        for k in range(n):
+            shift = -30.0 if k >= n // 2 else 0.0
+            for body in PUBLISHED:
+                stamp, position, quat = samples[body][k]
+                session.send(body, stamp + shift, position, quat)
+            time.sleep(1.0 / (2 * RATE))
+        time.sleep(1.0)
+        assert session.node.poll() is None, "the node died"
+        status = session.status()
+        times = decode_phase_arrays(list(session.recorder.phases)).times
+    assert status["time_jumps"] == "1" and status["resets_on_time_jump"] == "1"
+    assert status["samples_outlier_stamp"] == "0"  # the held samples started the new segment
+    assert "header stamps jumped" in session.output
+    start = samples["box"][0][0]
+    assert times.max() > start + 0.3 and times.min() < start - 25  # both segments published
+
+
+def _run_node_on(tmp_path: Path, scene: Scene, send_frame) -> tuple[object, dict[str, str]]:
+    """Start the node on `scene`, call `send_frame(publishers, k)` for every frame of the
+    motion, return the decoded phases and the last diagnostics."""
+    with node_session(tmp_path, scene) as session:
+        for k in range(int(3.0 * RATE)):
+            send_frame(session.publishers, k)
+            time.sleep(1.0 / (2 * RATE))
+        time.sleep(1.5)
+        assert session.node.poll() is None, "the node died"
+        return decode_phase_arrays(list(session.recorder.phases)), session.status()
 
 
 def test_tf_and_transform_stamped_input_give_the_same_phases_as_pose_stamped_input(
@@ -441,14 +415,7 @@ def test_tf_and_transform_stamped_input_give_the_same_phases_as_pose_stamped_inp
 
     def send_poses(publishers, k: int) -> None:
         for body in PUBLISHED:
-            (sec, nanosec), position, quat = pose(body, k)
-            msg = PoseStamped()
-            msg.header.frame_id = "world"
-            msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nanosec
-            msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = position
-            q = msg.pose.orientation
-            q.x, q.y, q.z, q.w = quat
-            publishers[body].publish(msg)
+            publishers[body].publish(pose_stamped(*samples[body][k]))
 
     def transform(body: str, k: int, child_frame_id: str) -> TransformStamped:
         (sec, nanosec), position, quat = pose(body, k)

@@ -78,7 +78,7 @@ class ActionNode(Node):
             else QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
         )
         self.create_subscription(JointState, self.bodies.joint_state_topic, self.on_glove, qos)
-        self.decode_pose = pose_decoder(self.scene)
+        self.decode_pose = pose_decoder(self.scene, lambda: self.get_clock().now().nanoseconds)
         for index, body in enumerate([self.bodies.hand, *self.bodies.objects]):
             self.create_subscription(
                 pose_message_class(self.scene),

@@ -19,9 +19,11 @@ FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
 
 # The per-body pose message types a scene may name (`pose_type`), by their ROS type name.
+# Pose (no header) is stamped at arrival: the bag's receive time, the node's clock live.
 POSE_TYPES = {
     "PoseStamped": "geometry_msgs/msg/PoseStamped",
     "TransformStamped": "geometry_msgs/msg/TransformStamped",
+    "Pose": "geometry_msgs/msg/Pose",
 }
 
 

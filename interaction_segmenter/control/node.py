@@ -96,7 +96,7 @@ class ControllerNode(Node):
         )
         ee = self.scene.end_effector
         pose_class = pose_message_class(self.scene)
-        self.decode_pose = pose_decoder(self.scene)
+        self.decode_pose = pose_decoder(self.scene, lambda: self.get_clock().now().nanoseconds)
         self.undecodable_poses = 0
         self.create_subscription(
             pose_class, self.scene.topic_of(ee), self.on_end_effector, qos, raw=True

@@ -18,10 +18,11 @@ API
 
 Sources
 -------
-* poses: one ``geometry_msgs/msg/PoseStamped`` (or, with ``pose_type: TransformStamped``,
-  ``geometry_msgs/msg/TransformStamped``) topic per body (``scene.pose_topic`` with
-  ``{body}``), or, when ``scene.tf_topic`` is set, ``tf2_msgs/msg/TFMessage`` on that topic
-  with ``child_frame_id`` = body name (a leading ``/`` is ignored);
+* poses: one ``geometry_msgs/msg/PoseStamped`` (or, with the scene's ``pose_type``,
+  ``TransformStamped``, or header-less ``Pose`` stamped with the receive time) topic per body
+  (``scene.pose_topic`` with ``{body}``), or, when ``scene.tf_topic`` is set,
+  ``tf2_msgs/msg/TFMessage`` on that topic with ``child_frame_id`` = body name (a leading
+  ``/`` is ignored);
 * ``scene.wrench_topic``: ``geometry_msgs/msg/WrenchStamped`` -> values (N, 6)
   ``force.x force.y force.z torque.x torque.y torque.z``;
 * ``scene.tactile_topic``: ``std_msgs/msg/Float32MultiArray`` -> values (N, D). It has no
@@ -97,6 +98,7 @@ from interaction_segmenter.common.types import (
 from interaction_segmenter.io.cdr import (
     POSE_STAMPED_DOUBLES,
     WRENCH_STAMPED_DOUBLES,
+    decode_plain_poses,
     decode_pose_stamped,
     decode_stamped_doubles,
     decode_transform_stamped,
@@ -123,6 +125,7 @@ from interaction_segmenter.io.typestore import project_typestore
 POSE_STAMPED = "geometry_msgs/msg/PoseStamped"
 TF_MESSAGE = "tf2_msgs/msg/TFMessage"
 TRANSFORM_STAMPED = "geometry_msgs/msg/TransformStamped"
+PLAIN_POSE = "geometry_msgs/msg/Pose"
 WRENCH_STAMPED = "geometry_msgs/msg/WrenchStamped"
 FLOAT32_MULTI_ARRAY = "std_msgs/msg/Float32MultiArray"
 JOINT_STATE = "sensor_msgs/msg/JointState"
@@ -174,6 +177,24 @@ def _stamped_doubles(
     else:
         times = receive_seconds(raw.receive_ns)
     return times, decoded.values, usable
+
+
+def _plain_poses(
+    raw: RawTopic, typestore: Typestore, counts: TopicCounts
+) -> tuple[FloatArray, BoolArray]:
+    """Values (N, 7) and a usable mask of header-less Pose messages (bulk, then rosbags)."""
+    counts.messages += len(raw.data)
+    values, usable = decode_plain_poses(raw.data)
+    for i in np.flatnonzero(~usable):
+        try:
+            message: Any = typestore.deserialize_cdr(raw.data[i], raw.msgtype)
+        except Exception:  # rosbags raises assorted errors on garbage bytes
+            counts.undecodable += 1
+            continue
+        p, q = message.position, message.orientation
+        values[i] = [p.x, p.y, p.z, q.x, q.y, q.z, q.w]
+        usable[i] = True
+    return values, usable
 
 
 def _first_frame_id(pose_raw: Sequence[RawTopic], typestore: Typestore) -> str | None:
@@ -398,6 +419,16 @@ def _read(
     typestore = project_typestore()
     if scene.tf_topic:
         candidates = _tf_bodies(raw[scene.tf_topic], scene, typestore, stamps, report)
+    elif scene.pose_msgtype == PLAIN_POSE:
+        # No header, so no stamp and no frame: the receive time stamps each sample.
+        report.stamps = "receive"
+        candidates = {}
+        for name in scene.tracked_bodies:
+            body_raw = raw[scene.topic_of(name)]
+            counts = report.bodies[name]
+            poses, usable = _plain_poses(body_raw, typestore, counts)
+            times = receive_seconds(body_raw.receive_ns)
+            candidates[name] = pose_candidates(times, poses, usable, body_raw.receive_ns, counts)
     else:
         pose_raw = [raw[scene.topic_of(name)] for name in scene.tracked_bodies]
         frame = _first_frame_id(pose_raw, typestore) if expected_frame_id == "" else None

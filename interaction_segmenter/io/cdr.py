@@ -32,6 +32,9 @@ API
 ``decode_stamped_doubles(messages, 7, child_frame=True)``: TransformStamped
 ``decode_pose_stamped(message) -> DecodedPose | None`` (one message, for the live node)
 ``decode_transform_stamped(message) -> DecodedPose | None`` (likewise)
+``decode_plain_poses(messages) -> (values, decoded)``: header-less ``geometry_msgs/msg/Pose``
+(encapsulation, then the 7 doubles at offset 4: exactly 60 bytes)
+``decode_plain_pose(message) -> 7 floats | None`` (one, for the live nodes)
 """
 
 from __future__ import annotations
@@ -204,3 +207,30 @@ def decode_transform_stamped(message: bytes | memoryview) -> DecodedPose | None:
     except UnicodeDecodeError:
         return None
     return DecodedPose(sec, nanosec, name, (x, y, z), (qx, qy, qz, qw))
+
+
+_PLAIN_POSE_BYTES = 4 + 8 * POSE_STAMPED_DOUBLES
+
+
+def decode_plain_poses(messages: Sequence[bytes | memoryview]) -> tuple[FloatArray, BoolArray]:
+    """Header-less ``geometry_msgs/msg/Pose`` in bulk: values (N, 7) and which rows were
+    decoded (little-endian CDR of exactly 60 bytes; the rest is left to the caller)."""
+    count = len(messages)
+    values = np.zeros((count, POSE_STAMPED_DOUBLES))
+    decoded = np.zeros(count, dtype=bool)
+    rows = [i for i, m in enumerate(messages) if len(m) == _PLAIN_POSE_BYTES]
+    if rows:
+        block = np.frombuffer(b"".join([messages[i] for i in rows]), dtype=np.uint8)
+        block = block.reshape(len(rows), _PLAIN_POSE_BYTES)
+        good = (block[:, 0] == _CDR_LITTLE_ENDIAN[0]) & (block[:, 1] == _CDR_LITTLE_ENDIAN[1])
+        index = np.asarray(rows)[good]
+        values[index] = np.ascontiguousarray(block[good, 4:]).view("<f8")
+        decoded[index] = True
+    return values, decoded
+
+
+def decode_plain_pose(message: bytes | memoryview) -> tuple[float, ...] | None:
+    """One header-less Pose: its 7 doubles, or None when not the plain little-endian layout."""
+    if len(message) != _PLAIN_POSE_BYTES or tuple(message[:2]) != _CDR_LITTLE_ENDIAN:
+        return None
+    return _POSE.unpack_from(message, 4)

@@ -22,7 +22,8 @@ Format
 
     rate_hz: 120                          # nominal frame rate of the frame clock, > 0
     pose_topic: "/mocap/{body}/pose"      # one pose topic per body (natnet: "/{body}/pose_stamped")
-    pose_type: PoseStamped                # optional: or TransformStamped (geometry_msgs)
+    pose_type: PoseStamped                # optional: or TransformStamped, or Pose (no header:
+                                          #   stamped at arrival) (geometry_msgs)
     hands:                                # optional; hand name -> its finger bodies
       right_hand: [right_thumb, right_index, right_middle]
     objects: [long_side_1, handle]        # optional; at least one body overall

@@ -118,7 +118,8 @@ class InteractionNode(Node):
         self.outputs = PhaseOutputs(self.tracker)
         self.constraint_schedule = PublicationSchedule(self.config["constraint_period"])
 
-        self.expected_frame_id: str = self.config["expected_frame_id"]
+        # None: the first pose decides (expected_frame_id ""); Pose input has no frame at all.
+        self.expected_frame_id: str | None = self.config["expected_frame_id"] or None
         self.foreign_frame = [0] * len(self.bodies)
         self.undecodable = [0] * len(self.bodies)
         self.callback_errors = 0
@@ -163,7 +164,7 @@ class InteractionNode(Node):
             # One TFMessage topic carries every body (as the offline reader reads it).
             self.create_subscription(TFMessage, self.scene.tf_topic, self.on_tf, input_qos)
         else:
-            self.decode_pose = pose_decoder(self.scene)
+            self.decode_pose = pose_decoder(self.scene, lambda: self.get_clock().now().nanoseconds)
             for index, body in enumerate(self.bodies):
                 self.create_subscription(
                     pose_message_class(self.scene),
@@ -172,6 +173,11 @@ class InteractionNode(Node):
                     input_qos,
                     raw=True,
                 )
+        if self.scene.pose_type == "Pose":
+            self.get_logger().info(
+                "geometry_msgs/Pose has no header: samples are stamped when they arrive, on the "
+                "node's clock, and no frame is checked"
+            )
         # Wall clock, not /clock: a replay that stops or dies must still be reported.
         self.create_timer(
             self.config["diagnostics_period"],
@@ -257,7 +263,7 @@ class InteractionNode(Node):
             self.process(frame, arrival)
 
     def _frame_id_ok(self, body_index: int, frame_id: str) -> bool:
-        if not self.expected_frame_id:
+        if self.expected_frame_id is None:
             self.expected_frame_id = frame_id
             self.get_logger().info(f"poses are expected in frame '{frame_id[:64]}'")
         if frame_id == self.expected_frame_id:

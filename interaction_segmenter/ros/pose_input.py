@@ -1,6 +1,10 @@
 """Per-body pose input of the live nodes: the scene's `pose_type` as a message class, and its
 raw CDR bytes as one `DecodedPose`.
 
+Header-less ``geometry_msgs/Pose`` has no stamp and no frame: a sample is stamped when it
+arrives, on the node's clock (the replay's /clock with use_sim_time), with an empty frame_id,
+as the offline reader stamps it with the bag's receive time.
+
 The nodes subscribe raw bytes: the plain little-endian layout is decoded by `io.cdr` (a tenth
 of the cost of a Python message object, for thousands of poses per second); anything else
 goes through rclpy's general deserialiser, and bytes that are not the message type give None
@@ -12,17 +16,23 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Any
 
-from geometry_msgs.msg import PoseStamped, TransformStamped
+from geometry_msgs.msg import Pose, PoseStamped, TransformStamped
 from rclpy.serialization import deserialize_message
 
+from interaction_segmenter.common.stamps import NS_PER_S
 from interaction_segmenter.common.types import Scene
 from interaction_segmenter.io.cdr import (
     DecodedPose,
+    decode_plain_pose,
     decode_pose_stamped,
     decode_transform_stamped,
 )
 
-_CLASSES: dict[str, type] = {"PoseStamped": PoseStamped, "TransformStamped": TransformStamped}
+_CLASSES: dict[str, type] = {
+    "PoseStamped": PoseStamped,
+    "TransformStamped": TransformStamped,
+    "Pose": Pose,
+}
 
 
 def pose_message_class(scene: Scene) -> Any:
@@ -52,11 +62,27 @@ _DECODERS = {
 }
 
 
-def pose_decoder(scene: Scene) -> Callable[[bytes], DecodedPose | None]:
+def pose_decoder(scene: Scene, now_ns: Callable[[], int]) -> Callable[[bytes], DecodedPose | None]:
     """A function from the raw bytes of one pose message of `scene` to its `DecodedPose`, or
-    None when the bytes are not such a message."""
-    fast, from_message = _DECODERS[scene.pose_type]
+    None when the bytes are not such a message. `now_ns`: the node's clock (stamps of Pose)."""
     message_class = _CLASSES[scene.pose_type]
+    if scene.pose_type == "Pose":
+
+        def decode_plain(raw: bytes) -> DecodedPose | None:
+            values = decode_plain_pose(raw)
+            if values is None:
+                try:
+                    msg = deserialize_message(raw, message_class)
+                except Exception:  # bytes that are not a Pose: the caller counts them
+                    return None
+                p, q = msg.position, msg.orientation
+                values = (p.x, p.y, p.z, q.x, q.y, q.z, q.w)
+            x, y, z, qx, qy, qz, qw = values
+            sec, nanosec = divmod(now_ns(), NS_PER_S)
+            return DecodedPose(sec, nanosec, "", (x, y, z), (qx, qy, qz, qw))
+
+        return decode_plain
+    fast, from_message = _DECODERS[scene.pose_type]
 
     def decode(raw: bytes) -> DecodedPose | None:
         pose = fast(raw)

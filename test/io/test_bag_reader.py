@@ -23,6 +23,8 @@ from interaction_segmenter.common.stamps import stamp_seconds
 from interaction_segmenter.common.types import Scene
 from interaction_segmenter.io.bag_reader import read_recording, read_segments, read_tracks
 from interaction_segmenter.io.cdr import (
+    decode_plain_pose,
+    decode_plain_poses,
     decode_pose_stamped,
     decode_stamped_doubles,
     decode_transform_stamped,
@@ -33,6 +35,7 @@ TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 T = TYPESTORE.types
 POSE = "geometry_msgs/msg/PoseStamped"
 TRANSFORM = "geometry_msgs/msg/TransformStamped"
+PLAIN_POSE = "geometry_msgs/msg/Pose"
 BASE_SEC = 1_700_000_000
 REPO = Path(__file__).resolve().parents[2]
 
@@ -330,6 +333,35 @@ def test_transform_stamped_topics_read_as_their_pose_stamped_twins(tmp_path: Pat
     # Read with the default scene, the type mismatch says which setting reads it.
     with pytest.raises(FileFormatError, match="pose_type: TransformStamped"):
         read_recording(tmp_path / "transforms", SCENE)
+
+
+def test_header_less_poses_are_read_with_their_receive_times(tmp_path: Path) -> None:
+    """geometry_msgs/Pose (no header): the same samples as the PoseStamped twins read with
+    receive stamps, bulk-decoded or (big-endian) through rosbags; garbage is counted."""
+    truth = make_truth(seed=9)
+    poses = pose_messages(truth)
+    plain = [Out(o.topic, PLAIN_POSE, o.receive_ns, o.message.pose) for o in poses]
+    for o in plain[::4]:
+        o.message = TYPESTORE.serialize_cdr(o.message, PLAIN_POSE, little_endian=False)
+    plain.append(Out(plain[0].topic, PLAIN_POSE, plain[-1].receive_ns + 1, b"\x00\x01\x00\x00"))
+    by_pose, _ = read_recording(write_bag(tmp_path / "poses", poses), SCENE, stamps="receive")
+    scene = dataclasses.replace(SCENE, pose_type="Pose")
+    with pytest.warns(FileFormatWarning, match="1 undecodable"):
+        by_plain, report = read_recording(write_bag(tmp_path / "plain", plain), scene)
+    assert report.stamps == "receive"
+    assert report.bodies[plain[0].topic.split("/")[2]].undecodable == 1
+    for body in SCENE.tracked_bodies:
+        for field in ("stamps", "positions", "quaternions"):
+            np.testing.assert_array_equal(
+                getattr(by_plain.bodies[body], field), getattr(by_pose.bodies[body], field)
+            )
+    one = TYPESTORE.serialize_cdr(poses[0].message.pose, PLAIN_POSE)
+    p, q = poses[0].message.pose.position, poses[0].message.pose.orientation
+    assert decode_plain_pose(one) == (p.x, p.y, p.z, q.x, q.y, q.z, q.w)
+    assert decode_plain_pose(bytes(one)[:-1]) is None
+    values, decoded = decode_plain_poses([one, bytes(one) + b"x"])
+    assert decoded.tolist() == [True, False]
+    np.testing.assert_array_equal(values[0], [p.x, p.y, p.z, q.x, q.y, q.z, q.w])
 
 
 def test_missing_samples_and_sign_flips_on_the_frame_clock(tmp_path: Path) -> None:

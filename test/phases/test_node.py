@@ -21,7 +21,7 @@ import pytest
 import rclpy
 import rclpy.executors
 from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import PoseStamped, TransformStamped
+from geometry_msgs.msg import Pose, PoseStamped, TransformStamped
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from support.ros_env import VENV_PYTHON, isolated_ros_env, joined_context
 from tf2_msgs.msg import TFMessage
@@ -304,9 +304,11 @@ def node_session(tmp_path: Path, scene: Scene) -> Iterator[NodeSession]:
         if scene.tf_topic:
             publishers = {"tf": recorder.create_publisher(TFMessage, scene.tf_topic, qos)}
         else:
-            message_class = (
-                TransformStamped if scene.pose_type == "TransformStamped" else PoseStamped
-            )
+            message_class = {
+                "PoseStamped": PoseStamped,
+                "TransformStamped": TransformStamped,
+                "Pose": Pose,
+            }[scene.pose_type]
             publishers = {
                 b: recorder.create_publisher(message_class, scene.topic_of(b), qos)
                 for b in PUBLISHED
@@ -391,13 +393,16 @@ def test_header_stamps_jumping_back_start_a_new_segment(tmp_path: Path) -> None:
     assert times.max() > start + 0.3 and times.min() < start - 25  # both segments published
 
 
-def _run_node_on(tmp_path: Path, scene: Scene, send_frame) -> tuple[object, dict[str, str]]:
+def _run_node_on(
+    tmp_path: Path, scene: Scene, send_frame, speed: float = 2.0
+) -> tuple[object, dict[str, str]]:
     """Start the node on `scene`, call `send_frame(publishers, k)` for every frame of the
-    motion, return the decoded phases and the last diagnostics."""
+    motion (`speed` x real time), return the decoded phases and the last diagnostics."""
     with node_session(tmp_path, scene) as session:
+        start = time.monotonic()
         for k in range(int(3.0 * RATE)):
             send_frame(session.publishers, k)
-            time.sleep(1.0 / (2 * RATE))
+            time.sleep(max(0.0, start + (k + 1) / (speed * RATE) - time.monotonic()))
         time.sleep(1.5)
         assert session.node.poll() is None, "the node died"
         return decode_phase_arrays(list(session.recorder.phases)), session.status()
@@ -455,3 +460,35 @@ def test_tf_and_transform_stamped_input_give_the_same_phases_as_pose_stamped_inp
         np.testing.assert_array_equal(other.states[:, :n], by_pose.states[:, :n])
         np.testing.assert_array_equal(other.probabilities[:, :n], by_pose.probabilities[:, :n])
     assert by_pose.states.any()
+
+
+def test_header_less_pose_input_is_stamped_on_arrival(tmp_path: Path) -> None:
+    """geometry_msgs/Pose has no stamp: the node stamps samples when they arrive (its clock),
+    so sent at real time they form the motion's frames and its phases."""
+    samples = motion(seconds=3.0)
+    scene = dataclasses.replace(SCENE, objects=("box", "plate"))
+
+    def send_poses(publishers, k: int) -> None:
+        for body in PUBLISHED:
+            publishers[body].publish(pose_stamped(*samples[body][k]))
+
+    def send_plain(publishers, k: int) -> None:
+        for body in PUBLISHED:
+            publishers[body].publish(pose_stamped(*samples[body][k]).pose)
+
+    by_pose, _ = _run_node_on(tmp_path, scene, send_poses, speed=1.0)
+    plain = dataclasses.replace(scene, pose_topic="/plain/{body}", pose_type="Pose")
+    by_plain, status = _run_node_on(tmp_path, plain, send_plain, speed=1.0)
+    share_pose = by_pose.states.mean(axis=1)
+    share_plain = by_plain.states.mean(axis=1)
+    print(
+        f"\nPose input: {status['samples_accepted']} of {5 * 360} samples accepted, "
+        f"{len(by_plain.frame_indices)} frames (PoseStamped {len(by_pose.frame_indices)}); "
+        f"shares in phase {share_plain.round(3)} (PoseStamped {share_pose.round(3)})"
+    )
+    assert int(status["samples_accepted"]) >= 0.9 * 5 * 360  # arrival jitter may merge some
+    assert status["callback_errors"] == "0"
+    assert abs(len(by_plain.frame_indices) - len(by_pose.frame_indices)) < 0.1 * 360
+    # The same motion, so the same share of frames in a phase per pair (timing jitter aside).
+    assert share_pose.max() > 0.2
+    np.testing.assert_allclose(share_plain, share_pose, atol=0.1)

@@ -245,8 +245,15 @@ def _tf_bodies(
     typestore: Typestore,
     stamps: StampSource,
     report: ReadReport,
+    expected_frame_id: str | None,
 ) -> dict[str, PoseCandidates]:
-    """Per-body samples from TFMessage (one message may carry many bodies' transforms)."""
+    """Per-body samples from TFMessage (one message may carry many bodies' transforms).
+
+    As for PoseStamped, transforms of scene bodies in another parent frame than the expected
+    one (`expected_frame_id`; "": the first body transform's; None: no check) are dropped and
+    counted, as the live node drops them."""
+    check_frame = expected_frame_id is not None
+    frame = expected_frame_id or None
     body_names = set(scene.tracked_bodies)
     columns: dict[str, list[list[float]]] = {b: [] for b in scene.tracked_bodies}
     receive_of: dict[str, list[int]] = {b: [] for b in scene.tracked_bodies}
@@ -259,9 +266,15 @@ def _tf_bodies(
             undecodable += 1
             continue
         for transform in message.transforms:
-            frame = transform.child_frame_id.lstrip("/")
-            if frame not in body_names:
-                report.ignored_frames[frame] = report.ignored_frames.get(frame, 0) + 1
+            frame_name = transform.child_frame_id.lstrip("/")
+            if frame_name not in body_names:
+                report.ignored_frames[frame_name] = report.ignored_frames.get(frame_name, 0) + 1
+                continue
+            if check_frame and frame is None:
+                frame = transform.header.frame_id
+            if check_frame and transform.header.frame_id != frame:
+                report.bodies[frame_name].messages += 1
+                report.bodies[frame_name].dropped_foreign_frame += 1
                 continue
             stamp = transform.header.stamp
             if stamps == "receive":
@@ -271,8 +284,9 @@ def _tf_bodies(
             else:
                 seconds = np.nan  # dropped as invalid below
             t, r = transform.transform.translation, transform.transform.rotation
-            columns[frame].append([seconds, t.x, t.y, t.z, r.x, r.y, r.z, r.w])
-            receive_of[frame].append(raw.receive_ns[i])
+            columns[frame_name].append([seconds, t.x, t.y, t.z, r.x, r.y, r.z, r.w])
+            receive_of[frame_name].append(raw.receive_ns[i])
+    report.frame_id = frame
     if undecodable:
         report.warnings.append(
             f"{report.bag}: {scene.tf_topic}: {undecodable} undecodable messages dropped"
@@ -418,7 +432,9 @@ def _read(
 
     typestore = project_typestore()
     if scene.tf_topic:
-        candidates = _tf_bodies(raw[scene.tf_topic], scene, typestore, stamps, report)
+        candidates = _tf_bodies(
+            raw[scene.tf_topic], scene, typestore, stamps, report, expected_frame_id
+        )
     elif scene.pose_msgtype == PLAIN_POSE:
         # No header, so no stamp and no frame: the receive time stamps each sample.
         report.stamps = "receive"

@@ -546,13 +546,14 @@ def test_tf_bag(tmp_path: Path) -> None:
     out = []
     for name, (stamps, positions, quaternions) in truth.items():
         for i, t in enumerate(stamps):
+            parent = "camera" if name == "cup" and i % 5 == 4 else "world"  # 4 of 20 foreign
             frames = [
-                (("/" if i % 2 else "") + name, positions[i], quaternions[i]),
-                ("camera_link", [0, 0, 0], [0, 0, 0, 1]),
+                (("/" if i % 2 else "") + name, positions[i], quaternions[i], parent),
+                ("camera_link", [0, 0, 0], [0, 0, 0, 1], "world"),
             ]
             transforms = [
                 T["geometry_msgs/msg/TransformStamped"](
-                    header=header(t),
+                    header=header(t, frame),
                     child_frame_id=child,
                     transform=T["geometry_msgs/msg/Transform"](
                         translation=T["geometry_msgs/msg/Vector3"](
@@ -563,7 +564,7 @@ def test_tf_bag(tmp_path: Path) -> None:
                         ),
                     ),
                 )
-                for child, p, q in frames
+                for child, p, q, frame in frames
             ]
             out.append(
                 Out(
@@ -574,12 +575,23 @@ def test_tf_bag(tmp_path: Path) -> None:
                 )
             )
     out.sort(key=lambda o: o.receive_ns)
-    recording, report = read_recording(write_bag(tmp_path / "bag", out), scene)
+    bag = write_bag(tmp_path / "bag", out)
+    recording, report = read_recording(bag, scene, warn=False)
     assert report.ignored_frames == {"camera_link": 40}
+    # Transforms in another parent frame are dropped and counted, as PoseStamped ones.
+    assert report.frame_id == "world"
+    assert report.bodies["cup"].dropped_foreign_frame == 4
+    assert report.bodies["cup"].messages == 20 and report.bodies["lid"].dropped == 0
+    in_world = {"cup": np.arange(20) % 5 != 4, "lid": np.ones(20, dtype=bool)}
     for name, (stamps, positions, quaternions) in truth.items():
-        np.testing.assert_array_equal(recording.bodies[name].stamps, expected_seconds(stamps))
-        np.testing.assert_array_equal(recording.bodies[name].positions, positions)
-        np.testing.assert_allclose(recording.bodies[name].quaternions, quaternions, atol=1e-15)
+        keep = in_world[name]
+        np.testing.assert_array_equal(recording.bodies[name].stamps, expected_seconds(stamps[keep]))
+        np.testing.assert_array_equal(recording.bodies[name].positions, positions[keep])
+        np.testing.assert_allclose(
+            recording.bodies[name].quaternions, quaternions[keep], atol=1e-15
+        )
+    _, unchecked = read_recording(bag, scene, warn=False, expected_frame_id=None)
+    assert unchecked.bodies["cup"].kept == 20
 
 
 def test_wrench_tactile_and_joint_state_streams(tmp_path: Path) -> None:

@@ -160,7 +160,7 @@ def test_unknown_keys_warn_once_each_and_are_counted(tmp_path: Path) -> None:
         (
             "rate_hz: 1\npose_topic: '/{body}'\nobjects: [a]\npose_type: TransformStampd\n",
             r"pose_type: 'TransformStampd' is not a pose message type; expected one of "
-            r"PoseStamped, TransformStamped \(did you mean 'TransformStamped'\?\)",
+            r"PoseStamped, TransformStamped, Pose \(did you mean 'TransformStamped'\?\)",
         ),
         (
             "rate_hz: 1\npose_topic: '/{body}'\nobjects: [a]\npose_type: [x]\n",

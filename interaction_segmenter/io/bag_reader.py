@@ -18,9 +18,11 @@ API
 
 Sources
 -------
-* poses: one ``geometry_msgs/msg/PoseStamped`` topic per body (``scene.pose_topic`` with
-  ``{body}``), or, when ``scene.tf_topic`` is set, ``tf2_msgs/msg/TFMessage`` on that topic
-  with ``child_frame_id`` = body name (a leading ``/`` is ignored);
+* poses: one ``geometry_msgs/msg/PoseStamped`` (or, with the scene's ``pose_type``,
+  ``TransformStamped``, or header-less ``Pose`` stamped with the receive time) topic per body
+  (``scene.pose_topic`` with ``{body}``), or, when ``scene.tf_topic`` is set,
+  ``tf2_msgs/msg/TFMessage`` on that topic with ``child_frame_id`` = body name (a leading
+  ``/`` is ignored);
 * ``scene.wrench_topic``: ``geometry_msgs/msg/WrenchStamped`` -> values (N, 6)
   ``force.x force.y force.z torque.x torque.y torque.z``;
 * ``scene.tactile_topic``: ``std_msgs/msg/Float32MultiArray`` -> values (N, D). It has no
@@ -85,6 +87,7 @@ from interaction_segmenter.common.stamps import (
     stamp_seconds,
 )
 from interaction_segmenter.common.types import (
+    POSE_TYPES,
     BoolArray,
     FloatArray,
     PoseTracks,
@@ -95,8 +98,10 @@ from interaction_segmenter.common.types import (
 from interaction_segmenter.io.cdr import (
     POSE_STAMPED_DOUBLES,
     WRENCH_STAMPED_DOUBLES,
+    decode_plain_poses,
     decode_pose_stamped,
     decode_stamped_doubles,
+    decode_transform_stamped,
 )
 from interaction_segmenter.io.pose_gate import (
     NDArrayInt,
@@ -119,6 +124,8 @@ from interaction_segmenter.io.typestore import project_typestore
 
 POSE_STAMPED = "geometry_msgs/msg/PoseStamped"
 TF_MESSAGE = "tf2_msgs/msg/TFMessage"
+TRANSFORM_STAMPED = "geometry_msgs/msg/TransformStamped"
+PLAIN_POSE = "geometry_msgs/msg/Pose"
 WRENCH_STAMPED = "geometry_msgs/msg/WrenchStamped"
 FLOAT32_MULTI_ARRAY = "std_msgs/msg/Float32MultiArray"
 JOINT_STATE = "sensor_msgs/msg/JointState"
@@ -133,6 +140,7 @@ def _stamped_doubles(
     stamps: StampSource,
     counts: TopicCounts,
     frame_id: str | None = None,
+    child_frame: bool = False,
 ) -> tuple[FloatArray, FloatArray, BoolArray]:
     """Stamps (N,), values (N, n_doubles) and a usable mask of fixed-layout stamped messages.
 
@@ -142,7 +150,7 @@ def _stamped_doubles(
     node drops them.
     """
     counts.messages += len(raw.data)
-    decoded = decode_stamped_doubles(raw.data, n_doubles, frame_id)
+    decoded = decode_stamped_doubles(raw.data, n_doubles, frame_id, child_frame)
     usable = decoded.decoded.copy()
     in_frame = decoded.frame_matches
     for i in np.flatnonzero(~decoded.decoded):
@@ -171,6 +179,24 @@ def _stamped_doubles(
     return times, decoded.values, usable
 
 
+def _plain_poses(
+    raw: RawTopic, typestore: Typestore, counts: TopicCounts
+) -> tuple[FloatArray, BoolArray]:
+    """Values (N, 7) and a usable mask of header-less Pose messages (bulk, then rosbags)."""
+    counts.messages += len(raw.data)
+    values, usable = decode_plain_poses(raw.data)
+    for i in np.flatnonzero(~usable):
+        try:
+            message: Any = typestore.deserialize_cdr(raw.data[i], raw.msgtype)
+        except Exception:  # rosbags raises assorted errors on garbage bytes
+            counts.undecodable += 1
+            continue
+        p, q = message.position, message.orientation
+        values[i] = [p.x, p.y, p.z, q.x, q.y, q.z, q.w]
+        usable[i] = True
+    return values, usable
+
+
 def _first_frame_id(pose_raw: Sequence[RawTopic], typestore: Typestore) -> str | None:
     """The frame_id of the first pose message in arrival order that decodes (the frame the
     live node then expects), or None when none does."""
@@ -182,11 +208,16 @@ def _first_frame_id(pose_raw: Sequence[RawTopic], typestore: Typestore) -> str |
     )
     for _, topic, i in arrivals:
         data = pose_raw[topic].data[i]
-        pose = decode_pose_stamped(data)
+        msgtype = pose_raw[topic].msgtype
+        pose = (
+            decode_transform_stamped(data)
+            if msgtype == TRANSFORM_STAMPED
+            else decode_pose_stamped(data)
+        )
         if pose is not None:
             return pose.frame_id
         try:
-            message: Any = typestore.deserialize_cdr(data, POSE_STAMPED)
+            message: Any = typestore.deserialize_cdr(data, msgtype)
             return str(message.header.frame_id)
         except Exception:  # garbage bytes: the next message decides
             continue
@@ -196,6 +227,11 @@ def _first_frame_id(pose_raw: Sequence[RawTopic], typestore: Typestore) -> str |
 def _pose_doubles(message: Any) -> list[float]:
     p, q = message.pose.position, message.pose.orientation
     return [p.x, p.y, p.z, q.x, q.y, q.z, q.w]
+
+
+def _transform_doubles(message: Any) -> list[float]:
+    t, r = message.transform.translation, message.transform.rotation
+    return [t.x, t.y, t.z, r.x, r.y, r.z, r.w]
 
 
 def _wrench_doubles(message: Any) -> list[float]:
@@ -209,8 +245,15 @@ def _tf_bodies(
     typestore: Typestore,
     stamps: StampSource,
     report: ReadReport,
+    expected_frame_id: str | None,
 ) -> dict[str, PoseCandidates]:
-    """Per-body samples from TFMessage (one message may carry many bodies' transforms)."""
+    """Per-body samples from TFMessage (one message may carry many bodies' transforms).
+
+    As for PoseStamped, transforms of scene bodies in another parent frame than the expected
+    one (`expected_frame_id`; "": the first body transform's; None: no check) are dropped and
+    counted, as the live node drops them."""
+    check_frame = expected_frame_id is not None
+    frame = expected_frame_id or None
     body_names = set(scene.tracked_bodies)
     columns: dict[str, list[list[float]]] = {b: [] for b in scene.tracked_bodies}
     receive_of: dict[str, list[int]] = {b: [] for b in scene.tracked_bodies}
@@ -223,9 +266,15 @@ def _tf_bodies(
             undecodable += 1
             continue
         for transform in message.transforms:
-            frame = transform.child_frame_id.lstrip("/")
-            if frame not in body_names:
-                report.ignored_frames[frame] = report.ignored_frames.get(frame, 0) + 1
+            frame_name = transform.child_frame_id.lstrip("/")
+            if frame_name not in body_names:
+                report.ignored_frames[frame_name] = report.ignored_frames.get(frame_name, 0) + 1
+                continue
+            if check_frame and frame is None:
+                frame = transform.header.frame_id
+            if check_frame and transform.header.frame_id != frame:
+                report.bodies[frame_name].messages += 1
+                report.bodies[frame_name].dropped_foreign_frame += 1
                 continue
             stamp = transform.header.stamp
             if stamps == "receive":
@@ -235,8 +284,9 @@ def _tf_bodies(
             else:
                 seconds = np.nan  # dropped as invalid below
             t, r = transform.transform.translation, transform.transform.rotation
-            columns[frame].append([seconds, t.x, t.y, t.z, r.x, r.y, r.z, r.w])
-            receive_of[frame].append(raw.receive_ns[i])
+            columns[frame_name].append([seconds, t.x, t.y, t.z, r.x, r.y, r.z, r.w])
+            receive_of[frame_name].append(raw.receive_ns[i])
+    report.frame_id = frame
     if undecodable:
         report.warnings.append(
             f"{report.bag}: {scene.tf_topic}: {undecodable} undecodable messages dropped"
@@ -258,6 +308,14 @@ def _open_error(source: str, error: Exception) -> FileFormatError:
     return FileFormatError(
         f"{source}: not a readable rosbag2 (not a bag, truncated or corrupt): {detail}"
     )
+
+
+def _pose_type_hint(msgtype: str) -> str:
+    """The scene setting that reads `msgtype` as poses, when there is one."""
+    for name, pose_msgtype in POSE_TYPES.items():
+        if msgtype == pose_msgtype:
+            return f" (a scene with pose_type: {name} reads it)"
+    return ""
 
 
 def _read_raw(
@@ -284,6 +342,7 @@ def _read_raw(
                         raise FileFormatError(
                             f"{source}: topic {connection.topic}: message type "
                             f"{connection.msgtype}, the scene expects {expected}"
+                            + _pose_type_hint(connection.msgtype)
                         )
                     connections.append(connection)
                 else:
@@ -343,7 +402,7 @@ def _read(
     pose_topics: dict[str, str] = (
         {scene.tf_topic: TF_MESSAGE}
         if scene.tf_topic
-        else {scene.topic_of(b): POSE_STAMPED for b in scene.tracked_bodies}
+        else {scene.topic_of(b): scene.pose_msgtype for b in scene.tracked_bodies}
     )
     stream_topics = {
         topic: msgtype
@@ -373,7 +432,19 @@ def _read(
 
     typestore = project_typestore()
     if scene.tf_topic:
-        candidates = _tf_bodies(raw[scene.tf_topic], scene, typestore, stamps, report)
+        candidates = _tf_bodies(
+            raw[scene.tf_topic], scene, typestore, stamps, report, expected_frame_id
+        )
+    elif scene.pose_msgtype == PLAIN_POSE:
+        # No header, so no stamp and no frame: the receive time stamps each sample.
+        report.stamps = "receive"
+        candidates = {}
+        for name in scene.tracked_bodies:
+            body_raw = raw[scene.topic_of(name)]
+            counts = report.bodies[name]
+            poses, usable = _plain_poses(body_raw, typestore, counts)
+            times = receive_seconds(body_raw.receive_ns)
+            candidates[name] = pose_candidates(times, poses, usable, body_raw.receive_ns, counts)
     else:
         pose_raw = [raw[scene.topic_of(name)] for name in scene.tracked_bodies]
         frame = _first_frame_id(pose_raw, typestore) if expected_frame_id == "" else None
@@ -381,14 +452,16 @@ def _read(
         candidates = {}
         for name, body_raw in zip(scene.tracked_bodies, pose_raw, strict=True):
             counts = report.bodies[name]
+            transforms = scene.pose_msgtype == TRANSFORM_STAMPED
             times, poses, usable = _stamped_doubles(
                 body_raw,
                 POSE_STAMPED_DOUBLES,
-                _pose_doubles,
+                _transform_doubles if transforms else _pose_doubles,
                 typestore,
                 stamps,
                 counts,
                 report.frame_id,
+                child_frame=transforms,
             )
             candidates[name] = pose_candidates(times, poses, usable, body_raw.receive_ns, counts)
     n_segments = gate_stamps(candidates, report.bodies, max_stamp_jump_s, report)

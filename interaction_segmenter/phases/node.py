@@ -1,6 +1,7 @@
 """Live interaction node: mocap poses in, interaction phases and constraints out.
 
-Subscribes to one geometry_msgs/PoseStamped topic per scene body (sensor-data QoS by
+Subscribes to one geometry_msgs/PoseStamped (or, with the scene's `pose_type`,
+TransformStamped) topic per scene body, or to the scene's `tf_topic` (sensor-data QoS by
 default), assembles frames on the scene clock (`common.frames.FrameAssembler`: a body
 without a sample in a frame is a missing sample), runs the streaming interaction
 pipeline (`phases.tracker.InteractionTracker`: CRF per finger-object and object-object
@@ -26,14 +27,14 @@ from __future__ import annotations
 import sys
 import time
 from collections import deque
-from collections.abc import Sequence
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
 from functools import partial
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from geometry_msgs.msg import PoseStamped
 from interaction_segmenter_msgs.msg import (
     ConstraintArray,
     InteractionPhaseArray,
@@ -49,7 +50,6 @@ from rclpy.qos import (
     ReliabilityPolicy,
     qos_profile_sensor_data,
 )
-from rclpy.serialization import deserialize_message
 from std_srvs.srv import Trigger
 from tf2_msgs.msg import TFMessage
 
@@ -62,7 +62,7 @@ from interaction_segmenter.common.health import (
 )
 from interaction_segmenter.common.params import ParameterError
 from interaction_segmenter.common.stamps import NS_PER_S, stamp_seconds
-from interaction_segmenter.io.cdr import DecodedPose, decode_pose_stamped
+from interaction_segmenter.io.cdr import DecodedPose
 from interaction_segmenter.io.scene import load_scene
 from interaction_segmenter.phases.constraint_messages import constraint_array_bytes
 from interaction_segmenter.phases.constraint_timeline import PublicationSchedule
@@ -79,6 +79,11 @@ from interaction_segmenter.phases.tracker import InteractionTracker
 from interaction_segmenter.phases.visualization import constraint_tf_bytes
 from interaction_segmenter.ros.node_main import run_node
 from interaction_segmenter.ros.parameters import accept_live_changes, declare_all
+from interaction_segmenter.ros.pose_input import (
+    pose_decoder,
+    pose_message_class,
+    pose_of_transform,
+)
 
 LEVELS = {
     "OK": DiagnosticStatus.OK,
@@ -117,7 +122,8 @@ class InteractionNode(Node):
         self.outputs = PhaseOutputs(self.tracker)
         self.constraint_schedule = PublicationSchedule(self.config["constraint_period"])
 
-        self.expected_frame_id: str = self.config["expected_frame_id"]
+        # None: the first pose decides (expected_frame_id ""); Pose input has no frame at all.
+        self.expected_frame_id: str | None = self.config["expected_frame_id"] or None
         self.foreign_frame = [0] * len(self.bodies)
         self.undecodable = [0] * len(self.bodies)
         self.callback_errors = 0
@@ -164,14 +170,20 @@ class InteractionNode(Node):
             # One TFMessage topic carries every body (as the offline reader reads it).
             self.create_subscription(TFMessage, self.scene.tf_topic, self.on_tf, input_qos)
         else:
+            self.decode_pose = pose_decoder(self.scene, lambda: self.get_clock().now().nanoseconds)
             for index, body in enumerate(self.bodies):
                 self.create_subscription(
-                    PoseStamped,
+                    pose_message_class(self.scene),
                     self.scene.topic_of(body),
                     partial(self.on_pose, index),
                     input_qos,
                     raw=True,
                 )
+        if self.scene.pose_type == "Pose":
+            self.get_logger().info(
+                "geometry_msgs/Pose has no header: samples are stamped when they arrive, on the "
+                "node's clock, and no frame is checked"
+            )
         # Wall clock, not /clock: a replay that stops or dies must still be reported.
         self.create_timer(
             self.config["diagnostics_period"],
@@ -201,66 +213,40 @@ class InteractionNode(Node):
 
     # --- input ----------------------------------------------------------------------
 
-    def on_pose(self, body_index: int, raw: bytes) -> None:
+    @contextmanager
+    def _input_callback(self, what: Callable[[], str]) -> Iterator[float]:
+        """Around every input callback: yields the arrival time; an exception is counted and
+        logged (throttled), never raised (one bad message must never stop the node); the
+        callback's duration goes to the diagnostics."""
         arrival = time.perf_counter()
-        self.last_arrival[body_index] = time.monotonic()
         try:
-            pose = decode_pose_stamped(raw)
-            if pose is None:  # not the plain little-endian layout: the general deserialiser
-                try:
-                    msg = deserialize_message(raw, PoseStamped)
-                except Exception:  # bytes that are not a PoseStamped: a counted drop
-                    self.undecodable[body_index] += 1
-                    return
-                p, q, stamp = msg.pose.position, msg.pose.orientation, msg.header.stamp
-                pose = DecodedPose(
-                    stamp.sec,
-                    stamp.nanosec,
-                    msg.header.frame_id,
-                    (p.x, p.y, p.z),
-                    (q.x, q.y, q.z, q.w),
-                )
-            self.on_sample(body_index, pose, arrival)
-        except Exception as error:  # one bad message must never stop the node
+            yield arrival
+        except Exception as error:
             self.callback_errors += 1
-            self.get_logger().error(
-                f"dropped a pose of {self.bodies[body_index]}: {error!r}"[:300],
-                throttle_duration_sec=5.0,
-            )
+            self.get_logger().error(f"dropped {what()}: {error!r}"[:300], throttle_duration_sec=5.0)
         finally:
             self.callback_ms.append((time.perf_counter() - arrival) * 1e3)
+
+    def on_pose(self, body_index: int, raw: bytes) -> None:
+        with self._input_callback(lambda: f"a pose of {self.bodies[body_index]}") as arrival:
+            self.last_arrival[body_index] = time.monotonic()
+            pose = self.decode_pose(raw)
+            if pose is None:  # bytes that are not a pose message: a counted drop
+                self.undecodable[body_index] += 1
+                return
+            self.on_sample(body_index, pose, arrival)
 
     def on_tf(self, message: Any) -> None:
         """`tf2_msgs/TFMessage` input (scene `tf_topic`): each transform whose child frame is a
         scene body is one pose sample of it (a leading / is ignored, as offline)."""
-        arrival = time.perf_counter()
-        try:
+        with self._input_callback(lambda: "a TF message") as arrival:
             for transform in message.transforms:
                 index = self.body_index.get(transform.child_frame_id.lstrip("/"))
                 if index is None:
                     self.ignored_tf_frames += 1
                     continue
                 self.last_arrival[index] = time.monotonic()
-                t, r, stamp = (
-                    transform.transform.translation,
-                    transform.transform.rotation,
-                    transform.header.stamp,
-                )
-                pose = DecodedPose(
-                    stamp.sec,
-                    stamp.nanosec,
-                    transform.header.frame_id,
-                    (t.x, t.y, t.z),
-                    (r.x, r.y, r.z, r.w),
-                )
-                self.on_sample(index, pose, arrival)
-        except Exception as error:  # one bad message must never stop the node
-            self.callback_errors += 1
-            self.get_logger().error(
-                f"dropped a TF message: {error!r}"[:300], throttle_duration_sec=5.0
-            )
-        finally:
-            self.callback_ms.append((time.perf_counter() - arrival) * 1e3)
+                self.on_sample(index, pose_of_transform(transform), arrival)
 
     def on_sample(self, body_index: int, pose: DecodedPose, arrival: float) -> None:
         """One decoded pose sample of a body, from any input: checked, gated, framed."""
@@ -283,7 +269,7 @@ class InteractionNode(Node):
             self.process(frame, arrival)
 
     def _frame_id_ok(self, body_index: int, frame_id: str) -> bool:
-        if not self.expected_frame_id:
+        if self.expected_frame_id is None:
             self.expected_frame_id = frame_id
             self.get_logger().info(f"poses are expected in frame '{frame_id[:64]}'")
         if frame_id == self.expected_frame_id:

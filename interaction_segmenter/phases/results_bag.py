@@ -6,7 +6,8 @@ and logged at its frame time, on the time origin of the input bag (the frame clo
 poses' header stamps, or on the receive times with ``stamp_source: receive``). Topics:
 
 * the input poses as the analysis used them, on the topics they were read from: one
-  ``geometry_msgs/PoseStamped`` per body and frame on its pose topic (a scene with
+  ``geometry_msgs/PoseStamped`` per body and frame on its pose topic (the scene's
+  ``pose_type`` when it names another: TransformStamped, or Pose; a scene with
   ``tf_topic``: the /tf transforms below, also on that topic when it is not /tf). These are the
   frame-clock poses (the nearest sample within half a frame, or interpolated across a gap of
   at most ``max_gap``), so a body missing from a frame has no message there;
@@ -58,14 +59,13 @@ from interaction_segmenter.phases.model import PAIR_KINDS
 from interaction_segmenter.phases.visualization import (
     DEFAULT_WORLD_FRAME,
     MARKER_ARRAY,
-    POSE_STAMPED,
     TF_MESSAGE,
     PairMarker,
     body_marker_layout,
     constraint_marker_bytes,
     constraint_tf_bytes,
+    input_pose_layout,
     pair_marker_layout,
-    pose_layout,
     tf_layout,
 )
 
@@ -104,7 +104,7 @@ def input_pose_topics(scene: Scene, bodies: Sequence[str]) -> dict[str, str]:
     """Topic -> type of the input poses as written (see the module docstring)."""
     if scene.tf_topic:
         return {scene.tf_topic: TF_MESSAGE}
-    return {scene.topic_of(body): POSE_STAMPED for body in bodies}
+    return {scene.topic_of(body): scene.pose_msgtype for body in bodies}
 
 
 def results_topics(scene: Scene, bodies: Sequence[str] | None = None) -> dict[str, str]:
@@ -153,12 +153,15 @@ class _Writer:
         # --- channels, and the rank of each topic within a frame (the order they are written)
         add = out.add_channel
         self.pose_channels: list[int] = []
+        self.pose_layouts: list[FixedLayout] = []
         self.extra_tf_channel: int | None = None
         if scene.tf_topic:
             if scene.tf_topic != TF_TOPIC:
                 self.extra_tf_channel = add(scene.tf_topic, TF_MESSAGE)
         else:
-            self.pose_channels = [add(scene.topic_of(body), POSE_STAMPED) for body in self.bodies]
+            msgtype = scene.pose_msgtype
+            self.pose_channels = [add(scene.topic_of(body), msgtype) for body in self.bodies]
+            self.pose_layouts = [input_pose_layout(msgtype, world, body) for body in self.bodies]
         self.tf_channel = add(TF_TOPIC, TF_MESSAGE)
         self.tf_static_channel = add(TF_STATIC_TOPIC, TF_MESSAGE, latched=True)
         self.body_marker_channel = add(BODY_MARKERS_TOPIC, MARKER_ARRAY)
@@ -168,7 +171,6 @@ class _Writer:
         self.hand_channel = add(HAND_PHASES_TOPIC, PHASE_ARRAY_TYPE)
         self.constraint_channel = add(CONSTRAINTS_TOPIC, CONSTRAINT_ARRAY_TYPE, latched=True)
         # --- encoders
-        self.pose_layout = pose_layout(world)
         self.tf_layouts: dict[bytes, tuple[FixedLayout, NDArray[np.intp]]] = {}
         self.pair_layouts: dict[bytes, FixedLayout] = {}
         self.phase_encoder = PhaseArrayEncoder(pair_specs(content.layout))
@@ -288,7 +290,7 @@ class _Writer:
             batch = MessageBatch()
             log_ns = self.log_ns[chunk]
             for b, channel in enumerate(self.pose_channels):
-                rows = self.pose_layout.encode(
+                rows = self.pose_layouts[b].encode(
                     {
                         "sec": self.sec[chunk],
                         "nanosec": self.nanosec[chunk],

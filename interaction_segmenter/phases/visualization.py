@@ -39,6 +39,8 @@ from interaction_segmenter.io.cdr_template import FixedLayout
 from interaction_segmenter.io.typestore import project_typestore
 
 POSE_STAMPED = "geometry_msgs/msg/PoseStamped"
+TRANSFORM_STAMPED = "geometry_msgs/msg/TransformStamped"
+POSE = "geometry_msgs/msg/Pose"
 TF_MESSAGE = "tf2_msgs/msg/TFMessage"
 MARKER_ARRAY = "visualization_msgs/msg/MarkerArray"
 DEFAULT_WORLD_FRAME = "world"
@@ -141,6 +143,48 @@ def pose_layout(frame_id: str) -> FixedLayout:
     return FixedLayout(
         POSE_STAMPED, build, {**_TIME_FIELDS, "position": "<f8", "orientation": "<f8"}
     )
+
+
+def transform_layout(frame_id: str, child: str) -> FixedLayout:
+    """TransformStamped `frame_id` -> `child` (the scene's pose_type TransformStamped): fields
+    sec, nanosec, position (3: the translation), orientation (4)."""
+
+    def build(v: Mapping[str, Any]) -> Any:
+        p, q = v["position"], v["orientation"]
+        return _T[TRANSFORM_STAMPED](
+            header=_header(frame_id, v["sec"], v["nanosec"]),
+            child_frame_id=child,
+            transform=_T["geometry_msgs/msg/Transform"](
+                translation=_T["geometry_msgs/msg/Vector3"](p, p, p),
+                rotation=_quaternion(q, q, q, q),
+            ),
+        )
+
+    return FixedLayout(
+        TRANSFORM_STAMPED, build, {**_TIME_FIELDS, "position": "<f8", "orientation": "<f8"}
+    )
+
+
+def bare_pose_layout() -> FixedLayout:
+    """geometry_msgs/Pose (the scene's pose_type Pose: no header, the log time is its stamp):
+    fields position (3), orientation (4); sec and nanosec have no slot."""
+
+    def build(v: Mapping[str, Any]) -> Any:
+        p, q = v["position"], v["orientation"]
+        return _T[POSE](position=_point(p, p, p), orientation=_quaternion(q, q, q, q))
+
+    return FixedLayout(POSE, build, {**_TIME_FIELDS, "position": "<f8", "orientation": "<f8"})
+
+
+def input_pose_layout(msgtype: str, frame_id: str, body: str) -> FixedLayout:
+    """The layout of a body's input poses in the scene's pose message type."""
+    if msgtype == POSE_STAMPED:
+        return pose_layout(frame_id)
+    if msgtype == TRANSFORM_STAMPED:
+        return transform_layout(frame_id, body)
+    if msgtype == POSE:
+        return bare_pose_layout()
+    raise ValueError(f"no pose layout for {msgtype}")
 
 
 def tf_layout(frame_id: str, children: Sequence[str]) -> FixedLayout:

@@ -389,3 +389,40 @@ def test_the_file_replays_onto_dds_byte_for_byte(shipped: Written, tmp_path: Pat
             # DDS pads a CDR payload to a multiple of 4 bytes.
             want = [raw + bytes(-len(raw) % 4) for _, raw, _ in shipped.messages[topic]]
             assert [r.raw for r in listener.on(topic)] == want, topic
+
+
+@pytest.mark.parametrize("pose_type", ["TransformStamped", "Pose"])
+def test_input_poses_keep_the_scenes_pose_type(
+    on_the_grid: tuple[Written, dict[str, BodySamples]], tmp_path: Path, pose_type: str
+) -> None:
+    """A scene reading TransformStamped or Pose gets its poses back in that type, on the same
+    topics, so that the file replays into a node with the same scene."""
+    import dataclasses
+
+    from interaction_segmenter.commands.analyze import results_content
+    from interaction_segmenter.phases.results_bag import write_results_file
+
+    written, samples = on_the_grid
+    analysis = dataclasses.replace(
+        written.analysis, scene=dataclasses.replace(GRID_SCENE, pose_type=pose_type)
+    )
+    write_results_file(tmp_path / "r.mcap", results_content(analysis))
+    msgtype = f"geometry_msgs/msg/{pose_type}"
+    with AnyReader([tmp_path / "r.mcap"], default_typestore=STORE) as reader:
+        types = {c.topic: c.msgtype for c in reader.connections}
+        box = [
+            (t, STORE.deserialize_cdr(raw, c.msgtype))
+            for c, t, raw in reader.messages()
+            if c.topic == GRID_SCENE.topic_of("box")
+        ]
+    assert {types[GRID_SCENE.topic_of(b)] for b in GRID_SCENE.bodies} == {msgtype}
+    expected = samples["box"]
+    assert [t for t, _ in box] == seconds_to_nanoseconds(expected.stamps).tolist()
+    if pose_type == "TransformStamped":
+        assert {m.child_frame_id for _, m in box} == {"box"}
+        assert [stamp_ns(m.header) for _, m in box] == [t for t, _ in box]
+        got = [[m.transform.translation.x, m.transform.translation.y, m.transform.translation.z]
+               for _, m in box]  # fmt: skip
+    else:
+        got = [[m.position.x, m.position.y, m.position.z] for _, m in box]
+    np.testing.assert_allclose(got, expected.positions, rtol=0, atol=1e-12)

@@ -1,0 +1,96 @@
+"""Per-body pose input of the live nodes: the scene's `pose_type` as a message class, and its
+raw CDR bytes as one `DecodedPose`.
+
+Header-less ``geometry_msgs/Pose`` has no stamp and no frame: a sample is stamped when it
+arrives, on the node's clock (the replay's /clock with use_sim_time), with an empty frame_id,
+as the offline reader stamps it with the bag's receive time.
+
+The nodes subscribe raw bytes: the plain little-endian layout is decoded by `io.cdr` (a tenth
+of the cost of a Python message object, for thousands of poses per second); anything else
+goes through rclpy's general deserialiser, and bytes that are not the message type give None
+(the caller counts them as undecodable).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+from geometry_msgs.msg import Pose, PoseStamped, TransformStamped
+from rclpy.serialization import deserialize_message
+
+from interaction_segmenter.common.stamps import NS_PER_S
+from interaction_segmenter.common.types import Scene
+from interaction_segmenter.io.cdr import (
+    DecodedPose,
+    decode_plain_pose,
+    decode_pose_stamped,
+    decode_transform_stamped,
+)
+
+_CLASSES: dict[str, type] = {
+    "PoseStamped": PoseStamped,
+    "TransformStamped": TransformStamped,
+    "Pose": Pose,
+}
+
+
+def pose_message_class(scene: Scene) -> Any:
+    """The message class of the scene's per-body pose topics (PoseStamped by default)."""
+    return _CLASSES[scene.pose_type]
+
+
+def _from_pose_stamped(msg: Any) -> DecodedPose:
+    p, q, stamp = msg.pose.position, msg.pose.orientation, msg.header.stamp
+    return DecodedPose(
+        stamp.sec, stamp.nanosec, msg.header.frame_id, (p.x, p.y, p.z), (q.x, q.y, q.z, q.w)
+    )
+
+
+def pose_of_transform(msg: Any) -> DecodedPose:
+    """A TransformStamped message object (also one of a TFMessage) as a pose sample."""
+    t, r, stamp = msg.transform.translation, msg.transform.rotation, msg.header.stamp
+    return DecodedPose(
+        stamp.sec, stamp.nanosec, msg.header.frame_id, (t.x, t.y, t.z), (r.x, r.y, r.z, r.w)
+    )
+
+
+_DECODERS: dict[str, tuple[Callable[[bytes], DecodedPose | None], Callable[[Any], DecodedPose]]]
+_DECODERS = {
+    "PoseStamped": (decode_pose_stamped, _from_pose_stamped),
+    "TransformStamped": (decode_transform_stamped, pose_of_transform),
+}
+
+
+def pose_decoder(scene: Scene, now_ns: Callable[[], int]) -> Callable[[bytes], DecodedPose | None]:
+    """A function from the raw bytes of one pose message of `scene` to its `DecodedPose`, or
+    None when the bytes are not such a message. `now_ns`: the node's clock (stamps of Pose)."""
+    message_class = _CLASSES[scene.pose_type]
+    if scene.pose_type == "Pose":
+
+        def decode_plain(raw: bytes) -> DecodedPose | None:
+            values = decode_plain_pose(raw)
+            if values is None:
+                try:
+                    msg = deserialize_message(raw, message_class)
+                except Exception:  # bytes that are not a Pose: the caller counts them
+                    return None
+                p, q = msg.position, msg.orientation
+                values = (p.x, p.y, p.z, q.x, q.y, q.z, q.w)
+            x, y, z, qx, qy, qz, qw = values
+            sec, nanosec = divmod(now_ns(), NS_PER_S)
+            return DecodedPose(sec, nanosec, "", (x, y, z), (qx, qy, qz, qw))
+
+        return decode_plain
+    fast, from_message = _DECODERS[scene.pose_type]
+
+    def decode(raw: bytes) -> DecodedPose | None:
+        pose = fast(raw)
+        if pose is not None:
+            return pose
+        try:
+            return from_message(deserialize_message(raw, message_class))
+        except Exception:  # bytes that are not this message type: the caller counts them
+            return None
+
+    return decode

@@ -161,6 +161,20 @@ class DecodedPose:
     orientation: tuple[float, float, float, float]  # x y z w
 
 
+def _pose_at(
+    message: bytes | memoryview, sec: int, nanosec: int, string_length: int, doubles_at: int
+) -> DecodedPose | None:
+    """The pose whose 7 doubles start at `doubles_at`, with the header's frame_id (None when
+    the frame_id is not UTF-8)."""
+    frame_id = bytes(message[_HEADER_END : _HEADER_END + string_length - 1])
+    x, y, z, qx, qy, qz, qw = _POSE.unpack_from(message, doubles_at)
+    try:
+        name = frame_id.decode()
+    except UnicodeDecodeError:
+        return None
+    return DecodedPose(sec, nanosec, name, (x, y, z), (qx, qy, qz, qw))
+
+
 def decode_pose_stamped(message: bytes | memoryview) -> DecodedPose | None:
     """One PoseStamped from its CDR bytes, or None when it is not the plain little-endian
     layout of the module docstring (the caller then deserialises it the general way).
@@ -176,13 +190,7 @@ def decode_pose_stamped(message: bytes | memoryview) -> DecodedPose | None:
     doubles_at = _doubles_offset(string_length)
     if len(message) != doubles_at + 8 * POSE_STAMPED_DOUBLES:
         return None
-    frame_id = bytes(message[_HEADER_END : _HEADER_END + string_length - 1])
-    x, y, z, qx, qy, qz, qw = _POSE.unpack_from(message, doubles_at)
-    try:
-        name = frame_id.decode()
-    except UnicodeDecodeError:
-        return None
-    return DecodedPose(sec, nanosec, name, (x, y, z), (qx, qy, qz, qw))
+    return _pose_at(message, sec, nanosec, string_length, doubles_at)
 
 
 def decode_transform_stamped(message: bytes | memoryview) -> DecodedPose | None:
@@ -200,13 +208,7 @@ def decode_transform_stamped(message: bytes | memoryview) -> DecodedPose | None:
     doubles_at = _doubles_after_child(child_at, child_length)
     if child_length < 1 or len(message) != doubles_at + 8 * POSE_STAMPED_DOUBLES:
         return None
-    frame_id = bytes(message[_HEADER_END : _HEADER_END + string_length - 1])
-    x, y, z, qx, qy, qz, qw = _POSE.unpack_from(message, doubles_at)
-    try:
-        name = frame_id.decode()
-    except UnicodeDecodeError:
-        return None
-    return DecodedPose(sec, nanosec, name, (x, y, z), (qx, qy, qz, qw))
+    return _pose_at(message, sec, nanosec, string_length, doubles_at)
 
 
 _PLAIN_POSE_BYTES = 4 + 8 * POSE_STAMPED_DOUBLES

@@ -62,6 +62,18 @@ def check_output_dir(path: str | Path, force: bool, what: str = "--out") -> Path
     return out
 
 
+def _process_umask() -> int:
+    # os.umask can only be read by setting it; done once, at import, before any thread.
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
+# Output files get the permissions a plain open() would give them (mkstemp makes them 0600,
+# which would keep results from the rest of a lab's group).
+_FILE_MODE = 0o666 & ~_process_umask()
+
+
 @contextmanager
 def atomic_path(path: str | Path) -> Iterator[Path]:
     """A temporary file name beside `path`; renamed to `path` when the block ends normally,
@@ -69,6 +81,7 @@ def atomic_path(path: str | Path) -> Iterator[Path]:
     target = Path(path)
     target.parent.mkdir(parents=True, exist_ok=True)
     handle, temporary = tempfile.mkstemp(prefix=f".{target.name}.", dir=target.parent)
+    os.fchmod(handle, _FILE_MODE)
     os.close(handle)
     try:
         yield Path(temporary)
@@ -94,7 +107,7 @@ def build_dir_atomic(path: str | Path, build: Callable[[Path], object]) -> None:
     target = Path(path)
     target.parent.mkdir(parents=True, exist_ok=True)
     workspace = Path(tempfile.mkdtemp(prefix=f".{target.name}.", dir=target.parent))
-    staging = workspace / target.name
+    staging = workspace / target.name  # created by `build` with the process umask
     try:
         build(staging)
         if target.exists():

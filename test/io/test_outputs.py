@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import errno
 import os
+import stat
 from pathlib import Path
 
 import pytest
@@ -90,3 +91,12 @@ def test_a_folder_without_write_permission_is_refused(
         check_output_dir(locked / "out", force=False)
     with pytest.raises(UserFacingError, match="no permission to write in"):
         check_output_file(locked / "m.json", force=False)
+
+
+def test_written_files_get_the_permissions_of_a_plain_open(tmp_path: Path) -> None:
+    """Not mkstemp's 0600: a lab's group must be able to read the results."""
+    plain = tmp_path / "plain.txt"
+    plain.write_text("x")
+    written = tmp_path / "results.json"
+    write_text_atomic(written, "{}")
+    assert stat.S_IMODE(written.stat().st_mode) == stat.S_IMODE(plain.stat().st_mode)

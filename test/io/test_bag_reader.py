@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import shutil
 import warnings
 from collections.abc import Iterable
@@ -21,12 +22,20 @@ from interaction_segmenter.common.frames import FrameAssembler, FrameClock, trac
 from interaction_segmenter.common.stamps import stamp_seconds
 from interaction_segmenter.common.types import Scene
 from interaction_segmenter.io.bag_reader import read_recording, read_segments, read_tracks
-from interaction_segmenter.io.cdr import decode_pose_stamped, decode_stamped_doubles
+from interaction_segmenter.io.cdr import (
+    decode_plain_pose,
+    decode_plain_poses,
+    decode_pose_stamped,
+    decode_stamped_doubles,
+    decode_transform_stamped,
+)
 from interaction_segmenter.io.scene import load_scene
 
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 T = TYPESTORE.types
 POSE = "geometry_msgs/msg/PoseStamped"
+TRANSFORM = "geometry_msgs/msg/TransformStamped"
+PLAIN_POSE = "geometry_msgs/msg/Pose"
 BASE_SEC = 1_700_000_000
 REPO = Path(__file__).resolve().parents[2]
 
@@ -258,6 +267,103 @@ def test_single_pose_decoder_agrees_with_rosbags_deserialiser() -> None:
     assert decode_pose_stamped(big_endian) is None  # left to the general deserialiser
 
 
+def transform_message(pose: Any, child_frame_id: str) -> Any:
+    """The TransformStamped carrying the same stamp, frame and pose as PoseStamped `pose`."""
+    p, q = pose.pose.position, pose.pose.orientation
+    return T[TRANSFORM](
+        header=pose.header,
+        child_frame_id=child_frame_id,
+        transform=T["geometry_msgs/msg/Transform"](
+            translation=T["geometry_msgs/msg/Vector3"](x=p.x, y=p.y, z=p.z),
+            rotation=T["geometry_msgs/msg/Quaternion"](x=q.x, y=q.y, z=q.z, w=q.w),
+        ),
+    )
+
+
+def test_transform_stamped_decoders_agree_with_rosbags_deserialiser() -> None:
+    """Every combination of frame_id and child_frame_id length (alignment cases 0-7 of both),
+    in bulk and one by one; malformed sizes are left to the general deserialiser."""
+    rng = np.random.default_rng(6)
+    raws, messages = [], []
+    for frame_length in range(0, 10):
+        for child_length in range(0, 10):
+            pose = pose_message(
+                rng.uniform(0, 100), rng.normal(size=3), rng.normal(size=4), "w" * frame_length
+            )
+            message = transform_message(pose, "c" * child_length)
+            messages.append(message)
+            raws.append(TYPESTORE.serialize_cdr(message, TRANSFORM))
+    pose_sized = TYPESTORE.serialize_cdr(pose_message(1.0, [1, 2, 3], [0, 0, 0, 1]), POSE)
+    malformed = [bytes(raws[0])[:-8], bytes(raws[5]) + bytes(8), bytes(pose_sized)]
+    big_endian = TYPESTORE.serialize_cdr(messages[3], TRANSFORM, little_endian=False)
+    decoded = decode_stamped_doubles([*raws, *malformed, big_endian], 7, child_frame=True)
+    np.testing.assert_array_equal(decoded.decoded, [True] * len(raws) + [False] * 4)
+    for i, message in enumerate(messages):
+        t, r = message.transform.translation, message.transform.rotation
+        expected = [t.x, t.y, t.z, r.x, r.y, r.z, r.w]
+        np.testing.assert_array_equal(decoded.values[i], expected)
+        stamp = (message.header.stamp.sec, message.header.stamp.nanosec)
+        assert (decoded.sec[i], decoded.nanosec[i]) == stamp
+        one = decode_transform_stamped(raws[i])
+        assert one is not None
+        assert (*one.position, *one.orientation) == tuple(expected)
+        assert (one.sec, one.nanosec, one.frame_id) == (*stamp, message.header.frame_id)
+    for bad in [*malformed, big_endian, b"\x00\x01\x00\x00garbage"]:
+        assert decode_transform_stamped(bad) is None
+
+
+def test_transform_stamped_topics_read_as_their_pose_stamped_twins(tmp_path: Path) -> None:
+    truth = make_truth(seed=8)
+    poses = pose_messages(truth)
+    transforms = [
+        Out(o.topic, TRANSFORM, o.receive_ns, transform_message(o.message, o.topic.split("/")[2]))
+        for o in poses
+    ]
+    for o in transforms[::3]:  # big-endian ones go through rosbags
+        o.message = TYPESTORE.serialize_cdr(o.message, TRANSFORM, little_endian=False)
+    by_pose, pose_report = read_recording(write_bag(tmp_path / "poses", poses), SCENE)
+    scene = dataclasses.replace(SCENE, pose_type="TransformStamped")
+    by_tf, tf_report = read_recording(write_bag(tmp_path / "transforms", transforms), scene)
+    assert tf_report.frame_id == pose_report.frame_id == "world"
+    for body in SCENE.tracked_bodies:
+        for field in ("stamps", "positions", "quaternions"):
+            np.testing.assert_array_equal(
+                getattr(by_tf.bodies[body], field), getattr(by_pose.bodies[body], field)
+            )
+    # Read with the default scene, the type mismatch says which setting reads it.
+    with pytest.raises(FileFormatError, match="pose_type: TransformStamped"):
+        read_recording(tmp_path / "transforms", SCENE)
+
+
+def test_header_less_poses_are_read_with_their_receive_times(tmp_path: Path) -> None:
+    """geometry_msgs/Pose (no header): the same samples as the PoseStamped twins read with
+    receive stamps, bulk-decoded or (big-endian) through rosbags; garbage is counted."""
+    truth = make_truth(seed=9)
+    poses = pose_messages(truth)
+    plain = [Out(o.topic, PLAIN_POSE, o.receive_ns, o.message.pose) for o in poses]
+    for o in plain[::4]:
+        o.message = TYPESTORE.serialize_cdr(o.message, PLAIN_POSE, little_endian=False)
+    plain.append(Out(plain[0].topic, PLAIN_POSE, plain[-1].receive_ns + 1, b"\x00\x01\x00\x00"))
+    by_pose, _ = read_recording(write_bag(tmp_path / "poses", poses), SCENE, stamps="receive")
+    scene = dataclasses.replace(SCENE, pose_type="Pose")
+    with pytest.warns(FileFormatWarning, match="1 undecodable"):
+        by_plain, report = read_recording(write_bag(tmp_path / "plain", plain), scene)
+    assert report.stamps == "receive"
+    assert report.bodies[plain[0].topic.split("/")[2]].undecodable == 1
+    for body in SCENE.tracked_bodies:
+        for field in ("stamps", "positions", "quaternions"):
+            np.testing.assert_array_equal(
+                getattr(by_plain.bodies[body], field), getattr(by_pose.bodies[body], field)
+            )
+    one = TYPESTORE.serialize_cdr(poses[0].message.pose, PLAIN_POSE)
+    p, q = poses[0].message.pose.position, poses[0].message.pose.orientation
+    assert decode_plain_pose(one) == (p.x, p.y, p.z, q.x, q.y, q.z, q.w)
+    assert decode_plain_pose(bytes(one)[:-1]) is None
+    values, decoded = decode_plain_poses([one, bytes(one) + b"x"])
+    assert decoded.tolist() == [True, False]
+    np.testing.assert_array_equal(values[0], [p.x, p.y, p.z, q.x, q.y, q.z, q.w])
+
+
 def test_missing_samples_and_sign_flips_on_the_frame_clock(tmp_path: Path) -> None:
     truth = make_truth(seed=5, n=100)
     body = "index"
@@ -440,13 +546,14 @@ def test_tf_bag(tmp_path: Path) -> None:
     out = []
     for name, (stamps, positions, quaternions) in truth.items():
         for i, t in enumerate(stamps):
+            parent = "camera" if name == "cup" and i % 5 == 4 else "world"  # 4 of 20 foreign
             frames = [
-                (("/" if i % 2 else "") + name, positions[i], quaternions[i]),
-                ("camera_link", [0, 0, 0], [0, 0, 0, 1]),
+                (("/" if i % 2 else "") + name, positions[i], quaternions[i], parent),
+                ("camera_link", [0, 0, 0], [0, 0, 0, 1], "world"),
             ]
             transforms = [
                 T["geometry_msgs/msg/TransformStamped"](
-                    header=header(t),
+                    header=header(t, frame),
                     child_frame_id=child,
                     transform=T["geometry_msgs/msg/Transform"](
                         translation=T["geometry_msgs/msg/Vector3"](
@@ -457,7 +564,7 @@ def test_tf_bag(tmp_path: Path) -> None:
                         ),
                     ),
                 )
-                for child, p, q in frames
+                for child, p, q, frame in frames
             ]
             out.append(
                 Out(
@@ -468,12 +575,23 @@ def test_tf_bag(tmp_path: Path) -> None:
                 )
             )
     out.sort(key=lambda o: o.receive_ns)
-    recording, report = read_recording(write_bag(tmp_path / "bag", out), scene)
+    bag = write_bag(tmp_path / "bag", out)
+    recording, report = read_recording(bag, scene, warn=False)
     assert report.ignored_frames == {"camera_link": 40}
+    # Transforms in another parent frame are dropped and counted, as PoseStamped ones.
+    assert report.frame_id == "world"
+    assert report.bodies["cup"].dropped_foreign_frame == 4
+    assert report.bodies["cup"].messages == 20 and report.bodies["lid"].dropped == 0
+    in_world = {"cup": np.arange(20) % 5 != 4, "lid": np.ones(20, dtype=bool)}
     for name, (stamps, positions, quaternions) in truth.items():
-        np.testing.assert_array_equal(recording.bodies[name].stamps, expected_seconds(stamps))
-        np.testing.assert_array_equal(recording.bodies[name].positions, positions)
-        np.testing.assert_allclose(recording.bodies[name].quaternions, quaternions, atol=1e-15)
+        keep = in_world[name]
+        np.testing.assert_array_equal(recording.bodies[name].stamps, expected_seconds(stamps[keep]))
+        np.testing.assert_array_equal(recording.bodies[name].positions, positions[keep])
+        np.testing.assert_allclose(
+            recording.bodies[name].quaternions, quaternions[keep], atol=1e-15
+        )
+    _, unchecked = read_recording(bag, scene, warn=False, expected_frame_id=None)
+    assert unchecked.bodies["cup"].kept == 20
 
 
 def test_wrench_tactile_and_joint_state_streams(tmp_path: Path) -> None:

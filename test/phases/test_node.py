@@ -7,11 +7,13 @@ exactly those bytes, for every pair — the pairs of the bodies that got bad mes
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import math
 import subprocess
 import threading
 import time
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
@@ -19,7 +21,7 @@ import pytest
 import rclpy
 import rclpy.executors
 from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import PoseStamped, TransformStamped
+from geometry_msgs.msg import Pose, PoseStamped, TransformStamped
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from support.ros_env import VENV_PYTHON, isolated_ros_env, joined_context
 from tf2_msgs.msg import TFMessage
@@ -254,137 +256,38 @@ def rss_mb(pid: int) -> float:
     raise AssertionError("no VmRSS")
 
 
-def test_a_pose_stamped_a_day_ahead_is_dropped_and_the_node_goes_on(tmp_path: Path) -> None:
-    scene_file = tmp_path / "scene.yaml"
-    # Without the never-seen body every frame is complete (and published) when its last
-    # sample arrives, instead of max_frame_skew later.
-    save_scene(dataclasses.replace(SCENE, objects=("box", "plate")), scene_file)
-    samples = motion(seconds=4.0)
-    env = isolated_ros_env()
-    node = start_node(env, scene_file, "-p", "diagnostics_period:=0.25")
-    context = joined_context(env)
-    spinner = None
-    try:
-        recorder = PhaseRecorder("outlier_recorder", context=context)
-        reports: list[DiagnosticArray] = []
-        recorder.create_subscription(DiagnosticArray, "/diagnostics", reports.append, 10)
-        qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
-        publishers = {
-            b: recorder.create_publisher(PoseStamped, SCENE.topic_of(b), qos) for b in PUBLISHED
-        }
-        spinner = BackgroundSpinner(recorder, context)
-        deadline = time.monotonic() + 30
-        while any(p.get_subscription_count() == 0 for p in publishers.values()):
-            assert time.monotonic() < deadline and node.poll() is None, "the node never subscribed"
-            time.sleep(0.1)
-        time.sleep(1.0)  # discovery both ways
-
-        def send(body: str, stamp: float, position: tuple, quat: tuple) -> None:
-            msg = PoseStamped()
-            msg.header.frame_id = "world"
-            msg.header.stamp.sec, msg.header.stamp.nanosec = to_time(stamp)
-            msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = position
-            q = msg.pose.orientation
-            q.x, q.y, q.z, q.w = quat
-            publishers[body].publish(msg)
-
-        n_frames = len(samples["box"])
-        outlier_at = n_frames // 2
-        rss_before = delay = None
-        for k in range(n_frames):
-            if k == outlier_at:
-                time.sleep(0.5)
-                rss_before = rss_mb(node.pid)
-                stamp, position, quat = samples["box"][k]
-                send("box", stamp + DAY_S, position, quat)  # the outlier
-                seen = len(recorder.phases)
-            for body in PUBLISHED:
-                send(body, *samples[body][k])
-            if k == outlier_at:
-                sent = time.monotonic()
-                while len(recorder.phases) == seen and time.monotonic() < sent + 5.0:
-                    time.sleep(0.0005)
-                delay = recorder.arrivals[seen] - sent if len(recorder.phases) > seen else None
-            time.sleep(1.0 / (2 * RATE))  # twice real time
-        time.sleep(1.0)
-        assert node.poll() is None, "the node died"
-        rss_after = rss_mb(node.pid)
-        status = {kv.key: kv.value for kv in reports[-1].status[0].values}
-    finally:
-        if spinner is not None:
-            spinner.stop()
-        context.try_shutdown()
-        node.terminate()
-        node.wait(timeout=20)
-    print(
-        f"\nnext frame published {1e3 * (delay or math.nan):.1f} ms after its samples; "
-        f"RSS {rss_before:.1f} -> {rss_after:.1f} MB"
-    )
-    assert status["samples_outlier_stamp"] == "1"
-    assert status["time_jumps"] == "0"
-    assert delay is not None
-    assert delay < 0.25  # published at once, not after a day of frames
-    assert rss_after - rss_before < 5.0
-    assert int(status["frames"]) >= n_frames - 20
+def pose_stamped(stamp: float, position: tuple, quat: tuple) -> PoseStamped:
+    msg = PoseStamped()
+    msg.header.frame_id = "world"
+    msg.header.stamp.sec, msg.header.stamp.nanosec = to_time(stamp)
+    msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = position
+    q = msg.pose.orientation
+    q.x, q.y, q.z, q.w = quat
+    return msg
 
 
-def test_header_stamps_jumping_back_start_a_new_segment(tmp_path: Path) -> None:
-    """The header clock of the driver jumps 30 s back (no /clock involved): after ten
-    agreeing samples the node resets and goes on from the new time, counted in diagnostics."""
-    scene_file = tmp_path / "scene.yaml"
-    save_scene(dataclasses.replace(SCENE, objects=("box", "plate")), scene_file)
-    samples = motion(seconds=3.0)
-    env = isolated_ros_env()
-    node = start_node(env, scene_file, "-p", "diagnostics_period:=0.25")
-    context = joined_context(env)
-    spinner = None
-    try:
-        recorder = PhaseRecorder("jump_recorder", context=context)
-        reports: list[DiagnosticArray] = []
-        recorder.create_subscription(DiagnosticArray, "/diagnostics", reports.append, 10)
-        qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
-        publishers = {
-            b: recorder.create_publisher(PoseStamped, SCENE.topic_of(b), qos) for b in PUBLISHED
-        }
-        spinner = BackgroundSpinner(recorder, context)
-        deadline = time.monotonic() + 30
-        while any(p.get_subscription_count() == 0 for p in publishers.values()):
-            assert time.monotonic() < deadline and node.poll() is None, "the node never subscribed"
-            time.sleep(0.1)
-        time.sleep(1.0)
-        n = len(samples["box"])
-        for k in range(n):
-            shift = -30.0 if k >= n // 2 else 0.0
-            for body in PUBLISHED:
-                stamp, position, quat = samples[body][k]
-                msg = PoseStamped()
-                msg.header.frame_id = "world"
-                msg.header.stamp.sec, msg.header.stamp.nanosec = to_time(stamp + shift)
-                msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = position
-                q = msg.pose.orientation
-                q.x, q.y, q.z, q.w = quat
-                publishers[body].publish(msg)
-            time.sleep(1.0 / (2 * RATE))
-        time.sleep(1.0)
-        assert node.poll() is None, "the node died"
-        status = {kv.key: kv.value for kv in reports[-1].status[0].values}
-        times = decode_phase_arrays(list(recorder.phases)).times
-    finally:
-        if spinner is not None:
-            spinner.stop()
-        context.try_shutdown()
-        node.terminate()
-        output = node.communicate(timeout=20)[0].decode()
-    assert status["time_jumps"] == "1" and status["resets_on_time_jump"] == "1"
-    assert status["samples_outlier_stamp"] == "0"  # the held samples started the new segment
-    assert "header stamps jumped" in output
-    start = samples["box"][0][0]
-    assert times.max() > start + 0.3 and times.min() < start - 25  # both segments published
+@dataclasses.dataclass
+class NodeSession:
+    """A live interaction node on a scene, with a recorder of its outputs and a publisher per
+    input topic (reliable, so the test controls every sample)."""
+
+    node: subprocess.Popen
+    recorder: PhaseRecorder
+    publishers: dict[str, object]
+    reports: list[DiagnosticArray]
+    output: str = ""  # the node's log, once the session has ended
+
+    def status(self) -> dict[str, str]:
+        return {kv.key: kv.value for kv in self.reports[-1].status[0].values}
+
+    def send(self, body: str, stamp: float, position: tuple, quat: tuple) -> None:
+        self.publishers[body].publish(pose_stamped(stamp, position, quat))
 
 
-def _run_node_on(tmp_path: Path, scene: Scene, send_frame) -> tuple[object, dict[str, str]]:
-    """Start the node on `scene`, call `send_frame(publishers, k)` for every frame of the
-    motion, return the decoded phases and the last diagnostics."""
+@contextlib.contextmanager
+def node_session(tmp_path: Path, scene: Scene) -> Iterator[NodeSession]:
+    """Start the node on `scene` (diagnostics every 0.25 s), wait until it subscribes, yield;
+    then stop it (its log in `output`)."""
     scene_file = (
         tmp_path / f"{scene.pose_topic.strip('/').split('/')[0]}_{bool(scene.tf_topic)}.yaml"
     )
@@ -401,31 +304,113 @@ def _run_node_on(tmp_path: Path, scene: Scene, send_frame) -> tuple[object, dict
         if scene.tf_topic:
             publishers = {"tf": recorder.create_publisher(TFMessage, scene.tf_topic, qos)}
         else:
+            message_class = {
+                "PoseStamped": PoseStamped,
+                "TransformStamped": TransformStamped,
+                "Pose": Pose,
+            }[scene.pose_type]
             publishers = {
-                b: recorder.create_publisher(PoseStamped, scene.topic_of(b), qos) for b in PUBLISHED
+                b: recorder.create_publisher(message_class, scene.topic_of(b), qos)
+                for b in PUBLISHED
             }
         spinner = BackgroundSpinner(recorder, context)
         deadline = time.monotonic() + 30
         while any(p.get_subscription_count() == 0 for p in publishers.values()):
             assert time.monotonic() < deadline and node.poll() is None, "the node never subscribed"
             time.sleep(0.1)
-        time.sleep(1.0)
-        for k in range(int(3.0 * RATE)):
-            send_frame(publishers, k)
-            time.sleep(1.0 / (2 * RATE))
-        time.sleep(1.5)
-        assert node.poll() is None, "the node died"
-        status = {kv.key: kv.value for kv in reports[-1].status[0].values}
-        return decode_phase_arrays(list(recorder.phases)), status
+        time.sleep(1.0)  # discovery both ways
+        session = NodeSession(node, recorder, publishers, reports)
+        yield session
     finally:
         if spinner is not None:
             spinner.stop()
         context.try_shutdown()
         node.terminate()
-        node.wait(timeout=20)
+        log = node.communicate(timeout=20)[0]
+    session.output = log.decode() if log else ""
 
 
-def test_tf_input_gives_the_same_phases_as_pose_stamped_input(tmp_path: Path) -> None:
+def test_a_pose_stamped_a_day_ahead_is_dropped_and_the_node_goes_on(tmp_path: Path) -> None:
+    # Without the never-seen body every frame is complete (and published) when its last
+    # sample arrives, instead of max_frame_skew later.
+    samples = motion(seconds=4.0)
+    with node_session(tmp_path, dataclasses.replace(SCENE, objects=("box", "plate"))) as session:
+        recorder = session.recorder
+        n_frames = len(samples["box"])
+        outlier_at = n_frames // 2
+        rss_before = delay = None
+        for k in range(n_frames):
+            if k == outlier_at:
+                time.sleep(0.5)
+                rss_before = rss_mb(session.node.pid)
+                stamp, position, quat = samples["box"][k]
+                session.send("box", stamp + DAY_S, position, quat)  # the outlier
+                seen = len(recorder.phases)
+            for body in PUBLISHED:
+                session.send(body, *samples[body][k])
+            if k == outlier_at:
+                sent = time.monotonic()
+                while len(recorder.phases) == seen and time.monotonic() < sent + 5.0:
+                    time.sleep(0.0005)
+                delay = recorder.arrivals[seen] - sent if len(recorder.phases) > seen else None
+            time.sleep(1.0 / (2 * RATE))  # twice real time
+        time.sleep(1.0)
+        assert session.node.poll() is None, "the node died"
+        rss_after = rss_mb(session.node.pid)
+        status = session.status()
+    print(
+        f"\nnext frame published {1e3 * (delay or math.nan):.1f} ms after its samples; "
+        f"RSS {rss_before:.1f} -> {rss_after:.1f} MB"
+    )
+    assert status["samples_outlier_stamp"] == "1"
+    assert status["time_jumps"] == "0"
+    assert delay is not None
+    assert delay < 0.25  # published at once, not after a day of frames
+    assert rss_after - rss_before < 5.0
+    assert int(status["frames"]) >= n_frames - 20
+
+
+def test_header_stamps_jumping_back_start_a_new_segment(tmp_path: Path) -> None:
+    """The header clock of the driver jumps 30 s back (no /clock involved): after ten
+    agreeing samples the node resets and goes on from the new time, counted in diagnostics."""
+    samples = motion(seconds=3.0)
+    with node_session(tmp_path, dataclasses.replace(SCENE, objects=("box", "plate"))) as session:
+        n = len(samples["box"])
+        for k in range(n):
+            shift = -30.0 if k >= n // 2 else 0.0
+            for body in PUBLISHED:
+                stamp, position, quat = samples[body][k]
+                session.send(body, stamp + shift, position, quat)
+            time.sleep(1.0 / (2 * RATE))
+        time.sleep(1.0)
+        assert session.node.poll() is None, "the node died"
+        status = session.status()
+        times = decode_phase_arrays(list(session.recorder.phases)).times
+    assert status["time_jumps"] == "1" and status["resets_on_time_jump"] == "1"
+    assert status["samples_outlier_stamp"] == "0"  # the held samples started the new segment
+    assert "header stamps jumped" in session.output
+    start = samples["box"][0][0]
+    assert times.max() > start + 0.3 and times.min() < start - 25  # both segments published
+
+
+def _run_node_on(
+    tmp_path: Path, scene: Scene, send_frame, speed: float = 2.0
+) -> tuple[object, dict[str, str]]:
+    """Start the node on `scene`, call `send_frame(publishers, k)` for every frame of the
+    motion (`speed` x real time), return the decoded phases and the last diagnostics."""
+    with node_session(tmp_path, scene) as session:
+        start = time.monotonic()
+        for k in range(int(3.0 * RATE)):
+            send_frame(session.publishers, k)
+            time.sleep(max(0.0, start + (k + 1) / (speed * RATE) - time.monotonic()))
+        time.sleep(1.5)
+        assert session.node.poll() is None, "the node died"
+        return decode_phase_arrays(list(session.recorder.phases)), session.status()
+
+
+def test_tf_and_transform_stamped_input_give_the_same_phases_as_pose_stamped_input(
+    tmp_path: Path,
+) -> None:
     samples = motion(seconds=3.0)
     scene = dataclasses.replace(SCENE, objects=("box", "plate"))
 
@@ -435,36 +420,75 @@ def test_tf_input_gives_the_same_phases_as_pose_stamped_input(tmp_path: Path) ->
 
     def send_poses(publishers, k: int) -> None:
         for body in PUBLISHED:
-            (sec, nanosec), position, quat = pose(body, k)
-            msg = PoseStamped()
-            msg.header.frame_id = "world"
-            msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nanosec
-            msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = position
-            q = msg.pose.orientation
-            q.x, q.y, q.z, q.w = quat
-            publishers[body].publish(msg)
+            publishers[body].publish(pose_stamped(*samples[body][k]))
+
+    def transform(body: str, k: int, child_frame_id: str) -> TransformStamped:
+        (sec, nanosec), position, quat = pose(body, k)
+        message = TransformStamped()
+        message.header.frame_id = "world"
+        message.header.stamp.sec, message.header.stamp.nanosec = sec, nanosec
+        message.child_frame_id = child_frame_id
+        t = message.transform.translation
+        t.x, t.y, t.z = position
+        r = message.transform.rotation
+        r.x, r.y, r.z, r.w = quat
+        return message
 
     def send_tf(publishers, k: int) -> None:
         message = TFMessage()
         for body in (*PUBLISHED, "not_in_the_scene"):
-            (sec, nanosec), position, quat = pose(body if body in samples else "box", k)
-            transform = TransformStamped()
-            transform.header.frame_id = "world"
-            transform.header.stamp.sec, transform.header.stamp.nanosec = sec, nanosec
-            transform.child_frame_id = f"/{body}" if body == "box" else body  # leading / too
-            t = transform.transform.translation
-            t.x, t.y, t.z = position
-            r = transform.transform.rotation
-            r.x, r.y, r.z, r.w = quat
-            message.transforms.append(transform)
+            child = f"/{body}" if body == "box" else body  # a leading / too
+            message.transforms.append(transform(body if body in samples else "box", k, child))
         publishers["tf"].publish(message)
+
+    def send_transforms(publishers, k: int) -> None:
+        for body in PUBLISHED:
+            publishers[body].publish(transform(body, k, body))
 
     by_pose, pose_status = _run_node_on(tmp_path, scene, send_poses)
     by_tf, tf_status = _run_node_on(tmp_path, dataclasses.replace(scene, tf_topic="/tf"), send_tf)
-    assert pose_status["samples_accepted"] == tf_status["samples_accepted"] == str(5 * 360)
-    n = min(len(by_pose.frame_indices), len(by_tf.frame_indices))
-    assert n > 200
-    np.testing.assert_array_equal(by_tf.frame_indices[:n], by_pose.frame_indices[:n])
-    np.testing.assert_array_equal(by_tf.states[:, :n], by_pose.states[:, :n])
-    np.testing.assert_array_equal(by_tf.probabilities[:, :n], by_pose.probabilities[:, :n])
+    # natnet_ros2's layout: TransformStamped on /<body>/pose_stamped.
+    natnet = dataclasses.replace(
+        scene, pose_topic="/{body}/pose_stamped", pose_type="TransformStamped"
+    )
+    by_transforms, transforms_status = _run_node_on(tmp_path, natnet, send_transforms)
+    for other, status in ((by_tf, tf_status), (by_transforms, transforms_status)):
+        assert pose_status["samples_accepted"] == status["samples_accepted"] == str(5 * 360)
+        n = min(len(by_pose.frame_indices), len(other.frame_indices))
+        assert n > 200
+        np.testing.assert_array_equal(other.frame_indices[:n], by_pose.frame_indices[:n])
+        np.testing.assert_array_equal(other.states[:, :n], by_pose.states[:, :n])
+        np.testing.assert_array_equal(other.probabilities[:, :n], by_pose.probabilities[:, :n])
     assert by_pose.states.any()
+
+
+def test_header_less_pose_input_is_stamped_on_arrival(tmp_path: Path) -> None:
+    """geometry_msgs/Pose has no stamp: the node stamps samples when they arrive (its clock),
+    so sent at real time they form the motion's frames and its phases."""
+    samples = motion(seconds=3.0)
+    scene = dataclasses.replace(SCENE, objects=("box", "plate"))
+
+    def send_poses(publishers, k: int) -> None:
+        for body in PUBLISHED:
+            publishers[body].publish(pose_stamped(*samples[body][k]))
+
+    def send_plain(publishers, k: int) -> None:
+        for body in PUBLISHED:
+            publishers[body].publish(pose_stamped(*samples[body][k]).pose)
+
+    by_pose, _ = _run_node_on(tmp_path, scene, send_poses, speed=1.0)
+    plain = dataclasses.replace(scene, pose_topic="/plain/{body}", pose_type="Pose")
+    by_plain, status = _run_node_on(tmp_path, plain, send_plain, speed=1.0)
+    share_pose = by_pose.states.mean(axis=1)
+    share_plain = by_plain.states.mean(axis=1)
+    print(
+        f"\nPose input: {status['samples_accepted']} of {5 * 360} samples accepted, "
+        f"{len(by_plain.frame_indices)} frames (PoseStamped {len(by_pose.frame_indices)}); "
+        f"shares in phase {share_plain.round(3)} (PoseStamped {share_pose.round(3)})"
+    )
+    assert int(status["samples_accepted"]) >= 0.9 * 5 * 360  # arrival jitter may merge some
+    assert status["callback_errors"] == "0"
+    assert abs(len(by_plain.frame_indices) - len(by_pose.frame_indices)) < 0.1 * 360
+    # The same motion, so the same share of frames in a phase per pair (timing jitter aside).
+    assert share_pose.max() > 0.2
+    np.testing.assert_allclose(share_plain, share_pose, atol=0.1)

@@ -112,6 +112,7 @@ class PhaseArrayEncoder:
             if not (changed.reshape(count, width) - starts[:, None] == _ranges(width)).all():
                 raise RuntimeError(f"phase array layout: field {name} is not contiguous")
             self._offsets[name] = starts
+        self._runs = {name: _runs(starts) for name, starts in self._offsets.items()}
 
     def _message(
         self,
@@ -203,23 +204,41 @@ class PhaseArrayEncoder:
         return out
 
     def _put(self, out: NDArray[np.uint8], name: str, values: NDArray[Any]) -> None:
-        """Write little-endian `values` (F, occurrences) at the field's byte offsets."""
+        """Write little-endian `values` (F, occurrences) at the field's byte offsets.
+
+        The occurrences of a field are equally spaced wherever consecutive pairs have names of
+        the same lengths (a finger's pairs with the objects, say): each such run is written
+        through one strided view of the rows, not byte by byte with fancy indexing.
+        """
         little = np.ascontiguousarray(values, dtype=values.dtype.newbyteorder("<"))
         width = little.dtype.itemsize
-        offsets = self._offsets[name]
-        if offsets.size == 0:  # no pairs
-            return
-        base = int(offsets[0]) % width
-        if np.all(offsets % width == base):
-            # The occurrences lie on a grid of `width` bytes (CDR aligns each field to its
-            # size): write whole values through a view of that grid, not byte by byte.
-            length = (out.shape[1] - base) // width
-            grid = out[:, base : base + length * width].view(f"<u{width}")
-            grid[:, (offsets - base) // width] = little.view(f"<u{width}")
-            return
-        as_bytes = little.view(np.uint8).reshape(len(out), -1, width)
-        columns = offsets[:, None] + _ranges(width)
-        out[:, columns] = as_bytes
+        as_words = little.view(f"<u{width}")
+        if not out.flags.c_contiguous:
+            raise ValueError("the rows must be one contiguous array")
+        for first, stop, offset, step in self._runs[name]:
+            view: NDArray[Any] = np.ndarray(
+                (len(out), stop - first),
+                dtype=f"<u{width}",
+                buffer=out,
+                offset=offset,
+                strides=(out.strides[0], step),
+            )
+            view[...] = as_words[:, first:stop]
+
+
+def _runs(offsets: NDArray[np.intp]) -> list[tuple[int, int, int, int]]:
+    """Occurrences first..stop-1 at offset + k step: the equally spaced runs of `offsets`."""
+    runs = []
+    first = 0
+    n = len(offsets)
+    while first < n:
+        stop = first + 1
+        step = int(offsets[stop] - offsets[first]) if stop < n else 1
+        while stop < n and int(offsets[stop] - offsets[stop - 1]) == step:
+            stop += 1
+        runs.append((first, stop, int(offsets[first]), step))
+        first = stop
+    return runs
 
 
 def _ranges(width: int) -> NDArray[np.intp]:

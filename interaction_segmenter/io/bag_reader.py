@@ -156,7 +156,7 @@ def _stamped_doubles(
     decoded = decode_stamped_doubles(raw.data, n_doubles, frame_id, child_frame)
     usable = decoded.decoded.copy()
     in_frame = decoded.frame_matches
-    for i in np.flatnonzero(~decoded.decoded):
+    for i in np.flatnonzero(~decoded.decoded).tolist():
         try:
             message: Any = typestore.deserialize_cdr(raw.data[i], raw.msgtype)
         except Exception:  # rosbags raises assorted errors on garbage bytes
@@ -188,7 +188,7 @@ def _plain_poses(
     """Values (N, 7) and a usable mask of header-less Pose messages (bulk, then rosbags)."""
     counts.messages += len(raw.data)
     values, usable = decode_plain_poses(raw.data)
-    for i in np.flatnonzero(~usable):
+    for i in np.flatnonzero(~usable).tolist():
         try:
             message: Any = typestore.deserialize_cdr(raw.data[i], raw.msgtype)
         except Exception:  # rosbags raises assorted errors on garbage bytes
@@ -353,15 +353,18 @@ def _read_raw(
                         other_counts.get(connection.topic, 0) + connection.msgcount
                     )
             raw = {topic: RawTopic(msgtype) for topic, msgtype in wanted.items()}
-            # Bound list appends per connection: this loop runs once per message.
-            append_data = {c.id: raw[c.topic].data.append for c in connections}
-            append_stamp = {c.id: raw[c.topic].receive_ns.append for c in connections}
             bulk = read_bulk(reader, connections) if connections else None
             if bulk is not None:  # an indexed MCAP file: read in bulk (io.mcap_bulk)
-                for connection in connections:
-                    raw[connection.topic].data += bulk.data[connection.id]
-                    raw[connection.topic].receive_ns += bulk.receive_ns[connection.id]
+                for connection in connections:  # one connection per topic
+                    raw[connection.topic].data = bulk.data[connection.id]
+                    raw[connection.topic].receive_ns = bulk.receive_ns[connection.id]
             elif connections:
+                lists: dict[str, list[bytes]] = {topic: [] for topic in wanted}
+                for topic, lst in lists.items():
+                    raw[topic].data = lst
+                # Bound list appends per connection: this loop runs once per message.
+                append_data = {c.id: lists[c.topic].append for c in connections}
+                append_stamp = {c.id: raw[c.topic].receive_ns.append for c in connections}
                 for connection, receive_ns, data in reader.messages(connections=connections):
                     append_data[connection.id](data)
                     append_stamp[connection.id](receive_ns)

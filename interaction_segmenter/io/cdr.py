@@ -48,6 +48,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from interaction_segmenter.common.types import BoolArray, FloatArray
+from interaction_segmenter.io.packed import message_lengths, message_rows
 
 POSE_STAMPED_DOUBLES = 7  # position xyz, orientation xyzw
 WRENCH_STAMPED_DOUBLES = 6  # force xyz, torque xyz
@@ -109,14 +110,13 @@ def decode_stamped_doubles(
     wanted = None if frame_id is None else np.frombuffer(frame_id.encode("utf-8"), np.uint8)
     if count == 0:
         return result
-    lengths = np.fromiter((len(m) for m in messages), dtype=np.int64, count=count)
+    lengths = message_lengths(messages)
     tail = 8 * n_doubles
     for length in np.unique(lengths):
         if length < _HEADER_END + tail:
             continue  # too short to be this message type: left for the fallback
         rows = np.flatnonzero(lengths == length)
-        block = np.frombuffer(b"".join([messages[int(i)] for i in rows]), dtype=np.uint8)
-        block = block.reshape(rows.size, int(length))
+        block = message_rows(messages, rows, int(length))
         string_length = np.ascontiguousarray(block[:, 12:16]).view("<u4")[:, 0].astype(np.int64)
         strings_ok = string_length >= 1
         if child_frame:
@@ -220,12 +220,11 @@ def decode_plain_poses(messages: Sequence[bytes | memoryview]) -> tuple[FloatArr
     count = len(messages)
     values = np.zeros((count, POSE_STAMPED_DOUBLES))
     decoded = np.zeros(count, dtype=bool)
-    rows = [i for i, m in enumerate(messages) if len(m) == _PLAIN_POSE_BYTES]
-    if rows:
-        block = np.frombuffer(b"".join([messages[i] for i in rows]), dtype=np.uint8)
-        block = block.reshape(len(rows), _PLAIN_POSE_BYTES)
+    rows = np.flatnonzero(message_lengths(messages) == _PLAIN_POSE_BYTES)
+    if rows.size:
+        block = message_rows(messages, rows, _PLAIN_POSE_BYTES)
         good = (block[:, 0] == _CDR_LITTLE_ENDIAN[0]) & (block[:, 1] == _CDR_LITTLE_ENDIAN[1])
-        index = np.asarray(rows)[good]
+        index = rows[good]
         values[index] = np.ascontiguousarray(block[good, 4:]).view("<f8")
         decoded[index] = True
     return values, decoded

@@ -7,8 +7,8 @@ recording, the largest part of `analyze`). An MCAP file that has a summary lists
 chunk, a message index per channel: the log time and the byte offset of each of its messages
 in the decompressed chunk (MCAP specification, "Message Index" and "Chunk Index"). So a
 chunk is decompressed and checked by rosbags' own `decompress` (size and CRC), the
-message headers at the indexed offsets are read with numpy, and only the slicing of each
-message's bytes remains per message.
+message headers at the indexed offsets are read with numpy, and the messages stay where they
+are: one `io.packed.PackedMessages` per topic, no bytes object per message.
 
 The order is rosbags': storage file by storage file; within one, by log time, ties by chunk
 (file offset) and then by position in the chunk (rosbags merges the chunks, each sorted
@@ -29,6 +29,8 @@ from numpy.typing import NDArray
 from rosbags.interfaces import Connection
 from rosbags.rosbag2 import Reader
 
+from interaction_segmenter.io.packed import PackedMessages
+
 _MESSAGE = 0x05
 _MESSAGE_INDEX = 0x07
 _RECORD_HEADER = 9  # opcode (1) + record length (8)
@@ -40,7 +42,7 @@ class BulkMessages:
     """Per connection id (of the caller's connections): log times (ns) and raw bytes."""
 
     receive_ns: dict[int, list[int]]
-    data: dict[int, list[bytes]]
+    data: dict[int, PackedMessages]
 
 
 def read_bulk(reader: Reader, connections: Sequence[Connection]) -> BulkMessages | None:
@@ -60,12 +62,15 @@ def read_bulk(reader: Reader, connections: Sequence[Connection]) -> BulkMessages
             parts.append(part)
     except Exception:  # a damaged chunk, an odd record: rosbags reads it and reports it
         return None
-    out = BulkMessages({c.id: [] for c in connections}, {c.id: [] for c in connections})
-    for part in parts:
-        for cid, (times, data) in part.items():
-            out.receive_ns[cid] += times
-            out.data[cid] += data
-    return out
+    receive_ns: dict[int, list[int]] = {c.id: [] for c in connections}
+    data: dict[int, list[PackedMessages]] = {c.id: [] for c in connections}
+    for part in parts:  # storage files one after the other, as rosbags reads them
+        for cid, (times, messages) in part.items():
+            receive_ns[cid] += times
+            data[cid].append(messages)
+    return BulkMessages(
+        receive_ns, {cid: PackedMessages.concatenate(packs) for cid, packs in data.items()}
+    )
 
 
 def _mcap_storages(reader: Reader) -> list[Any] | None:
@@ -91,7 +96,7 @@ def _mcap_storages(reader: Reader) -> list[Any] | None:
 
 def _storage_messages(
     storage: Any, connections: Sequence[Connection]
-) -> dict[int, tuple[list[int], list[bytes]]] | None:
+) -> dict[int, tuple[list[int], PackedMessages]] | None:
     """One MCAP file: per wanted connection id, its messages in rosbags' order."""
     from rosbags.rosbag2.storage_mcap import decompress
 
@@ -105,11 +110,10 @@ def _storage_messages(
     if not wanted:
         return {}
     bio = storage.bio
-    # Per channel, chunk by chunk (in file order): log times, (chunk offset, position) keys
-    # and the messages' bytes.
-    parts: dict[int, list[tuple[NDArray[np.int64], int, NDArray[np.int64], list[bytes]]]] = {
-        cid: [] for cid in wanted
-    }
+    # The decompressed chunks, and per channel chunk by chunk (in file order): log times,
+    # the chunk's file offset, the records' offsets, where the messages' bytes are.
+    buffers: list[NDArray[np.uint8]] = []
+    parts: dict[int, list[_ChunkPart]] = {cid: [] for cid in wanted}
     for chunk in sorted(storage.chunks, key=lambda c: c.chunk_start_offset):
         channels = [cid for cid in wanted if chunk.channel_count.get(cid, 0)]
         if not channels:
@@ -123,6 +127,7 @@ def _storage_messages(
         indexes = _message_indexes(bio.read(chunk.message_index_length), set(channels))
         if indexes is None:
             return None
+        buffers.append(np.frombuffer(raw, dtype=np.uint8))
         for cid in channels:
             log_times, offsets = indexes.get(cid, (np.zeros(0, np.int64), np.zeros(0, np.int64)))
             starts, ends = _checked_records(raw, cid, log_times, offsets)
@@ -136,34 +141,49 @@ def _storage_messages(
                     log_times[keep],
                     offsets[keep],
                 )
-            data = [raw[s:e] for s, e in zip(starts.tolist(), ends.tolist(), strict=True)]
-            parts[cid].append((log_times, chunk.chunk_start_offset, offsets, data))
-    out: dict[int, tuple[list[int], list[bytes]]] = {}
+            parts[cid].append(
+                _ChunkPart(
+                    log_times, chunk.chunk_start_offset, offsets, len(buffers) - 1, starts, ends
+                )
+            )
+    out: dict[int, tuple[list[int], PackedMessages]] = {}
     counts = storage.statistics.channel_message_counts
     for cid, conn_id in wanted.items():
-        times, data = _in_rosbags_order(parts[cid])
+        times, data = _in_rosbags_order(parts[cid], buffers)
         if len(data) != counts.get(cid, 0):
             return None  # the index and the statistics disagree: let rosbags read it
         out[conn_id] = (times, data)
     return out
 
 
+@dataclass(frozen=True)
+class _ChunkPart:
+    """One channel's messages in one chunk."""
+
+    log_times: NDArray[np.int64]
+    chunk_offset: int  # of the chunk in the file
+    offsets: NDArray[np.int64]  # of the records in the chunk
+    buffer: int  # index of the decompressed chunk
+    starts: NDArray[np.int64]  # of the messages' bytes in it
+    ends: NDArray[np.int64]
+
+
 def _in_rosbags_order(
-    parts: list[tuple[NDArray[np.int64], int, NDArray[np.int64], list[bytes]]],
-) -> tuple[list[int], list[bytes]]:
+    parts: list[_ChunkPart], buffers: list[NDArray[np.uint8]]
+) -> tuple[list[int], PackedMessages]:
     """One channel's messages by (log time, chunk offset, position in the chunk); usually
     they already are (chunks in time order, messages in order within them)."""
-    if not parts:
-        return [], []
-    times = np.concatenate([p[0] for p in parts])
-    data = [item for p in parts for item in p[3]]
-    step = np.diff(times)
-    if np.all(step > 0):
-        return times.tolist(), data
-    chunk = np.concatenate([np.full(p[0].size, p[1]) for p in parts])
-    position = np.concatenate([p[2] for p in parts])
-    order = np.lexsort((position, chunk, times))
-    return times[order].tolist(), [data[i] for i in order.tolist()]
+    empty = np.zeros(0, dtype=np.int64)
+    times = np.concatenate([empty, *(p.log_times for p in parts)])
+    chunk = np.concatenate([empty, *(np.full(p.starts.size, p.buffer) for p in parts)])
+    starts = np.concatenate([empty, *(p.starts for p in parts)])
+    lengths = np.concatenate([empty, *(p.ends - p.starts for p in parts)])
+    if times.size > 1 and not np.all(np.diff(times) > 0):
+        offset = np.concatenate([np.full(p.starts.size, p.chunk_offset) for p in parts])
+        position = np.concatenate([p.offsets for p in parts])
+        order = np.lexsort((position, offset, times))
+        times, chunk, starts, lengths = times[order], chunk[order], starts[order], lengths[order]
+    return times.tolist(), PackedMessages(buffers, chunk, starts, lengths)
 
 
 def _message_indexes(

@@ -22,7 +22,7 @@ class RawTopic:
     """Raw messages of one topic in bag order."""
 
     msgtype: str
-    data: list[bytes] = field(default_factory=list)
+    data: Sequence[bytes] = field(default_factory=list)  # a list, or `io.packed` messages
     receive_ns: list[int] = field(default_factory=list)
 
 

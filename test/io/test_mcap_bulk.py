@@ -38,7 +38,7 @@ def bulk_messages(bag: Path) -> dict[int, tuple[list[int], list[bytes]]] | None:
         bulk = read_bulk(reader, reader.connections)
     if bulk is None:
         return None
-    return {cid: (bulk.receive_ns[cid], bulk.data[cid]) for cid in bulk.data}
+    return {cid: (bulk.receive_ns[cid], list(bulk.data[cid])) for cid in bulk.data}
 
 
 @pytest.mark.parametrize("bag", SHIPPED, ids=[p.name for p in SHIPPED])

@@ -360,7 +360,7 @@ def analyze_tracks(
     states[:, max(n_frames - lag, 0) :] = False  # never decided (no lag successors)
     if model.stillness is not None:
         fingers = np.flatnonzero(layout.kind == 0)
-        object_rows = np.asarray([layout.bodies.index(o) for o in scene.objects])
+        object_rows = np.asarray([layout.bodies.index(o) for o in scene.objects], dtype=np.int64)
         object_row = {int(row): k for k, row in enumerate(object_rows)}
         states[fingers] = gate_still_phases(
             states[fingers],

@@ -128,7 +128,9 @@ class InteractionTracker:
         self._cached_order: list[str] | None = None
         # Still hands (phases.stillness): finger-object phases gated on object motion.
         self._finger_pairs = self._kind_pairs[0]
-        self._object_rows = np.asarray([layout.bodies.index(o) for o in scene.objects])
+        self._object_rows = np.asarray(
+            [layout.bodies.index(o) for o in scene.objects], dtype=np.int64
+        )
         self.stillness: StillnessGate | None = None
         if model.stillness is not None:
             object_row = {int(row): k for k, row in enumerate(self._object_rows)}

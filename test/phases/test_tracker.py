@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
@@ -203,3 +205,31 @@ def test_hand_state_is_the_majority_of_its_fingers() -> None:
         rows = [trace.pairs.index((f, obj)) for f in SCENE.hands[hand]]
         expected = trace.states[rows].sum(axis=0) >= 2
         np.testing.assert_array_equal(trace.hand_states[h], expected)
+
+
+def test_a_scene_without_objects_gives_no_phases_live_and_offline() -> None:
+    """A scene with tracked bodies but no pair (a kinesthetic set-up: only an end effector)
+    is analysed to empty results instead of failing on the objects' (empty) index arrays;
+    with the stillness gate on, which indexes them."""
+    from interaction_segmenter.phases.stillness import StillnessSettings
+
+    scene = Scene(
+        rate_hz=60.0, pose_topic="/mocap/{body}/pose", hands={"hand": ("f1",)}, objects=()
+    )
+    model = dataclasses.replace(random_model(lag_s=0.1), stillness=StillnessSettings())
+    n_frames = 30
+    tracks = PoseTracks(
+        scene.bodies,
+        np.arange(n_frames) / 60.0,
+        np.zeros((1, n_frames, 3)),
+        np.tile([0.0, 0.0, 0.0, 1.0], (1, n_frames, 1)),
+        np.ones((1, n_frames), dtype=bool),
+    )
+    results, trace = analyze_tracks(tracks, scene, model)
+    assert results.phases == [] and results.constraints == [] and trace.states.shape == (0, 30)
+    tracker = InteractionTracker(scene, model)
+    for t in range(n_frames):
+        frame = tracker.update(
+            tracks.positions[:, t], tracks.quaternions[:, t], tracks.valid[:, t], t / 60.0
+        )
+        assert frame.states.size == 0

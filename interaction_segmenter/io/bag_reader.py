@@ -99,11 +99,11 @@ from interaction_segmenter.common.types import (
 )
 from interaction_segmenter.io.cdr import (
     POSE_STAMPED_DOUBLES,
+    STAMPED_POSE_DECODERS,
     WRENCH_STAMPED_DOUBLES,
     decode_plain_poses,
-    decode_pose_stamped,
     decode_stamped_doubles,
-    decode_transform_stamped,
+    pose_values,
 )
 from interaction_segmenter.io.mcap_bulk import read_bulk
 from interaction_segmenter.io.pose_gate import (
@@ -125,10 +125,7 @@ from interaction_segmenter.io.streams import (
 )
 from interaction_segmenter.io.typestore import project_typestore
 
-POSE_STAMPED = "geometry_msgs/msg/PoseStamped"
 TF_MESSAGE = "tf2_msgs/msg/TFMessage"
-TRANSFORM_STAMPED = "geometry_msgs/msg/TransformStamped"
-PLAIN_POSE = "geometry_msgs/msg/Pose"
 WRENCH_STAMPED = "geometry_msgs/msg/WrenchStamped"
 FLOAT32_MULTI_ARRAY = "std_msgs/msg/Float32MultiArray"
 JOINT_STATE = "sensor_msgs/msg/JointState"
@@ -138,7 +135,7 @@ WRENCH_NAMES = ("force.x", "force.y", "force.z", "torque.x", "torque.y", "torque
 def _stamped_doubles(
     raw: RawTopic,
     n_doubles: int,
-    to_doubles: Callable[[Any], list[float]],
+    to_doubles: Callable[[Any], Sequence[float]],
     typestore: Typestore,
     stamps: StampSource,
     counts: TopicCounts,
@@ -194,13 +191,14 @@ def _plain_poses(
         except Exception:  # rosbags raises assorted errors on garbage bytes
             counts.undecodable += 1
             continue
-        p, q = message.position, message.orientation
-        values[i] = [p.x, p.y, p.z, q.x, q.y, q.z, q.w]
+        values[i] = pose_values(message)
         usable[i] = True
     return values, usable
 
 
-def _first_frame_id(pose_raw: Sequence[RawTopic], typestore: Typestore) -> str | None:
+def _first_frame_id(
+    pose_raw: Sequence[RawTopic], pose_type: str, typestore: Typestore
+) -> str | None:
     """The frame_id of the first pose message in arrival order that decodes (the frame the
     live node then expects), or None when none does."""
     # Bag order is arrival order within a topic: the first few of each topic decide.
@@ -211,30 +209,15 @@ def _first_frame_id(pose_raw: Sequence[RawTopic], typestore: Typestore) -> str |
     )
     for _, topic, i in arrivals:
         data = pose_raw[topic].data[i]
-        msgtype = pose_raw[topic].msgtype
-        pose = (
-            decode_transform_stamped(data)
-            if msgtype == TRANSFORM_STAMPED
-            else decode_pose_stamped(data)
-        )
+        pose = STAMPED_POSE_DECODERS[pose_type](data)
         if pose is not None:
             return pose.frame_id
         try:
-            message: Any = typestore.deserialize_cdr(data, msgtype)
+            message: Any = typestore.deserialize_cdr(data, pose_raw[topic].msgtype)
             return str(message.header.frame_id)
         except Exception:  # garbage bytes: the next message decides
             continue
     return None
-
-
-def _pose_doubles(message: Any) -> list[float]:
-    p, q = message.pose.position, message.pose.orientation
-    return [p.x, p.y, p.z, q.x, q.y, q.z, q.w]
-
-
-def _transform_doubles(message: Any) -> list[float]:
-    t, r = message.transform.translation, message.transform.rotation
-    return [t.x, t.y, t.z, r.x, r.y, r.z, r.w]
 
 
 def _wrench_doubles(message: Any) -> list[float]:
@@ -286,8 +269,7 @@ def _tf_bodies(
                 seconds = float(stamp_seconds(stamp.sec, stamp.nanosec))
             else:
                 seconds = np.nan  # dropped as invalid below
-            t, r = transform.transform.translation, transform.transform.rotation
-            columns[frame_name].append([seconds, t.x, t.y, t.z, r.x, r.y, r.z, r.w])
+            columns[frame_name].append([seconds, *pose_values(transform)])
             receive_of[frame_name].append(raw.receive_ns[i])
     report.frame_id = frame
     if undecodable:
@@ -446,7 +428,7 @@ def _read(
         candidates = _tf_bodies(
             raw[scene.tf_topic], scene, typestore, stamps, report, expected_frame_id
         )
-    elif scene.pose_msgtype == PLAIN_POSE:
+    elif scene.pose_type == "Pose":
         # No header, so no stamp and no frame: the receive time stamps each sample.
         report.stamps = "receive"
         candidates = {}
@@ -458,16 +440,17 @@ def _read(
             candidates[name] = pose_candidates(times, poses, usable, body_raw.receive_ns, counts)
     else:
         pose_raw = [raw[scene.topic_of(name)] for name in scene.tracked_bodies]
-        frame = _first_frame_id(pose_raw, typestore) if expected_frame_id == "" else None
-        report.frame_id = frame if expected_frame_id == "" else expected_frame_id
+        first_decides = expected_frame_id == ""
+        frame = _first_frame_id(pose_raw, scene.pose_type, typestore) if first_decides else None
+        report.frame_id = frame if first_decides else expected_frame_id
         candidates = {}
         for name, body_raw in zip(scene.tracked_bodies, pose_raw, strict=True):
             counts = report.bodies[name]
-            transforms = scene.pose_msgtype == TRANSFORM_STAMPED
+            transforms = scene.pose_type == "TransformStamped"
             times, poses, usable = _stamped_doubles(
                 body_raw,
                 POSE_STAMPED_DOUBLES,
-                _transform_doubles if transforms else _pose_doubles,
+                pose_values,
                 typestore,
                 stamps,
                 counts,

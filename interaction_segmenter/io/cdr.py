@@ -35,6 +35,9 @@ API
 ``decode_plain_poses(messages) -> (values, decoded)``: header-less ``geometry_msgs/msg/Pose``
 (encapsulation, then the 7 doubles at offset 4: exactly 60 bytes)
 ``decode_plain_pose(message) -> 7 floats | None`` (one, for the live nodes)
+``STAMPED_POSE_DECODERS[pose_type]``: the one-message decoder of a scene's stamped pose type
+``pose_values(message) -> 7 floats``: the same from a deserialised message object (the
+fallback of every decoder here: rosbags and rclpy messages share the field names)
 """
 
 from __future__ import annotations
@@ -42,7 +45,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 from struct import Struct
-from typing import TypeVar
+from typing import Any, TypeVar
 
 import numpy as np
 from numpy.typing import NDArray
@@ -235,3 +238,21 @@ def decode_plain_pose(message: bytes | memoryview) -> tuple[float, ...] | None:
     if len(message) != _PLAIN_POSE_BYTES or tuple(message[:2]) != _CDR_LITTLE_ENDIAN:
         return None
     return _POSE.unpack_from(message, 4)
+
+
+# The one-message decoder of each stamped `Scene.pose_type` (header-less Pose has its own).
+STAMPED_POSE_DECODERS = {
+    "PoseStamped": decode_pose_stamped,
+    "TransformStamped": decode_transform_stamped,
+}
+
+
+def pose_values(message: Any) -> tuple[float, float, float, float, float, float, float]:
+    """Position xyz and orientation xyzw of a deserialised PoseStamped, TransformStamped
+    (translation, rotation) or Pose message object."""
+    if hasattr(message, "transform"):
+        p, q = message.transform.translation, message.transform.rotation
+    else:
+        pose = message.pose if hasattr(message, "pose") else message
+        p, q = pose.position, pose.orientation
+    return (p.x, p.y, p.z, q.x, q.y, q.z, q.w)

@@ -370,8 +370,7 @@ def check_label_times(results: Results, first: float, last: float, source: str) 
                     source,
                     f"phases[{i}].intervals[{j}]",
                     f"[{t0:.3f}, {t1:.3f}] ({pair_name(phase.a, phase.b)}) lies outside the "
-                    "recording "
-                    f"[{first:.3f}, {last:.3f}] s (labels on another clock?)",
+                    f"recording [{first:.3f}, {last:.3f}] s (labels on another clock?)",
                 )
 
 

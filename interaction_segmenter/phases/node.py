@@ -1,11 +1,12 @@
 """Live interaction node: mocap poses in, interaction phases and constraints out.
 
 Subscribes to one geometry_msgs/PoseStamped (or, with the scene's `pose_type`,
-TransformStamped) topic per scene body, or to the scene's `tf_topic` (sensor-data QoS by
-default), assembles frames on the scene clock (`common.frames.FrameAssembler`: a body
-without a sample in a frame is a missing sample), runs the streaming interaction
-pipeline (`phases.tracker.InteractionTracker`: CRF per finger-object and object-object
-pair, finger vote per hand, constraints) and publishes, per frame:
+TransformStamped or header-less Pose) topic per scene body, or to the scene's `tf_topic`
+(sensor-data QoS by default), assembles frames on the scene clock
+(`common.frames.FrameAssembler`: a body without a sample in a frame is a missing sample),
+runs the streaming interaction pipeline (`phases.tracker.InteractionTracker`: CRF per
+finger-object and object-object pair, finger vote per hand, constraints) and publishes, per
+frame:
 
 * `interaction_phases` (InteractionPhaseArray): finger-object and object-object pairs;
 * `hand_phases` (InteractionPhaseArray): hand-object pairs, from the finger vote;
@@ -82,7 +83,7 @@ from interaction_segmenter.ros.parameters import accept_live_changes, declare_al
 from interaction_segmenter.ros.pose_input import (
     pose_decoder,
     pose_message_class,
-    pose_of_transform,
+    pose_of_message,
 )
 
 LEVELS = {
@@ -246,7 +247,7 @@ class InteractionNode(Node):
                     self.ignored_tf_frames += 1
                     continue
                 self.last_arrival[index] = time.monotonic()
-                self.on_sample(index, pose_of_transform(transform), arrival)
+                self.on_sample(index, pose_of_message(transform), arrival)
 
     def on_sample(self, body_index: int, pose: DecodedPose, arrival: float) -> None:
         """One decoded pose sample of a body, from any input: checked, gated, framed."""

@@ -22,10 +22,10 @@ from rclpy.serialization import deserialize_message
 from interaction_segmenter.common.stamps import NS_PER_S
 from interaction_segmenter.common.types import Scene
 from interaction_segmenter.io.cdr import (
+    STAMPED_POSE_DECODERS,
     DecodedPose,
     decode_plain_pose,
-    decode_pose_stamped,
-    decode_transform_stamped,
+    pose_values,
 )
 
 _CLASSES: dict[str, type] = {
@@ -40,57 +40,45 @@ def pose_message_class(scene: Scene) -> Any:
     return _CLASSES[scene.pose_type]
 
 
-def _from_pose_stamped(msg: Any) -> DecodedPose:
-    p, q, stamp = msg.pose.position, msg.pose.orientation, msg.header.stamp
-    return DecodedPose(
-        stamp.sec, stamp.nanosec, msg.header.frame_id, (p.x, p.y, p.z), (q.x, q.y, q.z, q.w)
-    )
-
-
-def pose_of_transform(msg: Any) -> DecodedPose:
-    """A TransformStamped message object (also one of a TFMessage) as a pose sample."""
-    t, r, stamp = msg.transform.translation, msg.transform.rotation, msg.header.stamp
-    return DecodedPose(
-        stamp.sec, stamp.nanosec, msg.header.frame_id, (t.x, t.y, t.z), (r.x, r.y, r.z, r.w)
-    )
-
-
-_DECODERS: dict[str, tuple[Callable[[bytes], DecodedPose | None], Callable[[Any], DecodedPose]]]
-_DECODERS = {
-    "PoseStamped": (decode_pose_stamped, _from_pose_stamped),
-    "TransformStamped": (decode_transform_stamped, pose_of_transform),
-}
+def pose_of_message(msg: Any) -> DecodedPose:
+    """A deserialised PoseStamped or TransformStamped (also one of a TFMessage) as a sample."""
+    x, y, z, qx, qy, qz, qw = pose_values(msg)
+    stamp = msg.header.stamp
+    return DecodedPose(stamp.sec, stamp.nanosec, msg.header.frame_id, (x, y, z), (qx, qy, qz, qw))
 
 
 def pose_decoder(scene: Scene, now_ns: Callable[[], int]) -> Callable[[bytes], DecodedPose | None]:
     """A function from the raw bytes of one pose message of `scene` to its `DecodedPose`, or
     None when the bytes are not such a message. `now_ns`: the node's clock (stamps of Pose)."""
     message_class = _CLASSES[scene.pose_type]
+
+    def deserialized(raw: bytes) -> Any:
+        try:
+            return deserialize_message(raw, message_class)
+        except Exception:  # bytes that are not this message type: the caller counts them
+            return None
+
     if scene.pose_type == "Pose":
 
         def decode_plain(raw: bytes) -> DecodedPose | None:
             values = decode_plain_pose(raw)
             if values is None:
-                try:
-                    msg = deserialize_message(raw, message_class)
-                except Exception:  # bytes that are not a Pose: the caller counts them
+                msg = deserialized(raw)
+                if msg is None:
                     return None
-                p, q = msg.position, msg.orientation
-                values = (p.x, p.y, p.z, q.x, q.y, q.z, q.w)
+                values = pose_values(msg)
             x, y, z, qx, qy, qz, qw = values
             sec, nanosec = divmod(now_ns(), NS_PER_S)
             return DecodedPose(sec, nanosec, "", (x, y, z), (qx, qy, qz, qw))
 
         return decode_plain
-    fast, from_message = _DECODERS[scene.pose_type]
+    fast = STAMPED_POSE_DECODERS[scene.pose_type]
 
     def decode(raw: bytes) -> DecodedPose | None:
         pose = fast(raw)
         if pose is not None:
             return pose
-        try:
-            return from_message(deserialize_message(raw, message_class))
-        except Exception:  # bytes that are not this message type: the caller counts them
-            return None
+        msg = deserialized(raw)
+        return None if msg is None else pose_of_message(msg)
 
     return decode

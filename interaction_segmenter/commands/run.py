@@ -67,8 +67,8 @@ CONTROLLER_NODE = SuiteNode(
     inputs="controller",
 )
 
-# The node suite. Add a node here and to launch/interaction_segmenter.launch.py (a test checks
-# that the launch file names every node of this list).
+# The node suite. The launch file takes its nodes from `suite_for` too (a test compares the
+# two for every kind of scene).
 SUITE: tuple[SuiteNode, ...] = (
     SuiteNode(
         name="interaction_node",
@@ -80,7 +80,7 @@ SUITE: tuple[SuiteNode, ...] = (
 
 
 # Started besides SUITE when the scene has a data glove (joint_state_topic): the CLM action
-# node (issue 9). The launch file's GLOVE_NODES names the same.
+# node (issue 9), by `suite_for`.
 GLOVE_NODE = SuiteNode(
     name="action_node",
     module="interaction_segmenter.actions.node",

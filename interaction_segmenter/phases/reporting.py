@@ -35,9 +35,9 @@ def results_table(results: Results, scene: Scene, t0: float) -> str:
     for phase in results.phases:
         if not phase.intervals or not (phase.a in scene.hands or phase.a in scene.objects):
             continue
-        total = sum(t1 - t0_ for t0_, t1 in phase.intervals)
+        total = sum(end - start for start, end in phase.intervals)
         shown = ", ".join(
-            f"{a - t0:.2f}-{b - t0:.2f}" for a, b in phase.intervals[:SHOWN_INTERVALS]
+            f"{start - t0:.2f}-{end - t0:.2f}" for start, end in phase.intervals[:SHOWN_INTERVALS]
         )
         more = " ..." if len(phase.intervals) > SHOWN_INTERVALS else ""
         pair = pair_name(phase.a, phase.b)

@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from interaction_segmenter.common.forked import Beside, can_fork, shared_zeros
 from interaction_segmenter.common.intervals import states_to_intervals
 from interaction_segmenter.common.types import (
     BoolArray,
@@ -74,26 +75,30 @@ def model_scores(
     rate_hz: float | None = None,
     relative_out: FloatArray | None = None,
     relative_row: np.ndarray | None = None,
+    pairs: np.ndarray | None = None,
 ) -> tuple[PairLayout, FloatArray]:
-    """CRF unary scores w . phi (P, T') of every pair at every CRF step of a recording.
+    """CRF unary scores w . phi (P, T') of every pair (or of `pairs`, indices into the
+    scene's layout, in that order) at every CRF step of a recording.
 
     Only the scores are needed, and the raw features of a long recording are large (105 pairs
     x 10 min x 120 Hz x 18 features is 1.1 GB): they are scored block by block as they are
     made. The transform is per feature, so the score is a sum over the windows' columns.
-    `relative_out` / `relative_row`: keep relative signals (see `pair_feature_rows`).
+    `relative_out` / `relative_row` (one row per scored pair): keep relative signals (see
+    `pair_feature_rows`).
     """
     rate = float(rate_hz if rate_hz is not None else scene.rate_hz)
     tracks = scene_tracks(tracks, scene)
     layout = PairLayout.for_scene(scene)
+    chosen = np.arange(len(layout.pair_a)) if pairs is None else np.asarray(pairs, np.int64)
     step = model.decimation
-    scores = np.zeros((len(layout.pair_a), len(range(0, tracks.n_frames, step))))
+    scores = np.zeros((chosen.size, len(range(0, tracks.n_frames, step))))
     weights = [model.crfs[name].state_weights for name in PAIR_KINDS]
     for rows in pair_feature_rows(
         tracks.positions,
         tracks.quaternions,
         tracks.valid,
-        layout.pair_a,
-        layout.pair_b,
+        layout.pair_a[chosen],
+        layout.pair_b[chosen],
         window_samples(model.windows_s, rate),
         rate,
         relative_out,
@@ -104,49 +109,52 @@ def model_scores(
         values = rows.values[:, :, offset::step]
         valid = rows.valid[:, offset::step]
         columns = slice(first, first + values.shape[2])
-        kinds = layout.kind[rows.pairs]
+        kinds = layout.kind[chosen[rows.pairs]]
         for kind in np.unique(kinds):
             mine = kinds == kind
             block = values if mine.all() else values[:, mine]
-            pairs = np.arange(rows.pairs.start, rows.pairs.stop)[mine]
+            rows_of_block = np.arange(rows.pairs.start, rows.pairs.stop)[mine]
             score = model.feature_score(block, rows.columns, weights[int(kind)][rows.columns])
             # A frame without both bodies carries no evidence: exactly 0 (as the tracker's).
-            scores[pairs, columns] += np.where(valid[mine], score, 0.0)
+            scores[rows_of_block, columns] += np.where(valid[mine], score, 0.0)
     return layout, scores
 
 
-def _crf_decisions(
+def _pair_decisions(
     tracks: PoseTracks,
     scene: Scene,
     model: InteractionModel,
-    rate_hz: float | None,
+    rate: float,
+    pairs: np.ndarray,
+    filtered: FloatArray,
+    decided: FloatArray,
     step: Callable[[str], None],
     relative_out: FloatArray | None = None,
     relative_row: np.ndarray | None = None,
-) -> tuple[FloatArray, FloatArray]:
-    """Filtered and decided (filtered or fixed-lag smoothed) p(x = 1), both (P, T); with
-    `relative_out`, the relative signals of some pairs too (see `pair_feature_rows`)."""
+) -> None:
+    """Filtered and decided (filtered or fixed-lag smoothed) p(x = 1) of `pairs` (all of
+    one kind), into their rows of `filtered` and `decided` (P, T); with `relative_out`, their
+    relative signals too (see `pair_feature_rows`)."""
+    n_frames = tracks.n_frames
+    if pairs.size == 0 or n_frames == 0:
+        return
     step("features and CRF scores")
-    layout, scores = model_scores(tracks, scene, model, rate_hz, relative_out, relative_row)
+    layout, scores = model_scores(
+        tracks, scene, model, rate, relative_out, relative_row, pairs=pairs
+    )
     step("CRF filtering and smoothing")
-    n_pairs, n_frames = len(layout.pair_a), tracks.n_frames
-    rate = float(rate_hz if rate_hz is not None else scene.rate_hz)
-    filtered = np.zeros((n_pairs, n_frames))
-    decided = np.zeros((n_pairs, n_frames))
-    for kind, name in enumerate(PAIR_KINDS):
-        pairs = np.flatnonzero(layout.kind == kind)
-        if pairs.size == 0 or n_frames == 0:
-            continue
-        params = model.crfs[name]
-        kind_lag = model.kind_lag_frames(name, rate)
-        kind_filtered, kind_decided = filter_and_smooth(scores[pairs], params.transition, kind_lag)
-        if model.decimation == 1:
-            filtered[pairs], decided[pairs] = kind_filtered, kind_decided
-            continue
-        # Hold each decision until the next CRF step, as the tracker does.
-        filtered[pairs] = np.repeat(kind_filtered, model.decimation, axis=1)[:, :n_frames]
-        decided[pairs] = np.repeat(kind_decided, model.decimation, axis=1)[:, :n_frames]
-    return filtered, decided
+    kinds = np.unique(layout.kind[pairs])
+    if kinds.size != 1:
+        raise ValueError("the pairs of one decision pass must be of one kind")
+    name = PAIR_KINDS[int(kinds[0])]
+    lag = model.kind_lag_frames(name, rate)
+    kind_filtered, kind_decided = filter_and_smooth(scores, model.crfs[name].transition, lag)
+    if model.decimation == 1:
+        filtered[pairs], decided[pairs] = kind_filtered, kind_decided
+        return
+    # Hold each decision until the next CRF step, as the tracker does.
+    filtered[pairs] = np.repeat(kind_filtered, model.decimation, axis=1)[:, :n_frames]
+    decided[pairs] = np.repeat(kind_decided, model.decimation, axis=1)[:, :n_frames]
 
 
 @dataclass
@@ -318,6 +326,41 @@ def _crf_object_constraints(
     )
 
 
+def _decided_states(decided: FloatArray, model: InteractionModel, lag: int) -> BoolArray:
+    """Hysteresis states (P, T) of decided probabilities; the last `lag` frames, never
+    decided (no lag successors), are out of phase."""
+    states = hysteresis(decided, model.threshold, model.release)
+    states[:, max(decided.shape[1] - lag, 0) :] = False
+    return states
+
+
+def _finger_states(
+    layout: PairLayout,
+    scene: Scene,
+    model: InteractionModel,
+    ordered: PoseTracks,
+    decided: FloatArray,
+    fingers: np.ndarray,
+    rate: float,
+) -> BoolArray:
+    """States (F, T) of the finger pairs (rows `fingers` of decided (P, T)): hysteresis,
+    then the stillness gate (when the model has one) as the tracker applies them."""
+    lag = model.lag_frames(rate)
+    states = _decided_states(decided[fingers], model, lag)
+    if model.stillness is None:
+        return states
+    object_rows = np.asarray([layout.bodies.index(o) for o in scene.objects], dtype=np.int64)
+    object_row = {int(row): k for k, row in enumerate(object_rows)}
+    return gate_still_phases(
+        states,
+        np.asarray([object_row[int(b)] for b in layout.pair_b[fingers]]),
+        finger_hands(layout, fingers),
+        ordered.positions[object_rows],
+        ordered.valid[object_rows],
+        GateFrames.at_rate(model.stillness, rate, lag),
+    )
+
+
 def analyze_tracks(
     tracks: PoseTracks,
     scene: Scene,
@@ -325,12 +368,15 @@ def analyze_tracks(
     rate_hz: float | None = None,
     constraint_period_s: float = 1.0,
     progress: Callable[[str], None] | None = None,
+    processes: int = 1,
 ) -> tuple[Results, PhaseTrace]:
     """Phases, constraints and assembly order of a recording, plus the per-frame trace.
 
     `constraint_period_s` is the live node's `constraint_period`: the trace's
     constraint_updates are the publications the node would make with it. `progress(label)`
     is called as each stage begins (the analyze benchmark prints the time of each).
+    `processes` >= 2: the finger pairs are worked on in a forked process beside the object
+    pairs here (the same results; `common.forked`).
     """
     step = progress or (lambda label: None)
     rate = float(rate_hz if rate_hz is not None else scene.rate_hz)
@@ -342,40 +388,65 @@ def analyze_tracks(
     objects = layout.object_pairs
     object_names = [layout.names[p] for p in objects]
     rigid: _ObjectPhases | None = None
+    fingers = np.flatnonzero(layout.kind == 0)
+    # With two processes the finger pairs go to a forked child while this one does the object
+    # pairs and their rigid attachments (which need the object pairs' signals): each pair's
+    # numbers are the same either way, only who computes them differs. The two sides take
+    # about as long (lending the child a few object pairs made no measurable difference), and
+    # a third process would not shorten the rigid pass.
+    split = processes > 1 and objects.size > 0 and fingers.size > 0 and can_fork()
+    new_array = shared_zeros if split else np.zeros
+    filtered = new_array((n_pairs, n_frames))
+    decided = new_array((n_pairs, n_frames))
+    states = new_array((n_pairs, n_frames), bool)
     # The object pairs' relative poses, kept from the feature pass for their constraints.
     object_signals = np.empty((objects.size, n_frames, SIGNAL_DIMS))
-    signal_row = np.full(n_pairs, -1, dtype=np.int64)
-    signal_row[objects] = np.arange(objects.size)
     object_valid = ordered.valid[layout.pair_a[objects]] & ordered.valid[layout.pair_b[objects]]
-    filtered, decided = _crf_decisions(
-        tracks, scene, model, rate_hz, step, object_signals, signal_row
-    )
-    if model.object_phases == "rigid" and objects.size:
-        step("rigid attachments")
-        rigid = _rigid_object_phases(
-            ordered, layout, scene, model, rate, constraint_period_s, object_signals, object_valid
+
+    def finger_pass() -> None:
+        quiet = split  # a child must not draw the parent's progress bar
+        _pair_decisions(
+            tracks,
+            scene,
+            model,
+            rate,
+            fingers,
+            filtered,
+            decided,
+            (lambda _: None) if quiet else step,
         )
-    step("stillness, votes, constraints")
-    states = hysteresis(decided, model.threshold, model.release)
-    states[:, max(n_frames - lag, 0) :] = False  # never decided (no lag successors)
-    if model.stillness is not None:
-        fingers = np.flatnonzero(layout.kind == 0)
-        object_rows = np.asarray([layout.bodies.index(o) for o in scene.objects], dtype=np.int64)
-        object_row = {int(row): k for k, row in enumerate(object_rows)}
-        states[fingers] = gate_still_phases(
-            states[fingers],
-            np.asarray([object_row[int(b)] for b in layout.pair_b[fingers]]),
-            finger_hands(layout, fingers),
-            ordered.positions[object_rows],
-            ordered.valid[object_rows],
-            GateFrames.at_rate(model.stillness, rate, lag),
+        states[fingers] = _finger_states(layout, scene, model, ordered, decided, fingers, rate)
+
+    with Beside(finger_pass, fork=split) as finger_task:
+        if not split:
+            finger_task.result()
+        rows = np.arange(objects.size)
+        _pair_decisions(
+            tracks, scene, model, rate, objects, filtered, decided, step, object_signals, rows
         )
+        if model.object_phases == "rigid" and objects.size:
+            step("rigid attachments")
+            rigid = _rigid_object_phases(
+                ordered,
+                layout,
+                scene,
+                model,
+                rate,
+                constraint_period_s,
+                object_signals,
+                object_valid,
+            )
+        if split:
+            step("waiting for the finger pairs' process")
+        finger_task.result()
+    step("votes, constraints")
     hand_states = layout.hand_states(states, model.vote_rule)
     hand_probabilities = layout.hand_probabilities(decided)
     if rigid is not None:
         outcome: _ObjectPhases | None = rigid
         states[objects] = rigid.states
     elif objects.size:
+        states[objects] = _decided_states(decided[objects], model, lag)
         outcome = _crf_object_constraints(
             ordered,
             layout,

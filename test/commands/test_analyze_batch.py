@@ -4,6 +4,8 @@ give the same results, equal to analysing each bag alone."""
 from __future__ import annotations
 
 import json
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -52,21 +54,35 @@ def test_a_folder_of_bags_gives_one_results_folder_each_and_a_summary(
     assert batch.read_bytes() == (single / "results.json").read_bytes()
 
 
+# A child Python: the cluster's scheduler and Dask's offload thread would otherwise stay on
+# in the test process, and a threaded process does not fork (common.forked).
+_DASK_RUN = """
+import sys
+import distributed
+from interaction_segmenter.cli import main
+
+if __name__ == "__main__":
+    with distributed.LocalCluster(
+        n_workers=2, processes=True, threads_per_worker=1, host="127.0.0.1",
+        dashboard_address=None,
+    ) as cluster:
+        sys.exit(main([*sys.argv[1:], "--scheduler", cluster.scheduler_address]))
+"""
+
+
 def test_a_local_dask_cluster_gives_the_same_results_as_worker_processes(
     corpus: Path, with_workers: Path, tmp_path: Path
 ) -> None:
-    import distributed  # pinned in requirements.txt (the "cluster" extra)
+    import distributed  # noqa: F401 - pinned in requirements.txt (the "cluster" extra)
 
-    with distributed.LocalCluster(
-        n_workers=2,
-        processes=True,
-        threads_per_worker=1,
-        host="127.0.0.1",
-        dashboard_address=None,
-    ) as cluster:
-        out = tmp_path / "dask"
-        args = ["analyze", "--bag", str(corpus), "--out", str(out)]
-        assert main([*args, "--scheduler", cluster.scheduler_address, "--no-plots"]) == 0
+    out = tmp_path / "dask"
+    script = tmp_path / "dask_run.py"
+    script.write_text(_DASK_RUN)
+    args = ["analyze", "--bag", str(corpus), "--out", str(out), "--no-plots"]
+    run = subprocess.run(
+        [sys.executable, str(script), *args], capture_output=True, text=True, timeout=600
+    )
+    assert run.returncode == 0, run.stderr[-3000:]
     assert json.loads((out / "summary.json").read_text()) == json.loads(
         (with_workers / "summary.json").read_text()
     )

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import pickle
 
 import numpy as np
 import pytest
@@ -233,3 +234,31 @@ def test_a_scene_without_objects_gives_no_phases_live_and_offline() -> None:
             tracks.positions[:, t], tracks.quaternions[:, t], tracks.valid[:, t], t / 60.0
         )
         assert frame.states.size == 0
+
+
+@pytest.mark.parametrize(
+    ("object_phases", "lag_s", "decimation", "stillness"),
+    [("rigid", 0.25, 1, True), ("crf", 0.0, 3, False), ("crf", 0.25, 1, True)],
+)
+def test_two_processes_give_exactly_the_results_of_one(
+    object_phases: str, lag_s: float, decimation: int, stillness: bool
+) -> None:
+    """The finger pairs in a forked child (`processes=2`) change who computes, not what."""
+    from interaction_segmenter.phases.stillness import StillnessSettings
+
+    tracks = synthetic_tracks()
+    model = random_model(lag_s, decimation, object_phases=object_phases)
+    if stillness:
+        model = dataclasses.replace(model, stillness=StillnessSettings())
+    one, one_trace = analyze_tracks(tracks, SCENE, model, constraint_period_s=0.3)
+    stages: list[str] = []
+    two, two_trace = analyze_tracks(
+        tracks, SCENE, model, constraint_period_s=0.3, progress=stages.append, processes=2
+    )
+    assert "waiting for the finger pairs' process" in stages  # the work was split
+    assert one_trace.states.any() and one.constraints
+    # Bit for bit (pickles hold the arrays' bytes): phases, constraints, order, publications.
+    assert pickle.dumps(two) == pickle.dumps(one)
+    assert pickle.dumps(two_trace.constraint_updates) == pickle.dumps(one_trace.constraint_updates)
+    for name in ("probabilities", "decided_probabilities", "states", "hand_states"):
+        np.testing.assert_array_equal(getattr(two_trace, name), getattr(one_trace, name))

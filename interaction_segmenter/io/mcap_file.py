@@ -32,10 +32,19 @@ API
 -> id``; ``batch = MessageBatch()``, ``batch.add(channel, log_ns, rows, rank)`` (rows: (n, L)
 uint8, one message per row) / ``batch.add_bytes(channel, log_ns, data, rank)``;
 ``out.write(batch)``. The file is complete when the block ends without an error.
+
+Two processes can write one file: one writes the later stretch of messages as a part
+(``McapFile(other_path, part=True)``, the same channels, ``close_part() -> McapPart``), the
+other the earlier stretch and then ``out.append(part)``, which copies the part's chunks and
+takes their index entries, shifted to where they land. Cut between batches, the file is the
+same, byte for byte, as one process writing every batch.
 """
 
 from __future__ import annotations
 
+import dataclasses
+import os
+import shutil
 import struct
 import sys
 from collections.abc import Sequence
@@ -126,12 +135,79 @@ class MessageBatch:
         self.add(channel, np.array([log_ns]), np.frombuffer(data, dtype=np.uint8)[None, :], rank)
 
 
-class McapFile:
-    """Writes one MCAP file (see the module docstring)."""
+def _copy_file_into(source: Path, target: BinaryIO, at: int) -> None:
+    """The bytes of `source` written into `target` from offset `at` on (its end), in the kernel
+    where it can (copy_file_range: a tenth of the time of copying through Python buffers)."""
+    size = source.stat().st_size
+    copied = 0
+    with source.open("rb") as reader:
+        try:
+            while copied < size:
+                step = os.copy_file_range(
+                    reader.fileno(), target.fileno(), size - copied, copied, at + copied
+                )
+                if step == 0:
+                    break
+                copied += step
+        except (AttributeError, OSError):  # no copy_file_range here (platform, file system)
+            pass
+        target.seek(at + copied)
+        reader.seek(copied)
+        shutil.copyfileobj(reader, target, 8 << 20)  # whatever is left
 
-    def __init__(self, path: str | Path, *, compress: bool = True) -> None:
+
+@dataclass(frozen=True)
+class ChunkEntry:
+    """What a chunk index record says of one chunk; offsets from the start of its file."""
+
+    start: int  # first and last log time in the chunk
+    end: int
+    offset: int  # of the chunk record
+    length: int  # of the chunk record
+    message_indexes: tuple[tuple[int, int], ...]  # (channel, offset of its message index)
+    message_index_length: int
+    compression: str
+    compressed_size: int
+    raw_size: int
+
+    def shifted(self, base: int) -> ChunkEntry:
+        indexes = tuple((channel, offset + base) for channel, offset in self.message_indexes)
+        return dataclasses.replace(self, offset=self.offset + base, message_indexes=indexes)
+
+    def record(self) -> bytes:
+        offsets_map = b"".join(struct.pack("<HQ", c, o) for c, o in self.message_indexes)
+        return _record(
+            _OP_CHUNK_INDEX,
+            struct.pack("<QQQQ", self.start, self.end, self.offset, self.length)
+            + struct.pack("<I", len(offsets_map))
+            + offsets_map
+            + struct.pack("<Q", self.message_index_length)
+            + _string(self.compression)
+            + struct.pack("<QQ", self.compressed_size, self.raw_size),
+        )
+
+
+@dataclass(frozen=True)
+class McapPart:
+    """The chunks a `McapFile(..., part=True)` wrote to its own file (no header, schemas or
+    summary), with what the whole file's summary needs of them: `McapFile.append` takes it."""
+
+    path: Path
+    chunks: tuple[ChunkEntry, ...]
+    counts: dict[int, int]  # messages per channel
+    first_log: int  # of the first and last message written (log times are non-decreasing)
+    last_log: int
+
+
+class McapFile:
+    """Writes one MCAP file (see the module docstring); with `part=True`, only the chunks of a
+    stretch of it, for a whole file to `append` (the part's channels must be added in the same
+    order as the whole file's, so that their ids agree)."""
+
+    def __init__(self, path: str | Path, *, compress: bool = True, part: bool = False) -> None:
         self.path = Path(path)
         self.compress = compress
+        self.part = part
         self._file: BinaryIO = self.path.open("wb")
         self._store = project_typestore()
         self._schemas: dict[str, int] = {}
@@ -139,12 +215,12 @@ class McapFile:
         self._channel_records: list[bytes] = []
         self._topics: set[str] = set()
         self._counts: dict[int, int] = {}
-        self._chunk_indexes: list[bytes] = []
-        self._start = 2**63 - 1
-        self._end = 0
+        self._chunks: list[ChunkEntry] = []
+        self._first_log: int | None = None
         self._last_log = -(2**63)
         self._data_started = False
-        self._file.write(MAGIC + _record(_OP_HEADER, _string("ros2") + _string(LIBRARY)))
+        if not part:
+            self._file.write(MAGIC + _record(_OP_HEADER, _string("ros2") + _string(LIBRARY)))
 
     def __enter__(self) -> McapFile:
         return self
@@ -155,9 +231,9 @@ class McapFile:
         error: BaseException | None,
         traceback: TracebackType | None,
     ) -> None:
-        if kind is None:
+        if kind is None and not self.part:
             self.close()
-        else:
+        else:  # an error, or a part (closed by close_part; closing again does nothing)
             self._file.close()
 
     def add_channel(self, topic: str, msgtype: str, latched: bool = False) -> int:
@@ -201,9 +277,7 @@ class McapFile:
     def write(self, batch: MessageBatch) -> None:
         if not batch.rows:
             return
-        if not self._data_started:
-            self._file.write(b"".join(self._schema_records + self._channel_records))
-            self._data_started = True
+        self._start_data()
         channels = np.concatenate(batch.channels)
         log_ns = np.concatenate(batch.log_ns)
         ranks = np.concatenate(batch.ranks)
@@ -230,7 +304,41 @@ class McapFile:
         pieces[1::2] = [rows[i] for i in order.tolist()]
         buffer = np.frombuffer(b"".join(pieces), dtype=np.uint8)  # type: ignore[arg-type]
         self._write_chunks(buffer, starts, channels[order], ordered_log)
+        if self._first_log is None:
+            self._first_log = int(ordered_log[0])
         self._last_log = int(ordered_log[-1])
+
+    def _start_data(self) -> None:
+        """Schemas and channels go before the first chunk (in a part: the whole file's)."""
+        if not self._data_started:
+            if not self.part:
+                self._file.write(b"".join(self._schema_records + self._channel_records))
+            self._data_started = True
+
+    def append(self, part: McapPart) -> None:
+        """The chunks of `part` (written after everything written so far), copied here."""
+        if part.chunks and part.first_log < self._last_log:
+            raise ValueError("a part must start at or after the last log time written")
+        if set(part.counts) - set(self._counts):
+            raise ValueError("the part has channels this file does not have")
+        self._start_data()
+        self._file.flush()
+        base = self._file.tell()
+        _copy_file_into(part.path, self._file, base)
+        self._chunks += [chunk.shifted(base) for chunk in part.chunks]
+        for channel, count in part.counts.items():
+            self._counts[channel] += count
+        if self._first_log is None and part.chunks:
+            self._first_log = part.first_log
+        self._last_log = max(self._last_log, part.last_log)
+
+    def close_part(self) -> McapPart:
+        """Close a part file and say what it holds (for `append`)."""
+        if not self.part:
+            raise ValueError("close_part is for McapFile(..., part=True)")
+        self._file.close()
+        first = self._first_log if self._first_log is not None else self._last_log
+        return McapPart(self.path, tuple(self._chunks), dict(self._counts), first, self._last_log)
 
     def _write_chunks(
         self,
@@ -274,7 +382,7 @@ class McapFile:
         chunk_start = self._file.tell()
         self._file.write(_record(_OP_CHUNK, content))
         chunk_length = self._file.tell() - chunk_start
-        index_offsets = []
+        message_indexes = []
         index_records = []
         position = self._file.tell()
         by_channel = np.argsort(channels, kind="stable")
@@ -287,38 +395,38 @@ class McapFile:
             entries["offset"] = offsets[members]
             body = entries.tobytes()
             record = _record(_OP_MESSAGE_INDEX, struct.pack("<HI", channel, len(body)) + body)
-            index_offsets.append(struct.pack("<HQ", channel, position))
+            message_indexes.append((channel, position))
             index_records.append(record)
             position += len(record)
             self._counts[channel] += len(members)
         indexes = b"".join(index_records)
         self._file.write(indexes)
-        offsets_map = b"".join(index_offsets)
-        self._chunk_indexes.append(
-            _record(
-                _OP_CHUNK_INDEX,
-                struct.pack("<QQQQ", start, end, chunk_start, chunk_length)
-                + struct.pack("<I", len(offsets_map))
-                + offsets_map
-                + struct.pack("<Q", len(indexes))
-                + _string(compression)
-                + struct.pack("<QQ", len(data), len(raw)),
+        self._chunks.append(
+            ChunkEntry(
+                start,
+                end,
+                chunk_start,
+                chunk_length,
+                tuple(message_indexes),
+                len(indexes),
+                compression,
+                len(data),
+                len(raw),
             )
         )
-        self._start, self._end = min(self._start, start), max(self._end, end)
 
     # --- summary -----------------------------------------------------------------------
 
     def close(self) -> None:
-        if not self._data_started:
-            self._file.write(b"".join(self._schema_records + self._channel_records))
-            self._data_started = True
+        if self.part:
+            raise ValueError("a part is closed with close_part")
+        self._start_data()
         self._file.write(_record(_OP_DATA_END, struct.pack("<I", 0)))
         summary_start = self._file.tell()
         groups: list[tuple[int, Sequence[bytes]]] = [
             (_OP_SCHEMA, self._schema_records),
             (_OP_CHANNEL, self._channel_records),
-            (_OP_CHUNK_INDEX, self._chunk_indexes),
+            (_OP_CHUNK_INDEX, [chunk.record() for chunk in self._chunks]),
         ]
         total = sum(self._counts.values())
         counts = b"".join(struct.pack("<HQ", c, n) for c, n in sorted(self._counts.items()))
@@ -330,9 +438,9 @@ class McapFile:
                 len(self._channel_records),
                 0,
                 0,
-                len(self._chunk_indexes),
-                self._start if total else 0,
-                self._end if total else 0,
+                len(self._chunks),
+                min(c.start for c in self._chunks) if total else 0,
+                max(c.end for c in self._chunks) if total else 0,
             )
             + struct.pack("<I", len(counts))
             + counts

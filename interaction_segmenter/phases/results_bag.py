@@ -40,10 +40,11 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
+from interaction_segmenter.common.forked import Beside, can_fork
 from interaction_segmenter.common.stamps import seconds_to_nanoseconds, seconds_to_stamp
 from interaction_segmenter.common.types import BoolArray, FloatArray, PoseTracks, Scene
 from interaction_segmenter.io.cdr_template import FixedLayout
-from interaction_segmenter.io.mcap_file import McapFile, MessageBatch
+from interaction_segmenter.io.mcap_file import McapFile, McapPart, MessageBatch
 from interaction_segmenter.io.outputs import atomic_path
 from interaction_segmenter.phases.analysis import PhaseTrace
 from interaction_segmenter.phases.constraint_messages import CONSTRAINT_ARRAY_TYPE
@@ -139,6 +140,47 @@ def write_results_file(
         raise FileExistsError(f"{path}: exists already (not overwriting)")
     with atomic_path(path) as temporary, McapFile(temporary, compress=compress) as out:
         _Writer(out, content).write(progress)
+
+
+def write_results_file_beside(
+    path: Path,
+    content: ResultsContent,
+    meanwhile: Callable[[], None],
+    *,
+    child_share: float = 0.5,
+    compress: bool = True,
+) -> None:
+    """`write_results_file` by two processes, byte for byte the same file: a forked child
+    writes the last `child_share` of the frame batches as a part (`io.mcap_file.McapPart`)
+    while this process runs `meanwhile()` (the other outputs) and then the first batches, and
+    appends the part. Where nothing can be forked: `meanwhile()`, then the file in one go."""
+    trace = content.trace
+    if len(content.constraint_messages) != len(trace.constraint_updates):
+        raise ValueError("one ConstraintArray per constraint update expected")
+    if Path(path).exists():
+        raise FileExistsError(f"{path}: exists already (not overwriting)")
+    batches = len(list(_chunks(len(content.tracks.times))))
+    split = min(max(round(batches * (1.0 - child_share)), 1), batches)
+    if split == batches or not can_fork():
+        meanwhile()
+        write_results_file(path, content, compress=compress)
+        return
+    with atomic_path(path) as temporary:
+        part_path = temporary.with_name(temporary.name + ".part")
+
+        def later_batches() -> McapPart:
+            with McapFile(part_path, compress=compress, part=True) as part:
+                _Writer(part, content).write(None, split)
+                return part.close_part()
+
+        try:
+            with Beside(later_batches) as child:
+                meanwhile()
+                with McapFile(temporary, compress=compress) as out:
+                    _Writer(out, content).write(None, 0, split)
+                    out.append(child.result())
+        finally:
+            part_path.unlink(missing_ok=True)
 
 
 class _Writer:
@@ -271,22 +313,33 @@ class _Writer:
 
     # --- writing -----------------------------------------------------------------------
 
-    def write(self, progress: Callable[[int], None] | None) -> None:
-        """Per batch of frames, every topic's rows, ordered within a frame by topic rank."""
+    def write(
+        self,
+        progress: Callable[[int], None] | None,
+        first_batch: int = 0,
+        stop_batch: int | None = None,
+    ) -> None:
+        """Per batch of frames (batches first_batch to stop_batch), every topic's rows,
+        ordered within a frame by topic rank."""
         content = self.content
         trace, tracks = content.trace, content.tracks
         updates = sorted(
             zip(trace.constraint_updates, content.constraint_messages, strict=True),
             key=lambda item: item[0].stamp,
         )
+        batches = list(_chunks(len(self.times)))[first_batch:stop_batch]
         next_update = 0
+        if batches and batches[0].start > 0:  # those the batches before this one carried
+            before = self.times[batches[0].start - 1]
+            while next_update < len(updates) and updates[next_update][0].stamp <= before:
+                next_update += 1
         body_rows = self.body_layout.encode(
             {
                 "sec": self.sec[self.body_marker_frames],
                 "nanosec": self.nanosec[self.body_marker_frames],
             }
         )
-        for chunk in _chunks(len(self.times)):
+        for chunk in batches:
             batch = MessageBatch()
             log_ns = self.log_ns[chunk]
             for b, channel in enumerate(self.pose_channels):

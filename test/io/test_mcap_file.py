@@ -114,3 +114,66 @@ def test_an_empty_file_is_a_valid_bag(tmp_path: Path) -> None:
     with AnyReader([path], default_typestore=STORE) as reader:
         assert [c.topic for c in reader.connections] == ["/text"]
         assert list(reader.messages()) == []
+
+
+def _string_batches(channels: list[int], count: int) -> list[MessageBatch]:
+    batches = []
+    for index in range(count):
+        batch = MessageBatch()
+        for k, channel in enumerate(channels):
+            for m in range(index % 3 + k):  # batches of different sizes, some channels empty
+                batch.add_bytes(channel, 1_000 * index + m, string_cdr(f"{index}/{k}/{m}" * m))
+        batches.append(batch)
+    return batches
+
+
+def _write(path: Path, batches: list[MessageBatch], part: bool = False) -> mcap_file.McapPart:
+    out = McapFile(path, part=part)
+    channels = [out.add_channel(topic, STRING) for topic in ("/a", "/b", "/c")]
+    assert channels == [1, 2, 3]
+    for batch in batches:
+        out.write(batch)
+    if part:
+        return out.close_part()
+    out.close()
+    return None  # type: ignore[return-value]
+
+
+@pytest.mark.parametrize(("cut", "in_kernel"), [(0, True), (3, True), (7, False), (10, True)])
+def test_a_file_written_in_two_parts_is_the_file_written_in_one(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, cut: int, in_kernel: bool
+) -> None:
+    """The earlier batches written here, the later ones as a part appended: the same bytes
+    as one writer of every batch (chunk indexes, message indexes and statistics included);
+    the part copied by the kernel, or through Python where the kernel cannot."""
+    monkeypatch.setattr(mcap_file, "CHUNK_BYTES", 300)  # several chunks per batch
+    if not in_kernel:
+
+        def refused(*args: object) -> int:
+            raise OSError(18, "Invalid cross-device link")
+
+        monkeypatch.setattr(mcap_file.os, "copy_file_range", refused)
+    batches = _string_batches([1, 2, 3], 10)
+    _write(tmp_path / "whole.mcap", batches)
+    part = _write(tmp_path / "later.part", batches[cut:], part=True)
+    with McapFile(tmp_path / "joined.mcap") as out:
+        for topic in ("/a", "/b", "/c"):
+            out.add_channel(topic, STRING)
+        for batch in batches[:cut]:
+            out.write(batch)
+        out.append(part)
+    joined = (tmp_path / "joined.mcap").read_bytes()
+    assert joined == (tmp_path / "whole.mcap").read_bytes()
+    with AnyReader([tmp_path / "joined.mcap"], default_typestore=STORE) as reader:
+        assert sum(1 for _ in reader.messages()) == sum(len(b.rows) for b in batches) > 0
+
+
+def test_a_part_must_not_go_back_in_time(tmp_path: Path) -> None:
+    batches = _string_batches([1, 2, 3], 6)
+    part = _write(tmp_path / "early.part", batches[:2], part=True)
+    with McapFile(tmp_path / "x.mcap") as out:
+        for topic in ("/a", "/b", "/c"):
+            out.add_channel(topic, STRING)
+        out.write(batches[4])
+        with pytest.raises(ValueError, match="at or after the last log time"):
+            out.append(part)

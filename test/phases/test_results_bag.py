@@ -426,3 +426,32 @@ def test_input_poses_keep_the_scenes_pose_type(
     else:
         got = [[m.position.x, m.position.y, m.position.z] for _, m in box]
     np.testing.assert_allclose(got, expected.positions, rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("child_share", [0.5, 0.9])
+def test_written_by_two_processes_the_file_is_the_same_byte_for_byte(
+    shipped: Written, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, child_share: float
+) -> None:
+    """A forked child writes the later batches while this process runs `meanwhile` and the
+    earlier ones: the file is the one-process file (constraint updates split between them)."""
+    import os
+
+    import interaction_segmenter.phases.results_bag as results_bag
+    from interaction_segmenter.commands.analyze import results_content
+    from interaction_segmenter.common.forked import can_fork
+
+    assert can_fork()  # else this would test the one-process fallback only
+    monkeypatch.setattr(results_bag, "CHUNK_FRAMES", 256)  # many batches
+    content = results_content(shipped.analysis)
+    assert len(content.trace.constraint_updates) > 2
+    results_bag.write_results_file(tmp_path / "one.mcap", content)
+    ran_in: list[int] = []
+    results_bag.write_results_file_beside(
+        tmp_path / "two.mcap",
+        content,
+        lambda: ran_in.append(os.getpid()),
+        child_share=child_share,
+    )
+    assert ran_in == [os.getpid()]
+    assert (tmp_path / "two.mcap").read_bytes() == (tmp_path / "one.mcap").read_bytes()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["one.mcap", "two.mcap"]  # no part left

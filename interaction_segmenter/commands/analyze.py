@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import os
 import sys
 from pathlib import Path
 from typing import Any
@@ -59,7 +60,11 @@ from interaction_segmenter.phases.reporting import (
     ratio,
     results_table,
 )
-from interaction_segmenter.phases.results_bag import ResultsContent, write_results_file
+from interaction_segmenter.phases.results_bag import (
+    ResultsContent,
+    write_results_file,
+    write_results_file_beside,
+)
 from interaction_segmenter.phases.scoring import TransitionScore, evaluate_results
 from interaction_segmenter.phases.settings import (
     NODE_NAME,
@@ -67,6 +72,9 @@ from interaction_segmenter.phases.settings import (
     frame_clock,
     prepare_model,
 )
+
+# No tqdm monitor thread: analyze forks only from a single-threaded process (common.forked).
+tqdm.monitor_interval = 0
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
@@ -97,6 +105,13 @@ def configure(parser: argparse.ArgumentParser) -> None:
         type=int,
         default=1,
         help="bags analysed at once, in worker processes (default 1)",
+    )
+    parser.add_argument(
+        "--processes",
+        type=int,
+        default=None,
+        help="processes for one bag: 2 splits its pairs and writes results.mcap beside the rest "
+        "(default: 2 when the machine has two cores per worker, else 1; 1 on a --scheduler)",
     )
     parser.add_argument(
         "--scheduler",
@@ -154,7 +169,9 @@ def analyze_bag(
     model_path: Path | None = None,
     params_file: Path | None = None,
     progress: Any = None,
+    processes: int = 1,
 ) -> Analysis:
+    """Read and analyse one bag; `processes` > 1 splits its pairs over that many processes."""
     settings = node_settings(params_file)
     scene = load_scene(scene_path)
     model = prepare_model(model_path, settings)
@@ -171,7 +188,7 @@ def analyze_bag(
     )
     step("phases and constraints")
     analysis = analysis_of(
-        tracks, scene, model, settings, report.summary(), bag, report.frame_id, step
+        tracks, scene, model, settings, report.summary(), bag, report.frame_id, step, processes
     )
     return with_metadata(analysis, bag, scene_path, model_path)
 
@@ -233,6 +250,7 @@ def analysis_of(
     bag: Path,
     frame_id: str | None = None,
     progress: Any = None,
+    processes: int = 1,
 ) -> Analysis:
     if tracks.n_frames == 0:
         raise UserFacingError(f"{bag}: no frame could be formed from the scene's pose topics")
@@ -242,6 +260,7 @@ def analysis_of(
         model,
         constraint_period_s=settings["constraint_period"],
         progress=progress,
+        processes=processes,
     )
     layout = PairLayout.for_scene(scene)
     pair_valid = trace.observed
@@ -272,6 +291,7 @@ def write_outputs(
     plots: bool,
     force: bool,
     mcap: bool = True,
+    processes: int = 1,
 ) -> list[Path]:
     out.mkdir(parents=True, exist_ok=True)
     written = [out / "results.json"]
@@ -280,12 +300,30 @@ def write_outputs(
     for path in written:
         if path.exists() and not force:
             raise UserFacingError(f"{path} exists (use --force to overwrite)")
-    save_results(analysis.results, written[0])
-    if mcap:
-        write_results_mcap(analysis, written[1])
-        write_text_atomic(written[2], foxglove_layout_json(analysis.scene, analysis.frame_id))
-    if plots:
-        written += plot_outputs(analysis, out, labels)
+    extra: list[Path] = []
+
+    def other_outputs() -> None:
+        save_results(analysis.results, written[0])
+        if mcap:
+            write_text_atomic(written[2], foxglove_layout_json(analysis.scene, analysis.frame_id))
+        if plots:
+            extra.extend(plot_outputs(analysis, out, labels))
+
+    if mcap and processes > 1:
+        # results.mcap takes longest: a forked child writes its later part meanwhile. The
+        # plots take about a fifth of the file's time (analyze benchmark: 0.7 of 3.1 s), so
+        # the child then takes a little more than half of it.
+        if written[1].exists():  # --force: replaced (a file, or an older version's folder)
+            _remove_tree(written[1])
+        share = 0.6 if plots else 0.5
+        write_results_file_beside(
+            written[1], results_content(analysis), other_outputs, child_share=share
+        )
+    else:
+        other_outputs()
+        if mcap:
+            write_results_mcap(analysis, written[1])
+    written += extra
     return written
 
 
@@ -344,6 +382,20 @@ class BagJob:
     plots: bool
     force: bool
     mcap: bool = True
+    processes: int = 1
+
+
+def processes_per_bag(requested: int | None, workers: int, cluster: bool) -> int:
+    """How many processes one bag's analysis uses: `--processes`, or 2 where the machine has
+    two cores for each worker (more would not shorten it: `analysis.analyze_tracks`)."""
+    if requested is not None:
+        if requested < 1:
+            raise UserFacingError("--processes must be >= 1")
+        return requested
+    if cluster:
+        return 1  # the cluster's workers share their machines as the cluster sees fit
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    return 2 if (cores or 1) >= 2 * max(workers, 1) else 1
 
 
 @dataclasses.dataclass(frozen=True)
@@ -422,6 +474,9 @@ def batch_jobs(args: argparse.Namespace) -> list[BagJob]:
                 not args.no_plots,
                 args.force,
                 not args.no_mcap,
+                processes_per_bag(
+                    args.processes, 1 if single else args.workers, bool(args.scheduler)
+                ),
             )
         )
     return jobs
@@ -450,9 +505,11 @@ def analyze_job(job: BagJob) -> BagSummary:
     """Analyse one bag and write its results folder (run in a worker process)."""
     try:
         labels = checked_labels(job)
-        analysis = analyze_bag(job.scene, job.bag, job.model, job.params_file)
+        analysis = analyze_bag(
+            job.scene, job.bag, job.model, job.params_file, processes=job.processes
+        )
         _check_times(labels, analysis, job)
-        write_outputs(analysis, job.out, labels, job.plots, job.force, job.mcap)
+        write_outputs(analysis, job.out, labels, job.plots, job.force, job.mcap, job.processes)
     except (UserFacingError, OSError) as error:
         return BagSummary(job.name, error=str(error).splitlines()[0])
     results, scene = analysis.results, analysis.scene
@@ -587,11 +644,13 @@ def run(args: argparse.Namespace) -> int:
                 bar.update(1)
             bar.set_postfix_str(label)
 
-        analysis = analyze_bag(job.scene, job.bag, job.model, job.params_file, progress)
+        analysis = analyze_bag(
+            job.scene, job.bag, job.model, job.params_file, progress, job.processes
+        )
         _check_times(labels, analysis, job)
         progress("writing results")
         written = write_outputs(
-            analysis, args.out, labels, not args.no_plots, args.force, not args.no_mcap
+            analysis, args.out, labels, not args.no_plots, args.force, job.mcap, job.processes
         )
         bar.update(1)
     print(analysis.read_summary)

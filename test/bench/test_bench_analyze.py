@@ -4,8 +4,10 @@ Baselines, measured in the same run on the same bag:
 * rosbags reading every raw message and `deserialize_cdr` of each one;
 * `deserialize_cdr` alone (the raw messages read beforehand).
 Ours: the whole `analyze` (read, frame clock, features, CRF filtering of every pair, votes,
-constraints, results.json, results.mcap, phases.png, assembly.png), with the time of each
-stage (the `progress` marks of `analyze_bag`) and the peak resident memory of `analyze`.
+constraints, results.json, results.mcap, phases.png, assembly.png) with the processes the
+command uses by default (2 on a machine with two cores: the finger pairs and results.mcap in
+a forked child), with the time of each stage (the `progress` marks of `analyze_bag`) and the
+peak resident memory of `analyze` and of its largest child.
 Target: analyze / deserialize <= 2.0 (issue 11; the long-term aim is 1.0).
 
 results.mcap (issue 12: input poses, /tf, markers, outputs, /tf_static; 1.4 M messages here)
@@ -23,7 +25,9 @@ import os
 import resource
 import shutil
 import time
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from rosbags.highlevel import AnyReader
 from rosbags.rosbag2 import StoragePlugin, Writer
@@ -33,6 +37,7 @@ from support.bench_data import write_benchmark_bag
 from interaction_segmenter.commands.analyze import (
     analyze_bag,
     plot_outputs,
+    processes_per_bag,
     write_outputs,
     write_results_mcap,
 )
@@ -41,6 +46,7 @@ from interaction_segmenter.io.typestore import project_typestore
 BODIES = 16
 DURATION_S = float(os.environ.get("BENCH_ANALYZE_SECONDS", "600"))
 TARGET = 2.0
+PROCESSES = int(os.environ.get("BENCH_ANALYZE_PROCESSES", processes_per_bag(None, 1, False)))
 
 
 def _reset_peak_rss() -> bool:
@@ -70,6 +76,68 @@ def test_analyze_against_deserialize(tmp_path: Path) -> None:
     )
 
     store = project_typestore()
+    # Baseline and analyze alternate, twice each: the machine's speed drifts within a run
+    # (up to a fifth here), and the ratio should not depend on which came first.
+    baselines = [_rosbags_baseline(bag, store)]
+    first, _ = _analyze_once(scene, bag, tmp_path / "out_0")  # its analysis freed at once
+    baselines.append(_rosbags_baseline(bag, store))
+    second, analysis = _analyze_once(scene, bag, tmp_path / "out_1")
+    count = baselines[0].messages
+    totals = [first.total_s, second.total_s]
+    best = min(first, second, key=lambda run: run.total_s)
+    begin = time.perf_counter()
+    plot_outputs(analysis, tmp_path / "plots_again", None)
+    plotted_s = time.perf_counter() - begin
+    shutil.rmtree(tmp_path / "data")
+    begin = time.perf_counter()
+    write_results_mcap(analysis, tmp_path / "again.mcap")
+    mcap_s = time.perf_counter() - begin
+    results = tmp_path / "again.mcap"
+    results_messages, rosbags_write_s = _rosbags_rewrite(results, tmp_path, store)
+
+    pairs = len(analysis.trace.pairs) + len(analysis.trace.hand_pairs)
+    print(f"messages: {count}, frames: {analysis.tracks.n_frames}, pairs: {pairs}")
+    print(f"processes for the bag: {PROCESSES} (BENCH_ANALYZE_PROCESSES; the command's default)")
+    for index, base in enumerate(baselines):
+        print(f"run {index + 1}: rosbags raw read {base.read_s:5.2f} s, deserialize_cdr of every "
+              f"message {base.deserialize_s:5.2f} s")  # fmt: skip
+    print(f"analyze, two runs: {', '.join(f'{t:.2f} s' for t in totals)}; the faster:")
+    print(f"analyze: read + phases + constraints     {best.analyzed_s:7.2f} s")
+    for (label, at), (_, until) in itertools.pairwise(best.marks):
+        print(f"  of which {label:38s} {until - at:7.2f} s")
+    print(f"analyze: results.json, .mcap, layout, plots {best.written_s:7.2f} s")
+    print(f"analyze: total                           {best.total_s:7.2f} s")
+    scope = "analyze, first run" if first.reset else "whole benchmark process"
+    print(
+        f"peak resident memory ({scope}) {first.peak_mib:7.0f} MiB; "
+        f"largest child {first.child_mib:.0f} MiB"
+    )
+    print(f"phases.png + assembly.png alone          {plotted_s:7.2f} s")
+    print(f"results.mcap alone, one process ({results_messages} messages) {mcap_s:7.2f} s")
+    print(f"rosbags Writer, the same messages        {rosbags_write_s:7.2f} s (one call each)")
+    print(f"ratio results.mcap / rosbags Writer      = {mcap_s / rosbags_write_s:.2f}")
+    fastest = min(b.deserialize_s for b in baselines)
+    mean_base = sum(b.deserialize_s for b in baselines) / len(baselines)
+    mean_ours = sum(totals) / len(totals)
+    print(
+        f"ratio analyze / deserialize              = {best.total_s / fastest:.2f}  "
+        f"(the faster of each; target <= {TARGET:.1f}, issue 11; long-term aim 1.0)"
+    )
+    print(f"ratio of the means                       = {mean_ours / mean_base:.2f}")
+    reads = min(b.read_s + b.deserialize_s for b in baselines)
+    print(f"ratio analyze / (read + deserialize)     = {best.total_s / reads:.2f}")
+    assert analysis.tracks.n_frames >= DURATION_S * 120 - 2
+
+
+@dataclass
+class _Baseline:
+    messages: int
+    read_s: float
+    deserialize_s: float
+
+
+def _rosbags_baseline(bag: Path, store: Any) -> _Baseline:
+    """rosbags reading every raw message, then `deserialize_cdr` of each (timed apart)."""
     raw: list[tuple[bytes, str]] = []
     begin = time.perf_counter()
     with AnyReader([bag], default_typestore=store) as reader:
@@ -79,54 +147,44 @@ def test_analyze_against_deserialize(tmp_path: Path) -> None:
     begin = time.perf_counter()
     for data, msgtype in raw:
         store.deserialize_cdr(data, msgtype)
-    deserialize_s = time.perf_counter() - begin
-    count = len(raw)
-    del raw
+    return _Baseline(len(raw), read_s, time.perf_counter() - begin)
 
-    out = tmp_path / "out"
+
+@dataclass
+class _Run:
+    marks: list[tuple[str, float]]
+    analyzed_s: float
+    written_s: float
+    peak_mib: float
+    child_mib: float
+    reset: bool
+
+    @property
+    def total_s(self) -> float:
+        return self.analyzed_s + self.written_s
+
+
+def _analyze_once(scene: Path, bag: Path, out: Path) -> tuple[_Run, Any]:
+    """What `analyze --bag BAG --out OUT` does, timed by stage."""
     reset = _reset_peak_rss()
-    begin = time.perf_counter()
     marks: list[tuple[str, float]] = []
+    begin = time.perf_counter()
     analysis = analyze_bag(
-        scene, bag, progress=lambda label: marks.append((label, time.perf_counter()))
+        scene,
+        bag,
+        progress=lambda label: marks.append((label, time.perf_counter())),
+        processes=PROCESSES,
     )
     analyzed_s = time.perf_counter() - begin
     marks.append(("end", time.perf_counter()))
     begin = time.perf_counter()
-    write_outputs(analysis, out, None, plots=False, force=False)
+    # As the command does: with two processes, results.mcap is written beside the plots.
+    write_outputs(analysis, out, None, plots=True, force=False, processes=PROCESSES)
     written_s = time.perf_counter() - begin
-    begin = time.perf_counter()
-    plot_outputs(analysis, out, None)
-    plotted_s = time.perf_counter() - begin
     peak_mib = _peak_rss_mib(reset)
-    ours = analyzed_s + written_s + plotted_s
-    shutil.rmtree(tmp_path / "data")
-    begin = time.perf_counter()
-    write_results_mcap(analysis, tmp_path / "again.mcap")
-    mcap_s = time.perf_counter() - begin
-    results_messages, rosbags_write_s = _rosbags_rewrite(out / "results.mcap", tmp_path, store)
-
-    pairs = len(analysis.trace.pairs) + len(analysis.trace.hand_pairs)
-    print(f"messages: {count}, frames: {analysis.tracks.n_frames}, pairs: {pairs}")
-    print(f"rosbags raw read of every message        {read_s:7.2f} s")
-    print(f"rosbags deserialize_cdr of every msg     {deserialize_s:7.2f} s")
-    print(f"analyze: read + phases + constraints     {analyzed_s:7.2f} s")
-    for (label, at), (_, until) in itertools.pairwise(marks):
-        print(f"  of which {label:30s} {until - at:7.2f} s")
-    print(f"analyze: results.json + .mcap + layout   {written_s:7.2f} s")
-    print(f"analyze: phases.png + assembly.png       {plotted_s:7.2f} s")
-    print(f"analyze: total                           {ours:7.2f} s")
-    scope = "analyze" if reset else "whole benchmark process"
-    print(f"peak resident memory ({scope}) {peak_mib:7.0f} MiB")
-    print(f"results.mcap alone ({results_messages} messages) {mcap_s:7.2f} s")
-    print(f"rosbags Writer, the same messages        {rosbags_write_s:7.2f} s (one call each)")
-    print(f"ratio results.mcap / rosbags Writer      = {mcap_s / rosbags_write_s:.2f}")
-    print(
-        f"ratio analyze / deserialize              = {ours / deserialize_s:.2f}  "
-        f"(target <= {TARGET:.1f}, issue 11; long-term aim 1.0)"
-    )
-    print(f"ratio analyze / (read + deserialize)     = {ours / (read_s + deserialize_s):.2f}")
-    assert analysis.tracks.n_frames >= DURATION_S * 120 - 2
+    child_mib = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
+    shutil.rmtree(out)
+    return _Run(marks, analyzed_s, written_s, peak_mib, child_mib, reset), analysis
 
 
 def _rosbags_rewrite(results: Path, tmp_path: Path, store: object) -> tuple[int, float]:

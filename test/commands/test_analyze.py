@@ -5,6 +5,7 @@ origin and metadata of the results, and finding the scene by the bag."""
 from __future__ import annotations
 
 import json
+import os
 import shutil
 import time
 from pathlib import Path
@@ -108,3 +109,30 @@ def test_a_missing_bag_is_named_as_such_not_as_a_missing_scene(
         assert main([*command, "--bag", str(tmp_path / "nope")]) == 2
         err = capsys.readouterr().err
         assert "nope: no such bag" in err and "scene" not in err, err
+
+
+def test_two_processes_write_the_files_of_one(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """`--processes 2` (the pairs split, results.mcap written in a child beside the plots)
+    gives byte-identical files; `--processes 0` is refused."""
+    args = ["analyze", "--scene", str(SCENE), "--bag", str(BAG)]
+    for processes in (1, 2):
+        out = tmp_path / str(processes)
+        assert main([*args, "--out", str(out), "--processes", str(processes)]) == 0
+    for name in ("results.json", "results.mcap", "foxglove_layout.json"):
+        assert (tmp_path / "1" / name).read_bytes() == (tmp_path / "2" / name).read_bytes(), name
+    assert (tmp_path / "2" / "phases.png").stat().st_size > 0
+    capsys.readouterr()
+    assert main([*args, "--out", str(tmp_path / "0"), "--processes", "0"]) == 2
+    assert "--processes must be >= 1" in capsys.readouterr().err
+
+
+def test_processes_per_bag_leaves_cores_to_the_workers() -> None:
+    from interaction_segmenter.commands.analyze import processes_per_bag
+
+    cores = len(os.sched_getaffinity(0))
+    assert processes_per_bag(None, 1, cluster=False) == (2 if cores >= 2 else 1)
+    assert processes_per_bag(None, cores, cluster=False) == 1  # every core runs a bag already
+    assert processes_per_bag(None, 1, cluster=True) == 1
+    assert processes_per_bag(3, 8, cluster=False) == 3  # asked for: given

@@ -207,7 +207,11 @@ def with_metadata(
 
 
 def analyze_segments(
-    scene_path: Path, bag: Path, model_path: Path | None = None, params_file: Path | None = None
+    scene_path: Path,
+    bag: Path,
+    model_path: Path | None = None,
+    params_file: Path | None = None,
+    processes: int = 1,
 ) -> list[Analysis]:
     """`analyze_bag` for a bag whose header stamps jump: one analysis per segment between the
     jumps (`--split-on-time-jump`), as the live node starts afresh at each."""
@@ -232,6 +236,7 @@ def analyze_segments(
                 report.summary(),
                 bag,
                 report.frame_id,
+                processes=processes,
             ),
             bag,
             scene_path,
@@ -678,14 +683,14 @@ def run_segments(args: argparse.Namespace, jobs: list[Any]) -> int:
         raise UserFacingError("--split-on-time-jump takes one --bag")
     job = jobs[0]
     labels = checked_labels(job)
-    analyses = analyze_segments(job.scene, job.bag, job.model, job.params_file)
+    analyses = analyze_segments(job.scene, job.bag, job.model, job.params_file, job.processes)
     print(analyses[0].read_summary)
     for index, analysis in enumerate(analyses):
         out = args.out / f"segment_{index}"
         check_out(out, args.force)
         segment_labels = labels if labels is not None and len(analyses) == 1 else None
         written = write_outputs(
-            analysis, out, segment_labels, not args.no_plots, args.force, not args.no_mcap
+            analysis, out, segment_labels, not args.no_plots, args.force, job.mcap, job.processes
         )
         times = analysis.tracks.times
         print(f"segment {index}: {times[0]:.3f} to {times[-1]:.3f} s")

@@ -24,6 +24,7 @@ import argparse
 import dataclasses
 import os
 import sys
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -318,12 +319,7 @@ def write_outputs(
         # results.mcap takes longest: a forked child writes its later part meanwhile. The
         # plots take about a fifth of the file's time (analyze benchmark: 0.7 of 3.1 s), so
         # the child then takes a little more than half of it.
-        if written[1].exists():  # --force: replaced (a file, or an older version's folder)
-            _remove_tree(written[1])
-        share = 0.6 if plots else 0.5
-        write_results_file_beside(
-            written[1], results_content(analysis), other_outputs, child_share=share
-        )
+        write_results_mcap(analysis, written[1], other_outputs, 0.6 if plots else 0.5)
     else:
         other_outputs()
         if mcap:
@@ -346,11 +342,23 @@ def results_content(analysis: Analysis) -> ResultsContent:
     )
 
 
-def write_results_mcap(analysis: Analysis, path: Path) -> None:
-    """results.mcap, replacing an existing one (a file, or the folder older versions wrote)."""
+def write_results_mcap(
+    analysis: Analysis,
+    path: Path,
+    meanwhile: Callable[[], None] | None = None,
+    child_share: float = 0.5,
+) -> None:
+    """results.mcap, replacing an existing one (a file, or the folder older versions wrote);
+    with `meanwhile`, written by two processes while this one runs it
+    (`write_results_file_beside`)."""
     if path.exists():
         _remove_tree(path)
-    write_results_file(path, results_content(analysis))
+    if meanwhile is None:
+        write_results_file(path, results_content(analysis))
+    else:
+        write_results_file_beside(
+            path, results_content(analysis), meanwhile, child_share=child_share
+        )
 
 
 def plot_outputs(analysis: Analysis, out: Path, labels: Results | None) -> list[Path]:

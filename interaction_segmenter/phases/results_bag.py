@@ -133,13 +133,17 @@ def write_results_file(
 ) -> None:
     """Write the file (an existing `path` is an error); `progress(frames)` after each batch.
     Never half-written: built under a temporary name beside `path`, renamed when complete."""
-    trace = content.trace
-    if len(content.constraint_messages) != len(trace.constraint_updates):
+    _check_target(path, content)
+    with atomic_path(path) as temporary, McapFile(temporary, compress=compress) as out:
+        _Writer(out, content).write(progress)
+
+
+def _check_target(path: Path, content: ResultsContent) -> None:
+    """No file is overwritten, and every constraint update has its message."""
+    if len(content.constraint_messages) != len(content.trace.constraint_updates):
         raise ValueError("one ConstraintArray per constraint update expected")
     if Path(path).exists():
         raise FileExistsError(f"{path}: exists already (not overwriting)")
-    with atomic_path(path) as temporary, McapFile(temporary, compress=compress) as out:
-        _Writer(out, content).write(progress)
 
 
 def write_results_file_beside(
@@ -154,11 +158,7 @@ def write_results_file_beside(
     writes the last `child_share` of the frame batches as a part (`io.mcap_file.McapPart`)
     while this process runs `meanwhile()` (the other outputs) and then the first batches, and
     appends the part. Where nothing can be forked: `meanwhile()`, then the file in one go."""
-    trace = content.trace
-    if len(content.constraint_messages) != len(trace.constraint_updates):
-        raise ValueError("one ConstraintArray per constraint update expected")
-    if Path(path).exists():
-        raise FileExistsError(f"{path}: exists already (not overwriting)")
+    _check_target(path, content)
     batches = len(list(_chunks(len(content.tracks.times))))
     split = min(max(round(batches * (1.0 - child_share)), 1), batches)
     if split == batches or not can_fork():

@@ -37,7 +37,7 @@ demo: $(STAMP)
 # python-crfsuite and tslearn are only baselines of benchmarks (CRF training, DTW): not project
 # dependencies.
 bench: $(STAMP)
-	$(PY) -m pip install --quiet python-crfsuite==0.9.12 tslearn==0.10.0 numba==0.68.1 llvmlite==0.50.0
+	$(PY) -m pip install --quiet python-crfsuite==0.9.12 tslearn==0.10.0
 	$(PY) -m pytest test/bench -s -p no:cacheprovider -o addopts="--import-mode=importlib"
 
 # The long run with injected faults (15 min; SOAK_MINUTES=2 for a short one): not in make test.

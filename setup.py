@@ -43,6 +43,7 @@ setup(
         "pyyaml",
         "rosbags",
         "matplotlib",
+        "numba",  # the rigid-attachment recursion (phases/attachment_batch.py)
         'backports.zstd; python_version < "3.14"',  # results.mcap chunks (io/mcap_file.py)
     ],
     # `analyze --scheduler tcp://host:8786` runs the batch on a Dask cluster.

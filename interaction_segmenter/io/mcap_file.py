@@ -70,9 +70,10 @@ else:  # the backport rosbags itself compresses MCAP chunks with
 MAGIC = b"\x89MCAP0\r\n"
 CHUNK_BYTES = 4 << 20  # uncompressed message records per chunk (Foxglove reads ~MB chunks)
 LIBRARY = "interaction_segmenter"
-# Level 1: on results.mcap's messages as small as level 3 (0.528 vs 0.529 MB per 3.2 MB of
-# phase arrays) at twice the speed (575 vs 261 MB/s on this machine).
-ZSTD_LEVEL = 1
+# Level -1 (zstd's first fast level): on the 837 MB of message records of the analyze
+# benchmark's results.mcap as small as levels 1 and 3 (134.6, 135.3, 134.8 MB) and faster
+# (0.82, 1.00, 1.77-2.07 s); level -2 makes 11 % more bytes for 14 % less time.
+ZSTD_LEVEL = -1
 _OP_HEADER, _OP_FOOTER, _OP_SCHEMA, _OP_CHANNEL = 0x01, 0x02, 0x03, 0x04
 _OP_CHUNK, _OP_MESSAGE_INDEX, _OP_CHUNK_INDEX = 0x06, 0x07, 0x08
 _OP_STATISTICS, _OP_SUMMARY_OFFSET, _OP_DATA_END = 0x0B, 0x0E, 0x0F

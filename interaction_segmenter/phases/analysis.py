@@ -132,9 +132,10 @@ def _pair_decisions(
     relative_out: FloatArray | None = None,
     relative_row: np.ndarray | None = None,
 ) -> None:
-    """Filtered and decided (filtered or fixed-lag smoothed) p(x = 1) of `pairs` (all of
-    one kind), into their rows of `filtered` and `decided` (P, T); with `relative_out`, their
-    relative signals too (see `pair_feature_rows`)."""
+    """Filtered and decided (filtered or fixed-lag smoothed) p(x = 1) of `pairs`, into their
+    rows of `filtered` and `decided` (P, T); with `relative_out`, their relative signals too
+    (see `pair_feature_rows`). One feature pass over all of them (the bodies' statistics are
+    made once per pass), then each kind's CRF."""
     n_frames = tracks.n_frames
     if pairs.size == 0 or n_frames == 0:
         return
@@ -143,18 +144,21 @@ def _pair_decisions(
         tracks, scene, model, rate, relative_out, relative_row, pairs=pairs
     )
     step("CRF filtering and smoothing")
-    kinds = np.unique(layout.kind[pairs])
-    if kinds.size != 1:
-        raise ValueError("the pairs of one decision pass must be of one kind")
-    name = PAIR_KINDS[int(kinds[0])]
-    lag = model.kind_lag_frames(name, rate)
-    kind_filtered, kind_decided = filter_and_smooth(scores, model.crfs[name].transition, lag)
-    if model.decimation == 1:
-        filtered[pairs], decided[pairs] = kind_filtered, kind_decided
-        return
-    # Hold each decision until the next CRF step, as the tracker does.
-    filtered[pairs] = np.repeat(kind_filtered, model.decimation, axis=1)[:, :n_frames]
-    decided[pairs] = np.repeat(kind_decided, model.decimation, axis=1)[:, :n_frames]
+    kinds = layout.kind[pairs]
+    for kind in np.unique(kinds):
+        mine = kinds == kind
+        name = PAIR_KINDS[int(kind)]
+        lag = model.kind_lag_frames(name, rate)
+        kind_filtered, kind_decided = filter_and_smooth(
+            scores[mine], model.crfs[name].transition, lag
+        )
+        rows = pairs[mine]
+        if model.decimation == 1:
+            filtered[rows], decided[rows] = kind_filtered, kind_decided
+            continue
+        # Hold each decision until the next CRF step, as the tracker does.
+        filtered[rows] = np.repeat(kind_filtered, model.decimation, axis=1)[:, :n_frames]
+        decided[rows] = np.repeat(kind_decided, model.decimation, axis=1)[:, :n_frames]
 
 
 @dataclass
@@ -389,16 +393,18 @@ def analyze_tracks(
     object_names = [layout.names[p] for p in objects]
     rigid: _ObjectPhases | None = None
     fingers = np.flatnonzero(layout.kind == 0)
-    # With two processes the finger pairs go to a forked child while this one does the object
-    # pairs and their rigid attachments (which need the object pairs' signals): each pair's
-    # numbers are the same either way, only who computes them differs. The two sides take
-    # about as long (lending the child a few object pairs made no measurable difference), and
-    # a third process would not shorten the rigid pass.
+    # With two processes a forked child does most finger pairs while this one does the object
+    # pairs, their rigid attachments (which need the object pairs' signals) and the other
+    # finger pairs, so that both sides have about as many pairs (the rigid pass costs about as
+    # much as two pairs): each pair's numbers are the same either way, only who computes them
+    # differs. The stillness gate then runs here over all finger pairs (it couples the hands).
     split = processes > 1 and objects.size > 0 and fingers.size > 0 and can_fork()
+    kept = max(0, (fingers.size - objects.size) // 2 - 2) if split else 0
+    lent, own = fingers[: fingers.size - kept], fingers[fingers.size - kept :]
     new_array = shared_zeros if split else np.zeros
     filtered = new_array((n_pairs, n_frames))
     decided = new_array((n_pairs, n_frames))
-    states = new_array((n_pairs, n_frames), bool)
+    states = np.zeros((n_pairs, n_frames), bool)
     # The object pairs' relative poses, kept from the feature pass for their constraints.
     object_signals = np.empty((objects.size, n_frames, SIGNAL_DIMS))
     object_valid = ordered.valid[layout.pair_a[objects]] & ordered.valid[layout.pair_b[objects]]
@@ -406,23 +412,18 @@ def analyze_tracks(
     def finger_pass() -> None:
         quiet = split  # a child must not draw the parent's progress bar
         _pair_decisions(
-            tracks,
-            scene,
-            model,
-            rate,
-            fingers,
-            filtered,
-            decided,
-            (lambda _: None) if quiet else step,
+            tracks, scene, model, rate, lent, filtered, decided, (lambda _: None) if quiet else step
         )
-        states[fingers] = _finger_states(layout, scene, model, ordered, decided, fingers, rate)
 
     with Beside(finger_pass, fork=split) as finger_task:
         if not split:
             finger_task.result()
-        rows = np.arange(objects.size)
+        # The object pairs and the finger pairs kept here in one pass; the object pairs'
+        # relative signals kept (row -1: not kept).
+        here = np.concatenate([objects, own])
+        rows = np.concatenate([np.arange(objects.size), np.full(own.size, -1)])
         _pair_decisions(
-            tracks, scene, model, rate, objects, filtered, decided, step, object_signals, rows
+            tracks, scene, model, rate, here, filtered, decided, step, object_signals, rows
         )
         if model.object_phases == "rigid" and objects.size:
             step("rigid attachments")
@@ -439,6 +440,9 @@ def analyze_tracks(
         if split:
             step("waiting for the finger pairs' process")
         finger_task.result()
+    if fingers.size:
+        step("finger states: hysteresis, stillness gate")
+        states[fingers] = _finger_states(layout, scene, model, ordered, decided, fingers, rate)
     step("votes, constraints")
     hand_states = layout.hand_states(states, model.vote_rule)
     hand_probabilities = layout.hand_probabilities(decided)

@@ -393,13 +393,15 @@ def analyze_tracks(
     object_names = [layout.names[p] for p in objects]
     rigid: _ObjectPhases | None = None
     fingers = np.flatnonzero(layout.kind == 0)
-    # With two processes a forked child does most finger pairs while this one does the object
-    # pairs, their rigid attachments (which need the object pairs' signals) and the other
-    # finger pairs, so that both sides have about as many pairs (the rigid pass costs about as
-    # much as two pairs): each pair's numbers are the same either way, only who computes them
-    # differs. The stillness gate then runs here over all finger pairs (it couples the hands).
+    # Two passes over the pairs: most finger pairs; then the object pairs with the other finger
+    # pairs, so that the two have about as many pairs once the rigid attachments (which need
+    # the object pairs' signals, and cost about as much as two pairs) follow the second. With
+    # two processes a forked child runs the first pass beside the second. The passes are the
+    # same either way (a pair's scores depend on the pairs of its feature block), so the
+    # numbers are too; the stillness gate then runs here over all finger pairs (it couples the
+    # hands).
     split = processes > 1 and objects.size > 0 and fingers.size > 0 and can_fork()
-    kept = max(0, (fingers.size - objects.size) // 2 - 2) if split else 0
+    kept = max(0, (fingers.size - objects.size) // 2 - 2) if objects.size else 0
     lent, own = fingers[: fingers.size - kept], fingers[fingers.size - kept :]
     new_array = shared_zeros if split else np.zeros
     filtered = new_array((n_pairs, n_frames))

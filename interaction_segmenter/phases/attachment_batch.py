@@ -22,13 +22,12 @@ every case.
 
 from __future__ import annotations
 
-import functools
-from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
 
+from interaction_segmenter.common.compiled import compiled
 from interaction_segmenter.common.types import BoolArray, ConstraintEstimate, FloatArray
 from interaction_segmenter.phases.constraints import ConstraintAccumulator, assembly_order
 
@@ -102,7 +101,7 @@ def attachment_history(
     phase_change = np.zeros((n_pairs, n_frames), dtype=np.int8)
     tolerance_sq = settings.position_tolerance_m**2
     motion_sq = settings.joint_motion_m**2
-    near = _compiled_track_pairs()(
+    near = _track_pairs(
         np.ascontiguousarray(seen, dtype=np.bool_),
         np.ascontiguousarray(relative_signal, dtype=np.float64),
         np.ascontiguousarray(body_positions, dtype=np.float64),
@@ -170,16 +169,7 @@ def _history(
     )
 
 
-@functools.cache
-def _compiled_track_pairs() -> Callable[..., bool]:
-    """`_track_pairs` compiled by numba, its machine code cached beside this file. Imported
-    here, not with the module: numba's import and loading the cached code take about half a
-    second, which only an analysis with rigid attachments needs."""
-    import numba
-
-    return numba.njit(cache=True, nogil=True)(_track_pairs)
-
-
+@compiled
 def _track_pairs(
     seen: BoolArray,
     signal: FloatArray,
@@ -200,7 +190,7 @@ def _track_pairs(
 ) -> bool:
     """`RigidAttachmentTracker.update` for every frame, pair by pair (see the module
     docstring); writes the per-frame records and returns True if a test was too close to call.
-    Plain loops over scalars, as numba compiles them (`_compiled_track_pairs`)."""
+    Plain loops over scalars, compiled by numba (`common.compiled`)."""
     n_pairs, n_frames = seen.shape
     near = False
     total = np.zeros(3)

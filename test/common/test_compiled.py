@@ -1,0 +1,28 @@
+"""`common.compiled`: the numba-compiled loop gives what the Python function gives."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from interaction_segmenter.common.compiled import compiled
+
+
+def _running_mean(values: np.ndarray, out: np.ndarray) -> float:
+    total = 0.0
+    for i in range(values.size):
+        total += values[i]
+        out[i] = total / (i + 1)
+    return total
+
+
+_compiled_running_mean = compiled(_running_mean)
+
+
+def test_the_compiled_loop_makes_the_same_operations_as_python() -> None:
+    values = np.random.default_rng(3).normal(size=1000)
+    expected, got = np.empty(1000), np.empty(1000)
+    total = _running_mean(values, expected)
+    assert _compiled_running_mean(values, got) == total  # the same sums in the same order
+    np.testing.assert_array_equal(got, expected)
+    np.testing.assert_array_equal(got, np.cumsum(values) / np.arange(1, 1001))
+    assert _compiled_running_mean.__name__ == "_running_mean"

@@ -35,7 +35,8 @@
   <exec_depend>python3-sklearn</exec_depend>
   <exec_depend>python3-threadpoolctl</exec_depend>
   <!-- rosbags, backports.zstd (rosbags' own dependency, also used for results.mcap),
-       dtaidistance and hmmlearn have no rosdep key: installed with pip (see README). -->
+       dtaidistance, hmmlearn and numba are installed with pip (see README): no rosdep key,
+       or (numba) none of the version we test. -->
 
   <test_depend>python3-pytest</test_depend>
 

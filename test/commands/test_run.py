@@ -544,7 +544,7 @@ def test_package_xml_lists_every_runtime_dependency_the_code_imports() -> None:
         "threadpoolctl": "python3-threadpoolctl",
     }
     # pip-installed, said in package.xml and the README
-    no_rosdep_key = {"rosbags", "backports", "dtaidistance", "hmmlearn"}
+    no_rosdep_key = {"rosbags", "backports", "dtaidistance", "hmmlearn", "numba"}
     # The standard library's zstd from Python 3.14 (io/mcap_file.py; backports.zstd before).
     no_rosdep_key |= {"compression"}
     # Optional: imported only by `analyze --scheduler` (setup.py extra "cluster").

@@ -8,7 +8,8 @@ its import takes about 0.4 s, which commands that never run these loops should n
 
 The functions are plain loops over scalars and arrays, typed like any other function of the
 package; numba ignores the annotations. Without fast-math (numba's default) a compiled loop
-makes the same IEEE operations in the same order as the Python expression it is written as.
+makes the same IEEE operations in the same order as the Python expression it is written as;
+with numpy's error model a division by zero gives inf or nan, as in numpy, instead of raising.
 """
 
 from __future__ import annotations
@@ -34,7 +35,8 @@ def compiled(function: Function) -> Function:
                 if not machine:
                     import numba
 
-                    machine.append(numba.njit(cache=True, nogil=True)(function))
+                    jit = numba.njit(cache=True, nogil=True, error_model="numpy")
+                    machine.append(jit(function))
         return machine[0](*args)
 
     return cast(Function, call)

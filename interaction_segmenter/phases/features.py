@@ -11,8 +11,8 @@ That is 2 sources x (f_pos, f_quat, 3 |g_pos|, 4 |g_quat|) = 18 features per win
 Several window lengths may be concatenated (multi-scale). A frame where A or B is missing
 gets all-zero features, so it carries no evidence (its state potential vanishes).
 
-Two implementations agree to rounding: `batch_pair_features` (a whole recording, vectorised
-over cache-sized blocks of pairs, from cumulative sums) and `StreamingPairFeatures` (one frame
+Two implementations agree to rounding: `batch_pair_features` (a whole recording, in
+cache-sized blocks of pairs, from cumulative sums, in compiled loops) and `StreamingPairFeatures` (one frame
 at a time, O(1) per frame from running sums over a ring buffer; `phases.streaming_features`).
 Statistics use only the valid samples inside the window; fewer than two valid samples give
 zero slope.
@@ -32,6 +32,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from interaction_segmenter.common.compiled import compiled
 from interaction_segmenter.common.types import BoolArray, FloatArray
 
 IntArray = NDArray[np.int64]
@@ -142,6 +143,38 @@ def _relative_rows(
     return [p0, p1, p2, q0 / norm, q1 / norm, q2 / norm, q3 / norm]
 
 
+@compiled
+def _relative_block(
+    positions: FloatArray, unit: FloatArray, a: IntArray, b: IntArray, out: FloatArray
+) -> bool:
+    """`_relative_rows` of the pairs (a, b) of body positions (3, B, L) and unit quaternions
+    (4, B, L) into out (7, n, L), frame by frame with the same expressions (so the same bits)
+    and without its some sixty temporary arrays; True if a relative quaternion had norm 0."""
+    zero_norm = False
+    for k in range(a.size):
+        for t in range(out.shape[2]):
+            x, y, z, w = -unit[0, a[k], t], -unit[1, a[k], t], -unit[2, a[k], t], unit[3, a[k], t]
+            xx, yy, zz, ww = x * x, y * y, z * z, w * w
+            xy, zw, xz, yw, yz, xw = x * y, z * w, x * z, y * w, y * z, x * w
+            d0 = positions[0, b[k], t] - positions[0, a[k], t]
+            d1 = positions[1, b[k], t] - positions[1, a[k], t]
+            d2 = positions[2, b[k], t] - positions[2, a[k], t]
+            out[0, k, t] = ((xx - yy - zz + ww) * d0 + 2 * (xz + yw) * d2) + 2 * (xy - zw) * d1
+            out[1, k, t] = (2 * (xy + zw) * d0 + 2 * (yz - xw) * d2) + (-xx + yy - zz + ww) * d1
+            out[2, k, t] = (2 * (xz - yw) * d0 + (-xx - yy + zz + ww) * d2) + 2 * (yz + xw) * d1
+            bx, by, bz, bw = unit[0, b[k], t], unit[1, b[k], t], unit[2, b[k], t], unit[3, b[k], t]
+            q0 = w * bx + bw * x + (y * bz - z * by)
+            q1 = w * by + bw * y + (z * bx - x * bz)
+            q2 = w * bz + bw * z + (x * by - y * bx)
+            q3 = w * bw - x * bx - y * by - z * bz
+            norm = np.sqrt(q0 * q0 + q1 * q1 + q2 * q2 + q3 * q3)
+            if norm == 0.0:
+                zero_norm = True
+            out[3, k, t], out[4, k, t], out[5, k, t] = q0 / norm, q1 / norm, q2 / norm
+            out[6, k, t] = q3 / norm
+    return zero_norm
+
+
 def _relative_pose_of_units(
     offset: FloatArray, unit_a: FloatArray, unit_b: FloatArray
 ) -> tuple[FloatArray, FloatArray]:
@@ -243,6 +276,13 @@ def moments_to_stats(
 # the same order as the earlier stream-major implementation (the centring mean added in frame
 # order, the same chunks), so the features are the same bits; the layout only makes each
 # operation run over contiguous memory.
+#
+# The inner work of a block — relative poses, sign continuity, window statistics, the 18
+# features — runs in loops compiled by numba (`common.compiled`), written with the same
+# expressions in the same order as the numpy passes they replaced (the features were checked
+# bit for bit against those when they were replaced): a few passes over each row instead of some two hundred numpy passes, each a
+# temporary array. On the analyze benchmark the features of 105 pairs x 72 000 frames went
+# from 5.5-7 s to 1.2 s.
 
 _CHUNK = 4096  # frames per chunk of cumulative sums (each chunk centred on its mean)
 _PAIR_BLOCK = 4  # pairs per block
@@ -258,71 +298,97 @@ def _window_rows(
     """Variance and slope (D, n, L - first) over the last `window` frames, of the frames
     first..L-1 of a segment of signals (D, n, L) / valid (n, L) that starts `first` frames
     (at most window - 1; fewer at the start of the recording) before them."""
-    length = valid.shape[-1]
-    mask = valid.astype(np.float64)
-    full = bool(valid.all())
-    counts = mask.sum(axis=-1)
-    # The centring mean, added in frame order (a cumulative sum: a reduction along the
-    # contiguous frame axis would add pairwise). A mask of ones changes no bit, so a block
-    # whose frames are all valid skips it.
-    masked = values if full else values * mask
-    reference = np.cumsum(masked, axis=-1)[..., -1] / np.maximum(counts, 1.0)
-    z = values - reference[..., None]
-    if not full:
-        z *= mask
-    k = np.arange(length, dtype=np.float64)
+    dims, n, length = values.shape
+    variance = np.empty((dims, n, length - first))
+    slope = np.empty((dims, n, length - first))
+    _window_stats(values, valid, window, first, float(rate_hz), variance, slope)
+    return variance, slope
+
+
+@compiled
+def _window_stats(
+    values: FloatArray,
+    valid: BoolArray,
+    window: int,
+    first: int,
+    rate_hz: float,
+    variance: FloatArray,
+    slope: FloatArray,
+) -> None:
+    """`_window_rows` into variance / slope, row by row: three passes over each row (the
+    centring mean, the running sums, the window statistics) instead of some forty numpy
+    passes over a block, compiled (`common.compiled`).
+
+    The arithmetic is that of the sums it computes, in order: the centring mean of a row's
+    valid samples added in frame order; cumulative sums of z = (value - mean) * valid, z k and
+    z^2 (k the frame index in the segment) and of the valid flags, k and k^2; window sums as
+    differences of those (the frames before `window` frames have passed: the sums so far);
+    window-relative time tau = k - end, which keeps the regression sums small and exact; then
+    `moments_to_stats`' formulas.
+    """
+    dims, n, length = values.shape
     reach = max(first, window)  # frames whose window starts inside the segment
-
-    def window_sums(series: FloatArray) -> FloatArray:
-        """Sums over the last `window` frames, for the frames first..L-1."""
-        total = np.cumsum(series, axis=-1)
-        if reach >= length:
-            return total[..., first:]
-        sums = np.empty((*total.shape[:-1], length - first))
-        sums[..., : reach - first] = total[..., first:reach]
-        np.subtract(
-            total[..., reach:],
-            total[..., reach - window : length - window],
-            out=sums[..., reach - first :],
-        )
-        return sums
-
-    if full:
-        # Every frame valid: the frame counts and index sums of the windows are the integers
-        # the cumulative sums would give, exactly.
-        t = np.arange(first, length, dtype=np.int64)
-        low = np.maximum(t - window + 1, 0)
-        shape = (valid.shape[0], length - first)
-        count = np.broadcast_to((t - low + 1).astype(np.float64), shape)
-        sum_k = np.broadcast_to(((low + t) * (t - low + 1) // 2).astype(np.float64), shape)
-        squares = t * (t + 1) * (2 * t + 1) // 6 - (low - 1) * low * (2 * low - 1) // 6
-        sum_k2 = np.broadcast_to(squares.astype(np.float64), shape)
-    else:
-        valid_k = mask * k
-        count = window_sums(mask)
-        sum_k = window_sums(valid_k)
-        sum_k2 = window_sums(valid_k * k)
-    sum_z = window_sums(z)
-    sum_kz = window_sums(z * k)
-    sum_z2 = window_sums(np.square(z, out=z))
-    # Window-relative time tau = k - end keeps the regression sums small and exact.
-    end = k[first:]
-    sum_tau = sum_k - end * count
-    sum_tau2 = sum_k2 - 2.0 * end * sum_k + end * end * count
-    sum_tau_z = sum_kz
-    sum_tau_z -= end * sum_z
-    return moments_to_stats(count, sum_tau, sum_tau2, sum_z, sum_z2, sum_tau_z, rate_hz)
-
-
-def _feature_rows(var: FloatArray, slope: FloatArray, out: FloatArray) -> None:
-    """The 9 features of one source, feature-major, into out (9, ...) from var / slope
-    (7, ...)."""
-    np.add(var[0], var[1], out=out[0])
-    out[0] += var[2]
-    np.add(var[3], var[4], out=out[1])
-    out[1] += var[5]
-    out[1] += var[6]
-    np.abs(slope, out=out[2:])
+    total_count = np.empty(length)
+    total_k = np.empty(length)
+    total_k2 = np.empty(length)
+    total_z = np.empty(length)
+    total_kz = np.empty(length)
+    total_z2 = np.empty(length)
+    count = np.empty(length - first)
+    sum_tau = np.empty(length - first)
+    sum_tau2 = np.empty(length - first)
+    for i in range(n):
+        running_count = running_k = running_k2 = 0.0
+        for t in range(length):
+            flag = 1.0 if valid[i, t] else 0.0
+            flag_k = flag * t
+            running_count += flag
+            running_k += flag_k
+            running_k2 += flag_k * t
+            total_count[t], total_k[t], total_k2[t] = running_count, running_k, running_k2
+        for j in range(length - first):
+            t = first + j
+            if t < reach:
+                count[j], sum_k, sum_k2 = total_count[t], total_k[t], total_k2[t]
+            else:
+                count[j] = total_count[t] - total_count[t - window]
+                sum_k = total_k[t] - total_k[t - window]
+                sum_k2 = total_k2[t] - total_k2[t - window]
+            end = float(t)
+            sum_tau[j] = sum_k - end * count[j]
+            sum_tau2[j] = sum_k2 - 2.0 * end * sum_k + end * end * count[j]
+        for d in range(dims):
+            masked_sum = 0.0
+            for t in range(length):
+                masked_sum += values[d, i, t] * (1.0 if valid[i, t] else 0.0)
+            reference = masked_sum / max(running_count, 1.0)
+            running_z = running_kz = running_z2 = 0.0
+            for t in range(length):
+                z = (values[d, i, t] - reference) * (1.0 if valid[i, t] else 0.0)
+                running_z += z
+                running_kz += z * t
+                running_z2 += z * z
+                total_z[t], total_kz[t], total_z2[t] = running_z, running_kz, running_z2
+            for j in range(length - first):
+                t = first + j
+                if t < reach:
+                    sum_z, sum_kz, sum_z2 = total_z[t], total_kz[t], total_z2[t]
+                else:
+                    sum_z = total_z[t] - total_z[t - window]
+                    sum_kz = total_kz[t] - total_kz[t - window]
+                    sum_z2 = total_z2[t] - total_z2[t - window]
+                n_frames = count[j]
+                safe_n = max(n_frames, 1.0)
+                mean = sum_z / safe_n
+                spread = sum_z2 / safe_n - mean * mean
+                variance[d, i, j] = max(spread, 0.0) if n_frames > 0 else 0.0
+                sum_tau_z = sum_kz - float(t) * sum_z
+                denominator = n_frames * sum_tau2[j] - sum_tau[j] * sum_tau[j]
+                if denominator > 0.5:  # integer-valued: 0 unless two distinct valid frames
+                    numerator = n_frames * sum_tau_z - sum_tau[j] * sum_z
+                    slope[d, i, j] = numerator / denominator * rate_hz
+                else:
+                    slope[d, i, j] = 0.0
 
 
 class _SignCarry:
@@ -337,31 +403,33 @@ class _SignCarry:
     def apply(self, quaternions: FloatArray, valid: BoolArray) -> None:
         """Flip quaternions (4, n, L) in place so that consecutive valid samples, across
         chunks too, have a non-negative dot product (see `sign_continuous`)."""
-        n, length = valid.shape
-        index = np.arange(length)
-        last_valid = np.maximum.accumulate(np.where(valid, index, -1), axis=-1)
-        previous = np.concatenate([np.full((n, 1), -1), last_valid[:, :-1]], axis=1)
-        dots = np.zeros((n, length))
-        if valid.all():  # the previous sample is the previous frame's (or the carried one)
-            for i in range(4):
-                dots[:, 1:] += quaternions[i, :, 1:] * quaternions[i, :, :-1]
-                dots[:, 0] += quaternions[i, :, 0] * self.last[i]
-        else:
-            gathered = np.maximum(previous, 0)
-            for i in range(4):
-                before = np.take_along_axis(quaternions[i], gathered, axis=1)
-                before = np.where(previous >= 0, before, self.last[i][:, None])
-                dots += quaternions[i] * before
-        has_previous = valid & ((previous >= 0) | self.seen[:, None])
-        factors = np.where(has_previous & (dots < 0), -1.0, 1.0)
-        signs = self.sign[:, None] * np.cumprod(factors, axis=-1)
-        any_valid = last_valid[:, -1] >= 0
-        rows = np.flatnonzero(any_valid)
-        final = last_valid[rows, -1]
-        self.last[:, rows] = quaternions[:, rows, final]
-        self.sign[rows] = signs[rows, final]
-        self.seen |= any_valid
-        quaternions *= signs
+        _carry_signs(quaternions, valid, self.last, self.sign, self.seen)
+
+
+@compiled
+def _carry_signs(
+    quaternions: FloatArray,
+    valid: BoolArray,
+    last: FloatArray,
+    sign: FloatArray,
+    seen: BoolArray,
+) -> None:
+    """`_SignCarry.apply` stream by stream: each valid sample's dot product with the previous
+    valid raw sample (the carried one at a chunk's start) decides a flip, and the flips
+    multiply up (`sign_continuous`); `last`, `sign` and `seen` carry over to the next chunk."""
+    for i in range(valid.shape[0]):
+        for t in range(valid.shape[1]):
+            if valid[i, t]:
+                dot = 0.0
+                for c in range(4):
+                    dot += quaternions[c, i, t] * last[c, i]
+                if seen[i] and dot < 0:
+                    sign[i] = -sign[i]
+                seen[i] = True
+                for c in range(4):
+                    last[c, i] = quaternions[c, i, t]
+            for c in range(4):  # missing samples too (their values never count)
+                quaternions[c, i, t] *= sign[i]
 
 
 class _Lead:
@@ -451,13 +519,11 @@ class _RelativeChunks:
         """The chunk (body positions (3, B, L), unit quaternions (4, B, L), valid (B, L))
         after up to `lead` earlier frames: signals (7, n, lead + L), valid, lead."""
         a, b = self.a, self.b
-        rows = _relative_rows(
-            [positions[i][b] - positions[i][a] for i in range(3)],
-            [unit[i][a] for i in range(4)],
-            [unit[i][b] for i in range(4)],
-        )
+        rows = np.empty((SIGNAL_DIMS, a.size, valid.shape[1]))
+        if _relative_block(positions, unit, a, b, rows):
+            raise ValueError("Found zero norm quaternions in `quat`.")
         pair_valid = valid[a] & valid[b]
-        segment, segment_valid, lead = self.lead.segment(rows, pair_valid)
+        segment, segment_valid, lead = self.lead.segment(list(rows), pair_valid)
         self.signs.apply(segment[3:, :, lead:], pair_valid)
         return segment, segment_valid, lead
 
@@ -535,17 +601,55 @@ def pair_feature_rows(
                 )
                 values = np.empty((FEATURES_PER_WINDOW, block_a.size, stop - start))
                 variance, abs_slope = body_stats[index]
-                summed = variance[:, block_a] + variance[:, block_b]
-                np.add(summed[0], summed[1], out=values[0])
-                values[0] += summed[2]
-                np.add(summed[3], summed[4], out=values[1])
-                values[1] += summed[5]
-                values[1] += summed[6]
-                np.add(abs_slope[:, block_a], abs_slope[:, block_b], out=values[2:9])
-                _feature_rows(var, slope, out=values[9:])
-                if not pair_valid.all():
-                    np.copyto(values, 0.0, where=~pair_valid)
+                _pair_feature_values(
+                    variance, abs_slope, block_a, block_b, var, slope, pair_valid, values
+                )
                 yield FeatureRows(pairs, frames, index, values, pair_valid)
+
+
+@compiled
+def _pair_feature_values(
+    body_variance: FloatArray,
+    body_abs_slope: FloatArray,
+    a: IntArray,
+    b: IntArray,
+    variance: FloatArray,
+    slope: FloatArray,
+    pair_valid: BoolArray,
+    out: FloatArray,
+) -> None:
+    """The 18 features (18, n, L) of pairs (a, b) from their bodies' statistics (7, B, L) and
+    their relative signals' (7, n, L): the summed source (A's and B's variances and |slopes|
+    added), then the relative one (`_source_columns`' sums, in its order); zero where a body
+    is missing."""
+    # Row by row (a few arrays at a time in the inner loop: touching all 18 output rows and
+    # 28 input rows at every frame thrashes the TLB, 10x slower here).
+    length = out.shape[2]
+    for k in range(a.size):
+        for t in range(length):
+            out[0, k, t] = (
+                (body_variance[0, a[k], t] + body_variance[0, b[k], t])
+                + (body_variance[1, a[k], t] + body_variance[1, b[k], t])
+            ) + (body_variance[2, a[k], t] + body_variance[2, b[k], t])
+        for t in range(length):
+            out[1, k, t] = body_variance[3, a[k], t] + body_variance[3, b[k], t]
+        for d in range(4, 7):
+            for t in range(length):
+                out[1, k, t] += body_variance[d, a[k], t] + body_variance[d, b[k], t]
+        for d in range(7):
+            for t in range(length):
+                out[2 + d, k, t] = body_abs_slope[d, a[k], t] + body_abs_slope[d, b[k], t]
+        for t in range(length):
+            out[9, k, t] = variance[0, k, t] + variance[1, k, t] + variance[2, k, t]
+            out[10, k, t] = variance[3, k, t] + variance[4, k, t] + variance[5, k, t]
+            out[10, k, t] += variance[6, k, t]
+        for d in range(7):
+            for t in range(length):
+                out[11 + d, k, t] = abs(slope[d, k, t])
+        for t in range(length):
+            if not pair_valid[k, t]:
+                for f in range(out.shape[0]):
+                    out[f, k, t] = 0.0
 
 
 def pair_signals(

@@ -12,6 +12,7 @@ from typing import Any, Literal, get_args
 
 import numpy as np
 
+from interaction_segmenter.common.compiled import compiled
 from interaction_segmenter.common.types import (
     FloatArray,
 )
@@ -110,18 +111,35 @@ class InteractionModel:
         return scaled
 
     def feature_score(self, rows: FloatArray, columns: slice, weights: FloatArray) -> FloatArray:
-        """weights . prepare(features) for feature-major rows (K, ...) of the K features
-        `columns`: a CRF's unary score w . phi, without the (..., K) array of `prepare`.
+        """weights . prepare(features) for feature-major rows (K, n, L) of the K features
+        `columns`: a CRF's unary score w . phi (n, L), without the (..., K) array of `prepare`.
 
-        The transform is `prepare`'s, row by row; the weighted sum is the live tracker's own
-        matrix-vector product on (frames, K) rows, so that the scores are its scores.
-        """
-        count = rows.shape[0]
-        scaled = rows.reshape(count, -1) / self.feature_scale[columns][:, None]
-        if self.feature_transform == "sqrt":
-            np.abs(scaled, out=scaled)
-            scaled += 1.0
-            np.sqrt(scaled, out=scaled)
-            scaled -= 1.0
-        score = np.ascontiguousarray(scaled.T) @ np.asarray(weights, dtype=np.float64)
-        return np.asarray(score).reshape(rows.shape[1:])
+        The transform is `prepare`'s; the weighted sum is added feature by feature in a
+        compiled loop (the live tracker's matrix-vector product may round the last bit
+        differently; each score depends only on its own features)."""
+        score = np.empty(rows.shape[1:])
+        _weighted_features(
+            rows,
+            np.asarray(self.feature_scale[columns], dtype=np.float64),
+            np.asarray(weights, dtype=np.float64),
+            self.feature_transform == "sqrt",
+            score,
+        )
+        return score
+
+
+@compiled
+def _weighted_features(
+    rows: FloatArray, scale: FloatArray, weights: FloatArray, sqrt: bool, out: FloatArray
+) -> None:
+    """out (n, L) = sum_k weights[k] * transform(rows[k] / scale[k]) for rows (K, n, L); the
+    transform sqrt(1 + |x|) - 1 when `sqrt` (`InteractionModel.prepare`), else none."""
+    # Feature by feature over contiguous rows (all K rows at every frame thrashes the TLB).
+    out[:] = 0.0
+    for k in range(rows.shape[0]):
+        for i in range(rows.shape[1]):
+            for t in range(rows.shape[2]):
+                value = rows[k, i, t] / scale[k]
+                if sqrt:
+                    value = np.sqrt(abs(value) + 1.0) - 1.0
+                out[i, t] += value * weights[k]

@@ -12,8 +12,9 @@ Several window lengths may be concatenated (multi-scale). A frame where A or B i
 gets all-zero features, so it carries no evidence (its state potential vanishes).
 
 Two implementations agree to rounding: `batch_pair_features` (a whole recording, in
-cache-sized blocks of pairs, from cumulative sums, in compiled loops) and `StreamingPairFeatures` (one frame
-at a time, O(1) per frame from running sums over a ring buffer; `phases.streaming_features`).
+cache-sized blocks of pairs, from cumulative sums, in compiled loops) and
+`StreamingPairFeatures` (one frame at a time, O(1) per frame from running sums over a ring
+buffer; `phases.streaming_features`).
 Statistics use only the valid samples inside the window; fewer than two valid samples give
 zero slope.
 
@@ -277,12 +278,12 @@ def moments_to_stats(
 # order, the same chunks), so the features are the same bits; the layout only makes each
 # operation run over contiguous memory.
 #
-# The inner work of a block — relative poses, sign continuity, window statistics, the 18
-# features — runs in loops compiled by numba (`common.compiled`), written with the same
+# The inner work of a block (relative poses, sign continuity, window statistics, the 18
+# features) runs in loops compiled by numba (`common.compiled`), written with the same
 # expressions in the same order as the numpy passes they replaced (the features were checked
-# bit for bit against those when they were replaced): a few passes over each row instead of some two hundred numpy passes, each a
-# temporary array. On the analyze benchmark the features of 105 pairs x 72 000 frames went
-# from 5.5-7 s to 1.2 s.
+# bit for bit against those when they were replaced): a few passes over each row instead of
+# some two hundred numpy passes, each a temporary array. On the analyze benchmark the
+# features of 105 pairs x 72 000 frames went from 5.5-7 s to 1.2 s.
 
 _CHUNK = 4096  # frames per chunk of cumulative sums (each chunk centred on its mean)
 _PAIR_BLOCK = 4  # pairs per block

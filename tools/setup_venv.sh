@@ -75,6 +75,13 @@ step "check the installed command and messages"
 env -u AMENT_PREFIX_PATH -u CMAKE_PREFIX_PATH "$VENV/bin/interaction-segmenter" --help > /dev/null
 env -u AMENT_PREFIX_PATH "$VENV/bin/python" -c 'import rclpy, interaction_segmenter_msgs.msg, tf2_msgs.msg'
 
+step "compile the numba loops of analyze once (machine code cached beside the sources)"
+warm=$(mktemp -d)
+env -u AMENT_PREFIX_PATH "$VENV/bin/interaction-segmenter" analyze --bag "$ROOT/bags/assembly_demo" \
+  --out "$warm/out" --no-plots --no-mcap --processes 1 > /dev/null 2> "$warm/log" \
+  || { cat "$warm/log"; rm -rf "$warm"; false; }
+rm -rf "$warm"
+
 touch "$STAMP"
 trap - ERR
 echo "==> [setup] done: $(du -sh "$VENV" | cut -f1) in .venv"

@@ -5,7 +5,7 @@ Baselines, measured in the same run on the same bag:
 * `deserialize_cdr` alone (the raw messages read beforehand).
 Ours: the whole `analyze` (read, frame clock, features, CRF filtering of every pair, votes,
 constraints, results.json, results.mcap, phases.png, assembly.png) with the processes the
-command uses by default (2 on a machine with two cores: the finger pairs and results.mcap in
+command uses by default (2 on a machine with two cores: most finger pairs and results.mcap in
 a forked child), with the time of each stage (the `progress` marks of `analyze_bag`) and the
 peak resident memory of `analyze` and of its largest child.
 Target: analyze / deserialize <= 2.0 (issue 11; the long-term aim is 1.0).

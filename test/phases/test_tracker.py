@@ -262,3 +262,29 @@ def test_two_processes_give_exactly_the_results_of_one(
     assert pickle.dumps(two_trace.constraint_updates) == pickle.dumps(one_trace.constraint_updates)
     for name in ("probabilities", "decided_probabilities", "states", "hand_states"):
         np.testing.assert_array_equal(getattr(two_trace, name), getattr(one_trace, name))
+
+
+def test_a_rigid_pass_too_close_to_call_falls_back_to_the_tracker_with_the_same_results(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """When the compiled rigid pass cannot decide a tolerance test, the analysis feeds the
+    tracker frame by frame: the same phases, constraints and publications either way."""
+    import interaction_segmenter.phases.analysis as analysis
+    from interaction_segmenter.phases.attachment_batch import NearToleranceError
+
+    tracks = synthetic_tracks()
+    model = random_model(0.25, 1, object_phases="rigid")
+    bulk, bulk_trace = analyze_tracks(tracks, SCENE, model, constraint_period_s=0.3)
+
+    refused: list[bool] = []
+
+    def too_close(*args: object, **kwargs: object) -> None:
+        refused.append(True)
+        raise NearToleranceError
+
+    monkeypatch.setattr(analysis, "attachment_history", too_close)
+    fed, fed_trace = analyze_tracks(tracks, SCENE, model, constraint_period_s=0.3)
+    assert refused and bulk.constraints and bulk_trace.constraint_updates
+    assert pickle.dumps(fed) == pickle.dumps(bulk)
+    assert pickle.dumps(fed_trace.constraint_updates) == pickle.dumps(bulk_trace.constraint_updates)
+    np.testing.assert_array_equal(fed_trace.states, bulk_trace.states)

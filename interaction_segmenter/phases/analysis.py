@@ -397,9 +397,9 @@ def analyze_tracks(
     # pairs, so that the two have about as many pairs once the rigid attachments (which need
     # the object pairs' signals, and cost about as much as two pairs) follow the second. With
     # two processes a forked child runs the first pass beside the second. The passes are the
-    # same either way (a pair's scores depend on the pairs of its feature block), so the
-    # numbers are too; the stillness gate then runs here over all finger pairs (it couples the
-    # hands).
+    # same either way, so the numbers are the same by construction (each pair's are also
+    # independent of the pairs it shares a pass or a feature block with); the stillness gate
+    # then runs here over all finger pairs (it couples the hands).
     split = processes > 1 and objects.size > 0 and fingers.size > 0 and can_fork()
     kept = max(0, (fingers.size - objects.size) // 2 - 2) if objects.size else 0
     lent, own = fingers[: fingers.size - kept], fingers[fingers.size - kept :]

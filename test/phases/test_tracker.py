@@ -288,3 +288,18 @@ def test_a_rigid_pass_too_close_to_call_falls_back_to_the_tracker_with_the_same_
     assert pickle.dumps(fed) == pickle.dumps(bulk)
     assert pickle.dumps(fed_trace.constraint_updates) == pickle.dumps(bulk_trace.constraint_updates)
     np.testing.assert_array_equal(fed_trace.states, bulk_trace.states)
+
+
+def test_a_pairs_scores_do_not_depend_on_the_pairs_scored_with_it() -> None:
+    """The feature and score loops work pair by pair: scoring the finger pairs alone, or in
+    reverse after the object pairs (other feature blocks, other passes), gives the same bits."""
+    from interaction_segmenter.phases.analysis import model_scores
+
+    tracks = synthetic_tracks()
+    model = random_model(0.25, 1, object_phases="rigid")
+    layout = PairLayout.for_scene(SCENE)
+    fingers, objects = np.flatnonzero(layout.kind == 0), layout.object_pairs
+    _, alone = model_scores(tracks, SCENE, model, pairs=fingers)
+    _, mixed = model_scores(tracks, SCENE, model, pairs=np.concatenate([objects, fingers[::-1]]))
+    assert alone.shape[0] == fingers.size > 4  # more than one feature block
+    np.testing.assert_array_equal(mixed[objects.size :][::-1], alone)

@@ -445,13 +445,18 @@ def test_tf_and_transform_stamped_input_give_the_same_phases_as_pose_stamped_inp
         for body in PUBLISHED:
             publishers[body].publish(transform(body, k, body))
 
-    by_pose, pose_status = _run_node_on(tmp_path, scene, send_poses)
-    by_tf, tf_status = _run_node_on(tmp_path, dataclasses.replace(scene, tf_topic="/tf"), send_tf)
+    # At real time: the node's input queues (100 samples a topic) then hold 0.8 s of input.
+    # At twice real time one run once lost 170 of 1800 samples, most likely to a stall of the
+    # node on a loaded machine longer than its queues held; the runs must agree sample for
+    # sample.
+    by_pose, pose_status = _run_node_on(tmp_path, scene, send_poses, speed=1.0)
+    tf_scene = dataclasses.replace(scene, tf_topic="/tf")
+    by_tf, tf_status = _run_node_on(tmp_path, tf_scene, send_tf, speed=1.0)
     # natnet_ros2's layout: TransformStamped on /<body>/pose_stamped.
     natnet = dataclasses.replace(
         scene, pose_topic="/{body}/pose_stamped", pose_type="TransformStamped"
     )
-    by_transforms, transforms_status = _run_node_on(tmp_path, natnet, send_transforms)
+    by_transforms, transforms_status = _run_node_on(tmp_path, natnet, send_transforms, speed=1.0)
     for other, status in ((by_tf, tf_status), (by_transforms, transforms_status)):
         assert pose_status["samples_accepted"] == status["samples_accepted"] == str(5 * 360)
         n = min(len(by_pose.frame_indices), len(other.frame_indices))

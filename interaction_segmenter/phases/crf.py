@@ -17,14 +17,13 @@ Training (maximum likelihood, L-BFGS) is in `phases.crf_training`.
 
 from __future__ import annotations
 
-import math
-from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
 from scipy.special import logsumexp as _scipy_logsumexp
 
+from interaction_segmenter.common.compiled import compiled
 from interaction_segmenter.common.types import FloatArray
 
 IntArray = NDArray[np.int64]
@@ -157,8 +156,9 @@ def sequence_score(unary: FloatArray, transition: FloatArray, labels: IntArray) 
 # product of L matrices costs O(L) per frame done naively; cut time into blocks of L frames
 # instead. The window (s, s+L] is then a suffix of one block times a prefix of the next, so it
 # takes one running prefix product per frame plus, once per block, the L suffix products of the
-# block just completed: O(1) amortised per frame, live (`OnlineFilter`) and offline
-# (`filter_and_smooth`) with the same blocks and the same products.
+# block just completed: O(1) amortised per frame, live (`OnlineFilter`, vectorised over the
+# pairs) and offline (`filter_and_smooth`, the same recursion pair by pair, compiled) with the
+# same blocks.
 #
 # Layout: 2x2 matrices as arrays m[i, j, ...] and vectors as v[i, ...], the entry axes first,
 # so that each entry is one contiguous array and a product of millions of stacked 2x2
@@ -206,17 +206,6 @@ def _matvec(a: FloatArray, v: FloatArray, out: FloatArray | None = None) -> Floa
     for i in range(2):
         np.multiply(a[i, 0], v[0], out=out[i])
         out[i] += a[i, 1] * v[1]
-    return out
-
-
-def _vecmat(v: FloatArray, a: FloatArray, out: FloatArray | None = None) -> FloatArray:
-    """v @ a, vectors (2, ...) and matrices (2, 2, ...), rescaled to entries summing to 1
-    (into `out` when given; it must not be v)."""
-    out = np.empty((2, *np.broadcast_shapes(v.shape[1:], a.shape[2:]))) if out is None else out
-    for j in range(2):
-        np.multiply(v[0], a[0, j], out=out[j])
-        out[j] += v[1] * a[1, j]
-    out /= out[0] + out[1]
     return out
 
 
@@ -307,145 +296,96 @@ class OnlineFilter:
         return _posterior_one(target, self._beta)
 
 
-_GROUP_ENTRIES = 1 << 18  # (frames x pairs) per group of blocks: temporaries of a few MB
-
-
 def filter_and_smooth(
     score: FloatArray, transition: FloatArray, lag: int
 ) -> tuple[FloatArray, FloatArray]:
     """Filtered p(x_t = 1 | y_1..t) and fixed-lag p(x_s = 1 | y_1..s+lag) for scores (P, T).
 
-    What `OnlineFilter` gives frame by frame, for whole sequences at once. The filter runs as a
-    blocked scan in probability space (block products, a short sequential carry between blocks,
-    then every block's frames in parallel); the smoother uses the same blocks of `lag` frames
-    as `OnlineFilter`. Frames without `lag` successors are undecided (0). Equal to the
-    log-space recursions to rounding (tested).
-
-    The blocks are taken a group at a time (each group's arrays a few megabytes instead of
-    some ten arrays the size of the recording); a group's products are those of the whole.
-    """
+    What `OnlineFilter` gives frame by frame, for whole sequences at once: its recursion, pair
+    by pair in a compiled loop (`_filter_rows`) with the same blocks of `lag` frames for the
+    smoother. Frames without `lag` successors are undecided (0). Equal to the exact
+    log-space posteriors to rounding (tested)."""
     n_pairs, n_frames = score.shape
-    if n_frames == 0:
-        return np.zeros((n_pairs, 0)), np.zeros((n_pairs, 0))
-    block = lag if lag else max(1, math.isqrt(n_frames))
-    n_blocks = -(-n_frames // block)
-    group = max(1, _GROUP_ENTRIES // (block * max(n_pairs, 1)))
-    psi_0 = _state_potentials(score[:, 0])
-    start_0 = _identity((n_pairs,)) * psi_0[None, :, :]  # M_0: no transition into frame 0
-
-    def matrices_of(k0: int, k1: int) -> FloatArray:
-        """M of blocks k0..k1-1 (2, 2, block, P, k1 - k0); frame k L + r at [r, pair, k]."""
-        lo, hi = k0 * block, min(k1 * block, n_frames)
-        padded = np.zeros((n_pairs, (k1 - k0) * block))
-        padded[:, : hi - lo] = score[:, lo:hi]
-        by_position = padded.reshape(n_pairs, k1 - k0, block).transpose(2, 0, 1)
-        return transfer_matrices(np.ascontiguousarray(by_position), transition)
-
-    def to_time(values: FloatArray) -> FloatArray:  # (S, block, P, g) -> (S, P, g block)
-        s, _, pairs, count = values.shape
-        return values.transpose(0, 2, 3, 1).reshape(s, pairs, count * block)
-
-    # Filtered: alpha_t ~ 1 M_0 M_1 ... M_t. Each block's product first ...
-    totals = np.empty((2, 2, n_pairs, n_blocks))
-    groups = [(k0, min(k0 + group, n_blocks)) for k0 in range(0, n_blocks, group)]
-    for k0, k1 in groups:
-        matrices = matrices_of(k0, k1)
-        if k0 == 0:
-            matrices[:, :, 0, :, 0] = start_0
-        # (Products into preallocated buffers, two taking turns: no array per step.)
-        product = matrices[:, :, 0]
-        turns = [np.empty(product.shape), np.empty(product.shape)]
-        for r in range(1, block):
-            product = _matmul(product, matrices[:, :, r], out=turns[r % 2])
-        totals[..., k0:k1] = product
-    # ... then the short sequential carry from block to block ...
-    carries = np.empty((2, n_pairs, n_blocks))
-    current = np.full((2, n_pairs), 0.5)
-    for k in range(n_blocks):
-        carries[:, :, k] = current
-        current = _vecmat(current, totals[:, :, :, k])
     filtered = np.empty((n_pairs, n_frames))
     smoothed = np.zeros((n_pairs, n_frames))
-    n_decided = n_frames - lag
-    smoothing = lag > 0 and n_decided > 0
-    # ... and every block's frames from its carry; the smoother per group as well.
-    previous_alpha: FloatArray | None = None
-    for k0, k1 in groups:
-        # With smoothing, one block more: its prefix products lend to this group's last.
-        k_end = min(k1 + 1, n_blocks) if smoothing else k1
-        matrices = matrices_of(k0, k_end)
-        first = matrices[:, :, 0, :, 0].copy()
-        if k0 == 0:
-            matrices[:, :, 0, :, 0] = start_0
-        alpha = np.empty((2, block, n_pairs, k1 - k0))
-        carry = carries[:, :, k0:k1]
-        for r in range(block):
-            carry = _vecmat(carry, matrices[:, :, r, :, : k1 - k0], out=alpha[:, r])
-        lo, hi = k0 * block, min(k1 * block, n_frames)
-        filtered[:, lo:hi] = to_time(alpha[1:])[0, :, : hi - lo]
-        if not smoothing:
-            continue
-        if k0 == 0:
-            matrices[:, :, 0, :, 0] = first
-        _smooth_group(
-            matrices, alpha, k0, k1, k_end, block, n_decided, smoothed, to_time, previous_alpha
-        )
-        previous_alpha = alpha[:, -1, :, -1].copy()
+    if lag < 0:
+        raise ValueError(f"lag must be >= 0, got {lag}")
+    transition = np.asarray(transition, dtype=np.float64)
+    weights = np.exp(transition - transition.max())
+    _filter_rows(np.ascontiguousarray(score, dtype=np.float64), weights, lag, filtered, smoothed)
     if lag == 0:
         return filtered, filtered.copy()
     return filtered, smoothed
 
 
-def _smooth_group(
-    matrices: FloatArray,
-    alpha: FloatArray,
-    k0: int,
-    k1: int,
-    k_end: int,
-    block: int,
-    n_decided: int,
-    smoothed: FloatArray,
-    to_time: Callable[[FloatArray], FloatArray],
-    previous_alpha: FloatArray | None,
+@compiled
+def _filter_rows(
+    score: FloatArray, weights: FloatArray, lag: int, filtered: FloatArray, smoothed: FloatArray
 ) -> None:
-    """Fixed-lag posteriors of the frames s = kL + r - 1 of blocks k0..k1-1 into `smoothed`:
-    beta_s = S_k[r] (P_{k+1}[r] 1), S = suffix products of block k, P = prefix products of
-    block k + 1 (P[0] = I); `matrices` hold blocks k0..k_end-1 (the next block, when there is
-    one, to lend its prefix products); `previous_alpha` (2, P): the filtered probabilities of
-    the frame before the group (None for the first)."""
-    n_pairs = alpha.shape[2]
-    count, count_end = k1 - k0, k_end - k0
-    heads = np.empty((2, block, n_pairs, count_end))  # P_k[r] 1
-    prefix = _identity((n_pairs, count_end))
-    turns = [np.empty(prefix.shape), np.empty(prefix.shape)]
-    for r in range(block):
-        np.add(prefix[:, 0], prefix[:, 1], out=heads[:, r])  # prefix applied to 1
-        prefix = _matmul(prefix, matrices[:, :, r], out=turns[r % 2])
-    # beta for s = kL + r - 1, with the suffix products S_k[r] made on the way back. The block
-    # after the last one only lends its P[0] 1 = 1 (to a window that ends at the end).
-    beta = np.empty((2, block, n_pairs, count))
-    following = np.ones((2, n_pairs, count))
-    suffix = _identity((n_pairs, count))
-    turns = [np.empty(suffix.shape), np.empty(suffix.shape)]
-    for r in range(block - 1, -1, -1):
-        suffix = _matmul(matrices[:, :, r, :, :count], suffix, out=turns[r % 2])
-        if k_end > k1:  # the next block is here
-            following[...] = heads[:, r, :, 1:]
-        else:
-            following[..., :-1] = heads[:, r, :, 1:]
-        _matvec(suffix, following, out=beta[:, r])
-    # p(x_s = 1) for s = kL + r - 1 in the block layout (alpha of s: position r - 1 of block
-    # k, or the last position of block k - 1: of the previous group for the first block),
-    # then onto the time axis.
-    posterior = np.empty((1, block, n_pairs, count))
-    posterior[0, 1:] = _posterior_one(alpha[:, :-1], beta[:, 1:])
-    posterior[0, 0, :, 1:] = _posterior_one(alpha[:, -1, :, :-1], beta[:, 0, :, 1:])
-    if previous_alpha is None:
-        posterior[0, 0, :, 0] = 0.0  # s = -1: no frame
-    else:
-        posterior[0, 0, :, 0] = _posterior_one(previous_alpha, beta[:, 0, :, 0])
-    times = to_time(posterior)[0]  # the frames s = k0 L - 1, k0 L, ...
-    lo = k0 * block - 1
-    first, stop = max(lo, 0), min(k1 * block - 1, n_decided)
-    if stop > first:
-        smoothed[:, first:stop] = times[:, first - lo : stop - lo]
+    """`OnlineFilter` over every frame of every row of score (P, T), into filtered and (lag > 0)
+    smoothed: the forward recursion alpha_t ~ alpha_{t-1} M_t in probability space, normalised
+    each frame, with M_t[i, j] = weights[i, j] psi_t[j] (psi = exp([0, score]) rescaled to a
+    largest entry 1) and no transition into frame 0; the backward message of the window
+    (t - L, t] from the suffix products of the last complete block of L frames and the prefix
+    product of the current one (see above), every product rescaled to entries summing to 1."""
+
+    def rescaled_product(a: FloatArray, b: FloatArray, out: FloatArray) -> None:
+        """out = a @ b (2 x 2), rescaled to entries summing to 1 (out is not a or b)."""
+        for i in range(2):
+            for j in range(2):
+                out[i, j] = a[i, 0] * b[0, j] + a[i, 1] * b[1, j]
+        total = out[0, 0] + out[0, 1] + out[1, 0] + out[1, 1]
+        for i in range(2):
+            for j in range(2):
+                out[i, j] /= total
+
+    n_pairs, n_frames = score.shape
+    block = max(lag, 1)
+    alphas = np.empty((lag + 1, 2))  # the filtered probabilities of the last lag + 1 frames
+    matrices = np.empty((block, 2, 2))  # M of the current block's frames
+    suffixes = np.empty((block + 1, 2, 2))  # S[r] = M_r ... M_{L-1} of the last full block
+    identity = np.eye(2)
+    prefix = np.empty((2, 2))
+    product = np.empty((2, 2))
+    for p in range(n_pairs):
+        alpha_0, alpha_1 = 0.5, 0.5
+        prefix[:] = identity
+        for r in range(block + 1):
+            suffixes[r] = identity
+        for t in range(n_frames):
+            value = score[p, t]
+            smaller = np.exp(-abs(value))
+            psi_0 = smaller if value > 0 else 1.0
+            psi_1 = 1.0 if value > 0 else smaller
+            if t == 0:
+                next_0, next_1 = alpha_0 * psi_0, alpha_1 * psi_1
+            else:
+                next_0 = (alpha_0 * weights[0, 0] + alpha_1 * weights[1, 0]) * psi_0
+                next_1 = (alpha_0 * weights[0, 1] + alpha_1 * weights[1, 1]) * psi_1
+            total = next_0 + next_1
+            alpha_0, alpha_1 = next_0 / total, next_1 / total
+            filtered[p, t] = alpha_1
+            if lag == 0:
+                continue
+            alphas[t % (lag + 1), 0], alphas[t % (lag + 1), 1] = alpha_0, alpha_1
+            position = t % lag
+            matrix = matrices[position]
+            matrix[0, 0], matrix[0, 1] = weights[0, 0] * psi_0, weights[0, 1] * psi_1
+            matrix[1, 0], matrix[1, 1] = weights[1, 0] * psi_0, weights[1, 1] * psi_1
+            rescaled_product(prefix, matrix, product)
+            prefix[:] = product
+            if position == lag - 1:  # the block is complete: the window is exactly this block
+                for r in range(lag - 1, -1, -1):
+                    rescaled_product(matrices[r], suffixes[r + 1], suffixes[r])
+                first = suffixes[0]
+                beta_0, beta_1 = first[0, 0] + first[0, 1], first[1, 0] + first[1, 1]
+                prefix[:] = identity
+            else:  # the window: a suffix of the last full block, then this block's prefix
+                head_0, head_1 = prefix[0, 0] + prefix[0, 1], prefix[1, 0] + prefix[1, 1]
+                suffix = suffixes[position + 1]
+                beta_0 = suffix[0, 0] * head_0 + suffix[0, 1] * head_1
+                beta_1 = suffix[1, 0] * head_0 + suffix[1, 1] * head_1
+            if t >= lag:
+                decided = alphas[(t - lag) % (lag + 1)]
+                one = decided[1] * beta_1
+                smoothed[p, t - lag] = one / (decided[0] * beta_0 + one)

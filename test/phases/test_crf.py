@@ -8,7 +8,6 @@ import numpy as np
 import pytest
 from scipy.special import logsumexp
 
-from interaction_segmenter.phases import crf
 from interaction_segmenter.phases.crf import (
     CrfParameters,
     OnlineFilter,
@@ -195,13 +194,8 @@ def test_l2_shrinks_the_parameters() -> None:
 
 
 @pytest.mark.parametrize(("lag", "n_frames"), [(0, 23), (1, 23), (3, 24), (5, 23), (5, 5), (4, 3)])
-@pytest.mark.parametrize("group_entries", [1, 30, 1 << 18])
-def test_batch_filter_and_smooth_equals_prefix_posteriors(
-    lag: int, n_frames: int, group_entries: int, monkeypatch: pytest.MonkeyPatch
-) -> None:
-    """Against the exact posteriors of every prefix; with the blocks taken one at a time, a
-    few at a time (group edges inside the smoothing windows) or all at once."""
-    monkeypatch.setattr(crf, "_GROUP_ENTRIES", group_entries)
+def test_batch_filter_and_smooth_equals_prefix_posteriors(lag: int, n_frames: int) -> None:
+    """Against the exact posteriors of every prefix, and the online filter frame by frame."""
     rng = np.random.default_rng(10 + lag)
     params = random_params(2, seed=11)
     unary = params.unary(rng.normal(0, 1.5, (3, n_frames, 2)))

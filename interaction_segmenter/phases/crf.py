@@ -10,7 +10,8 @@ are zero (a missing sample) carries no evidence: only the transitions act there.
 
 The chain is tiny (two states), so everything is written here on numpy rather than through a
 general CRF library: exact log-space forward-backward, Viterbi and online filtering are a few
-lines each and vectorise over all pairs at once, which is what the live tracker needs.
+lines each and vectorise over all pairs at once, which is what the live tracker needs; the
+online filter over whole recordings (`filter_and_smooth`) is one loop compiled by numba.
 
 Training (maximum likelihood, L-BFGS) is in `phases.crf_training`.
 """

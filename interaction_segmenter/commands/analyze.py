@@ -39,6 +39,7 @@ from interaction_segmenter.common.types import PoseTracks, Results, Scene
 from interaction_segmenter.io.bag_reader import read_segments, read_tracks
 from interaction_segmenter.io.labels import (
     check_label_times,
+    holds_phase_labels,
     labels_for_scene,
     load_results,
     results_metadata,
@@ -473,7 +474,13 @@ def batch_jobs(args: argparse.Namespace) -> list[BagJob]:
         label: Path | None = labels[index] if labels else None
         if label is None and beside[index]:
             candidate = _stem(bag).with_name(f"{name}.labels.json")
-            label = candidate if candidate.is_file() else None
+            if candidate.is_file() and holds_phase_labels(candidate):
+                label = candidate
+            elif candidate.is_file():  # e.g. a glove bag's action labels (bags/)
+                print(
+                    f"note: {candidate} holds no phase labels: {name} is analysed unscored",
+                    file=sys.stderr,
+                )
         out = args.out if single else args.out / name
         jobs.append(
             BagJob(

@@ -381,6 +381,18 @@ def read_results(path: str | Path) -> tuple[Results, list[str]]:
     return parse_results(data, source)
 
 
+def holds_phase_labels(path: Path) -> bool:
+    """Whether a JSON file found next to a bag is meant as phase labels / results: it holds
+    one of `TOP_LEVEL_KEYS`. A file that cannot be read or parsed counts as meant (its reader
+    then says what is wrong with it); other methods' labels (the action segmenter's times /
+    labels) do not."""
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return True
+    return not isinstance(data, dict) or any(key in data for key in TOP_LEVEL_KEYS)
+
+
 def load_results(path: str | Path) -> Results:
     """Load and validate a labels / results file; unknown keys issue a warning each."""
     results, notes = read_results(path)

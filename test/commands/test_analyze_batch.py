@@ -129,3 +129,33 @@ def test_analyze_checks_labels_against_the_scene_and_the_bag(
     assert main([*args, "--labels", str(late), "--out", str(tmp_path / "b")]) == 2
     err = capsys.readouterr().err
     assert "outside the recording" in err and "Traceback" not in err
+
+
+def test_labels_of_another_method_beside_a_bag_leave_it_unscored(
+    corpus: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A folder like bags/, where a glove bag's NAME.labels.json holds the action segmenter's
+    labels: that bag is analysed without scores (with a note), the others are scored."""
+    import shutil
+
+    folder = tmp_path / "mixed"
+    folder.mkdir()
+    for seed in SEEDS:
+        name = f"assembly_s{seed}"
+        shutil.copytree(corpus / name, folder / name)
+        for suffix in (".scene.yaml", ".labels.json"):
+            shutil.copy(corpus / f"{name}{suffix}", folder / f"{name}{suffix}")
+    other = folder / f"assembly_s{SEEDS[1]}.labels.json"
+    other.write_text(json.dumps({"times": [0.0, 0.1], "labels": ["idle", "grasp"]}))
+    out = tmp_path / "out"
+    assert main(["analyze", "--bag", str(folder), "--out", str(out), "--no-plots"]) == 0
+    assert f"note: {other} holds no phase labels" in capsys.readouterr().err
+    rows = {row["name"]: row for row in json.loads((out / "summary.json").read_text())}
+    assert not any(row["error"] for row in rows.values())
+    assert rows[f"assembly_s{SEEDS[0]}"]["scores"]
+    assert not rows[f"assembly_s{SEEDS[1]}"]["scores"]
+    # Malformed JSON beside a bag is still an error of that bag, not silently unscored.
+    other.write_text("{not json")
+    assert main(["analyze", "--bag", str(folder), "--out", str(tmp_path / "o2"), "--no-plots"]) == 2
+    rows = json.loads((tmp_path / "o2" / "summary.json").read_text())
+    assert [row["name"] for row in rows if row["error"]] == [f"assembly_s{SEEDS[1]}"]

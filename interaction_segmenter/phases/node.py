@@ -43,6 +43,7 @@ from interaction_segmenter_msgs.msg import (
 )
 from rclpy.clock import Clock, ClockType, JumpThreshold, TimeJump
 from rclpy.duration import Duration
+from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.qos import (
     DurabilityPolicy,
@@ -169,7 +170,13 @@ class InteractionNode(Node):
         self.ignored_tf_frames = 0
         if self.scene.tf_topic:
             # One TFMessage topic carries every body (as the offline reader reads it).
-            self.create_subscription(TFMessage, self.scene.tf_topic, self.on_tf, input_qos)
+            self.create_subscription(
+                TFMessage,
+                self.scene.tf_topic,
+                self.on_tf,
+                input_qos,
+                event_callbacks=self._input_events(),
+            )
         else:
             self.decode_pose = pose_decoder(self.scene, lambda: self.get_clock().now().nanoseconds)
             for index, body in enumerate(self.bodies):
@@ -179,6 +186,7 @@ class InteractionNode(Node):
                     partial(self.on_pose, index),
                     input_qos,
                     raw=True,
+                    event_callbacks=self._input_events(),
                 )
         if self.scene.pose_type == "Pose":
             self.get_logger().info(
@@ -204,6 +212,18 @@ class InteractionNode(Node):
             f"{len(self.tracker.layout.hand_pairs)} hand pairs) at {self.scene.rate_hz:g} Hz "
             f"from {self.scene.tf_topic or self.scene.topic_of('{body}')}; scene {scene_file}, "
             f"model {model_file}"
+        )
+
+    def _input_events(self) -> SubscriptionEventCallbacks:
+        """The QoS event handlers of an input subscription. Each one is a waitable that the
+        executor polls for every message: at 32 bodies rclpy's default handler cost some 15 %
+        of a core (live benchmark: 88 % of a core with it, 73 % without). A best-effort,
+        volatile subscription accepts every publisher's QoS, so its incompatible-QoS event
+        cannot happen and it gets none; a reliable one keeps rclpy's warning about best-effort
+        publishers. (rclpy's other default, the incompatible-type event, is not raised by
+        rmw_fastrtps here: a String publisher on a pose topic gave no warning either way.)"""
+        return SubscriptionEventCallbacks(
+            use_default_callbacks=self.config["reliability"] != "best_effort"
         )
 
     @staticmethod

@@ -86,3 +86,35 @@ def test_live_parameters_change_and_others_are_refused_with_a_reason(graph) -> N
     assert node.tracker.model.vote_rule == "all"
     (result,) = set_parameters(executor, operator, Parameter("max_frame_skew", value=0.5))
     assert not result.successful and "read-only" in result.reason.lower()
+
+
+@pytest.mark.parametrize("reliability", ["best_effort", "reliable"])
+def test_only_reliable_input_subscriptions_carry_qos_event_handlers(
+    tmp_path: Path, reliability: str
+) -> None:
+    """Every QoS event handler is polled for every message; a best-effort subscription's
+    incompatible-QoS event cannot happen, so the node's pose subscriptions get none then (at
+    32 bodies that is some 15 % of a core), and keep rclpy's warning when reliable."""
+    scene_file = tmp_path / "scene.yaml"
+    save_scene(SCENE, scene_file)
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=97)
+    node = InteractionNode(
+        context=context,
+        parameter_overrides=[
+            Parameter("scene_file", value=str(scene_file)),
+            Parameter("reliability", value=reliability),
+        ],
+    )
+    try:
+        topics = {SCENE.topic_of(body) for body in SCENE.bodies}
+        inputs = [s for s in node.subscriptions if s.topic_name in topics]
+        assert len(inputs) == len(topics)
+        handlers = [len(s.event_handlers) for s in inputs]
+        if reliability == "best_effort":
+            assert handlers == [0] * len(inputs)
+        else:
+            assert min(handlers) >= 1  # incompatible QoS (and the type event where supported)
+    finally:
+        node.destroy_node()
+        context.try_shutdown()

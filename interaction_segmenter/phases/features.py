@@ -283,7 +283,7 @@ def moments_to_stats(
 # expressions in the same order as the numpy passes they replaced (the features were checked
 # bit for bit against those when they were replaced): a few passes over each row instead of
 # some two hundred numpy passes, each a temporary array. On the analyze benchmark the
-# features of 105 pairs x 72 000 frames went from 5.5-7 s to 1.2 s.
+# features of 105 pairs x 72 000 frames went from 5.5-7 s to 1.2-1.7 s of CPU (profiled).
 
 _CHUNK = 4096  # frames per chunk of cumulative sums (each chunk centred on its mean)
 _PAIR_BLOCK = 4  # pairs per block

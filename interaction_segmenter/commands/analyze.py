@@ -474,13 +474,14 @@ def batch_jobs(args: argparse.Namespace) -> list[BagJob]:
         label: Path | None = labels[index] if labels else None
         if label is None and beside[index]:
             candidate = _stem(bag).with_name(f"{name}.labels.json")
-            if candidate.is_file() and holds_phase_labels(candidate):
-                label = candidate
-            elif candidate.is_file():  # e.g. a glove bag's action labels (bags/)
-                print(
-                    f"note: {candidate} holds no phase labels: {name} is analysed unscored",
-                    file=sys.stderr,
-                )
+            if candidate.is_file():
+                if holds_phase_labels(candidate):
+                    label = candidate
+                else:  # e.g. a glove bag's action labels (bags/)
+                    print(
+                        f"note: {candidate} holds no phase labels: {name} is analysed unscored",
+                        file=sys.stderr,
+                    )
         out = args.out if single else args.out / name
         jobs.append(
             BagJob(

@@ -306,11 +306,11 @@ def filter_and_smooth(
     by pair in a compiled loop (`_filter_rows`) with the same blocks of `lag` frames for the
     smoother. Frames without `lag` successors are undecided (0). Equal to the exact
     log-space posteriors to rounding (tested)."""
+    if lag < 0:
+        raise ValueError(f"lag must be >= 0, got {lag}")
     n_pairs, n_frames = score.shape
     filtered = np.empty((n_pairs, n_frames))
     smoothed = np.zeros((n_pairs, n_frames))
-    if lag < 0:
-        raise ValueError(f"lag must be >= 0, got {lag}")
     transition = np.asarray(transition, dtype=np.float64)
     weights = np.exp(transition - transition.max())
     _filter_rows(np.ascontiguousarray(score, dtype=np.float64), weights, lag, filtered, smoothed)

@@ -19,6 +19,8 @@ import threading
 from collections.abc import Callable
 from typing import Any, TypeVar, cast
 
+from interaction_segmenter.common.errors import UserFacingError
+
 Function = TypeVar("Function", bound=Callable[..., Any])
 
 _compiling = threading.Lock()
@@ -33,8 +35,12 @@ def compiled(function: Function) -> Function:
         if not machine:
             with _compiling:
                 if not machine:
-                    import numba
-
+                    try:
+                        import numba
+                    except ImportError as error:  # e.g. a colcon install without the pip step
+                        raise UserFacingError(
+                            f"{function.__name__} needs numba ({error}): pip install numba"
+                        ) from error
                     jit = numba.njit(cache=True, nogil=True, error_model="numpy")
                     machine.append(jit(function))
         return machine[0](*args)

@@ -2,9 +2,13 @@
 
 from __future__ import annotations
 
+import sys
+
 import numpy as np
+import pytest
 
 from interaction_segmenter.common.compiled import compiled
+from interaction_segmenter.common.errors import UserFacingError
 
 
 def _running_mean(values: np.ndarray, out: np.ndarray) -> float:
@@ -26,3 +30,11 @@ def test_the_compiled_loop_makes_the_same_operations_as_python() -> None:
     np.testing.assert_array_equal(got, expected)
     np.testing.assert_array_equal(got, np.cumsum(values) / np.arange(1, 1001))
     assert _compiled_running_mean.__name__ == "_running_mean"
+
+
+def test_without_numba_the_first_call_says_what_to_install(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    monkeypatch.setitem(sys.modules, "numba", None)  # `import numba` raises ImportError
+    with pytest.raises(UserFacingError, match=r"_running_mean needs numba .*pip install numba"):
+        compiled(_running_mean)(np.zeros(3), np.zeros(3))

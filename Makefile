@@ -1,6 +1,7 @@
 # interaction_segmenter — every entry point a newcomer or CI needs.
 #   make setup   build .venv (ROS 2 Jazzy wheels, interface package, this package)
 #   make test    lint + the whole pytest suite (sets up first when needed)
+#   make test-fast  the tests that start no process and join no DDS graph (the edit loop)
 #   make demo    the main job on the shipped data
 #   make bench   benchmarks (print their figures; not part of make test)
 
@@ -13,7 +14,7 @@ SOURCES := requirements.txt constraints.txt setup.py setup.cfg package.xml \
            $(wildcard tools/venv_msgs/tf2_msgs/*.* tools/venv_msgs/tf2_msgs/msg/*.msg)
 LINTED  := interaction_segmenter test tools setup.py $(wildcard launch/*.py)
 
-.PHONY: setup test lint pytest demo bench soak bags constraints clean distclean
+.PHONY: setup test test-fast lint pytest demo bench soak bags constraints clean distclean
 
 setup: $(STAMP)
 
@@ -30,6 +31,10 @@ pytest: $(STAMP)
 	$(PY) -m pytest
 
 test: lint pytest
+
+# No DDS, no processes started by the test itself, nothing marked slow.
+test-fast: $(STAMP)
+	$(PY) -m pytest -m "not ros and not process and not slow"
 
 demo: $(STAMP)
 	$(PY) -m interaction_segmenter.commands.demo

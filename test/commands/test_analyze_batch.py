@@ -12,6 +12,8 @@ import pytest
 
 from interaction_segmenter.cli import main
 
+pytestmark = [pytest.mark.process, pytest.mark.slow]
+
 SEEDS = (61, 62)
 
 

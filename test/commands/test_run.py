@@ -33,6 +33,8 @@ from interaction_segmenter.commands import run
 from interaction_segmenter.common import paths
 from interaction_segmenter.common.errors import UserFacingError
 
+pytestmark = pytest.mark.ros
+
 HARNESS = str(REPO / "test" / "support" / "run_harness.py")
 LAUNCH_FILE = REPO / "launch" / "interaction_segmenter.launch.py"
 NS = 1_000_000_000

@@ -12,6 +12,8 @@ import pytest
 
 from interaction_segmenter.common.forked import Beside, can_fork, shared_zeros
 
+pytestmark = pytest.mark.process
+
 
 def test_the_work_runs_in_another_process_and_writes_into_shared_arrays() -> None:
     out = shared_zeros((3, 4))

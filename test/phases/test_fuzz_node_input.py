@@ -23,6 +23,8 @@ from interaction_segmenter.common.types import Scene
 from interaction_segmenter.io.scene import save_scene
 from interaction_segmenter.phases.node import InteractionNode
 
+pytestmark = pytest.mark.ros
+
 SCENE = Scene(
     rate_hz=100.0, pose_topic="/fuzz/{body}/pose", hands={"h": ("f1", "f2")}, objects=("box",)
 )

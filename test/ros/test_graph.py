@@ -5,9 +5,12 @@ from __future__ import annotations
 import subprocess
 import time
 
+import pytest
 from support.ros_env import VENV_PYTHON, isolated_ros_env
 
 from interaction_segmenter.ros.graph import domain_in_use, isolated_env
+
+pytestmark = pytest.mark.ros
 
 
 def test_a_running_participant_makes_its_domain_used_and_the_pick_avoids_it() -> None:

@@ -543,10 +543,9 @@ def test_package_xml_lists_every_runtime_dependency_the_code_imports() -> None:
         "matplotlib": "python3-matplotlib",
         "tqdm": "python3-tqdm",
         "sklearn": "python3-sklearn",
-        "threadpoolctl": "python3-threadpoolctl",
     }
     # pip-installed, said in package.xml and the README
-    no_rosdep_key = {"rosbags", "backports", "dtaidistance", "hmmlearn", "numba"}
+    no_rosdep_key = {"rosbags", "backports", "dtaidistance", "hmmlearn", "numba", "threadpoolctl"}
     # The standard library's zstd from Python 3.14 (io/mcap_file.py; backports.zstd before).
     no_rosdep_key |= {"compression"}
     # Optional: imported only by `analyze --scheduler` (setup.py extra "cluster").

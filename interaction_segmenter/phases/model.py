@@ -12,12 +12,14 @@ from typing import Any, Literal, get_args
 
 import numpy as np
 
-from interaction_segmenter.common.compiled import compiled
-from interaction_segmenter.common.types import (
-    FloatArray,
-)
+from interaction_segmenter.common.types import FloatArray
 from interaction_segmenter.phases.crf import CrfParameters
-from interaction_segmenter.phases.features import FEATURES_PER_WINDOW
+from interaction_segmenter.phases.feature_kernel import (
+    FEATURES_PER_WINDOW,
+    score_rows,
+    score_step,
+    transform_values,
+)
 from interaction_segmenter.phases.stillness import StillnessSettings
 from interaction_segmenter.phases.voting import VoteRule
 
@@ -98,48 +100,39 @@ class InteractionModel:
 
     def prepare(self, raw_features: FloatArray, columns: slice = slice(None)) -> FloatArray:
         """Raw window features (..., K) to the CRF's inputs (scaled, transformed); or those of
-        some `columns` of the K features only."""
-        scaled = np.asarray(raw_features / self.feature_scale[columns])
-        if self.feature_transform == "sqrt":
-            # Compresses the heavy tail of variances / speeds; smooth at 0 (unlike sqrt(x)),
-            # so rounding-level differences in near-zero features stay rounding-level.
-            # sqrt(1 + |x|) - 1, in place: whole recordings pass through here.
-            np.abs(scaled, out=scaled)
-            scaled += 1.0
-            np.sqrt(scaled, out=scaled)
-            scaled -= 1.0
-        return scaled
+        some `columns` of the K features only. The transform is the scoring kernel's own
+        (`phases.feature_kernel._transformed`), applied in a compiled loop."""
+        raw = np.asarray(raw_features, dtype=np.float64)
+        scale = np.ascontiguousarray(self.feature_scale[columns], dtype=np.float64)
+        flat = np.ascontiguousarray(raw.reshape(-1, raw.shape[-1]))
+        prepared = np.empty(flat.shape)
+        transform_values(flat, scale, self.feature_transform == "sqrt", prepared)
+        return prepared.reshape(raw.shape)
 
     def feature_score(self, rows: FloatArray, columns: slice, weights: FloatArray) -> FloatArray:
         """weights . prepare(features) for feature-major rows (K, n, L) of the K features
         `columns`: a CRF's unary score w . phi (n, L), without the (..., K) array of `prepare`.
-
-        The transform is `prepare`'s; the weighted sum is added feature by feature in a
-        compiled loop (the live tracker's matrix-vector product may round the last bit
-        differently; each score depends only on its own features)."""
+        The live tracker's `frame_score`, frame after frame (the same kernel, the same bits)."""
         score = np.empty(rows.shape[1:])
-        _weighted_features(
+        score_rows(
             rows,
-            np.asarray(self.feature_scale[columns], dtype=np.float64),
-            np.asarray(weights, dtype=np.float64),
+            np.ascontiguousarray(self.feature_scale[columns], dtype=np.float64),
+            np.ascontiguousarray(weights, dtype=np.float64),
             self.feature_transform == "sqrt",
             score,
         )
         return score
 
-
-@compiled
-def _weighted_features(
-    rows: FloatArray, scale: FloatArray, weights: FloatArray, sqrt: bool, out: FloatArray
-) -> None:
-    """out (n, L) = sum_k weights[k] * transform(rows[k] / scale[k]) for rows (K, n, L); the
-    transform sqrt(1 + |x|) - 1 when `sqrt` (`InteractionModel.prepare`), else none."""
-    # Feature by feature over contiguous rows (all K rows at every frame thrashes the TLB).
-    out[:] = 0.0
-    for k in range(rows.shape[0]):
-        for i in range(rows.shape[1]):
-            for t in range(rows.shape[2]):
-                value = rows[k, i, t] / scale[k]
-                if sqrt:
-                    value = np.sqrt(abs(value) + 1.0) - 1.0
-                out[i, t] += value * weights[k]
+    def frame_score(self, features: FloatArray, weights: FloatArray) -> FloatArray:
+        """weights . prepare(features) (n,) of one frame's features (n, K): the CRF's unary
+        score, by the kernel `feature_score` runs offline (the same bits)."""
+        score = np.empty(len(features))
+        score_step(
+            np.ascontiguousarray(np.transpose(features), dtype=np.float64),
+            np.ascontiguousarray(self.feature_scale, dtype=np.float64),
+            np.ascontiguousarray(weights, dtype=np.float64),
+            self.feature_transform == "sqrt",
+            np.empty(len(features)),
+            score,
+        )
+        return score

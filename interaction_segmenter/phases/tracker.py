@@ -161,13 +161,12 @@ class InteractionTracker:
         self._ring_quaternion[slot] = self.features.last_relative_quaternions[objects]
         self._ring_valid[slot] = self.features.last_pair_valid[objects]
         if self.frames % self.model.decimation == 0:
-            prepared = self.model.prepare(raw)
             for pairs, weights, online in zip(
                 self._kind_pairs, self._weights, self._filters, strict=True
             ):
                 if pairs.size == 0:
                     continue
-                score = prepared[pairs] @ weights
+                score = self.model.frame_score(raw[pairs], weights)
                 unary = np.stack([np.zeros_like(score), score], axis=1)
                 self.probabilities[pairs] = online.step(unary)
                 if online.lag:

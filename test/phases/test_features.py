@@ -1,4 +1,4 @@
-"""Windowed pair features: brute force on small cases, batch == streaming."""
+"""Windowed pair features: brute force on small cases, scipy, streaming == batch bit for bit."""
 
 from __future__ import annotations
 
@@ -6,15 +6,13 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from interaction_segmenter.phases import features
+from interaction_segmenter.phases import feature_kernel, features
 from interaction_segmenter.phases.features import (
     FEATURES_PER_WINDOW,
     batch_pair_features,
     feature_names,
-    forward_window_features,
-    pair_signals,
+    pair_feature_rows,
     relative_pose,
-    sign_continuous,
     window_samples,
 )
 from interaction_segmenter.phases.streaming_features import StreamingPairFeatures
@@ -99,7 +97,7 @@ def test_batch_matches_brute_force() -> None:
             np.testing.assert_allclose(features[p, t], expected, rtol=1e-7, atol=1e-10)
 
 
-def test_streaming_equals_batch_to_1e9() -> None:
+def test_streaming_equals_batch_bit_for_bit() -> None:
     positions, quats, valid = random_motion(5, 900, seed=2)
     pair_a, pair_b = [0, 0, 1, 2, 3], [1, 2, 3, 3, 4]
     windows = [6, 25]
@@ -109,7 +107,13 @@ def test_streaming_equals_batch_to_1e9() -> None:
     streamed = np.stack(
         [stream.update(positions[:, t], quats[:, t], valid[:, t]) for t in range(900)], axis=1
     )
+    # refresh 97 against the batch's 4096: the recount changes only rounding
     assert np.max(np.abs(batch - streamed)) < 1e-9
+    same = StreamingPairFeatures(5, pair_a, pair_b, windows, RATE)
+    again = np.stack(
+        [same.update(positions[:, t], quats[:, t], valid[:, t]) for t in range(900)], axis=1
+    )
+    np.testing.assert_array_equal(again, batch)  # one kernel: the same bits
     assert np.max(np.abs(batch)) > 0.1  # not a comparison of zeros
 
 
@@ -144,19 +148,27 @@ def test_batch_matches_brute_force_on_sampled_frames_of_a_long_recording(
     assert checked > 20  # mostly frames with both bodies seen, not a comparison of zeros
 
 
-def test_pair_signals_relative_pose_equals_scipy_up_to_sign() -> None:
-    positions, quats, valid = random_motion(3, 500, seed=11, drop=0.1)
+def test_kept_relative_signals_equal_scipy_up_to_sign_and_are_sign_continuous() -> None:
+    positions, quats, valid = random_motion(3, 700, seed=11, drop=0.1)
     pair_a, pair_b = np.array([0, 1]), np.array([1, 2])
-    _, rel_signal, pair_valid = pair_signals(positions, quats, valid, pair_a, pair_b)
+    relative = np.full((2, 700, 7), np.nan)
+    rows = list(
+        pair_feature_rows(
+            positions, quats, valid, pair_a, pair_b, [5], RATE, relative, np.array([1, 0])
+        )
+    )
+    assert {r.frames.start for r in rows} == set(range(0, 700, features._CHUNK))
     for p, (a, b) in enumerate(zip(pair_a, pair_b, strict=True)):
         frames = np.flatnonzero(valid[a] & valid[b])
-        assert np.array_equal(pair_valid[p], valid[a] & valid[b])
+        kept = relative[1 - p, frames]
         rot_a = Rotation.from_quat(quats[a, frames])
         expected_pos = rot_a.inv().apply(positions[b, frames] - positions[a, frames])
         expected_quat = (rot_a.inv() * Rotation.from_quat(quats[b, frames])).as_quat()
-        np.testing.assert_allclose(rel_signal[p, frames, :3], expected_pos, atol=1e-14)
-        dots = np.abs(np.sum(rel_signal[p, frames, 3:] * expected_quat, axis=1))
-        np.testing.assert_allclose(dots, 1.0, atol=1e-12)  # the same rotation, either sign
+        np.testing.assert_allclose(kept[:, :3], expected_pos, atol=1e-14)
+        dots = np.sum(kept[:, 3:] * expected_quat, axis=1)
+        np.testing.assert_allclose(np.abs(dots), 1.0, atol=1e-12)  # the same rotation
+        assert np.all(np.sum(kept[1:, 3:] * kept[:-1, 3:], axis=1) >= 0)  # no sign jumps
+        assert np.any(dots < 0) and np.any(dots > 0)  # (the inputs had both signs)
 
 
 def test_relative_pose_equals_scipy() -> None:
@@ -214,25 +226,25 @@ def test_slope_is_direction_free_and_per_second() -> None:
     np.testing.assert_allclose(features[0, 10, 11], 0.5)  # relative |slope_px|
 
 
-def test_forward_window_matches_brute_force() -> None:
-    positions, quats, valid = random_motion(2, 40, seed=6, drop=0.1)
-    forward = forward_window_features(positions, quats, valid, [0], [1], RATE)
-    n = 40
-    for t in range(0, n, 7):
-        if not (valid[0, t] and valid[1, t]):
-            assert np.all(forward[0, t] == 0)
-            continue
-        # The forward window [t, end] is the causal window of the time-reversed recording.
-        rev = (positions[:, ::-1], quats[:, ::-1], valid[:, ::-1])
-        expected = brute_force(*rev, 0, 1, n - 1 - t, n)
-        np.testing.assert_allclose(forward[0, t], expected, rtol=1e-7, atol=1e-10)
-
-
-def test_sign_continuous_flips_only_what_is_needed() -> None:
-    q = np.array([[0, 0, 0, 1.0], [0, 0, 0, -1.0], [0, 0, 0.1, -0.99], [0, 0, 0, 0]])
-    valid = np.array([True, True, True, False])
-    out = sign_continuous(q, valid)
-    assert out[1, 3] > 0 and out[2, 3] > 0
+def test_sign_step_flips_only_what_is_needed_and_carries_the_sign() -> None:
+    """Against the rule itself: each valid sample has a non-negative dot product with the
+    previous valid output; a missing sample in between changes nothing."""
+    rng = np.random.default_rng(12)
+    raw = rng.normal(size=(300, 4))
+    raw[50] = -raw[49]  # the rotation of the sample before, its sign flipped
+    valid = rng.random(300) > 0.3
+    last, sign, seen = np.zeros((1, 4)), np.ones(1), np.zeros(1, dtype=bool)
+    out = np.empty((300, 4))
+    for t in range(300):
+        signal = np.zeros((1, 7))
+        signal[0, 3:] = raw[t]
+        feature_kernel._sign_step(signal, valid[t : t + 1], last, sign, seen, 0, 1)
+        out[t] = signal[0, 3:]
+    previous = None
+    for t in np.flatnonzero(valid):
+        expected = raw[t] if previous is None or raw[t] @ previous >= 0 else -raw[t]
+        np.testing.assert_array_equal(out[t], expected)
+        previous = expected
 
 
 def test_window_samples_and_names() -> None:

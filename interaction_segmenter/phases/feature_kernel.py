@@ -15,9 +15,9 @@ analysis runs the same step in a compiled loop over the frames of a chunk (`feat
 4. the 18 features of each pair and window from its bodies' and its own statistics
    (`_features_step`), zero where a body is missing.
 
-`_score_step` is the CRF's unary score w . transform(features / scale) of a frame's pairs,
-live and offline alike (`score_rows` loops it over time). The moment formulas are this
-project's own: no library computes masked sliding-window regressions incrementally.
+The moment formulas are this project's own: no library computes masked sliding-window
+regressions incrementally. The next stage, the CRF's unary score of a frame's pairs, is
+`phases.score_kernel`.
 """
 
 from __future__ import annotations
@@ -116,19 +116,19 @@ class FeatureState:
 
     @functools.cached_property
     def arrays(self) -> tuple[np.ndarray, ...]:
-        """The fields in order: the state arguments of `feature_step` / `feature_frames`
-        (the arrays are only ever changed in place)."""
+        """The fields in order: the state argument of `feature_step` / `feature_frames` (the
+        arrays are only ever changed in place)."""
         return tuple(getattr(self, f.name) for f in fields(self))
 
     def step(self, rate: float, refresh_every: int, *frame: np.ndarray) -> bool:
         """`feature_step` of one frame (positions, quaternions, valid, out) on this state."""
         step: Callable[..., bool] = feature_step
-        return step(*self.arrays, rate, refresh_every, *frame)
+        return step(self.arrays, rate, refresh_every, *frame)
 
     def frames(self, rate: float, refresh_every: int, *frames: np.ndarray) -> bool:
         """`feature_frames` of a chunk (positions, quaternions, valid, out, relative)."""
         loop: Callable[..., bool] = feature_frames
-        return loop(*self.arrays, rate, refresh_every, *frames)
+        return loop(self.arrays, rate, refresh_every, *frames)
 
     @property
     def n_bodies(self) -> int:
@@ -160,15 +160,6 @@ def _slope(
     if not denominator > 0.5:  # integer-valued: 0 unless two distinct valid frames
         return 0.0
     return (count * sum_tau_z - sum_tau * sum_z) / denominator * rate
-
-
-@compiled
-def _transformed(value: float, sqrt: bool) -> float:
-    """The CRF's input transform of a scaled feature: sqrt(1 + |x|) - 1 when `sqrt` (it
-    compresses the heavy tail of variances and speeds and is smooth at 0), else x."""
-    if sqrt:
-        return np.sqrt(abs(value) + 1.0) - 1.0
-    return value
 
 
 # ------------------------------------------------------------------ the stages of a frame
@@ -426,28 +417,7 @@ def _features_step(
 
 @compiled
 def feature_step(
-    pair_a: IntArray,
-    pair_b: IntArray,
-    windows: IntArray,
-    clock: IntArray,
-    sign_last: FloatArray,
-    sign: FloatArray,
-    sign_seen: BoolArray,
-    signal: FloatArray,
-    stream_valid: BoolArray,
-    unit: FloatArray,
-    ring: FloatArray,
-    ring_valid: BoolArray,
-    reference: FloatArray,
-    has_reference: BoolArray,
-    count: FloatArray,
-    sum_tau: FloatArray,
-    sum_tau2: FloatArray,
-    sum_z: FloatArray,
-    sum_z2: FloatArray,
-    sum_tau_z: FloatArray,
-    variance: FloatArray,
-    slope: FloatArray,
+    state: tuple[np.ndarray, ...],
     rate: float,
     refresh_every: int,
     positions: FloatArray,
@@ -457,8 +427,13 @@ def feature_step(
 ) -> bool:
     """One frame (positions (B, 3), quaternions (B, 4) x y z w of either sign and any norm,
     valid (B,)) through every stage: the features (18 W, P) into out, the frame's signals in
-    `signal`. The state arguments are `FeatureState.arrays`. True if a valid body's
-    quaternion, or a relative one, had norm 0 (the caller raises)."""
+    `signal`. `state` is `FeatureState.arrays`. True if a valid body's quaternion, or a
+    relative one, had norm 0 (the caller raises)."""
+    (
+        pair_a, pair_b, windows, clock, sign_last, sign, sign_seen, signal, stream_valid, unit,
+        ring, ring_valid, reference, has_reference, count, sum_tau, sum_tau2, sum_z, sum_z2,
+        sum_tau_z, variance, slope,
+    ) = state  # fmt: skip
     n_bodies = unit.shape[0]
     for s in range(n_bodies):
         stream_valid[s] = valid[s]
@@ -489,28 +464,7 @@ def feature_step(
 
 @compiled
 def feature_frames(
-    pair_a: IntArray,
-    pair_b: IntArray,
-    windows: IntArray,
-    clock: IntArray,
-    sign_last: FloatArray,
-    sign: FloatArray,
-    sign_seen: BoolArray,
-    signal: FloatArray,
-    stream_valid: BoolArray,
-    unit: FloatArray,
-    ring: FloatArray,
-    ring_valid: BoolArray,
-    reference: FloatArray,
-    has_reference: BoolArray,
-    count: FloatArray,
-    sum_tau: FloatArray,
-    sum_tau2: FloatArray,
-    sum_z: FloatArray,
-    sum_z2: FloatArray,
-    sum_tau_z: FloatArray,
-    variance: FloatArray,
-    slope: FloatArray,
+    state: tuple[np.ndarray, ...],
     rate: float,
     refresh_every: int,
     positions: FloatArray,
@@ -524,65 +478,9 @@ def feature_frames(
     (L, P, 7). The frames' arrays are C-contiguous, as the live step's are, so the step runs
     as the same machine code. True if some frame's step was (see `feature_step`)."""
     zero_norm = False
-    n_bodies = unit.shape[0]
+    signal, n_bodies = state[7], state[9].shape[0]  # `FeatureState.signal`, `.unit`
     for t in range(valid.shape[0]):
-        if feature_step(
-            pair_a, pair_b, windows, clock, sign_last, sign, sign_seen, signal, stream_valid,
-            unit, ring, ring_valid, reference, has_reference, count, sum_tau, sum_tau2, sum_z,
-            sum_z2, sum_tau_z, variance, slope, rate, refresh_every, positions[t],
-            quaternions[t], valid[t], out[t],
-        ):  # fmt: skip
+        if feature_step(state, rate, refresh_every, positions[t], quaternions[t], valid[t], out[t]):
             zero_norm = True
         relative[t] = signal[n_bodies:]
     return zero_norm
-
-
-@compiled
-def score_step(
-    features: FloatArray,
-    scale: FloatArray,
-    weights: FloatArray,
-    sqrt: bool,
-    part: FloatArray,
-    out: FloatArray,
-) -> None:
-    """out (n,) = the CRF's unary score w . transform(features / scale) of a frame's pairs,
-    features (K, n) (feature-major: the loop over pairs runs over contiguous memory): each
-    window's 18 columns summed in order (into `part` (n,)), the windows' sums added, as the
-    offline scoring adds them window by window."""
-    n_pairs = features.shape[1]
-    out[:] = 0.0
-    for lo in range(0, features.shape[0], FEATURES_PER_WINDOW):
-        part[:] = 0.0
-        for k in range(lo, min(lo + FEATURES_PER_WINDOW, features.shape[0])):
-            for i in range(n_pairs):
-                part[i] += _transformed(features[k, i] / scale[k], sqrt) * weights[k]
-        for i in range(n_pairs):
-            out[i] += part[i]
-
-
-@compiled
-def score_rows(
-    rows: FloatArray, scale: FloatArray, weights: FloatArray, sqrt: bool, out: FloatArray
-) -> None:
-    """`score_step` over the frames of feature-major rows (K, n, L) into out (n, L); each
-    frame's features are copied to a C-contiguous (K, n) first, as the live step is given
-    them, so the step runs as the same machine code (and its loop over pairs vectorises)."""
-    frame = np.empty((rows.shape[0], rows.shape[1]))
-    part, score = np.empty(rows.shape[1]), np.empty(rows.shape[1])
-    for t in range(rows.shape[2]):
-        for k in range(rows.shape[0]):
-            for i in range(rows.shape[1]):
-                frame[k, i] = rows[k, i, t]
-        score_step(frame, scale, weights, sqrt, part, score)
-        for i in range(rows.shape[1]):
-            out[i, t] = score[i]
-
-
-@compiled
-def transform_values(values: FloatArray, scale: FloatArray, sqrt: bool, out: FloatArray) -> None:
-    """out (N, K) = transform(values / scale) elementwise (`_transformed`), for the CRF's
-    training on whole feature arrays."""
-    for i in range(values.shape[0]):
-        for k in range(values.shape[1]):
-            out[i, k] = _transformed(values[i, k] / scale[k], sqrt)

@@ -14,12 +14,8 @@ import numpy as np
 
 from interaction_segmenter.common.types import FloatArray
 from interaction_segmenter.phases.crf import CrfParameters
-from interaction_segmenter.phases.feature_kernel import (
-    FEATURES_PER_WINDOW,
-    score_rows,
-    score_step,
-    transform_values,
-)
+from interaction_segmenter.phases.feature_kernel import FEATURES_PER_WINDOW
+from interaction_segmenter.phases.score_kernel import score_rows, score_step, transform_values
 from interaction_segmenter.phases.stillness import StillnessSettings
 from interaction_segmenter.phases.voting import VoteRule
 
@@ -101,7 +97,7 @@ class InteractionModel:
     def prepare(self, raw_features: FloatArray, columns: slice = slice(None)) -> FloatArray:
         """Raw window features (..., K) to the CRF's inputs (scaled, transformed); or those of
         some `columns` of the K features only. The transform is the scoring kernel's own
-        (`phases.feature_kernel._transformed`), applied in a compiled loop."""
+        (`phases.score_kernel._transformed`), applied in a compiled loop."""
         raw = np.asarray(raw_features, dtype=np.float64)
         scale = np.ascontiguousarray(self.feature_scale[columns], dtype=np.float64)
         flat = np.ascontiguousarray(raw.reshape(-1, raw.shape[-1]))
@@ -119,6 +115,7 @@ class InteractionModel:
             np.ascontiguousarray(self.feature_scale[columns], dtype=np.float64),
             np.ascontiguousarray(weights, dtype=np.float64),
             self.feature_transform == "sqrt",
+            FEATURES_PER_WINDOW,
             score,
         )
         return score
@@ -132,6 +129,7 @@ class InteractionModel:
             np.ascontiguousarray(self.feature_scale, dtype=np.float64),
             np.ascontiguousarray(weights, dtype=np.float64),
             self.feature_transform == "sqrt",
+            FEATURES_PER_WINDOW,
             np.empty(len(features)),
             score,
         )

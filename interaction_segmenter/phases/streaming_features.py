@@ -19,9 +19,9 @@ from interaction_segmenter.phases.feature_kernel import (
     ZERO_NORM,
     FeatureState,
     IntArray,
-    score_step,
 )
 from interaction_segmenter.phases.features import FEATURES_PER_WINDOW, REFRESH_EVERY
+from interaction_segmenter.phases.score_kernel import score_step
 
 _warm = False
 
@@ -35,7 +35,8 @@ def warm_up() -> None:
     features = StreamingPairFeatures(2, [0], [1], [2], 1.0, warm=False)
     raw = features.update(np.zeros((2, 3)), np.tile([0.0, 0.0, 0.0, 1.0], (2, 1)), np.ones(2, bool))
     scale, weights = np.ones(FEATURES_PER_WINDOW), np.zeros(FEATURES_PER_WINDOW)
-    score_step(np.ascontiguousarray(raw.T), scale, weights, True, np.empty(1), np.empty(1))
+    score = np.empty(1)
+    score_step(np.ascontiguousarray(raw.T), scale, weights, True, FEATURES_PER_WINDOW, score, score)
     _warm = True
 
 

@@ -9,7 +9,7 @@ import pytest
 from interaction_segmenter.common import paths
 from interaction_segmenter.io.bag_reader import read_tracks
 from interaction_segmenter.io.scene import load_scene
-from interaction_segmenter.phases import feature_kernel
+from interaction_segmenter.phases import score_kernel
 from interaction_segmenter.phases.analysis import model_scores
 from interaction_segmenter.phases.features import (
     SIGNAL_DIMS,
@@ -73,9 +73,9 @@ def test_the_score_step_is_the_weighted_sum_of_the_transformed_features(sqrt: bo
     scaled = features / scale
     transformed = np.sqrt(1.0 + np.abs(scaled)) - 1.0 if sqrt else scaled
     out = np.empty(7)
-    feature_kernel.score_step(features.T, scale, weights, sqrt, np.empty(7), out)
+    score_kernel.score_step(features.T, scale, weights, sqrt, 18, np.empty(7), out)
     np.testing.assert_allclose(out, transformed @ weights, rtol=1e-13)
     rows = np.ascontiguousarray(np.broadcast_to(features.T[:, :, None], (36, 7, 3)))
     over_time = np.empty((7, 3))
-    feature_kernel.score_rows(rows, scale, weights, sqrt, over_time)
+    score_kernel.score_rows(rows, scale, weights, sqrt, 18, over_time)
     np.testing.assert_array_equal(over_time, np.repeat(out[:, None], 3, axis=1))

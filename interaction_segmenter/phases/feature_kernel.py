@@ -255,15 +255,11 @@ def _recount(
     head: int,
     window: int,
     reference: FloatArray,
-    count: FloatArray,
-    sum_tau: FloatArray,
-    sum_tau2: FloatArray,
-    sum_z: FloatArray,
-    sum_z2: FloatArray,
-    sum_tau_z: FloatArray,
+    sums: tuple[FloatArray, ...],
 ) -> None:
     """One window's sums recomputed from its ring, every stream re-centred on the mean of its
     valid samples there: the running sums' rounding is discarded."""
+    count, sum_tau, sum_tau2, sum_z, sum_z2, sum_tau_z = sums
     for s in range(ring.shape[1]):
         n = 0.0
         for age in range(window):
@@ -307,16 +303,13 @@ def _moments_step(
     ring_valid: BoolArray,
     reference: FloatArray,
     has_reference: BoolArray,
-    count: FloatArray,
-    sum_tau: FloatArray,
-    sum_tau2: FloatArray,
-    sum_z: FloatArray,
-    sum_z2: FloatArray,
-    sum_tau_z: FloatArray,
+    sums: tuple[FloatArray, ...],
 ) -> None:
     """One window's masked moments after this frame's signals (S, 7) enter: every sample ages
     by one frame (tau -> tau - 1), the oldest leaves at tau = -window, the new one enters at
-    tau = 0. The frame counts are integers, exact in floating point."""
+    tau = 0. `sums` are the window's count, sum_tau, sum_tau2, sum_z, sum_z2 and sum_tau_z
+    (`FeatureState`). The frame counts are integers, exact in floating point."""
+    count, sum_tau, sum_tau2, sum_z, sum_z2, sum_tau_z = sums
     head = clock[0]
     w = float(window)
     for s in range(signal.shape[0]):
@@ -351,25 +344,16 @@ def _moments_step(
     clock[1] += 1
     if clock[1] >= max(refresh_every, window):
         clock[1] = 0
-        _recount(
-            ring, ring_valid, clock[0], window, reference, count, sum_tau, sum_tau2,
-            sum_z, sum_z2, sum_tau_z,
-        )  # fmt: skip
+        _recount(ring, ring_valid, clock[0], window, reference, sums)
 
 
 @compiled
 def _stats_step(
-    count: FloatArray,
-    sum_tau: FloatArray,
-    sum_tau2: FloatArray,
-    sum_z: FloatArray,
-    sum_z2: FloatArray,
-    sum_tau_z: FloatArray,
-    rate: float,
-    variance: FloatArray,
-    slope: FloatArray,
+    sums: tuple[FloatArray, ...], rate: float, variance: FloatArray, slope: FloatArray
 ) -> None:
-    """Each stream's per-dimension variance and |slope| (per second) over its window."""
+    """Each stream's per-dimension variance and |slope| (per second) over its window, from
+    its `sums` (as `_moments_step`'s)."""
+    count, sum_tau, sum_tau2, sum_z, sum_z2, sum_tau_z = sums
     for s in range(variance.shape[0]):
         n, tau, tau2 = count[s], sum_tau[s], sum_tau2[s]
         for d in range(variance.shape[1]):
@@ -449,15 +433,12 @@ def feature_step(
         stream_valid[n_bodies + k] = valid[pair_a[k]] and valid[pair_b[k]]
     _sign_step(signal, stream_valid, sign_last, sign, sign_seen, n_bodies, signal.shape[0])
     for v in range(windows.size):
+        sums = (count[v], sum_tau[v], sum_tau2[v], sum_z[v], sum_z2[v], sum_tau_z[v])
         _moments_step(
             signal, stream_valid, windows[v], clock[v], refresh_every, ring[v], ring_valid[v],
-            reference[v], has_reference[v], count[v], sum_tau[v], sum_tau2[v], sum_z[v],
-            sum_z2[v], sum_tau_z[v],
+            reference[v], has_reference[v], sums,
         )  # fmt: skip
-        _stats_step(
-            count[v], sum_tau[v], sum_tau2[v], sum_z[v], sum_z2[v], sum_tau_z[v], rate,
-            variance, slope,
-        )  # fmt: skip
+        _stats_step(sums, rate, variance, slope)
         _features_step(variance, slope, pair_a, pair_b, stream_valid, out, FEATURES_PER_WINDOW * v)
     return zero_norm
 

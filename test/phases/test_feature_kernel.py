@@ -79,3 +79,20 @@ def test_the_score_step_is_the_weighted_sum_of_the_transformed_features(sqrt: bo
     over_time = np.empty((7, 3))
     score_kernel.score_rows(rows, scale, weights, sqrt, 18, over_time)
     np.testing.assert_array_equal(over_time, np.repeat(out[:, None], 3, axis=1))
+
+
+def test_building_the_live_features_compiles_the_steps_a_frame_needs() -> None:
+    """The node builds its tracker before it subscribes: after that, its first frame (of
+    another scene size) and first score run machine code that exists, nothing is compiled."""
+    from interaction_segmenter.phases.feature_kernel import feature_step
+    from interaction_segmenter.phases.score_kernel import score_step
+
+    live = StreamingPairFeatures(7, [0, 1, 2], [3, 4, 6], [12], 120.0)
+    compiled_steps = (len(feature_step.machine().signatures), len(score_step.machine().signatures))
+    assert min(compiled_steps) > 0
+    rng = np.random.default_rng(1)
+    raw = live.update(rng.normal(size=(7, 3)), rng.normal(size=(7, 4)), np.ones(7, dtype=bool))
+    model = load_model(default_model_path())
+    model.frame_score(raw[[0, 2]], model.crfs["finger_object"].state_weights)
+    after = (len(feature_step.machine().signatures), len(score_step.machine().signatures))
+    assert after == compiled_steps

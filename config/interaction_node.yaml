@@ -38,8 +38,14 @@ interaction_node:
     # Period (s) of the /diagnostics report (wall clock, also with use_sim_time).
     diagnostics_period: 1.0
     # A pose stamped more than this (s) away from the recent stamps is an outlier: dropped and
-    # counted (samples_outlier_stamp). Ten agreeing outliers in a row are a time jump: the
+    # counted (samples_outlier_stamp). Forward, the receive time that passed since the newest
+    # stamp arrived is allowed on top: a node that fell behind sees a gap, not a jump. Ten agreeing outliers in a row are a time jump: the
     # node starts a new segment (phases and constraints reset, counted in time_jumps).
     max_stamp_jump: 5.0
+    # Load shedding: a frame due more than max_frame_skew + this (s) behind the newest sample
+    # is shed (not computed, not published, counted in frames_shed): after a stall, or when the
+    # node cannot keep up, it resumes at the present instead of working through a backlog
+    # while its input queue (each body's newest samples) overflows.
+    max_backlog: 1.0
     # Health is ERROR when a body that was delivering has been silent this long (s).
     input_timeout: 2.0

@@ -5,6 +5,13 @@ Starts `interaction-segmenter run` (the interaction node in its own process) and
 node publishes, and then prints the detected hand-object and object-object phases, the
 constraints and the assembly order, scores them against the bag's ground truth and writes
 results.json, phases.png and assembly.png into `demo_out/`.
+
+Before the scores it prints what the node accepted of the samples the replay sent, the frames
+it computed and shed, and its health (last and worst report). When input was lost (below 99 %
+accepted or computed, or a reset) the scores are marked NOT REPRESENTATIVE with the reason.
+The rate: real time (1x, what a tracker delivers) unless `--rate` is given; a run at the
+default rate that could not keep up is repeated once at the rate the node sustained
+(`phases.live_results.sustainable_rate`), and if that fails too the demo says so.
 """
 
 from __future__ import annotations
@@ -19,11 +26,13 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from interaction_segmenter.common import paths
+from interaction_segmenter.phases.live_results import RunVerdict
 from interaction_segmenter.phases.recorder import PhaseRecorder
 from interaction_segmenter.ros.graph import BackgroundSpinner, isolated_env, joined_context
 
 DEMO_BAG = "assembly_demo"
-DEFAULT_RATE = 2.0
+DEFAULT_RATE = 1.0
+MIN_RETRY_RATE = 0.5  # slower, the 73 s bag takes minutes: the demo says why instead
 
 
 def demo_bag() -> Path:
@@ -103,13 +112,24 @@ def _scene_topics(scene: Path) -> list[str]:
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="make demo", description=__doc__.splitlines()[0])
     parser.add_argument("--bag", type=Path, default=demo_bag())
-    parser.add_argument("--rate", type=float, default=DEFAULT_RATE, help="replay speed factor")
+    parser.add_argument(
+        "--rate",
+        type=float,
+        default=None,
+        help=f"replay speed factor (default {DEFAULT_RATE:g}; then a run that loses input is "
+        "repeated once at the rate the node sustained)",
+    )
     parser.add_argument("--out", type=Path, default=Path("demo_out"))
     args = parser.parse_args(argv)
 
     from interaction_segmenter.io.labels import load_results, results_metadata, save_results
     from interaction_segmenter.io.scene import load_scene
-    from interaction_segmenter.phases.live_results import decode_phase_arrays, live_results
+    from interaction_segmenter.phases.live_results import (
+        decode_phase_arrays,
+        live_results,
+        run_verdict,
+        sustainable_rate,
+    )
     from interaction_segmenter.phases.plots import plot_run
     from interaction_segmenter.phases.reporting import evaluation_report, results_table
 
@@ -117,10 +137,29 @@ def main(argv: Sequence[str] | None = None) -> int:
     scene_path, labels_path = bag_companions(bag)
     scene = load_scene(scene_path)
     env, note = isolated_env(dict(os.environ))
-    print(f"make demo: replaying {bag.name} at {args.rate:g}x through the live interaction node")
-    print(f"make demo: {note}")
-    started = time.monotonic()
-    recorder = record_live_run(bag, scene_path, args.rate, env)
+    sent = pose_samples_in(bag, scene_path)
+    rate = DEFAULT_RATE if args.rate is None else args.rate
+    while True:
+        print(f"make demo: replaying {bag.name} at {rate:g}x through the live interaction node")
+        print(f"make demo: {note}")
+        started = time.monotonic()
+        recorder = record_live_run(bag, scene_path, rate, env)
+        verdict = run_verdict(recorder.health, sent)
+        retry = sustainable_rate(rate, verdict)
+        if verdict.representative or args.rate is not None or retry >= rate:
+            break
+        if retry < MIN_RETRY_RATE:
+            print(
+                f"\nmake demo: at {rate:g}x {'; '.join(verdict.reasons)}: the node would need a "
+                f"rate of about {retry:g}x here; this machine is too busy for a demo below "
+                f"{MIN_RETRY_RATE:g}x, so it is not run again\n"
+            )
+            break
+        print(
+            f"\nmake demo: at {rate:g}x {'; '.join(verdict.reasons)}: this machine is too busy "
+            f"for that rate; running again at {retry:g}x\n"
+        )
+        rate = retry
     phases = decode_phase_arrays(recorder.phases)
     hands = decode_phase_arrays(recorder.hand_phases)
     results = live_results(phases, hands, recorder.constraints)
@@ -128,7 +167,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         f"\nmake demo: received {len(phases.frame_indices)} frames of phases and "
         f"{len(recorder.constraints)} constraint updates in {time.monotonic() - started:.1f} s\n"
     )
-    print(node_health(recorder.health))
+    print(node_health(recorder, verdict))
+    if not verdict.representative:
+        print(
+            f"make demo: the scores below are NOT REPRESENTATIVE of the method: at {rate:g}x "
+            + "; ".join(verdict.reasons)
+            + f". Try --rate {sustainable_rate(rate, verdict):g} on a quieter machine.\n"
+        )
     t0 = float(phases.times[0])
     results.metadata = results_metadata(t0, bag=bag.name, scene=scene_path.name, source="live")
     print(results_table(results, scene, t0))
@@ -172,14 +217,31 @@ def detection_latency_table(transitions: list[bytes]) -> str:
     return "\n".join(lines)
 
 
-def node_health(health: dict[str, str]) -> str:
-    """One paragraph from the node's last /diagnostics report."""
+def node_health(recorder: PhaseRecorder, verdict: RunVerdict) -> str:
+    """What the node took in and said, from its /diagnostics reports."""
+    health = recorder.health
     if not health:
         return "node health: no /diagnostics report received\n"
-    keys = ["frames", "samples_accepted", "samples_invalid", "samples_out_of_order"]
-    keys += ["samples_late", "latency_ms_p99", "processing_ms_mean"]
-    shown = ", ".join(f"{key} {health[key]}" for key in keys if key in health)
-    return f"node health (last /diagnostics): {shown}\n"
+    share = 100 * verdict.accepted / verdict.sent if verdict.sent else 100.0
+    lines = [
+        f"node input: accepted {verdict.accepted} of {verdict.sent} pose samples sent "
+        f"({share:.1f} %); lost in transport {health.get('samples_lost_in_transport', '?')}, "
+        f"frames computed {verdict.frames}, shed {verdict.frames_shed}",
+        f"node health: last {recorder.health_level}: {recorder.health_message}; worst during "
+        f"the run {recorder.worst_level or '?'}: {recorder.worst_message or '-'}",
+    ]
+    keys = ["samples_invalid", "samples_out_of_order", "samples_late", "time_jumps"]
+    keys += ["latency_ms_p50", "latency_ms_p99", "processing_ms_mean"]
+    lines.append("node counts: " + ", ".join(f"{k} {health[k]}" for k in keys if k in health))
+    return "\n".join(lines) + "\n"
+
+
+def pose_samples_in(bag: Path, scene: Path) -> int:
+    """How many messages the replay publishes on the node's pose topics."""
+    from interaction_segmenter.io.bag_source import opened_selection
+
+    with opened_selection(bag, _scene_topics(scene)) as selection:
+        return selection.info.message_count
 
 
 def bag_companions(bag: Path) -> tuple[Path, Path]:

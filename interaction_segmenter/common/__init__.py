@@ -1,9 +1,10 @@
 """Shared room: the plain data every method works on, and the small rules they share.
 
-Scenes and samples (`types`), the frame clock and frame assembly (`frames`), the one stamp
-conversion (`stamps`), per-frame flags <-> intervals (`intervals`), parameter tables and their
-validation (`params`), the shipped files' location (`paths`) and the user-facing errors
-(`errors`). It imports nothing else of the package, so every other room may use it.
+Scenes and samples (`types`), the frame clock (`frames`) and frame assembly
+(`frame_stream`), the one stamp conversion (`stamps`), per-frame flags <-> intervals
+(`intervals`), parameter tables and their validation (`params`), the shipped files' location
+(`paths`) and the user-facing errors (`errors`). It imports nothing else of the package, so
+every other room may use it.
 """
 
 from interaction_segmenter.common.errors import (
@@ -14,12 +15,10 @@ from interaction_segmenter.common.errors import (
     load_json_file,
     read_text_file,
 )
+from interaction_segmenter.common.frame_stream import Frame, FrameAssembler, tracks_from_frames
 from interaction_segmenter.common.frames import (
-    Frame,
-    FrameAssembler,
     FrameClock,
     clean_pose_samples,
-    tracks_from_frames,
     tracks_from_samples,
 )
 from interaction_segmenter.common.intervals import intervals_to_states, states_to_intervals

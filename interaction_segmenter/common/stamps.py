@@ -71,6 +71,13 @@ class StampGate(Generic[Item]):
     The first stamp is accepted as it is; if it was the outlier, the stamps that follow confirm
     a jump away from it. Without this gate one stamp far ahead makes a frame clock span the
     distance (a day at 120 Hz is ten million frames).
+
+    The receive clock (the time an item arrived: the node's clock live, the bag's log time
+    offline), when given, widens the window forward by the receive time that passed since the
+    newest stamp arrived: stamps that advanced as far as the receive clock did are a gap in the
+    data (a tracker that paused, samples lost while a node was stalled), not a jump. So a node
+    that falls behind never reads its own backlog as a jump; only stamps that move against the
+    receive clock (back, or forward faster than it by more than `max_jump_s`) are outliers.
     """
 
     def __init__(
@@ -85,11 +92,31 @@ class StampGate(Generic[Item]):
         self.max_jump_s = float(max_jump_s)
         self.confirmation = int(confirmation)
         self.newest: float | None = None
+        self.newest_received: float | None = None  # receive time of the newest stamp
+        # The last confirmed jump: (newest stamp before, newest after, receive time between
+        # them or None), for the log line that explains a reset.
+        self.last_jump: tuple[float, float, float | None] | None = None
         self._held: list[tuple[float, Item]] = []
 
-    def offer(self, stamp: float, item: Item) -> GateVerdict[Item]:
-        if self.newest is None or abs(stamp - self.newest) <= self.max_jump_s:
-            self.newest = stamp if self.newest is None else max(self.newest, stamp)
+    def _coherent(self, stamp: float, received: float | None) -> bool:
+        assert self.newest is not None
+        step = stamp - self.newest
+        if step < -self.max_jump_s:
+            return False
+        allowed = self.max_jump_s
+        if received is not None and self.newest_received is not None:
+            allowed += max(0.0, received - self.newest_received)
+        return step <= allowed
+
+    def _advance(self, stamp: float, received: float | None) -> None:
+        if self.newest is None or stamp > self.newest:
+            self.newest, self.newest_received = stamp, received
+
+    def offer(self, stamp: float, item: Item, received: float | None = None) -> GateVerdict[Item]:
+        """Judge one item's stamp; `received`: its time on the receive clock (seconds), or
+        None (stamps against stamps only)."""
+        if self.newest is None or self._coherent(stamp, received):
+            self._advance(stamp, received)
             dropped = [held for _, held in self._held]
             self._held = []
             return GateVerdict("accept", dropped=dropped)
@@ -100,7 +127,12 @@ class StampGate(Generic[Item]):
         self._held.append((stamp, item))
         if len(self._held) < self.confirmation:
             return GateVerdict("hold", dropped=dropped)
-        self.newest = max(s for s, _ in self._held)
+        before, before_received = self.newest, self.newest_received
+        self.newest, self.newest_received = max(s for s, _ in self._held), received
+        elapsed = None
+        if received is not None and before_received is not None:
+            elapsed = received - before_received
+        self.last_jump = (before, self.newest, elapsed)
         segment = [held for _, held in self._held]
         self._held = []
         return GateVerdict("jump", dropped=dropped, segment=segment)

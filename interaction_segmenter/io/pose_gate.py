@@ -34,7 +34,6 @@ def order_kept(stamps: FloatArray, usable: BoolArray, counts: TopicCounts) -> ND
 
 
 @dataclass
-@dataclass
 class PoseCandidates:
     """One body's decoded, clean pose samples in bag order, before the gate and sorting."""
 
@@ -66,9 +65,10 @@ def gate_stamps(
     max_jump_s: float,
     report: ReadReport,
 ) -> int:
-    """The live node's `StampGate` over every body's samples in arrival (bag) order: outlier
-    stamps are dropped and counted, confirmed jumps split the recording into segments (their
-    number is returned; each candidate's `segment` says where it belongs)."""
+    """The live node's `StampGate` over every body's samples in arrival (bag) order, with the
+    bag's receive time as the receive clock: outlier stamps are dropped and counted, confirmed
+    jumps split the recording into segments (their number is returned; each candidate's
+    `segment` says where it belongs). A gap that the receive clock spans too is no jump."""
     names = list(candidates)
     rows = [np.flatnonzero(candidates[n].usable) for n in names]
     if not any(r.size for r in rows):
@@ -81,6 +81,7 @@ def gate_stamps(
     )
     order = np.argsort(receive, kind="stable")
     body, index, stamp = body[order], index[order], stamp[order]
+    received = (receive[order] * 1e-9).tolist()  # the receive clock, as the node's (s)
     newest = np.maximum.accumulate(stamp)
     if np.all(np.abs(stamp[1:] - newest[:-1]) <= max_jump_s):
         return 1  # the common case, checked in bulk: nothing to gate
@@ -89,7 +90,7 @@ def gate_stamps(
     dropped = np.zeros(stamp.size, dtype=bool)
     current, last_accepted = 0, float(stamp[0])
     for k, value in enumerate(stamp.tolist()):
-        verdict = gate.offer(value, k)
+        verdict = gate.offer(value, k, received[k])
         dropped[verdict.dropped] = True
         if verdict.kind == "accept":
             segment[k], last_accepted = current, max(last_accepted, value)

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from interaction_segmenter.common.frames import Frame
+from interaction_segmenter.common.frame_stream import Frame
 from interaction_segmenter.common.types import BoolArray
 from interaction_segmenter.phases.constraint_messages import transition_bytes
 from interaction_segmenter.phases.messages import (

@@ -7,6 +7,7 @@ writes, so the two can be compared and plotted alike.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -172,3 +173,63 @@ def decode_transitions(messages: Sequence[bytes]) -> list[ReceivedTransition]:
             )
         )
     return events
+
+
+MIN_REPRESENTATIVE = 0.99  # accepted / sent and computed / due below this: not the method's output
+
+
+@dataclass(frozen=True)
+class RunVerdict:
+    """Whether a live run's output stands for the method, from the node's final counts."""
+
+    sent: int  # pose samples the replay sent (the bag's count)
+    accepted: int
+    frames: int  # computed and published
+    frames_shed: int
+    time_jumps: int
+    reasons: tuple[str, ...]  # empty: representative
+
+    @property
+    def representative(self) -> bool:
+        return not self.reasons
+
+    @property
+    def kept_fraction(self) -> float:
+        """The smaller of accepted / sent and computed / due frames (1.0: nothing lost)."""
+        accepted = self.accepted / self.sent if self.sent else 1.0
+        due = self.frames + self.frames_shed
+        return min(accepted, self.frames / due if due else 1.0)
+
+
+def run_verdict(health: dict[str, str], sent: int) -> RunVerdict:
+    """The verdict on a live run: `health` is the node's last /diagnostics report (totals since
+    its start), `sent` the number of pose samples published into it."""
+
+    def count(key: str) -> int:
+        return int(health.get(key, "0"))
+
+    accepted, frames, shed = count("samples_accepted"), count("frames"), count("frames_shed")
+    jumps = count("time_jumps") + count("resets_on_time_jump")
+    reasons = []
+    if not health:
+        reasons.append("no /diagnostics report from the node")
+    elif sent and accepted < MIN_REPRESENTATIVE * sent:
+        lost = count("samples_lost_in_transport")
+        reasons.append(
+            f"the node accepted {accepted} of {sent} pose samples sent "
+            f"({100 * accepted / sent:.1f} %; {lost} lost in transport: its input queue "
+            "overflowed while it was busy)"
+        )
+    if frames + shed and frames < MIN_REPRESENTATIVE * (frames + shed):
+        reasons.append(f"it shed {shed} of {frames + shed} frames to catch up")
+    if jumps:
+        reasons.append(f"its state was reset {jumps} time(s) on a stamp or clock jump")
+    return RunVerdict(sent, accepted, frames, shed, jumps, tuple(reasons))
+
+
+def sustainable_rate(rate: float, verdict: RunVerdict, margin: float = 0.8) -> float:
+    """A replay rate the node should keep up with, from what it kept at `rate`: the kept share
+    scaled by `margin`, in steps of 0.25 (at least 0.25)."""
+    if verdict.representative:
+        return rate
+    return max(0.25, math.floor(4 * rate * verdict.kept_fraction * margin) / 4)

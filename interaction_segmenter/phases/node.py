@@ -15,8 +15,18 @@ frame:
 * `/tf_static` (tf2_msgs/TFMessage, transient-local, the tf_static convention: one message
   with every current constraint, re-sent with each `constraints` message): each constraint
   as the frame PARENT/constraint/CHILD in the parent's frame (`phases.visualization`);
-* `/diagnostics` (DiagnosticArray) every `diagnostics_period` seconds: frames, accepted /
-  invalid / out-of-order / late / foreign-frame samples per body, processing time.
+* `/diagnostics` (DiagnosticArray) every `diagnostics_period` seconds: samples sent (from the
+  publishers' sequence numbers), received, accepted, and lost by cause (in transport, invalid,
+  out of order, outlier stamp, foreign frame, undecodable) per body; frames computed and shed;
+  in-node and sample-to-publication latency; ERROR with the reason when less than 99 % of the
+  samples sent were accepted or of the frames were computed (`common.health`).
+
+Falling behind (a stalled callback, a busy machine) is not a time jump: the stamp gate allows
+the stamps to advance as far as the receive clock did (`common.stamps.StampGate`). The node
+sheds load in two stated ways: its best-effort input queue keeps each body's newest samples
+(sensor-data QoS, KEEP_LAST) and the publishers' sequence numbers count what it lost; and
+frames due more than `max_backlog` behind the newest sample are not computed
+(`common.frame_stream`, counted in frames_shed), so the node resumes at the present.
 
 The node is thin: all decisions are in the pure modules of phases/, and the messages come
 from the same encoders that `analyze` uses for results.mcap, so a live run and an offline run
@@ -55,9 +65,10 @@ from rclpy.qos import (
 from std_srvs.srv import Trigger
 from tf2_msgs.msg import TFMessage
 
-from interaction_segmenter.common.frames import Frame, FrameAssembler
+from interaction_segmenter.common.frame_stream import Frame, FrameAssembler
 from interaction_segmenter.common.health import (
     HealthThresholds,
+    InputCounts,
     PeriodCounts,
     StreamHealth,
     assess,
@@ -93,8 +104,8 @@ LEVELS = {
     "ERROR": DiagnosticStatus.ERROR,
     "STALE": DiagnosticStatus.STALE,
 }
-LATENCY_WINDOW = 4096
-TIME_JUMP_BACK_S = 1.0  # frames kept for the latency percentiles in /diagnostics
+LATENCY_WINDOW = 4096  # frames kept for the latency percentiles in /diagnostics
+TIME_JUMP_BACK_S = 1.0  # a jump back of the ROS clock this large resets the node
 
 
 class InteractionNode(Node):
@@ -114,9 +125,19 @@ class InteractionNode(Node):
         self.bodies = self.scene.bodies
         self.tracker = InteractionTracker(self.scene, model)
         clock = frame_clock(self.scene, self.config)
-        self.assembler = FrameAssembler(
-            self.bodies, clock, max_stamp_jump_s=self.config["max_stamp_jump"]
-        )
+        try:
+            self.assembler = FrameAssembler(
+                self.bodies,
+                clock,
+                max_stamp_jump_s=self.config["max_stamp_jump"],
+                max_backlog_s=self.config["max_backlog"],
+            )
+        except ValueError as error:
+            raise ParameterError(f"{NODE_NAME}: {error}") from error
+        self.inputs = InputCounts(len(self.bodies))
+        # The receive clock of the stamp gate: the system clock unless the node runs on /clock,
+        # whose time a replay scales with its rate.
+        self.sim_time = bool(self.get_parameter("use_sim_time").value)
         self.segment = 0  # the assembler's segment the tracker is on (a stamp jump: new one)
         self.health_limits = HealthThresholds(input_timeout_s=self.config["input_timeout"])
         self.last_arrival: list[float | None] = [None] * len(self.bodies)
@@ -130,6 +151,8 @@ class InteractionNode(Node):
         self.undecodable = [0] * len(self.bodies)
         self.callback_errors = 0
         self.latencies_ms: deque[float] = deque(maxlen=LATENCY_WINDOW)
+        # From the publisher's send time (DDS source timestamp) to the frame's publication.
+        self.sample_to_publication_ms: deque[float] = deque(maxlen=LATENCY_WINDOW)
         self.processing_ms: deque[float] = deque(maxlen=LATENCY_WINDOW)
         self.callback_ms: deque[float] = deque(maxlen=LATENCY_WINDOW)  # whole pose callbacks
         self.started = time.monotonic()
@@ -169,11 +192,12 @@ class InteractionNode(Node):
         self.body_index = {body: index for index, body in enumerate(self.bodies)}
         self.ignored_tf_frames = 0
         if self.scene.tf_topic:
-            # One TFMessage topic carries every body (as the offline reader reads it).
+            # One TFMessage topic carries every body (as the offline reader reads it). A
+            # callback of two arguments gets the message info (sequence numbers) too.
             self.create_subscription(
                 TFMessage,
                 self.scene.tf_topic,
-                self.on_tf,
+                self.on_tf,  # type: ignore[arg-type]
                 input_qos,
                 event_callbacks=self._input_events(),
             )
@@ -248,28 +272,42 @@ class InteractionNode(Node):
         finally:
             self.callback_ms.append((time.perf_counter() - arrival) * 1e3)
 
-    def on_pose(self, body_index: int, raw: bytes) -> None:
+    def _received_s(self) -> float:
+        """Now on the receive clock (s): when the node took the sample. Not DDS's reception
+        time: a sample kept in the input queue through a stall can carry one from before it
+        (measured: stamps 2.8 s ahead after a 3 s stall, reception times 0.64 s)."""
+        if self.sim_time:
+            return self.get_clock().now().nanoseconds * 1e-9
+        return time.time()
+
+    def on_pose(self, body_index: int, raw: bytes, info: dict[str, Any]) -> None:
         with self._input_callback(lambda: f"a pose of {self.bodies[body_index]}") as arrival:
             self.last_arrival[body_index] = time.monotonic()
+            self.inputs.received(body_index, info.get("publication_sequence_number"))
             pose = self.decode_pose(raw)
             if pose is None:  # bytes that are not a pose message: a counted drop
                 self.undecodable[body_index] += 1
                 return
-            self.on_sample(body_index, pose, arrival)
+            self.on_sample(body_index, pose, arrival, info)
 
-    def on_tf(self, message: Any) -> None:
+    def on_tf(self, message: Any, info: dict[str, Any]) -> None:
         """`tf2_msgs/TFMessage` input (scene `tf_topic`): each transform whose child frame is a
         scene body is one pose sample of it (a leading / is ignored, as offline)."""
         with self._input_callback(lambda: "a TF message") as arrival:
+            samples = 0
             for transform in message.transforms:
                 index = self.body_index.get(transform.child_frame_id.lstrip("/"))
                 if index is None:
                     self.ignored_tf_frames += 1
                     continue
+                samples += 1
                 self.last_arrival[index] = time.monotonic()
-                self.on_sample(index, pose_of_message(transform), arrival)
+                self.on_sample(index, pose_of_message(transform), arrival, info)
+            self.inputs.received_bundle(samples, info.get("publication_sequence_number"))
 
-    def on_sample(self, body_index: int, pose: DecodedPose, arrival: float) -> None:
+    def on_sample(
+        self, body_index: int, pose: DecodedPose, arrival: float, info: dict[str, Any]
+    ) -> None:
         """One decoded pose sample of a body, from any input: checked, gated, framed."""
         if not self._frame_id_ok(body_index, pose.frame_id):
             return
@@ -282,12 +320,17 @@ class InteractionNode(Node):
             stamp_s = float(stamp_seconds(pose.sec, pose.nanosec))
         else:
             stamp_s = self.get_clock().now().nanoseconds * 1e-9
-        frames = self.assembler.push(body_index, stamp_s, pose.position, pose.orientation)
+        frames = self.assembler.push(
+            body_index, stamp_s, pose.position, pose.orientation, self._received_s()
+        )
         for frame in frames:
             if frame.segment != self.segment:
                 self.segment = frame.segment
-                self.restart_tracker(f"the header stamps jumped to {frame.time:.3f} s")
-            self.process(frame, arrival)
+                self.restart_tracker(
+                    f"the header stamps jumped {self.assembler.last_jump_note} (frames from "
+                    f"{frame.time:.3f} s)"
+                )
+            self.process(frame, arrival, info.get("source_timestamp") or 0)
 
     def _frame_id_ok(self, body_index: int, frame_id: str) -> bool:
         if self.expected_frame_id is None:
@@ -341,7 +384,7 @@ class InteractionNode(Node):
 
     # --- per frame ------------------------------------------------------------------
 
-    def process(self, frame: Frame, arrival: float) -> None:
+    def process(self, frame: Frame, arrival: float, source_ns: int = 0) -> None:
         start = time.perf_counter()
         result = self.tracker.update(frame.positions, frame.quaternions, frame.valid, frame.time)
         online = self.outputs.filtered(frame, result)
@@ -361,6 +404,8 @@ class InteractionNode(Node):
         done = time.perf_counter()
         self.processing_ms.append((done - start) * 1e3)
         self.latencies_ms.append((done - arrival) * 1e3)
+        if source_ns:
+            self.sample_to_publication_ms.append((time.time_ns() - source_ns) * 1e-6)
 
     def publish_constraints(self, stamp: float) -> None:
         constraints = self.tracker.current_constraints()
@@ -382,10 +427,16 @@ class InteractionNode(Node):
             + self.undecodable[i]
             for i in range(len(self.bodies))
         ]
+        accepted = sum(stats.accepted)
+        lost = self.inputs.lost_samples()
         values: dict[str, float] = {
             "frames": stats.frames_emitted,
+            "frames_shed": stats.frames_shed,
             "frames_emitted_by_skew": stats.frames_by_skew,
-            "samples_accepted": sum(stats.accepted),
+            "samples_sent": self.inputs.received_samples() + lost,
+            "samples_received": self.inputs.received_samples(),
+            "samples_lost_in_transport": lost,
+            "samples_accepted": accepted,
             "tf_frames_ignored": self.ignored_tf_frames,
             "samples_invalid": sum(stats.dropped_invalid),
             "samples_out_of_order": sum(stats.dropped_out_of_order),
@@ -400,10 +451,13 @@ class InteractionNode(Node):
         values.update(_percentiles("processing_ms", self.processing_ms))
         values.update(_percentiles("latency_ms", self.latencies_ms))
         values.update(_percentiles("callback_ms", self.callback_ms))
+        values.update(_percentiles("sample_to_publication_ms", self.sample_to_publication_ms))
         totals = PeriodCounts(
-            samples=sum(stats.accepted) + sum(dropped_per_body) + self.callback_errors,
+            samples=accepted + sum(dropped_per_body) + self.callback_errors,
             dropped=sum(dropped_per_body) + self.callback_errors,
+            lost=lost,
             frames=stats.frames_emitted,
+            frames_shed=stats.frames_shed,
             frames_by_skew=stats.frames_by_skew,
             time_jumps=stats.time_jumps + self.resets,
         )
@@ -411,7 +465,9 @@ class InteractionNode(Node):
         period = PeriodCounts(
             samples=totals.samples - last.samples,
             dropped=totals.dropped - last.dropped,
+            lost=totals.lost - last.lost,
             frames=totals.frames - last.frames,
+            frames_shed=totals.frames_shed - last.frames_shed,
             frames_by_skew=totals.frames_by_skew - last.frames_by_skew,
             time_jumps=totals.time_jumps - last.time_jumps,
             latency_p99_ms=values.get("latency_ms_p99"),
@@ -441,7 +497,8 @@ class InteractionNode(Node):
                     f"out_of_order={stats.dropped_out_of_order[i]} "
                     f"outlier_stamp={stats.dropped_outlier[i]} late={stats.late[i]} "
                     f"foreign_frame={self.foreign_frame[i]} "
-                    f"undecodable={self.undecodable[i]} silent_s="
+                    f"undecodable={self.undecodable[i]} "
+                    f"lost_in_transport={self.inputs.lost[i]} silent_s="
                     + ("never" if stream.silent_s is None else f"{stream.silent_s:.2f}"),
                 )
                 for i, (body, stream) in enumerate(zip(self.bodies, streams, strict=True))
@@ -458,6 +515,7 @@ def _percentiles(name: str, samples: Sequence[float]) -> dict[str, float]:
     values = np.asarray(samples)
     return {
         f"{name}_mean": float(values.mean()),
+        f"{name}_p50": float(np.percentile(values, 50)),
         f"{name}_p99": float(np.percentile(values, 99)),
         f"{name}_max": float(values.max()),
     }

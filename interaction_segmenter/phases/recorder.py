@@ -19,6 +19,8 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 LEVEL_NAMES = {0: "OK", 1: "WARN", 2: "ERROR", 3: "STALE"}
+STALE = 3
+WORST_ORDER = {"OK": 0, "WARN": 1, "ERROR": 2}
 OUTPUT_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
 LATCHED_QOS = QoSProfile(
     depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
@@ -39,6 +41,10 @@ class PhaseRecorder(Node):
         self.health: dict[str, str] = {}
         self.health_level = ""  # OK, WARN, ERROR or STALE of the latest report
         self.health_message = ""
+        # The worst report of the run (OK < WARN < ERROR; STALE, before any input, is left
+        # out) and its message: a run that lost input says so even if it recovered.
+        self.worst_level = ""
+        self.worst_message = ""
         self.health_arrival = -math.inf  # monotonic arrival time of `health`
         self.last_arrival = -math.inf  # of any phase message
         self.create_subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics, 10)
@@ -89,8 +95,12 @@ class PhaseRecorder(Node):
         for status in report.status:
             if "interaction_node" in status.name:
                 self.health = {kv.key: kv.value for kv in status.values}
-                self.health_level = LEVEL_NAMES.get(int.from_bytes(status.level), "?")
+                level = int.from_bytes(status.level)
+                self.health_level = LEVEL_NAMES.get(level, "?")
                 self.health_message = status.message
+                worst = WORST_ORDER.get(self.worst_level, -1)
+                if level in LEVEL_NAMES and level != STALE and level > worst:
+                    self.worst_level, self.worst_message = LEVEL_NAMES[level], status.message
                 self.health_arrival = time.monotonic()
 
     def _on_constraints(self, raw: bytes) -> None:

@@ -60,6 +60,13 @@ PARAMETERS = (
         positive,
     ),
     Param(
+        "max_backlog",
+        1.0,
+        "s: a frame due this much later than max_frame_skew behind the newest sample is shed "
+        "(not computed, counted in frames_shed): a node that fell behind resumes at the present",
+        positive,
+    ),
+    Param(
         "input_timeout", 2.0, "s of silence of a delivering body before health is ERROR", positive
     ),
 )

@@ -16,8 +16,8 @@ import time
 
 import numpy as np
 
+from interaction_segmenter.common.frame_stream import FrameAssembler
 from interaction_segmenter.common.frames import (
-    FrameAssembler,
     FrameClock,
     normalise_quaternions,
     tracks_from_samples,

@@ -8,13 +8,12 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation, Slerp
 
+from interaction_segmenter.common.frame_stream import FrameAssembler, tracks_from_frames
 from interaction_segmenter.common.frames import (
-    FrameAssembler,
     FrameClock,
     clean_pose_samples,
     normalise_quaternions,
     slerp_one,
-    tracks_from_frames,
     tracks_from_samples,
 )
 from interaction_segmenter.common.stamps import stamp_seconds
@@ -431,3 +430,58 @@ def test_a_first_sample_far_off_is_left_behind_by_a_jump() -> None:
     assert assembler.stats.time_jumps == 1
     real = [f for f in frames if f.segment == 1]
     assert len(frames) < 25 and len(real) >= 17 and real[0].time == pytest.approx(5.0)
+
+
+def test_a_gap_the_receive_clock_spans_too_is_no_jump() -> None:
+    """Stamps that advance 3 s while the receive clock advances 3 s too (a node that was
+    stalled, a tracker that paused) are a gap; the same step with the receive clock at a
+    standstill, or judged on stamps alone, is a jump."""
+    clock = FrameClock(rate_hz=100)
+    q = [0, 0, 0, 1]
+
+    def run(received_offset: float | None, frozen: bool) -> FrameAssembler:
+        assembler = FrameAssembler(("a",), clock, max_stamp_jump_s=1.0, jump_confirmation=5)
+        for i in range(100):
+            t = i / 100
+            received = None if received_offset is None else t + received_offset
+            assembler.push(0, t, [0, 0, 0], q, received)
+        for i in range(20):
+            t = 4.0 + i / 100
+            if received_offset is None:
+                received = None
+            else:
+                received = (0.99 if frozen else t) + received_offset
+            assembler.push(0, t, [0, 0, 0], q, received)
+        return assembler
+
+    gap = run(received_offset=1e9, frozen=False)  # receive clock: any origin
+    assert gap.stats.time_jumps == 0 and gap.stats.dropped_outlier == [0]
+    assert gap.stats.accepted == [120]
+    for jumped in (run(None, frozen=False), run(1e9, frozen=True)):
+        assert jumped.stats.time_jumps == 1
+
+
+def test_frames_far_behind_the_newest_sample_are_shed_and_the_rest_are_unchanged() -> None:
+    clock = FrameClock(rate_hz=100)  # max_skew 0.1 s
+    q = [0, 0, 0, 1]
+    samples = [(0, i / 100) for i in range(100)] + [(0, 3.0 + i / 100) for i in range(50)]
+    samples += [(1, s) for _, s in samples]  # a second body, interleaved below
+    order = sorted(samples, key=lambda item: (item[1], item[0]))
+    shedding = FrameAssembler(("a", "b"), clock, max_backlog_s=0.5)
+    plain = FrameAssembler(("a", "b"), clock)
+    kept, every = [], []
+    for body, stamp in order:
+        position = [stamp, body, 0.0]
+        kept += shedding.push(body, stamp, position, q)
+        every += plain.push(body, stamp, position, q)
+    # Brute force: the frames that became due more than max_skew + max_backlog behind the
+    # newest stamp at the moment they were released are the ones shed; here exactly the
+    # frames of the gap older than 3.0 - 0.6 s when the first sample after the gap arrived.
+    shed = [f.index for f in every if 3.0 - f.time > 0.6 and f.time > 0.99]
+    assert shedding.stats.frames_shed == len(shed) > 100
+    assert [f.index for f in kept] == [f.index for f in every if f.index not in set(shed)]
+    by_index = {f.index: f for f in every}
+    for frame in kept:
+        np.testing.assert_array_equal(frame.valid, by_index[frame.index].valid)
+        np.testing.assert_array_equal(frame.positions, by_index[frame.index].positions)
+    assert plain.stats.frames_shed == 0

@@ -30,10 +30,25 @@ CALM = PeriodCounts(samples=200, dropped=0, frames=100, frames_by_skew=0, latenc
         (
             FLOWING,
             PeriodCounts(samples=200, dropped=5, frames=100),
-            "WARN",
-            "5 of 200 samples dropped",
+            "ERROR",
+            "195 of 200 samples sent accepted (98 %): 0 lost in transport",
         ),
         (FLOWING, PeriodCounts(samples=200, dropped=1, frames=100), "OK", "ok"),  # 0.5 % < 1 %
+        # Sent = received + lost in transport (sequence-number gaps): 178 of 200 accepted.
+        (
+            FLOWING,
+            PeriodCounts(samples=180, dropped=2, lost=20, frames=100),
+            "ERROR",
+            "178 of 200 samples sent accepted (89 %): 20 lost in transport",
+        ),
+        (FLOWING, PeriodCounts(samples=199, lost=1, frames=100), "OK", "ok"),  # 99.5 % accepted
+        (
+            FLOWING,
+            PeriodCounts(samples=200, frames=98, frames_shed=2),
+            "ERROR",
+            "falling behind: 2 of 100 frames shed",
+        ),
+        (FLOWING, PeriodCounts(samples=200, frames=199, frames_shed=1), "OK", "ok"),  # 0.5 %
         (FLOWING, PeriodCounts(samples=50, frames=100, frames_by_skew=60), "WARN", "late or lost"),
         ([*FLOWING, StreamHealth("c", 0, None)], CALM, "WARN", "never seen: c"),
         (FLOWING, PeriodCounts(samples=10, frames=5, time_jumps=1), "WARN", "jumped"),

@@ -18,7 +18,8 @@ from scipy.spatial.transform import Rotation
 from support.bags import damaged_copy
 
 from interaction_segmenter.common.errors import FileFormatError, FileFormatWarning
-from interaction_segmenter.common.frames import FrameAssembler, FrameClock, tracks_from_frames
+from interaction_segmenter.common.frame_stream import FrameAssembler, tracks_from_frames
+from interaction_segmenter.common.frames import FrameClock
 from interaction_segmenter.common.stamps import stamp_seconds
 from interaction_segmenter.common.types import Scene
 from interaction_segmenter.io.bag_reader import read_recording, read_segments, read_tracks

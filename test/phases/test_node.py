@@ -26,7 +26,8 @@ from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from support.ros_env import VENV_PYTHON, isolated_ros_env, joined_context
 from tf2_msgs.msg import TFMessage
 
-from interaction_segmenter.common.frames import FrameAssembler, FrameClock
+from interaction_segmenter.common.frame_stream import FrameAssembler
+from interaction_segmenter.common.frames import FrameClock
 from interaction_segmenter.common.stamps import stamp_seconds
 from interaction_segmenter.common.types import Scene
 from interaction_segmenter.io.scene import save_scene

@@ -228,7 +228,7 @@ def node_health(recorder: PhaseRecorder, verdict: RunVerdict) -> str:
         f"({share:.1f} %); lost in transport {health.get('samples_lost_in_transport', '?')}, "
         f"frames computed {verdict.frames}, shed {verdict.frames_shed}",
         f"node health: last {recorder.health_level}: {recorder.health_message}; worst during "
-        f"the run {recorder.worst_level or '?'}: {recorder.worst_message or '-'}",
+        f"the run {recorder.worst_level or '?'}, first said: {recorder.worst_message or '-'}",
     ]
     keys = ["samples_invalid", "samples_out_of_order", "samples_late", "time_jumps"]
     keys += ["latency_ms_p50", "latency_ms_p99", "processing_ms_mean"]

@@ -9,7 +9,8 @@ Why not rosbags' serializer per frame: the array's layout depends only on the pa
 per-pair state, probability and observed flag change. So the encoder serializes one
 template with rosbags, locates the bytes of each varying field by serializing variants
 that change just that field, and then writes new values straight into copies of the
-template (a few numpy assignments per frame, or per batch of frames). The layout itself
+template: the fields' little-endian bytes side by side, scattered into their columns with one
+numpy assignment per batch of frames (live: one frame; offline: all of them). The layout itself
 always comes from rosbags, never from hand-written CDR rules; a test checks the output
 against rosbags' serializer for random values.
 """
@@ -112,7 +113,14 @@ class PhaseArrayEncoder:
             if not (changed.reshape(count, width) - starts[:, None] == _ranges(width)).all():
                 raise RuntimeError(f"phase array layout: field {name} is not contiguous")
             self._offsets[name] = starts
-        self._runs = {name: _runs(starts) for name, starts in self._offsets.items()}
+        # The byte columns of every field's occurrences, in the order `encode_many` lays the
+        # values out.
+        self._columns = np.concatenate(
+            [
+                (self._offsets[name][:, None] + _ranges(width)).ravel()
+                for name, (_, width, _) in marks.items()
+            ]
+        )
 
     def _message(
         self,
@@ -188,57 +196,29 @@ class PhaseArrayEncoder:
         for name, array in (("active", active), ("probability", probability)):
             if np.shape(array) != (n_frames, n_pairs):
                 raise ValueError(f"{name} shape {np.shape(array)} != {(n_frames, n_pairs)}")
-        out = np.tile(self._template, (n_frames, 1))
         sec, nanosec = _stamp_parts(stamps_s)
         state_sec, state_nanosec = (
             (sec, nanosec) if state_stamps_s is None else _stamp_parts(state_stamps_s)
         )
-        self._put(out, "sec", sec[:, None])
-        self._put(out, "nanosec", nanosec[:, None])
-        self._put(out, "frame_index", np.asarray(frame_indices, dtype=np.uint64)[:, None])
-        self._put(out, "phase_sec", np.repeat(state_sec[:, None], n_pairs, axis=1))
-        self._put(out, "phase_nanosec", np.repeat(state_nanosec[:, None], n_pairs, axis=1))
-        self._put(out, "active", np.asarray(active, dtype=np.uint8))
-        self._put(out, "probability", np.asarray(probability, dtype=np.float64))
-        self._put(out, "observed", np.asarray(observed, dtype=np.uint8))
+        fields = [  # the order of `marks` in __init__, as little-endian bytes per frame
+            _bytes(sec[:, None], "<i4"),
+            _bytes(nanosec[:, None], "<u4"),
+            _bytes(np.asarray(frame_indices)[:, None], "<u8"),
+            _bytes(np.broadcast_to(state_sec[:, None], (n_frames, n_pairs)), "<i4"),
+            _bytes(np.broadcast_to(state_nanosec[:, None], (n_frames, n_pairs)), "<u4"),
+            _bytes(active, "u1"),
+            _bytes(probability, "<f8"),
+            _bytes(observed, "u1"),
+        ]
+        out = np.tile(self._template, (n_frames, 1))
+        out[:, self._columns] = np.concatenate(fields, axis=1)
         return out
 
-    def _put(self, out: NDArray[np.uint8], name: str, values: NDArray[Any]) -> None:
-        """Write little-endian `values` (F, occurrences) at the field's byte offsets.
 
-        The occurrences of a field are equally spaced wherever consecutive pairs have names of
-        the same lengths (a finger's pairs with the objects, say): each such run is written
-        through one strided view of the rows, not byte by byte with fancy indexing.
-        """
-        little = np.ascontiguousarray(values, dtype=values.dtype.newbyteorder("<"))
-        width = little.dtype.itemsize
-        as_words = little.view(f"<u{width}")
-        if not out.flags.c_contiguous:
-            raise ValueError("the rows must be one contiguous array")
-        for first, stop, offset, step in self._runs[name]:
-            view: NDArray[Any] = np.ndarray(
-                (len(out), stop - first),
-                dtype=f"<u{width}",
-                buffer=out,
-                offset=offset,
-                strides=(out.strides[0], step),
-            )
-            view[...] = as_words[:, first:stop]
-
-
-def _runs(offsets: NDArray[np.intp]) -> list[tuple[int, int, int, int]]:
-    """Occurrences first..stop-1 at offset + k step: the equally spaced runs of `offsets`."""
-    runs = []
-    first = 0
-    n = len(offsets)
-    while first < n:
-        stop = first + 1
-        step = int(offsets[stop] - offsets[first]) if stop < n else 1
-        while stop < n and int(offsets[stop] - offsets[stop - 1]) == step:
-            stop += 1
-        runs.append((first, stop, int(offsets[first]), step))
-        first = stop
-    return runs
+def _bytes(values: Any, dtype: str) -> NDArray[np.uint8]:
+    """(F, k) values -> (F, k * itemsize) bytes in `dtype` (little-endian)."""
+    array = np.ascontiguousarray(values, dtype=dtype)
+    return array.view(np.uint8).reshape(array.shape[0], -1)
 
 
 def _ranges(width: int) -> NDArray[np.intp]:

@@ -1,101 +1,104 @@
-"""Benchmark: 32 bodies at 120 Hz replayed over DDS into the live interaction node.
+"""Benchmark of what ships: the live interaction node as `make demo` / `run --scene` start it.
 
-The bag is replayed by `interaction-segmenter replay` (its own process) into the node (its own
-process) on an isolated localhost graph, with the node's default, best-effort input QoS.
-Reported, against the offline frame clock of the same bag as the baseline:
-* frames the node published vs frames in the recording (target: none dropped by the node);
-* samples lost in transport (best effort) vs samples the node dropped itself;
-* latency from the arrival of the sample that completes a frame to the publication of its
-  phases (the node's own measurement, /diagnostics): mean, p99 (target <= 10 ms), max;
-* the node's CPU use over the replay (from /proc), and per-frame processing time.
+Each case replays a bag (`interaction-segmenter replay`, its own process) into the node suite
+(`interaction-segmenter run --scene`, the shipped config/interaction_node.yaml: every output,
+transitions, diagnostics, the stamp gate, /tf_static) on an isolated localhost graph:
+* the shipped demo bag (10 bodies, 30 pairs, 120 Hz) at replay rates 1, 2 and 4;
+* a synthetic recording of 32 bodies (481 pairs) at 120 Hz and at 240 Hz (7 680 msg/s);
+each with the second core idle and with a CPU-bound process the benchmark starts on it, and
+each for this tree and for a baseline tree (a `git worktree` of LIVE_BENCH_BASELINE, default
+`main`) in the same run, alternating. Per case it prints: pose samples accepted / sent (the
+bag's count), frames published / expected (the offline frame clock of the bag), the node's
+in-node latency p50 / p99 (from the arrival of the sample that completes a frame to its
+publication), sample-to-publication p99 (from the publisher's send time; this tree only), and
+the node's CPU share over the replay (from /proc).
 
-Run: ``make bench`` or ``.venv/bin/python -m pytest test/bench/test_bench_live.py -s``
+Run: ``make bench`` or ``.venv/bin/python -m pytest test/bench/test_bench_live.py -s``.
+LIVE_BENCH_CASES=demo:1,b32:240 picks cases; LIVE_BENCH_LOAD=idle|busy one load;
+LIVE_BENCH_BASELINE=none skips the baseline. Figures on a shared machine are skewed by its
+load: compare the two trees' rows of the same case.
 """
 
 from __future__ import annotations
 
 import os
 import subprocess
-import threading
-import time
 from pathlib import Path
 
-import rclpy.executors
+import pytest
 from support.bench_data import write_benchmark_bag
-from support.ros_env import VENV_PYTHON, isolated_ros_env, joined_context
+from support.live_bench import run_case
+from support.ros_env import REPO
 
+from interaction_segmenter.commands.demo import demo_bag, pose_samples_in
+from interaction_segmenter.commands.run import scene_topics
 from interaction_segmenter.io.bag_reader import read_tracks
 from interaction_segmenter.io.scene import load_scene
-from interaction_segmenter.phases.recorder import PhaseRecorder
 
-BODIES = 32
-DURATION_S = 30.0
-CLOCK_TICKS = os.sysconf("SC_CLK_TCK")
+DURATION_S = 20.0  # of the synthetic recordings
+CASES = ("demo:1", "demo:2", "demo:4", "b32:120", "b32:240")
 
 
-def cpu_seconds(pid: int) -> float:
-    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
-    return (int(fields[11]) + int(fields[12])) / CLOCK_TICKS  # utime + stime
+def selected_cases() -> list[str]:
+    chosen = os.environ.get("LIVE_BENCH_CASES")
+    return chosen.split(",") if chosen else list(CASES)
 
 
-def test_live_node_keeps_up_with_32_bodies(tmp_path: Path) -> None:
-    bag, scene_file = write_benchmark_bag(tmp_path / "data", BODIES, DURATION_S)
-    scene = load_scene(scene_file)
-    tracks, report = read_tracks(bag, scene, warn=False)
-    published = sum(c.kept for c in report.bodies.values())
+def loads() -> list[bool]:
+    load = os.environ.get("LIVE_BENCH_LOAD")
+    return [load == "busy"] if load else [False, True]
 
-    env = isolated_ros_env()
-    command = [VENV_PYTHON, "-m", "interaction_segmenter.phases.node", "--ros-args"]
-    command += ["-p", f"scene_file:={scene_file}", "-p", "diagnostics_period:=1.0"]
-    node = subprocess.Popen(command, env=env)
-    context = joined_context(env)
-    recorder = PhaseRecorder("bench_recorder", context=context)
-    executor = rclpy.executors.SingleThreadedExecutor(context=context)
-    executor.add_node(recorder)
-    threading.Thread(target=executor.spin, daemon=True).start()
+
+@pytest.fixture(scope="module")
+def trees(tmp_path_factory: pytest.TempPathFactory):
+    ref = os.environ.get("LIVE_BENCH_BASELINE", "main")
+    if ref == "none":
+        yield {"this": REPO}
+        return
+    base = tmp_path_factory.mktemp("baseline") / "tree"
+    subprocess.run(
+        ["git", "-C", str(REPO), "worktree", "add", "--detach", str(base), ref], check=True
+    )
     try:
-        topics = [scene.topic_of(b) for b in scene.bodies]
-        replay = [VENV_PYTHON, "-m", "interaction_segmenter.cli", "replay", str(bag)]
-        replay += ["--wait-for-subscribers", "60", "--wait-topics", *topics]
-        player = subprocess.Popen(
-            replay, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True
-        )
-        while not recorder.phases and player.poll() is None:
-            time.sleep(0.01)
-        cpu_start, wall_start = cpu_seconds(node.pid), time.monotonic()
-        output = player.communicate(timeout=DURATION_S * 4 + 120)[0]
-        cpu_used, wall = cpu_seconds(node.pid) - cpu_start, time.monotonic() - wall_start
-        time.sleep(2.5)  # the last diagnostics report
-        assert node.poll() is None, "the node died"
-        status = recorder.health
-        assert status, "no /diagnostics report from the node"
+        yield {"this": REPO, ref: base}
     finally:
-        executor.shutdown(timeout_sec=2)
-        context.try_shutdown()
-        node.terminate()
-        node.wait(timeout=20)
+        subprocess.run(["git", "-C", str(REPO), "worktree", "remove", "--force", str(base)])
 
-    emitted = int(status["frames"])
-    accepted = int(status["samples_accepted"])
-    print(f"\nreplay: {output.strip().splitlines()[-1]}")
-    print(f"frames in the recording (offline clock)   {tracks.n_frames}")
-    print(
-        f"frames published by the node              {emitted} "
-        f"({tracks.n_frames - emitted} not emitted; the last ~0.1 s wait for completion)"
+
+def case_data(case: str, folder: Path) -> tuple[Path, Path, float]:
+    """(bag, scene file, replay rate) of a case."""
+    kind, value = case.split(":")
+    if kind == "demo":
+        bag = demo_bag()
+        return bag, bag.with_name(f"{bag.name}.scene.yaml"), float(value)
+    bag, scene = write_benchmark_bag(folder / case.replace(":", "_"), 32, DURATION_S, float(value))
+    return bag, scene, 1.0
+
+
+def test_live_node_benchmark(trees, tmp_path: Path) -> None:
+    rows = []
+    for case in selected_cases():
+        bag, scene_file, rate = case_data(case, tmp_path)
+        scene = load_scene(scene_file)
+        topics = scene_topics(scene)
+        sent = pose_samples_in(bag, scene_file)
+        expected = read_tracks(bag, scene, warn=False)[0].n_frames
+        for busy in loads():
+            for name, tree in trees.items():
+                result = run_case(tree, bag, scene_file, topics, rate, busy)
+                accepted = int(result.value("samples_accepted"))
+                rows.append(
+                    f"{case:8s} {'busy' if busy else 'idle':4s} {name[:10]:10s} "
+                    f"{accepted:7d}/{sent:<7d} {100 * accepted / sent:6.1f} % "
+                    f"{result.published:6d}/{expected:<6d} "
+                    f"{result.value('latency_ms_p50'):>8s} {result.value('latency_ms_p99'):>9s} "
+                    f"{result.value('sample_to_publication_ms_p99'):>9s} "
+                    f"{100 * result.cpu_share:5.0f} %  shed {result.value('frames_shed')}"
+                )
+                print(rows[-1], flush=True)
+                assert result.published > 0
+    header = (
+        f"{'case':8s} {'core':4s} {'tree':10s} {'accepted/sent':>15s} {'':8s} "
+        f"{'frames pub/exp':>13s} {'p50 ms':>8s} {'p99 ms':>9s} {'s2p p99':>9s} {'CPU':>6s}"
     )
-    print(f"frames released by max_frame_skew         {status['frames_emitted_by_skew']}")
-    print(
-        f"samples in the bag / accepted by the node {published} / {accepted} "
-        f"(lost in transport: {published - accepted - int(status['samples_late'])})"
-    )
-    print(f"samples late (frame already out)          {status['samples_late']}")
-    print(
-        f"latency ms: mean {status['latency_ms_mean']}, p99 {status['latency_ms_p99']}, "
-        f"max {status['latency_ms_max']}  (target p99 <= 10)"
-    )
-    print(
-        f"processing ms per frame: mean {status['processing_ms_mean']}, "
-        f"p99 {status['processing_ms_p99']}"
-    )
-    print(f"node CPU: {cpu_used:.1f} s over {wall:.1f} s = {100 * cpu_used / wall:.0f} % of a core")
-    assert emitted > 0
+    print("\n" + "\n".join([header, *rows]))

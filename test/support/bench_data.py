@@ -70,9 +70,11 @@ def _tracked(t: np.ndarray, positions: np.ndarray, quaternions: np.ndarray, rng)
     return BodySamples(stamps[keep], noisy[keep], (quaternions * signs)[keep])
 
 
-def write_benchmark_bag(folder: Path, n_bodies: int, duration_s: float) -> tuple[Path, Path]:
+def write_benchmark_bag(
+    folder: Path, n_bodies: int, duration_s: float, rate_hz: float = 120.0
+) -> tuple[Path, Path]:
     """(bag, scene file) of a synthetic recording, written into `folder`."""
-    scene = benchmark_scene(n_bodies)
+    scene = benchmark_scene(n_bodies, rate_hz)
     folder.mkdir(parents=True, exist_ok=True)
     scene_file = folder / "scene.yaml"
     save_scene(scene, scene_file)

@@ -54,6 +54,7 @@ from interaction_segmenter_msgs.msg import (
 from rclpy.clock import Clock, ClockType, JumpThreshold, TimeJump
 from rclpy.duration import Duration
 from rclpy.event_handler import SubscriptionEventCallbacks
+from rclpy.exceptions import InvalidHandle
 from rclpy.node import Node
 from rclpy.qos import (
     DurabilityPolicy,
@@ -135,9 +136,7 @@ class InteractionNode(Node):
         except ValueError as error:
             raise ParameterError(f"{NODE_NAME}: {error}") from error
         self.inputs = InputCounts(len(self.bodies))
-        # The receive clock of the stamp gate: the system clock unless the node runs on /clock,
-        # whose time a replay scales with its rate.
-        self.sim_time = bool(self.get_parameter("use_sim_time").value)
+
         self.segment = 0  # the assembler's segment the tracker is on (a stamp jump: new one)
         self.health_limits = HealthThresholds(input_timeout_s=self.config["input_timeout"])
         self.last_arrival: list[float | None] = [None] * len(self.bodies)
@@ -190,6 +189,7 @@ class InteractionNode(Node):
         # Raw subscriptions: the poses are decoded straight from their CDR bytes (io.cdr), which
         # costs a fraction of building a Python message object for each of thousands per second.
         self.body_index = {body: index for index, body in enumerate(self.bodies)}
+        self.pose_subscriptions: list[tuple[int, Any]] = []  # (body index, subscription)
         self.ignored_tf_frames = 0
         if self.scene.tf_topic:
             # One TFMessage topic carries every body (as the offline reader reads it). A
@@ -204,7 +204,7 @@ class InteractionNode(Node):
         else:
             self.decode_pose = pose_decoder(self.scene, lambda: self.get_clock().now().nanoseconds)
             for index, body in enumerate(self.bodies):
-                self.create_subscription(
+                subscription = self.create_subscription(
                     pose_message_class(self.scene),
                     self.scene.topic_of(body),
                     partial(self.on_pose, index),
@@ -212,6 +212,7 @@ class InteractionNode(Node):
                     raw=True,
                     event_callbacks=self._input_events(),
                 )
+                self.pose_subscriptions.append((index, subscription))
         if self.scene.pose_type == "Pose":
             self.get_logger().info(
                 "geometry_msgs/Pose has no header: samples are stamped when they arrive, on the "
@@ -272,15 +273,39 @@ class InteractionNode(Node):
         finally:
             self.callback_ms.append((time.perf_counter() - arrival) * 1e3)
 
-    def _received_s(self) -> float:
-        """Now on the receive clock (s): when the node took the sample. Not DDS's reception
-        time: a sample kept in the input queue through a stall can carry one from before it
-        (measured: stamps 2.8 s ahead after a 3 s stall, reception times 0.64 s)."""
-        if self.sim_time:
-            return self.get_clock().now().nanoseconds * 1e-9
-        return time.time()
+    @staticmethod
+    def _sent_s(info: dict[str, Any]) -> float:
+        """The stamp gate's clock for a sample (s): when its publisher sent it (DDS source
+        timestamp), which no backlog of this node can delay. Neither DDS's reception time
+        nor the time the node took the sample will do: on a loaded machine both lag for
+        samples from before a stall (measured after a 3 s stall: stamps 2.8 s ahead, reception
+        times 0.64 s; take times 0.005 s). Without a source timestamp: now."""
+        source = info.get("source_timestamp") or 0
+        return source * 1e-9 if source else time.time()
 
     def on_pose(self, body_index: int, raw: bytes, info: dict[str, Any]) -> None:
+        """The executor hands over one pose message; every other one already waiting in the
+        input queues is taken with it, straight from the subscriptions, and all are handled
+        in the order DDS received them. One executor round per wake-up instead of one per
+        message: rclpy's take and dispatch cost 0.45-0.55 ms per message on the loaded
+        2-core machine, a direct take 0.018 ms (docs/replay_and_run.md, input path)."""
+        batch = [(info.get("received_timestamp") or 0, 0, body_index, raw, info)]
+        for index, subscription in self.pose_subscriptions:
+            try:
+                with subscription.handle:
+                    while True:
+                        taken = subscription.handle.take_message(subscription.msg_type, True)
+                        if taken is None:
+                            break
+                        received = taken[1].get("received_timestamp") or 0
+                        batch.append((received, len(batch), index, taken[0], taken[1]))
+            except InvalidHandle:  # the node is being destroyed
+                return
+        batch.sort(key=lambda item: (item[0], item[1]))
+        for _, _, index, message, message_info in batch:
+            self.on_one_pose(index, message, message_info)
+
+    def on_one_pose(self, body_index: int, raw: bytes, info: dict[str, Any]) -> None:
         with self._input_callback(lambda: f"a pose of {self.bodies[body_index]}") as arrival:
             self.last_arrival[body_index] = time.monotonic()
             self.inputs.received(body_index, info.get("publication_sequence_number"))
@@ -321,7 +346,7 @@ class InteractionNode(Node):
         else:
             stamp_s = self.get_clock().now().nanoseconds * 1e-9
         frames = self.assembler.push(
-            body_index, stamp_s, pose.position, pose.orientation, self._received_s()
+            body_index, stamp_s, pose.position, pose.orientation, self._sent_s(info)
         )
         for frame in frames:
             if frame.segment != self.segment:

@@ -102,3 +102,91 @@ def test_live_node_benchmark(trees, tmp_path: Path) -> None:
         f"{'frames pub/exp':>13s} {'p50 ms':>8s} {'p99 ms':>9s} {'s2p p99':>9s} {'CPU':>6s}"
     )
     print("\n" + "\n".join([header, *rows]))
+
+
+def test_input_path_cost_per_message() -> None:
+    """Where a pose message's time goes on the way into the node, in one process: rclpy's take
+    and dispatch (one executor round per message, as rclpy delivers them), its deserialiser,
+    the project's CDR decoder, and the node's way: one executor round, then every waiting
+    message taken straight from the subscriptions. 10 topics x 300 queued messages, best of
+    3 per path."""
+    import time
+
+    import rclpy.executors
+    from geometry_msgs.msg import PoseStamped
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from rclpy.serialization import deserialize_message
+    from support.ros_env import isolated_ros_env, joined_context
+
+    from interaction_segmenter.io.cdr import decode_pose_stamped
+
+    context = joined_context(isolated_ros_env())
+    node = rclpy.create_node("input_cost", context=context)
+    topics, queued = 10, 300
+    qos = QoSProfile(depth=queued, reliability=ReliabilityPolicy.RELIABLE)
+    message = PoseStamped()
+    message.header.frame_id = "world"
+    message.pose.orientation.w = 1.0
+    count = [0]
+    subscriptions: list = []
+
+    def plain(raw, info):
+        count[0] += 1
+
+    def decoded(raw, info):
+        count[0] += 1
+        decode_pose_stamped(raw)
+
+    def deserialized(raw, info):
+        count[0] += 1
+        deserialize_message(raw, PoseStamped)
+
+    def drained(raw, info):
+        count[0] += 1
+        for subscription in subscriptions:
+            with subscription.handle:
+                while subscription.handle.take_message(subscription.msg_type, True) is not None:
+                    count[0] += 1
+
+    figures = {}
+    for run, (name, callback) in enumerate(
+        [
+            ("rclpy take + dispatch (raw)", plain),
+            ("  + io.cdr decode", decoded),
+            ("  + rclpy deserialize", deserialized),
+            ("one round, then direct takes", drained),
+        ]
+    ):
+        subscriptions[:] = [
+            node.create_subscription(PoseStamped, f"/cost{run}/t{b}", callback, qos, raw=True)
+            for b in range(topics)
+        ]
+        publishers = [
+            node.create_publisher(PoseStamped, f"/cost{run}/t{b}", qos) for b in range(topics)
+        ]
+        executor = rclpy.executors.SingleThreadedExecutor(context=context)
+        executor.add_node(node)
+        while any(p.get_subscription_count() == 0 for p in publishers):
+            executor.spin_once(timeout_sec=0.01)
+        best = []
+        for _ in range(3):
+            count[0] = 0
+            for _ in range(queued):
+                for publisher in publishers:
+                    publisher.publish(message)
+            start = time.perf_counter()
+            while count[0] < topics * queued:
+                executor.spin_once(timeout_sec=1.0)
+            best.append((time.perf_counter() - start) / (topics * queued) * 1e6)
+        figures[name] = min(best)
+        for s in subscriptions:
+            node.destroy_subscription(s)
+        for p in publishers:
+            node.destroy_publisher(p)
+        executor.remove_node(node)
+        executor.shutdown()
+        runs = ", ".join(f"{b:.1f}" for b in best)
+        print(f"{name:32s} {min(best):7.1f} us per message (runs {runs})")
+    node.destroy_node()
+    context.try_shutdown()
+    assert all(value > 0 for value in figures.values())

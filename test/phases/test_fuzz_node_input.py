@@ -78,7 +78,7 @@ def test_every_message_is_handled_and_counted(
 ) -> None:
     stats = node.assembler.stats
     for body, raw in batch:
-        node.on_pose(body, raw)
+        node.on_pose(body, raw, {})  # no message info: as from a bare rmw
     assert node.callback_errors == 0
     counted = (
         sum(stats.accepted)

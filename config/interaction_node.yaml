@@ -38,8 +38,9 @@ interaction_node:
     # Period (s) of the /diagnostics report (wall clock, also with use_sim_time).
     diagnostics_period: 1.0
     # A pose stamped more than this (s) away from the recent stamps is an outlier: dropped and
-    # counted (samples_outlier_stamp). Forward, the receive time that passed since the newest
-    # stamp arrived is allowed on top: a node that fell behind sees a gap, not a jump. Ten agreeing outliers in a row are a time jump: the
+    # counted (samples_outlier_stamp). Forward, the time the publishers' clock advanced since
+    # the newest stamp (DDS source timestamps) is allowed on top: a node that fell behind sees
+    # a gap, not a jump. Ten agreeing outliers in a row are a time jump: the
     # node starts a new segment (phases and constraints reset, counted in time_jumps).
     max_stamp_jump: 5.0
     # Load shedding: a frame due more than max_frame_skew + this (s) behind the newest sample

@@ -72,12 +72,12 @@ class StampGate(Generic[Item]):
     a jump away from it. Without this gate one stamp far ahead makes a frame clock span the
     distance (a day at 120 Hz is ten million frames).
 
-    The receive clock (the time an item arrived: the node's clock live, the bag's log time
-    offline), when given, widens the window forward by the receive time that passed since the
-    newest stamp arrived: stamps that advanced as far as the receive clock did are a gap in the
-    data (a tracker that paused, samples lost while a node was stalled), not a jump. So a node
-    that falls behind never reads its own backlog as a jump; only stamps that move against the
-    receive clock (back, or forward faster than it by more than `max_jump_s`) are outliers.
+    The receive clock (live: when the publisher sent the item, its DDS source timestamp;
+    offline: the bag's log time), when given, widens the window forward by the time it advanced
+    since the newest stamp: stamps that advanced as far as it did are a gap in the data (a
+    tracker that paused, samples lost while a node was stalled), not a jump. So a node that
+    falls behind never reads its own backlog as a jump; only stamps that move against that
+    clock (back, or forward faster than it by more than `max_jump_s`) are outliers.
     """
 
     def __init__(

@@ -118,7 +118,7 @@ class InputCounts:
     in the sequence numbers. A step back (a restarted publisher, a second one on the topic)
     starts a new count and counts no loss; nothing sent before the first message received is
     counted. A bundle stream (a TF topic: many samples per message) counts a lost message as
-    as many samples as the last one received held.
+    as many samples as the message that showed the gap holds.
     """
 
     def __init__(self, n_streams: int) -> None:

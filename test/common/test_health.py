@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+import random
+
 import pytest
 
 from interaction_segmenter.common.health import (
     HealthThresholds,
+    InputCounts,
     PeriodCounts,
     StreamHealth,
     assess,
@@ -60,3 +63,27 @@ def test_levels(streams, period, level, words) -> None:
     got_level, message = assess(streams, period, LIMITS)
     assert got_level == level
     assert words in message
+
+
+def test_input_counts_take_the_losses_from_sequence_gaps() -> None:
+    counts = InputCounts(2)
+    # Brute force: a publisher sends 1..100; the node receives a random subset that keeps the
+    # last one (a best-effort queue keeps the newest); lost = sent - received from the first.
+    rng = random.Random(3)
+    received = sorted({1, 100, *rng.sample(range(2, 100), 40)})
+    for sequence in received:
+        counts.received(0, sequence)
+    assert counts.got[0] == len(received) and counts.lost[0] == 100 - len(received)
+    # A step back (a restarted publisher) starts afresh; nothing before the first is counted.
+    for sequence in (50, 52, 1, 2, 5):
+        counts.received(1, sequence)
+    assert counts.lost[1] == 1 + 2
+    # No sequence number (an rmw without it): received, never a loss.
+    counts.received(1, None)
+    assert counts.got[1] == 6 and counts.lost[1] == 3
+    # A bundle stream (TF): a lost message counts as many samples as the last one received.
+    counts.received_bundle(5, 10)
+    counts.received_bundle(4, 13)
+    assert counts.bundle_got == 9 and counts.bundle_lost == 2 * 4
+    assert counts.received_samples() == len(received) + 6 + 9
+    assert counts.lost_samples() == 100 - len(received) + 3 + 8

@@ -161,6 +161,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         )
         rate = retry
     phases = decode_phase_arrays(recorder.phases)
+    if not len(phases.times):
+        print(node_health(recorder, verdict))
+        print("make demo: the node published no phases: nothing to score", file=sys.stderr)
+        return 1
     hands = decode_phase_arrays(recorder.hand_phases)
     results = live_results(phases, hands, recorder.constraints)
     print(

@@ -69,8 +69,10 @@ from interaction_segmenter.phases.results_bag import (
 )
 from interaction_segmenter.phases.scoring import TransitionScore, evaluate_results
 from interaction_segmenter.phases.settings import (
+    DECODER_PRESETS,
     NODE_NAME,
     PARAMETERS,
+    decoder_preset,
     frame_clock,
     prepare_model,
 )
@@ -125,6 +127,14 @@ def configure(parser: argparse.ArgumentParser) -> None:
         default=None,
         help="interaction node parameters (default: config/interaction_node.yaml)",
     )
+    parser.add_argument(
+        "--decoder",
+        choices=DECODER_PRESETS,
+        default="model",
+        help="how phases are decided: 'model' as the model file says (default); 'paper' as "
+        "Baisero et al.: every pair's MAP sequence (Viterbi) and the majority vote, object "
+        "pairs by their CRF, no stillness gate or rigid attachment tracker",
+    )
     parser.add_argument("--no-plots", action="store_true", help="skip phases.png, assembly.png")
     parser.add_argument(
         "--no-mcap",
@@ -172,11 +182,13 @@ def analyze_bag(
     params_file: Path | None = None,
     progress: Any = None,
     processes: int = 1,
+    decoder: str = "model",
 ) -> Analysis:
-    """Read and analyse one bag; `processes` > 1 splits its pairs over that many processes."""
+    """Read and analyse one bag; `processes` > 1 splits its pairs over that many processes;
+    `decoder`: a preset of `DECODER_PRESETS`."""
     settings = node_settings(params_file)
     scene = load_scene(scene_path)
-    model = prepare_model(model_path, settings)
+    model = decoder_preset(prepare_model(model_path, settings), decoder)
     step = progress or (lambda label: None)
 
     step("reading the bag")
@@ -214,12 +226,13 @@ def analyze_segments(
     model_path: Path | None = None,
     params_file: Path | None = None,
     processes: int = 1,
+    decoder: str = "model",
 ) -> list[Analysis]:
     """`analyze_bag` for a bag whose header stamps jump: one analysis per segment between the
     jumps (`--split-on-time-jump`), as the live node starts afresh at each."""
     settings = node_settings(params_file)
     scene = load_scene(scene_path)
-    model = prepare_model(model_path, settings)
+    model = decoder_preset(prepare_model(model_path, settings), decoder)
     recordings, report = read_segments(
         bag,
         scene,
@@ -397,6 +410,7 @@ class BagJob:
     force: bool
     mcap: bool = True
     processes: int = 1
+    decoder: str = "model"
 
 
 def processes_per_bag(requested: int | None, workers: int, cluster: bool) -> int:
@@ -498,6 +512,7 @@ def batch_jobs(args: argparse.Namespace) -> list[BagJob]:
                 processes_per_bag(
                     args.processes, 1 if single else args.workers, bool(args.scheduler)
                 ),
+                args.decoder,
             )
         )
     return jobs
@@ -527,7 +542,12 @@ def analyze_job(job: BagJob) -> BagSummary:
     try:
         labels = checked_labels(job)
         analysis = analyze_bag(
-            job.scene, job.bag, job.model, job.params_file, processes=job.processes
+            job.scene,
+            job.bag,
+            job.model,
+            job.params_file,
+            processes=job.processes,
+            decoder=job.decoder,
         )
         _check_times(labels, analysis, job)
         write_outputs(analysis, job.out, labels, job.plots, job.force, job.mcap, job.processes)
@@ -666,7 +686,7 @@ def run(args: argparse.Namespace) -> int:
             bar.set_postfix_str(label)
 
         analysis = analyze_bag(
-            job.scene, job.bag, job.model, job.params_file, progress, job.processes
+            job.scene, job.bag, job.model, job.params_file, progress, job.processes, job.decoder
         )
         _check_times(labels, analysis, job)
         progress("writing results")
@@ -699,7 +719,9 @@ def run_segments(args: argparse.Namespace, jobs: list[Any]) -> int:
         raise UserFacingError("--split-on-time-jump takes one --bag")
     job = jobs[0]
     labels = checked_labels(job)
-    analyses = analyze_segments(job.scene, job.bag, job.model, job.params_file, job.processes)
+    analyses = analyze_segments(
+        job.scene, job.bag, job.model, job.params_file, job.processes, job.decoder
+    )
     print(analyses[0].read_summary)
     for index, analysis in enumerate(analyses):
         out = args.out / f"segment_{index}"

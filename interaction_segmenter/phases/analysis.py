@@ -37,7 +37,13 @@ from interaction_segmenter.phases.constraint_timeline import (
     publication_frames,
 )
 from interaction_segmenter.phases.constraints import ConstraintAccumulator, assembly_order
-from interaction_segmenter.phases.crf import filter_and_smooth
+from interaction_segmenter.phases.crf import (
+    MORE_PROBABLE,
+    filter_and_smooth,
+    fixed_lag_viterbi,
+    posterior_rows,
+    viterbi_rows,
+)
 from interaction_segmenter.phases.features import SIGNAL_DIMS, pair_feature_rows, window_samples
 from interaction_segmenter.phases.layout import PairLayout, scene_tracks
 from interaction_segmenter.phases.model import PAIR_KINDS, InteractionModel
@@ -131,11 +137,14 @@ def _pair_decisions(
     step: Callable[[str], None],
     relative_out: FloatArray | None = None,
     relative_row: np.ndarray | None = None,
+    decoded: BoolArray | None = None,
+    exact: bool = True,
 ) -> None:
     """Filtered and decided (filtered or fixed-lag smoothed) p(x = 1) of `pairs`, into their
     rows of `filtered` and `decided` (P, T); with `relative_out`, their relative signals too
     (see `pair_feature_rows`). One feature pass over all of them (the bodies' statistics are
-    made once per pass), then each kind's CRF."""
+    made once per pass), then each kind's CRF. With `decoded` (the 'viterbi' decoder) the
+    MAP states too: of the whole recording (`exact`) or with the kind's lag, as live."""
     n_frames = tracks.n_frames
     if pairs.size == 0 or n_frames == 0:
         return
@@ -153,12 +162,39 @@ def _pair_decisions(
             scores[mine], model.crfs[name].transition, lag
         )
         rows = pairs[mine]
-        if model.decimation == 1:
-            filtered[rows], decided[rows] = kind_filtered, kind_decided
-            continue
-        # Hold each decision until the next CRF step, as the tracker does.
-        filtered[rows] = np.repeat(kind_filtered, model.decimation, axis=1)[:, :n_frames]
-        decided[rows] = np.repeat(kind_decided, model.decimation, axis=1)[:, :n_frames]
+        outputs: list[tuple[np.ndarray, np.ndarray]] = [
+            (filtered, kind_filtered),
+            (decided, kind_decided),
+        ]
+        if decoded is not None:
+            kind_states = _decoded_states(
+                model, scores[mine], model.crfs[name].transition, kind_decided, lag, exact
+            )
+            outputs.append((decoded, kind_states))
+        for out, values in outputs:
+            if model.decimation == 1:
+                out[rows] = values
+            else:  # hold each decision until the next CRF step, as the tracker does
+                out[rows] = np.repeat(values, model.decimation, axis=1)[:, :n_frames]
+
+
+def _decoded_states(
+    model: InteractionModel,
+    score: FloatArray,
+    transition: FloatArray,
+    decided: FloatArray,
+    lag: int,
+    exact: bool,
+) -> BoolArray:
+    """The states (n, T) the 'marginal' or 'viterbi' decoder gives pairs of one kind: with the
+    whole recording (`exact`) or with `lag`, as the tracker (from their decided marginals)."""
+    if model.decoder == "viterbi":
+        return (
+            viterbi_rows(score, transition) if exact else fixed_lag_viterbi(score, transition, lag)
+        )
+    if exact:
+        return np.asarray(posterior_rows(score, transition) > MORE_PROBABLE)
+    return np.asarray(decided > MORE_PROBABLE)
 
 
 @dataclass
@@ -346,11 +382,16 @@ def _finger_states(
     decided: FloatArray,
     fingers: np.ndarray,
     rate: float,
+    decoded: BoolArray | None,
 ) -> BoolArray:
-    """States (F, T) of the finger pairs (rows `fingers` of decided (P, T)): hysteresis,
-    then the stillness gate (when the model has one) as the tracker applies them."""
+    """States (F, T) of the finger pairs (rows `fingers` of decided (P, T)): hysteresis (or
+    the MAP states, rows of `decoded`, with the 'viterbi' decoder), then the stillness gate
+    (when the model has one) as the tracker applies them."""
     lag = model.lag_frames(rate)
-    states = _decided_states(decided[fingers], model, lag)
+    if decoded is not None:
+        states = np.array(decoded[fingers], dtype=bool)
+    else:
+        states = _decided_states(decided[fingers], model, lag)
     if model.stillness is None:
         return states
     object_rows = np.asarray([layout.bodies.index(o) for o in scene.objects], dtype=np.int64)
@@ -373,6 +414,7 @@ def analyze_tracks(
     constraint_period_s: float = 1.0,
     progress: Callable[[str], None] | None = None,
     processes: int = 1,
+    exact: bool = True,
 ) -> tuple[Results, PhaseTrace]:
     """Phases, constraints and assembly order of a recording, plus the per-frame trace.
 
@@ -380,7 +422,9 @@ def analyze_tracks(
     constraint_updates are the publications the node would make with it. `progress(label)`
     is called as each stage begins (the analyze benchmark prints the time of each).
     `processes` >= 2: the finger pairs are worked on in a forked process beside the object
-    pairs here (the same results; `common.forked`).
+    pairs here (the same results; `common.forked`). With the 'viterbi' decoder the states
+    are the MAP sequence of the whole recording (`exact`), or the decisions the live tracker
+    makes with the model's lag (`exact=False`: `FixedLagViterbi`'s).
     """
     step = progress or (lambda label: None)
     rate = float(rate_hz if rate_hz is not None else scene.rate_hz)
@@ -407,6 +451,7 @@ def analyze_tracks(
     filtered = new_array((n_pairs, n_frames))
     decided = new_array((n_pairs, n_frames))
     states = np.zeros((n_pairs, n_frames), bool)
+    decoded = new_array((n_pairs, n_frames), bool) if model.decoder != "threshold" else None
     # The object pairs' relative poses, kept from the feature pass for their constraints.
     object_signals = np.empty((objects.size, n_frames, SIGNAL_DIMS))
     object_valid = ordered.valid[layout.pair_a[objects]] & ordered.valid[layout.pair_b[objects]]
@@ -414,7 +459,16 @@ def analyze_tracks(
     def finger_pass() -> None:
         quiet = split  # a child must not draw the parent's progress bar
         _pair_decisions(
-            tracks, scene, model, rate, lent, filtered, decided, (lambda _: None) if quiet else step
+            tracks,
+            scene,
+            model,
+            rate,
+            lent,
+            filtered,
+            decided,
+            (lambda _: None) if quiet else step,
+            decoded=decoded,
+            exact=exact,
         )
 
     with Beside(finger_pass, fork=split) as finger_task:
@@ -425,7 +479,18 @@ def analyze_tracks(
         here = np.concatenate([objects, own])
         rows = np.concatenate([np.arange(objects.size), np.full(own.size, -1)])
         _pair_decisions(
-            tracks, scene, model, rate, here, filtered, decided, step, object_signals, rows
+            tracks,
+            scene,
+            model,
+            rate,
+            here,
+            filtered,
+            decided,
+            step,
+            object_signals,
+            rows,
+            decoded,
+            exact,
         )
         if model.object_phases == "rigid" and objects.size:
             step("rigid attachments")
@@ -444,7 +509,9 @@ def analyze_tracks(
         finger_task.result()
     if fingers.size:
         step("finger states: hysteresis, stillness gate")
-        states[fingers] = _finger_states(layout, scene, model, ordered, decided, fingers, rate)
+        states[fingers] = _finger_states(
+            layout, scene, model, ordered, decided, fingers, rate, decoded
+        )
     step("votes, constraints")
     hand_states = layout.hand_states(states, model.vote_rule)
     hand_probabilities = layout.hand_probabilities(decided)
@@ -452,7 +519,10 @@ def analyze_tracks(
         outcome: _ObjectPhases | None = rigid
         states[objects] = rigid.states
     elif objects.size:
-        states[objects] = _decided_states(decided[objects], model, lag)
+        if decoded is not None:
+            states[objects] = decoded[objects]
+        else:
+            states[objects] = _decided_states(decided[objects], model, lag)
         outcome = _crf_object_constraints(
             ordered,
             layout,

@@ -25,10 +25,12 @@ from numpy.typing import NDArray
 from scipy.special import logsumexp as _scipy_logsumexp
 
 from interaction_segmenter.common.compiled import compiled
-from interaction_segmenter.common.types import FloatArray
+from interaction_segmenter.common.types import BoolArray, FloatArray
 
 IntArray = NDArray[np.int64]
 N_STATES = 2
+# The 'marginal' decision: a frame is in a phase when that is its more probable state.
+MORE_PROBABLE = 0.5
 
 
 @dataclass(frozen=True)
@@ -390,3 +392,189 @@ def _filter_rows(
                 decided = alphas[(t - lag) % (lag + 1)]
                 one = decided[1] * beta_1
                 smoothed[p, t - lag] = one / (decided[0] * beta_0 + one)
+
+
+# --------------------------------------------------------------------------- MAP decoding
+#
+# The max-product recursion of both decoders, per pair (log space, two states):
+#     best_t[j] = u_t[j] + max_i (best_{t-1}[i] + W[i, j]),   back_t[j] = argmax_i (...)
+# shifted after every frame so that max_j best_t[j] = 0 (the numbers stay bounded; only
+# differences matter). Ties go to state 0 (no phase), in the recursion and at the end, so the
+# exact and the fixed-lag decoders make the same choices from the same numbers.
+
+
+def viterbi_rows(score: FloatArray, transition: FloatArray) -> BoolArray:
+    """The MAP label sequence (P, T) of every row of unary scores (P, T) of state 1 (the exact
+    offline decision: each frame decided with the whole recording)."""
+    score = np.ascontiguousarray(score, dtype=np.float64)
+    states = np.zeros(score.shape, dtype=np.bool_)
+    if score.shape[1]:
+        _viterbi_rows(score, np.asarray(transition, dtype=np.float64), states)
+    return states
+
+
+@compiled
+def _viterbi_rows(score: FloatArray, transition: FloatArray, states: BoolArray) -> None:
+    """The max-product recursion (above) over each row of score (P, T), then the backtrack
+    from the best final state, into states (P, T)."""
+    n_pairs, n_frames = score.shape
+    back = np.zeros((n_frames, 2), dtype=np.bool_)  # True: the best predecessor is state 1
+    for p in range(n_pairs):
+        best_0, best_1 = 0.0, score[p, 0]
+        top = max(best_0, best_1)
+        best_0, best_1 = best_0 - top, best_1 - top
+        for t in range(1, n_frames):
+            stay_0, enter_0 = best_0 + transition[0, 0], best_1 + transition[1, 0]
+            stay_1, enter_1 = best_1 + transition[1, 1], best_0 + transition[0, 1]
+            back[t, 0] = enter_0 > stay_0
+            back[t, 1] = stay_1 > enter_1
+            new_0 = max(stay_0, enter_0)
+            new_1 = max(stay_1, enter_1) + score[p, t]
+            top = max(new_0, new_1)
+            best_0, best_1 = new_0 - top, new_1 - top
+        state = best_1 > best_0
+        for t in range(n_frames - 1, -1, -1):
+            states[p, t] = state
+            state = back[t, 1] if state else back[t, 0]
+
+
+class FixedLagViterbi:
+    """The MAP decision with a bounded lag, for many pairs at once, one frame per `step`.
+
+    At frame t the decision for frame t - L is the state of frame t - L on the MAP sequence of
+    frames 0..t (the best path ending in the best state of t, traced back L frames). Offline
+    the same decision is `fixed_lag_viterbi`; with the whole recording as the lag it is
+    `viterbi_rows`. `now` is the lag-0 decision (the best state of t). O(pairs x L) per frame
+    in one compiled call (the backtrack over a ring of the last L + 1 frames' pointers).
+    """
+
+    def __init__(self, n_pairs: int, transition: FloatArray, lag: int = 0):
+        if lag < 0:
+            raise ValueError(f"lag must be >= 0, got {lag}")
+        self.transition = np.asarray(transition, dtype=np.float64)
+        self.lag = lag
+        self.n_pairs = n_pairs
+        self.frames = 0
+        self.best = np.zeros((n_pairs, N_STATES))
+        self._back = np.zeros((lag + 1, n_pairs, N_STATES), dtype=np.bool_)
+        self.decided = np.zeros(n_pairs, dtype=np.bool_)  # frame t - L (False while t < L)
+        self.now = np.zeros(n_pairs, dtype=np.bool_)  # frame t
+
+    def step(self, score: FloatArray) -> BoolArray:
+        """Add one frame of unary scores of state 1 (P,); returns the decision for frame
+        t - L (all False while fewer than L frames came before)."""
+        _lag_viterbi_step(
+            self.best,
+            self._back,
+            self.frames,
+            np.ascontiguousarray(score, dtype=np.float64),
+            self.transition,
+            self.decided,
+            self.now,
+        )
+        self.frames += 1
+        return self.decided.copy()
+
+
+@compiled
+def _lag_viterbi_step(
+    best: FloatArray,
+    back: BoolArray,
+    frame: int,
+    score: FloatArray,
+    transition: FloatArray,
+    decided: BoolArray,
+    now: BoolArray,
+) -> None:
+    """One frame of `FixedLagViterbi` for every pair: the recursion (as `_viterbi_rows`) into
+    best (P, 2) and the ring back (L + 1, P, 2) at slot frame % (L + 1), then the backtrack
+    from the best state over the last L frames into decided (P,), and that state into now."""
+    ring = back.shape[0]
+    lag = ring - 1
+    slot = frame % ring
+    for p in range(best.shape[0]):
+        if frame == 0:
+            new_0, new_1 = 0.0, score[p]
+            back[slot, p, 0] = False
+            back[slot, p, 1] = False
+        else:
+            best_0, best_1 = best[p, 0], best[p, 1]
+            stay_0, enter_0 = best_0 + transition[0, 0], best_1 + transition[1, 0]
+            stay_1, enter_1 = best_1 + transition[1, 1], best_0 + transition[0, 1]
+            back[slot, p, 0] = enter_0 > stay_0
+            back[slot, p, 1] = stay_1 > enter_1
+            new_0 = max(stay_0, enter_0)
+            new_1 = max(stay_1, enter_1) + score[p]
+        top = max(new_0, new_1)
+        best[p, 0], best[p, 1] = new_0 - top, new_1 - top
+        state = best[p, 1] > best[p, 0]
+        now[p] = state
+        if frame < lag:
+            decided[p] = False
+            continue
+        for k in range(lag):  # from frame t back to frame t - L
+            state = back[(frame - k) % ring, p, 1] if state else back[(frame - k) % ring, p, 0]
+        decided[p] = state
+
+
+def fixed_lag_viterbi(score: FloatArray, transition: FloatArray, lag: int) -> BoolArray:
+    """The decisions (P, T) `FixedLagViterbi` makes over unary scores (P, T): frame s decided
+    at frame s + lag; the last `lag` frames, never decided, are False."""
+    n_pairs, n_frames = score.shape
+    decoder = FixedLagViterbi(n_pairs, transition, lag)
+    states = np.zeros((n_pairs, n_frames), dtype=np.bool_)
+    columns = np.ascontiguousarray(np.asarray(score, dtype=np.float64).T)
+    for t in range(n_frames):
+        decided = decoder.step(columns[t])
+        if t >= lag:
+            states[:, t - lag] = decided
+    return states
+
+
+def posterior_rows(score: FloatArray, transition: FloatArray) -> FloatArray:
+    """The exact posterior marginals p(x_t = 1 | y_1..T) (P, T) of every row of unary scores
+    (P, T): each frame decided with the whole recording (forward-backward in probability
+    space, every message normalised)."""
+    score = np.ascontiguousarray(score, dtype=np.float64)
+    out = np.zeros(score.shape)
+    if score.shape[1]:
+        transition = np.asarray(transition, dtype=np.float64)
+        _posterior_rows(score, np.exp(transition - transition.max()), out)
+    return out
+
+
+@compiled
+def _posterior_rows(score: FloatArray, weights: FloatArray, out: FloatArray) -> None:
+    """Forward-backward over each row of score (P, T) into out (P, T): alpha_t as
+    `_filter_rows` (no transition into frame 0), beta_T = 1 and beta_t[i] =
+    sum_j weights[i, j] psi_{t+1}[j] beta_{t+1}[j], both normalised to sum 1."""
+    n_pairs, n_frames = score.shape
+    alpha = np.empty((n_frames, 2))
+    for p in range(n_pairs):
+        alpha_0, alpha_1 = 0.5, 0.5
+        for t in range(n_frames):
+            value = score[p, t]
+            smaller = np.exp(-abs(value))
+            psi_0 = smaller if value > 0 else 1.0
+            psi_1 = 1.0 if value > 0 else smaller
+            if t == 0:
+                next_0, next_1 = alpha_0 * psi_0, alpha_1 * psi_1
+            else:
+                next_0 = (alpha_0 * weights[0, 0] + alpha_1 * weights[1, 0]) * psi_0
+                next_1 = (alpha_0 * weights[0, 1] + alpha_1 * weights[1, 1]) * psi_1
+            total = next_0 + next_1
+            alpha_0, alpha_1 = next_0 / total, next_1 / total
+            alpha[t, 0], alpha[t, 1] = alpha_0, alpha_1
+        beta_0, beta_1 = 0.5, 0.5
+        for t in range(n_frames - 1, -1, -1):
+            one = alpha[t, 1] * beta_1
+            out[p, t] = one / (alpha[t, 0] * beta_0 + one)
+            value = score[p, t]
+            smaller = np.exp(-abs(value))
+            psi_0 = smaller if value > 0 else 1.0
+            psi_1 = 1.0 if value > 0 else smaller
+            carried_0, carried_1 = psi_0 * beta_0, psi_1 * beta_1
+            next_0 = weights[0, 0] * carried_0 + weights[0, 1] * carried_1
+            next_1 = weights[1, 0] * carried_0 + weights[1, 1] * carried_1
+            total = next_0 + next_1
+            beta_0, beta_1 = next_0 / total, next_1 / total

@@ -23,10 +23,16 @@ from interaction_segmenter.phases.voting import VoteRule
 
 PairKind = Literal["finger_object", "object_object"]
 ObjectPhaseMode = Literal["crf", "rigid"]
+# How CRF pairs are decided: 'threshold' (the decided marginal against the threshold, with
+# hysteresis), 'marginal' (each frame's more probable state: the posterior marginal of the
+# whole recording offline, the fixed-lag one live) or 'viterbi' (the MAP label sequence:
+# exact offline, with the lag live).
+Decoder = Literal["threshold", "marginal", "viterbi"]
 FeatureTransform = Literal["identity", "sqrt"]  # after scaling; 'sqrt': sqrt(1 + |x|) - 1
 PAIR_KINDS: tuple[PairKind, ...] = get_args(PairKind)  # the order of the model's CRFs
 OBJECT_PHASE_MODES: tuple[ObjectPhaseMode, ...] = get_args(ObjectPhaseMode)
 FEATURE_TRANSFORMS: tuple[FeatureTransform, ...] = get_args(FeatureTransform)
+DECODERS: tuple[Decoder, ...] = get_args(Decoder)
 
 
 @dataclass(frozen=True)
@@ -56,6 +62,7 @@ class InteractionModel:
     # Object-object phases: 'crf' (the object_object CRF, decided like the finger pairs) or
     # 'rigid' (RigidAttachmentTracker: constant relative pose since s and moved together).
     object_phases: ObjectPhaseMode = "crf"
+    decoder: Decoder = "threshold"
     attachment: AttachmentSettings = field(default_factory=AttachmentSettings)
     # Finger-object phases gated on object motion (phases.stillness); None: off.
     stillness: StillnessSettings | None = None
@@ -72,6 +79,8 @@ class InteractionModel:
             raise ValueError(f"unknown feature transform {self.feature_transform!r}")
         if self.object_phases not in OBJECT_PHASE_MODES:
             raise ValueError(f"unknown object_phases mode {self.object_phases!r}")
+        if self.decoder not in DECODERS:
+            raise ValueError(f"unknown decoder {self.decoder!r}")
         if not 0.0 <= self.release <= self.threshold:
             raise ValueError(
                 f"release_threshold must be in [0, threshold], got {self.release_threshold}"

@@ -33,6 +33,11 @@ Windows and the smoothing lag are in seconds, so a model works at any frame rate
 are divided by ``scale`` and then transformed (``sqrt``: sqrt(1 + x) - 1) before the CRF.
 ``object_phases`` picks the object-object detector: ``crf`` (the object_object CRF) or
 ``rigid`` (`phases.constraints.RigidAttachmentTracker` with the ``attachment`` settings).
+``decoder`` (optional; absent: ``threshold``) decides the CRF pairs by the threshold and
+release on the decided marginal; by ``marginal``, each frame's more probable state (the
+posterior of the whole recording offline, the fixed-lag one live); or by ``viterbi``, the MAP
+label sequence (exact offline, with the smoothing lag live). The thresholds serve only the
+``threshold`` decoder.
 ``stillness`` (optional; absent: off) gates finger-object phases on object motion
 (`phases.stillness`): a phase is not kept alive by stillness alone.
 """
@@ -57,6 +62,7 @@ from interaction_segmenter.io.outputs import write_text_atomic
 from interaction_segmenter.phases.crf import CrfParameters
 from interaction_segmenter.phases.features import feature_names
 from interaction_segmenter.phases.model import (
+    DECODERS,
     FEATURE_TRANSFORMS,
     OBJECT_PHASE_MODES,
     PAIR_KINDS,
@@ -93,6 +99,7 @@ DECISION_KEYS = (
     "smoothing_lag_s",
     "vote_rule",
     "object_phases",
+    "decoder",
 )
 ATTACHMENT_KEYS = ("position_tolerance_m", "angle_tolerance_rad", "patience_s", "joint_motion_m")
 STILLNESS_KEYS = ("motion_speed_m_s", "motion_window_s", "confirm_motion_m", "still_release_s")
@@ -134,6 +141,8 @@ def model_to_dict(model: InteractionModel) -> dict[str, Any]:
             "smoothing_lag_s": float(model.smoothing_lag_s),
             "vote_rule": model.vote_rule,
             "object_phases": model.object_phases,
+            # Written only when set, so a model file of the threshold decoder stays as it was.
+            **({} if model.decoder == "threshold" else {"decoder": model.decoder}),
         },
         "attachment": {key: float(getattr(model.attachment, key)) for key in ATTACHMENT_KEYS},
         **(
@@ -299,6 +308,7 @@ def parse_model(data: object, source: str) -> InteractionModel:
     object_phases = _choice(
         decision.get("object_phases", "crf"), OBJECT_PHASE_MODES, source, "decision.object_phases"
     )
+    decoder = _choice(decision.get("decoder", "threshold"), DECODERS, source, "decision.decoder")
     attachment_data = _mapping(top.get("attachment", {}), source, "attachment")
     _unknown(attachment_data, ATTACHMENT_KEYS, source, "attachment")
     defaults = AttachmentSettings()
@@ -339,6 +349,7 @@ def parse_model(data: object, source: str) -> InteractionModel:
         release_threshold=release,
         smoothing_lag_s=lag,
         object_phases=object_phases,
+        decoder=decoder,
         attachment=AttachmentSettings(**values),
         stillness=stillness,
         metadata=metadata,

@@ -98,3 +98,21 @@ def prepare_model(model_path: Path | None, settings: dict[str, Any]) -> Interact
             )
         overrides["windows_s"] = (float(settings["window_s"]),)
     return dataclasses.replace(model, **overrides)
+
+
+# `analyze --decoder`: 'model' decides as the model file says; 'paper' reproduces Baisero et
+# al.: the MAP sequence of every pair's CRF (finger and object pairs alike), the majority vote,
+# and no layer of this project on top (no stillness gate, no rigid attachment tracker).
+DECODER_PRESETS = ("model", "paper")
+
+
+def decoder_preset(model: InteractionModel, preset: str) -> InteractionModel:
+    """The model decided by a preset of DECODER_PRESETS (the smoothing lag, the live one,
+    kept)."""
+    if preset == "model":
+        return model
+    if preset == "paper":
+        return dataclasses.replace(
+            model, decoder="viterbi", object_phases="crf", stillness=None, vote_rule="majority"
+        )
+    raise ValueError(f"unknown decoder preset {preset!r}; expected one of {DECODER_PRESETS}")

@@ -29,7 +29,7 @@ from interaction_segmenter.phases.constraints import (
     RigidAttachmentTracker,
     assembly_order,
 )
-from interaction_segmenter.phases.crf import OnlineFilter
+from interaction_segmenter.phases.crf import MORE_PROBABLE, FixedLagViterbi, OnlineFilter
 from interaction_segmenter.phases.features import window_samples
 from interaction_segmenter.phases.layout import PairLayout
 from interaction_segmenter.phases.model import PAIR_KINDS, AttachmentSettings, InteractionModel
@@ -44,6 +44,9 @@ class FrameResult:
 
     Without smoothing the decisions are for this frame (`decided_stamp == stamp`); with a
     smoothing lag L they are for the frame L earlier, and None until L frames have passed.
+    The 'viterbi' decoder decides frame t - L as the MAP sequence of frames 0..t has it
+    (`crf.FixedLagViterbi`); 'marginal' by its more probable state (`decided_probabilities`
+    > 0.5); 'threshold' by hysteresis on `decided_probabilities`.
     In 'rigid' object mode the object-object entries of `states` are the attachment states of
     the decided frame as known at that frame (a phase is reported when the parts first move
     together; its start, back-dated to the placement, is in
@@ -58,8 +61,10 @@ class FrameResult:
     states: BoolArray  # (P,) at decided_stamp
     hand_probabilities: FloatArray  # (H,) mean of the fingers' probabilities (display only)
     hand_states: BoolArray  # (H,) by vote, at decided_stamp
-    # The online truth at `stamp` (no lag): hysteresis on `probabilities`; object pairs in
-    # 'rigid' mode their attachment state as known now. Hands: the vote of those.
+    # The online truth at `stamp` (no lag): hysteresis on `probabilities` (the 'marginal'
+    # decoder: p > 0.5; 'viterbi': the MAP decision at lag 0, the best state of this frame);
+    # object pairs in 'rigid' mode their attachment state as known now. Hands: the vote of
+    # those.
     filtered_states: BoolArray  # (P,)
     filtered_hand_states: BoolArray  # (H,)
     # (P,) for object pairs in 'rigid' mode: the back-dated start of a phase under way at the
@@ -97,6 +102,17 @@ class InteractionTracker:
                 PAIR_KINDS, self._kind_pairs, self._kind_lags, strict=True
             )
         ]
+        # The 'viterbi' decoder: per kind, the MAP decision with the kind's lag (the lag-0
+        # decision, `now`, for the filtered states).
+        self._map_decoders: list[FixedLagViterbi] | None = None
+        if model.decoder == "viterbi":
+            self._map_decoders = [
+                FixedLagViterbi(len(pairs), model.crfs[name].transition, lag=kind_lag)
+                for name, pairs, kind_lag in zip(
+                    PAIR_KINDS, self._kind_pairs, self._kind_lags, strict=True
+                )
+            ]
+        self._map_now = np.zeros(n_pairs, dtype=bool)
         self.probabilities = np.zeros(n_pairs)
         self.decided_probabilities = np.zeros(n_pairs)
         self.states = np.zeros(n_pairs, dtype=bool)
@@ -162,8 +178,8 @@ class InteractionTracker:
         self._ring_valid[slot] = self.features.last_pair_valid[objects]
         if self.frames % self.model.decimation == 0:
             prepared = self.model.prepare(raw)
-            for pairs, weights, online in zip(
-                self._kind_pairs, self._weights, self._filters, strict=True
+            for kind, (pairs, weights, online) in enumerate(
+                zip(self._kind_pairs, self._weights, self._filters, strict=True)
             ):
                 if pairs.size == 0:
                     continue
@@ -174,19 +190,18 @@ class InteractionTracker:
                     self.decided_probabilities[pairs] = online.smoothed()
                 else:
                     self.decided_probabilities[pairs] = self.probabilities[pairs]
-            self._filtered_decisions = hysteresis_step(
-                self._filtered_decisions,
-                self.probabilities,
-                self.model.threshold,
-                self.model.release,
-            )
-            if self.frames >= self.lag:  # decisions start with the first decided frame
-                self._decisions = hysteresis_step(
-                    self._decisions,
-                    self.decided_probabilities,
-                    self.model.threshold,
-                    self.model.release,
-                )
+                if self._map_decoders is not None:
+                    decoder = self._map_decoders[kind]
+                    self._decisions[pairs] = decoder.step(score)
+                    self._map_now[pairs] = decoder.now
+            if self._map_decoders is not None:
+                self._filtered_decisions = self._map_now.copy()
+            elif self.model.decoder == "marginal":
+                self._filtered_decisions = self.probabilities > MORE_PROBABLE
+                if self.frames >= self.lag:
+                    self._decisions = self.decided_probabilities > MORE_PROBABLE
+            else:
+                self._threshold_decisions()
             self.states = self._decisions.copy()
         decided = self.frames >= self.lag
         if self.stillness is not None:
@@ -253,6 +268,22 @@ class InteractionTracker:
             constraints_updated=[self._object_names[k] for k in np.flatnonzero(updated)],
             assembly_order=self._order_after(bool(established.any())),
         )
+
+    def _threshold_decisions(self) -> None:
+        """The 'threshold' decoder: hysteresis on the filtered and on the decided marginals."""
+        self._filtered_decisions = hysteresis_step(
+            self._filtered_decisions,
+            self.probabilities,
+            self.model.threshold,
+            self.model.release,
+        )
+        if self.frames >= self.lag:  # decisions start with the first decided frame
+            self._decisions = hysteresis_step(
+                self._decisions,
+                self.decided_probabilities,
+                self.model.threshold,
+                self.model.release,
+            )
 
     def _order_after(self, changed: bool) -> list[str]:
         # The order only changes when a constraint is established: recompute only then.

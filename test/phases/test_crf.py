@@ -10,12 +10,16 @@ from scipy.special import logsumexp
 
 from interaction_segmenter.phases.crf import (
     CrfParameters,
+    FixedLagViterbi,
     OnlineFilter,
     filter_and_smooth,
+    fixed_lag_viterbi,
     forward_backward,
     forward_filter,
+    posterior_rows,
     sequence_score,
     viterbi,
+    viterbi_rows,
 )
 from interaction_segmenter.phases.crf_training import (
     TrainingSet,
@@ -64,6 +68,45 @@ def test_viterbi_equals_brute_force() -> None:
         unary = params.unary(rng.normal(0, 1.5, (8, 2)))
         labelings, scores = enumerate_all(unary, params.transition)
         np.testing.assert_array_equal(viterbi(unary, params.transition), labelings[scores.argmax()])
+
+
+def test_compiled_viterbi_rows_equal_brute_force() -> None:
+    rng = np.random.default_rng(3)
+    transition = np.array([[2.0, -3.0], [-2.5, 1.5]])
+    score = rng.normal(0, 2.0, (6, 9))
+    states = viterbi_rows(score, transition)
+    for row, decided in zip(score, states, strict=True):
+        unary = np.stack([np.zeros_like(row), row], axis=1)
+        labelings, scores = enumerate_all(unary, transition)
+        np.testing.assert_array_equal(decided, labelings[scores.argmax()].astype(bool))
+
+
+@pytest.mark.parametrize("lag", [0, 1, 3, 8])
+def test_fixed_lag_viterbi_is_the_prefix_map_sequence_traced_back_the_lag(lag: int) -> None:
+    """Frame s decided at s + lag = frame s of the MAP sequence of frames 0..s + lag (brute
+    force over every labelling of the prefix); the live step gives the same frame by frame."""
+    rng = np.random.default_rng(lag)
+    transition = np.array([[1.5, -2.0], [-1.0, 1.0]])
+    score = rng.normal(0, 2.0, (3, 10))
+    offline = fixed_lag_viterbi(score, transition, lag)
+    live = FixedLagViterbi(3, transition, lag)
+    for t in range(score.shape[1]):
+        decided = live.step(score[:, t])
+        for p in range(3):
+            unary = np.stack([np.zeros(t + 1), score[p, : t + 1]], axis=1)
+            labelings, scores = enumerate_all(unary, transition)
+            best = labelings[scores.argmax()]
+            assert live.now[p] == bool(best[t])
+            if t >= lag:
+                assert decided[p] == offline[p, t - lag] == bool(best[t - lag]), (p, t)
+            else:
+                assert not decided[p]
+    assert not offline[:, score.shape[1] - lag :].any()
+    # With the whole recording as the lag, the last frame's decision is the exact one.
+    whole = FixedLagViterbi(3, transition, score.shape[1] - 1)
+    for t in range(score.shape[1]):
+        first = whole.step(score[:, t])
+    np.testing.assert_array_equal(first, viterbi_rows(score, transition)[:, 0])
 
 
 def test_block_parallel_stream_equals_sequence_by_sequence() -> None:
@@ -216,3 +259,16 @@ def test_batch_filter_and_smooth_equals_prefix_posteriors(lag: int, n_frames: in
         online.step(unary[:, t])
         if t >= lag:
             np.testing.assert_allclose(online.smoothed(), smoothed[:, t - lag], atol=1e-12)
+
+
+def test_compiled_posterior_rows_equal_brute_force() -> None:
+    rng = np.random.default_rng(4)
+    transition = np.array([[2.0, -3.0], [-2.5, 1.5]])
+    score = rng.normal(0, 2.0, (4, 9))
+    score[0, 3] = 900.0  # extreme evidence stays finite
+    posteriors = posterior_rows(score, transition)
+    for row, got in zip(score, posteriors, strict=True):
+        unary = np.stack([np.zeros_like(row), row], axis=1)
+        labelings, scores = enumerate_all(unary, transition)
+        weights = np.exp(scores - logsumexp(scores))
+        np.testing.assert_allclose(got, weights @ labelings, atol=1e-12)

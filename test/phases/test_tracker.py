@@ -70,6 +70,7 @@ def random_model(
     seed: int = 1,
     object_phases: str = "crf",
     release_threshold: float | None = None,
+    decoder: str = "threshold",
 ) -> InteractionModel:
     rng = np.random.default_rng(seed)
     crfs = {
@@ -85,6 +86,7 @@ def random_model(
         smoothing_lag_s=lag_s,
         object_phases=object_phases,
         release_threshold=release_threshold,
+        decoder=decoder,
     )
 
 
@@ -123,21 +125,29 @@ def run_tracker(tracks: PoseTracks, model: InteractionModel, constraint_period_s
 
 
 @pytest.mark.parametrize(
-    ("lag_s", "decimation", "object_phases", "release"),
+    ("lag_s", "decimation", "object_phases", "release", "decoder"),
     [
-        (0.0, 1, "crf", None),
-        (0.25, 1, "crf", None),
-        (0.0, 3, "crf", 0.2),
-        (0.25, 1, "rigid", None),
-        (0.25, 1, "crf", 0.2),
+        (0.0, 1, "crf", None, "threshold"),
+        (0.25, 1, "crf", None, "threshold"),
+        (0.0, 3, "crf", 0.2, "threshold"),
+        (0.25, 1, "rigid", None, "threshold"),
+        (0.25, 1, "crf", 0.2, "threshold"),
+        (0.25, 1, "crf", None, "viterbi"),
+        (0.0, 3, "crf", None, "viterbi"),
+        (0.25, 1, "rigid", None, "viterbi"),
+        (0.25, 1, "crf", None, "marginal"),
+        (0.0, 1, "crf", None, "marginal"),
     ],
 )
 def test_tracker_equals_batch_analysis(
-    lag_s: float, decimation: int, object_phases: str, release: float | None
+    lag_s: float, decimation: int, object_phases: str, release: float | None, decoder: str
 ) -> None:
     tracks = synthetic_tracks()
-    model = random_model(lag_s, decimation, object_phases=object_phases, release_threshold=release)
-    batch, trace = analyze_tracks(tracks, SCENE, model, constraint_period_s=0.3)
+    model = random_model(
+        lag_s, decimation, object_phases=object_phases, release_threshold=release, decoder=decoder
+    )
+    # The offline decision the tracker makes: with the model's lag (for 'viterbi').
+    batch, trace = analyze_tracks(tracks, SCENE, model, constraint_period_s=0.3, exact=False)
     _, live, live_probabilities, live_states, published = run_tracker(tracks, model, 0.3)
 
     np.testing.assert_allclose(live_probabilities, trace.probabilities, atol=1e-9)

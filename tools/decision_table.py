@@ -3,6 +3,10 @@ same shipped CRF weights, on the shipped assembly bags and on held-out simulator
 every style (none of them used to train the model or to choose a setting).
 
     .venv/bin/python tools/decision_table.py [--seeds 91 92] [--styles default brisk ...]
+        [--no-bags]
+
+Styles: those of `sim.assembly` and `real_patterns` (`sim.real_patterns`: hands resting on
+released parts, placements held on, brushes of a carried part by a free hand).
 
 "Viterbi" is the MAP label sequence of each pair, "exact marginals" each frame's posterior of
 the whole recording (both then the fingers' majority vote); "live" rules decide with the lag,
@@ -35,9 +39,11 @@ from interaction_segmenter.phases.scoring import TransitionScore, evaluate_resul
 from interaction_segmenter.phases.settings import decoder_preset
 from interaction_segmenter.phases.stillness import StillnessSettings
 from interaction_segmenter.sim.assembly import STYLES, simulate_assembly
+from interaction_segmenter.sim.real_patterns import simulate_real_patterns
 
 BAGS = ("assembly_demo", "assembly_s5_brisk", "assembly_s8_hesitant")
 UNDECIDED_S = 1.0  # the end of a recording left out of every score
+REAL_PATTERNS_STYLE = "real_patterns"  # sim.real_patterns
 STILLNESS = StillnessSettings()  # the still-hand gate's settings of the threshold pipeline
 
 
@@ -189,7 +195,10 @@ def recordings_of_bags(bags_dir: Path) -> list[tuple[str, PoseTracks, Scene, Res
 def simulated(seeds: list[int], style: str) -> list[tuple[str, PoseTracks, Scene, Results]]:
     out = []
     for seed in seeds:
-        sim = simulate_assembly(seed, STYLES[style])
+        if style == REAL_PATTERNS_STYLE:
+            sim = simulate_real_patterns(seed)
+        else:
+            sim = simulate_assembly(seed, STYLES[style])
         tracks = tracks_from_samples(sim.scene.bodies, sim.samples, FrameClock(sim.scene.rate_hz))
         out.append((f"{style} {seed}", tracks, sim.scene, sim.labels))
     return out
@@ -232,7 +241,8 @@ def table(name: str, recordings, shipped: InteractionModel) -> list[str]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--seeds", type=int, nargs="+", default=[91, 92])
-    parser.add_argument("--styles", nargs="+", default=sorted(STYLES), choices=sorted(STYLES))
+    styles = [*sorted(STYLES), REAL_PATTERNS_STYLE]
+    parser.add_argument("--styles", nargs="+", default=styles, choices=styles)
     parser.add_argument("--no-bags", action="store_true", help="only the simulator seeds")
     args = parser.parse_args()
     shipped = load_model(default_model_path())

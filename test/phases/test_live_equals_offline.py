@@ -3,7 +3,10 @@
 The live side is the real thing: `interaction-segmenter run --bag` starts the interaction
 node and a replay in separate processes on a (test-isolated) DDS graph; this process
 records what the node publishes. The offline side is `analyze` on the same bag with the
-same parameter file.
+same parameter file, deciding at the same lag (the shipped model's threshold decoder has no
+other offline decision; the 'marginal' and 'viterbi' decoders' lag decisions are tested equal
+to the tracker's in test_tracker.py). The offline exact decision of `analyze --decoder
+paper` is compared with the live one and the difference printed.
 """
 
 from __future__ import annotations
@@ -19,13 +22,15 @@ from support.ros_env import isolated_ros_env
 from interaction_segmenter.commands.analyze import analyze_bag
 from interaction_segmenter.commands.demo import bag_companions, record_live_run
 from interaction_segmenter.common import paths
+from interaction_segmenter.phases.analysis import analyze_tracks
 from interaction_segmenter.phases.live_results import (
     decode_constraint_array,
     decode_phase_arrays,
     decode_transitions,
     live_results,
 )
-from interaction_segmenter.phases.settings import NODE_NAME
+from interaction_segmenter.phases.scoring import score_transitions
+from interaction_segmenter.phases.settings import NODE_NAME, decoder_preset
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
@@ -130,6 +135,32 @@ def test_live_run_equals_offline_analysis(tmp_path: Path) -> None:
             assert any(not e.confirmed and (e.a, e.b, e.start) == key for e in events[:i]), key
             if event.kind != 1:  # CRF pairs: detected one lag after the decided frame
                 assert event.latency_s == pytest.approx(lag_s, abs=1.5 / rate)
+
+    # How far the offline exact decision (each finger pair's MAP sequence of the whole
+    # recording, `analyze --decoder paper`) is from what the node decided: reported, not a
+    # target (docs/crf.md, "Decisions").
+    exact, _ = analyze_tracks(
+        offline.tracks, offline.scene, decoder_preset(offline.model, "paper"), exact=True
+    )
+    differing, total = hand_transition_differences(rebuilt, exact, offline.scene, live.times)
+    print(f"\nexact (paper) vs live: {differing} of {total} hand-object transitions differ")
+
+
+def hand_transition_differences(live, exact, scene, times) -> tuple[int, int]:
+    """Hand-object transitions of `exact` not within 1 s of one of `live` and the other way
+    round (false positives + negatives with `live` as the truth), and how many `live` has."""
+    span = (float(times[0]), float(times[-1]))
+    found = {(p.a, p.b): p.intervals for p in exact.phases}
+    differing = total = 0
+    for phase in live.phases:
+        if phase.a not in scene.hands:
+            continue
+        score = score_transitions(
+            phase.intervals, found.get((phase.a, phase.b), []), span, 0.05, 1.0
+        )
+        differing += score.false_positives + score.false_negatives
+        total += score.true_positives + score.false_negatives
+    return differing, total
 
 
 def _stamp_of(raw: bytes) -> float:

@@ -10,11 +10,13 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from interaction_segmenter.common.types import PairPhases, PoseTracks, Results, Scene
-from interaction_segmenter.phases.analysis import analyze_tracks
+from interaction_segmenter.phases.analysis import analyze_tracks, model_scores
 from interaction_segmenter.phases.constraint_timeline import PublicationSchedule
-from interaction_segmenter.phases.crf import CrfParameters
+from interaction_segmenter.phases.crf import CrfParameters, forward_backward, viterbi
 from interaction_segmenter.phases.layout import PairLayout
-from interaction_segmenter.phases.model import InteractionModel
+from interaction_segmenter.phases.model import PAIR_KINDS, InteractionModel
+from interaction_segmenter.phases.settings import decoder_preset
+from interaction_segmenter.phases.stillness import StillnessSettings
 from interaction_segmenter.phases.tracker import InteractionTracker, results_of_tracker
 from interaction_segmenter.phases.training import label_states
 
@@ -313,3 +315,44 @@ def test_a_pairs_scores_do_not_depend_on_the_pairs_scored_with_it() -> None:
     _, mixed = model_scores(tracks, SCENE, model, pairs=np.concatenate([objects, fingers[::-1]]))
     assert alone.shape[0] == fingers.size > 4  # more than one feature block
     np.testing.assert_array_equal(mixed[objects.size :][::-1], alone)
+
+
+@pytest.mark.parametrize("decoder", ["viterbi", "marginal"])
+def test_exact_decoders_decide_each_pair_with_its_whole_recording(decoder: str) -> None:
+    """Offline, 'viterbi' gives each pair's MAP sequence and 'marginal' its more probable
+    state under the posterior of the whole recording: checked against the log-space numpy
+    recursions (themselves checked against enumeration in test_crf.py); hands by the vote."""
+    tracks = synthetic_tracks()
+    model = random_model(0.25, decoder=decoder)
+    _, trace = analyze_tracks(tracks, SCENE, model)
+    layout, scores = model_scores(tracks, SCENE, model)
+    for k, kind in enumerate(PAIR_KINDS):
+        rows = layout.kind == k
+        unary = np.stack([np.zeros_like(scores[rows]), scores[rows]], axis=-1)
+        transition = model.crfs[kind].transition
+        if decoder == "viterbi":
+            want = viterbi(unary, transition).astype(bool)
+        else:
+            want = forward_backward(unary, transition).marginals[..., 1] > 0.5
+        assert want.any() and not want.all()
+        np.testing.assert_array_equal(trace.states[rows], want)
+    np.testing.assert_array_equal(trace.hand_states, layout.hand_states(trace.states, "majority"))
+
+
+def test_the_paper_preset_decides_by_viterbi_without_the_project_s_layers() -> None:
+    model = dataclasses.replace(
+        random_model(0.25, object_phases="rigid", release_threshold=0.2),
+        stillness=StillnessSettings(),
+        vote_rule="any",
+    )
+    paper = decoder_preset(model, "paper")
+    assert (paper.decoder, paper.object_phases, paper.stillness, paper.vote_rule) == (
+        "viterbi",
+        "crf",
+        None,
+        "majority",
+    )
+    assert paper.crfs is model.crfs and paper.smoothing_lag_s == model.smoothing_lag_s
+    assert decoder_preset(model, "model") is model
+    with pytest.raises(ValueError, match="unknown decoder preset"):
+        decoder_preset(model, "fast")

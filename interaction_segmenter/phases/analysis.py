@@ -3,7 +3,8 @@
 `analyze_tracks(tracks, scene, model)` computes what `phases.tracker.InteractionTracker` computes
 frame by frame (batch features, vectorised forward recursion, summed constraint statistics),
 tested equal to it, so a live run and an offline run of the same bag give the same phases and
-constraints.
+constraints. The 'marginal' and 'viterbi' decoders decide offline with the whole recording
+(exact inference) unless asked for the tracker's decision at the lag (`exact=False`).
 """
 
 from __future__ import annotations
@@ -143,8 +144,9 @@ def _pair_decisions(
     """Filtered and decided (filtered or fixed-lag smoothed) p(x = 1) of `pairs`, into their
     rows of `filtered` and `decided` (P, T); with `relative_out`, their relative signals too
     (see `pair_feature_rows`). One feature pass over all of them (the bodies' statistics are
-    made once per pass), then each kind's CRF. With `decoded` (the 'viterbi' decoder) the
-    MAP states too: of the whole recording (`exact`) or with the kind's lag, as live."""
+    made once per pass), then each kind's CRF. With `decoded` (the 'marginal' and 'viterbi'
+    decoders) their states too: with the whole recording (`exact`) or with the kind's lag,
+    as live."""
     n_frames = tracks.n_frames
     if pairs.size == 0 or n_frames == 0:
         return
@@ -385,8 +387,8 @@ def _finger_states(
     decoded: BoolArray | None,
 ) -> BoolArray:
     """States (F, T) of the finger pairs (rows `fingers` of decided (P, T)): hysteresis (or
-    the MAP states, rows of `decoded`, with the 'viterbi' decoder), then the stillness gate
-    (when the model has one) as the tracker applies them."""
+    the decoder's states, rows of `decoded`, for 'marginal' and 'viterbi'), then the
+    stillness gate (when the model has one) as the tracker applies them."""
     lag = model.lag_frames(rate)
     if decoded is not None:
         states = np.array(decoded[fingers], dtype=bool)
@@ -422,9 +424,10 @@ def analyze_tracks(
     constraint_updates are the publications the node would make with it. `progress(label)`
     is called as each stage begins (the analyze benchmark prints the time of each).
     `processes` >= 2: the finger pairs are worked on in a forked process beside the object
-    pairs here (the same results; `common.forked`). With the 'viterbi' decoder the states
-    are the MAP sequence of the whole recording (`exact`), or the decisions the live tracker
-    makes with the model's lag (`exact=False`: `FixedLagViterbi`'s).
+    pairs here (the same results; `common.forked`). With the 'marginal' and 'viterbi'
+    decoders the CRF pairs are decided with the whole recording (`exact`: the posterior
+    marginals, the MAP sequence), or as the live tracker decides them with the model's lag
+    (`exact=False`). The trace's decided probabilities stay the fixed-lag ones.
     """
     step = progress or (lambda label: None)
     rate = float(rate_hz if rate_hz is not None else scene.rate_hz)

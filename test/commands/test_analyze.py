@@ -10,6 +10,7 @@ import shutil
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 from support.bags import jumped_copy
 
@@ -136,3 +137,27 @@ def test_processes_per_bag_leaves_cores_to_the_workers() -> None:
     assert processes_per_bag(None, cores, cluster=False) == 1  # every core runs a bag already
     assert processes_per_bag(None, 1, cluster=True) == 1
     assert processes_per_bag(3, 8, cluster=False) == 3  # asked for: given
+
+
+def test_the_paper_decoder_writes_the_paper_preset_s_results(tmp_path: Path) -> None:
+    from interaction_segmenter.commands.analyze import analyze_bag
+    from interaction_segmenter.phases.analysis import analyze_tracks
+    from interaction_segmenter.phases.settings import decoder_preset
+
+    out = tmp_path / "paper"
+    args = ["analyze", "--scene", str(SCENE), "--bag", str(BAG), "--out", str(out)]
+    assert main([*args, "--decoder", "paper", "--no-plots", "--no-mcap"]) == 0
+    written = load_results(out / "results.json")
+    shipped = analyze_bag(SCENE, BAG)
+    paper, _ = analyze_tracks(shipped.tracks, shipped.scene, decoder_preset(shipped.model, "paper"))
+    assert [(p.a, p.b) for p in written.phases] == [(p.a, p.b) for p in paper.phases]
+    for ours, theirs in zip(written.phases, paper.phases, strict=True):
+        assert len(ours.intervals) == len(theirs.intervals), (ours.a, ours.b)
+        np.testing.assert_allclose(
+            np.reshape(ours.intervals, (-1, 2)), np.reshape(theirs.intervals, (-1, 2)), atol=1e-6
+        )
+    # Not the shipped decision: the object pairs come from their CRF, not the rigid tracker.
+    assert any(
+        p.intervals != q.intervals
+        for p, q in zip(paper.phases, shipped.results.phases, strict=True)
+    )

@@ -7,6 +7,12 @@ lag costs (docs/crf.md, "Two speeds of truth"). Held-out simulator seeds of anot
 With --decoder marginal or viterbi the rows are the live decision at each lag (as the tracker
 makes it) and a last row `exact` the offline decision with the whole recording.
 
+    .venv/bin/python tools/lag_table.py --exact-vs-lag
+
+prints, per shipped bag, how many hand- and object-object transitions of the exact offline
+decision (whole recording) are not within 1 s of the live one at the model's lag, for the
+'marginal' decoder and the paper preset.
+
     .venv/bin/python tools/lag_table.py --objects [--seeds 91 92] [--style realistic]
 
 prints the object-object pairs decided by their CRF's MAP sequence (`viterbi`, object phases
@@ -31,13 +37,46 @@ from interaction_segmenter.io.scene import load_scene
 from interaction_segmenter.phases.analysis import analyze_tracks
 from interaction_segmenter.phases.model import DECODERS
 from interaction_segmenter.phases.model_file import default_model_path, load_model
-from interaction_segmenter.phases.scoring import TransitionScore, evaluate_results
+from interaction_segmenter.phases.scoring import (
+    TransitionScore,
+    evaluate_results,
+    score_transitions,
+)
 from interaction_segmenter.phases.settings import decoder_preset
 from interaction_segmenter.sim.assembly import STYLES, simulate_assembly
 
 LAGS = (0.0, 0.25, 0.5, 1.0)
 OBJECT_LAGS = (1.0, 5.0, 10.0, 30.0)
 BAGS = ("assembly_demo", "assembly_s5_brisk", "assembly_s8_hesitant")
+
+
+def exact_against_lag(bags, shipped) -> None:
+    """Transitions of the exact decision not within 1 s of the one at the model's lag."""
+    models = {
+        "marginal": dataclasses.replace(shipped, decoder="marginal"),
+        "paper preset (viterbi)": decoder_preset(shipped, "paper"),
+    }
+    print("| decoder | bag | hand-object: differing / live | object-object: differing / live |")
+    print("|---|---|---|---|")
+    for label, model in models.items():
+        for name, (tracks, scene, _labels) in zip(BAGS, bags, strict=True):
+            exact, _ = analyze_tracks(tracks, scene, model, exact=True)
+            live, _ = analyze_tracks(tracks, scene, model, exact=False)
+            span = (float(tracks.times[0]), float(tracks.times[-1]) - model.smoothing_lag_s)
+            found = {(p.a, p.b): p.intervals for p in exact.phases}
+            cells = []
+            for members in (scene.hands, scene.objects):
+                differing = total = 0
+                for phase in live.phases:
+                    if phase.a not in members:
+                        continue
+                    s = score_transitions(
+                        phase.intervals, found.get((phase.a, phase.b), []), span, 0.05, 1.0
+                    )
+                    differing += s.false_positives + s.false_negatives
+                    total += s.true_positives + s.false_negatives
+                cells.append(f"{differing} / {total}")
+            print(f"| {label} | {name} | {cells[0]} | {cells[1]} |")
 
 
 def object_rows(recordings, shipped) -> None:
@@ -71,9 +110,10 @@ def main() -> None:
     parser.add_argument("--style", default="hesitant", choices=sorted(STYLES))
     parser.add_argument("--decoder", choices=DECODERS, default=None, help="default: the model's")
     parser.add_argument("--objects", action="store_true", help="object pairs (see above)")
+    parser.add_argument("--exact-vs-lag", action="store_true", help="see above")
     args = parser.parse_args()
     shipped = load_model(default_model_path())
-    if args.objects:
+    if args.objects or args.exact_vs_lag:
         bags_dir = Path(__file__).resolve().parents[1] / "bags"
         bags = []
         for name in BAGS:
@@ -83,6 +123,9 @@ def main() -> None:
                 load_results(bags_dir / f"{name}.labels.json"), scene, name
             )
             bags.append((tracks, scene, labels))
+        if args.exact_vs_lag:
+            exact_against_lag(bags, shipped)
+            return
         sims = []
         for seed in args.seeds:
             sim = simulate_assembly(seed, STYLES[args.style])

@@ -7,7 +7,8 @@ against a baseline measured in the same run.
     sequences (Viterbi decoding for both) within 0.02 of crfsuite's.
 (b) Streaming update of all 496 pairs of a 32-body scene: ms per frame (<= 2 ms), with the
     batch analysis of the same frames per frame as the in-run baseline; default configuration
-    (rigid object phases, lag 1.0 s), plain CRF filtering, and CRF with a 0.5 s lag.
+    (rigid object phases, lag 1.0 s), plain CRF filtering, and CRF with a 0.5 s lag; the
+    'viterbi' decoder (fixed-lag MAP decisions) reported beside them.
 """
 
 from __future__ import annotations
@@ -115,8 +116,17 @@ def test_training_time_and_f1_against_crfsuite(tmp_path) -> None:
     assert abs(ours_f1 - theirs_f1) <= 0.02
 
 
-@pytest.mark.parametrize(("object_phases", "lag_s"), [("rigid", 1.0), ("crf", 0.0), ("crf", 0.5)])
-def test_streaming_update_of_496_pairs(object_phases: str, lag_s: float) -> None:
+@pytest.mark.parametrize(
+    ("object_phases", "lag_s", "decoder"),
+    [
+        ("rigid", 1.0, "threshold"),
+        ("crf", 0.0, "threshold"),
+        ("crf", 0.5, "threshold"),
+        ("rigid", 1.0, "viterbi"),
+        ("crf", 0.5, "viterbi"),
+    ],
+)
+def test_streaming_update_of_496_pairs(object_phases: str, lag_s: float, decoder: str) -> None:
     n_bodies, n_frames = 32, 1200
     scene = Scene(
         rate_hz=RATE,
@@ -135,6 +145,7 @@ def test_streaming_update_of_496_pairs(object_phases: str, lag_s: float) -> None
         feature_transform="sqrt",
         smoothing_lag_s=lag_s,
         object_phases=object_phases,
+        decoder=decoder,
     )
     positions = np.cumsum(rng.normal(0, 0.002, (n_bodies, n_frames, 3)), axis=1)
     rotvec = np.cumsum(rng.normal(0, 0.01, (n_bodies, n_frames, 3)), axis=1)
@@ -155,11 +166,11 @@ def test_streaming_update_of_496_pairs(object_phases: str, lag_s: float) -> None
     median, p95 = float(np.median(warm)), float(np.percentile(warm, 95))
     print(
         f"\nstreaming update, 32 bodies / 496 pairs (object phases {object_phases}, "
-        f"lag {lag_s:g} s): median {median:.3f} ms, "
+        f"lag {lag_s:g} s, decoder {decoder}): median {median:.3f} ms, "
         f"p95 {p95:.3f} ms per frame; batch analysis {batch_ms:.3f} ms per frame; "
         f"ratio streaming / batch = {median / batch_ms:.2f}"
     )
     # The 2 ms target holds for the default configuration (rigid object phases: the object
     # CRF needs no smoothing) and for plain filtering; a 0.5 s lag on all 496 CRFs is reported.
-    if object_phases == "rigid" or lag_s == 0.0:
+    if decoder == "threshold" and (object_phases == "rigid" or lag_s == 0.0):
         assert median <= 2.0

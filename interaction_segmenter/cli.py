@@ -42,6 +42,11 @@ register(
     "learn_controller",
     "controller selection and stiffness from kinesthetic demonstrations (variance criterion)",
 )
+register(
+    "import",
+    "import_recording",
+    "a C3D, Motive CSV or Vicon CSV take as a bag and a scene skeleton",
+)
 register("info", "info", "show versions, paths and the ROS middleware this install uses")
 
 

@@ -14,6 +14,8 @@ API
     ``path`` is the rosbag2 directory to create (an existing one is an error unless
     ``overwrite=True``). Chunks are zstd-compressed (MCAP storage compression) unless
     ``compress=False``; ``storage="sqlite3"`` writes a ``.db3`` bag instead (uncompressed).
+    ``transport_delay=False`` logs every message at its stamp (an imported take has no
+    transport to imitate).
 """
 
 from __future__ import annotations
@@ -144,6 +146,7 @@ def write_bag(
     compress: bool = True,
     overwrite: bool = False,
     storage: str = "mcap",
+    transport_delay: bool = True,
 ) -> Path:
     """Write the samples as an MCAP rosbag2 directory (see the module docstring)."""
     path = Path(path)
@@ -167,14 +170,8 @@ def write_bag(
         if samples is None or len(samples.stamps) == 0:
             continue
         stamp_ns = _nanoseconds(samples.stamps)
-        topics.append(
-            (
-                scene.topic_of(body),
-                POSE_STAMPED,
-                _pose_messages(samples),
-                _receive_times(stamp_ns, rng),
-            )
-        )
+        receive = _receive_times(stamp_ns, rng) if transport_delay else stamp_ns
+        topics.append((scene.topic_of(body), POSE_STAMPED, _pose_messages(samples), receive))
     for topic, stream in streams.items():
         msgtype, build = stream_types[topic]
         stamp_ns = _nanoseconds(stream.stamps)

@@ -115,3 +115,28 @@ def build_dir_atomic(path: str | Path, build: Callable[[Path], object]) -> None:
         os.replace(staging, target)
     finally:
         shutil.rmtree(workspace, ignore_errors=True)
+
+
+@contextmanager
+def out_lock(path: str | Path, what: str = "--out") -> Iterator[None]:
+    """Hold an exclusive lock on output `path` while a command writes it: a second command
+    on the same `--out` is refused at once instead of the last writer silently winning. The
+    lock is a file beside `path` (``.NAME.lock``), released by the kernel when the process
+    ends, so a crashed command never leaves a stale lock."""
+    import fcntl  # POSIX only, like the rest of the suite's file handling
+
+    target = Path(path)
+    parent = target.parent if str(target.parent) else Path(".")
+    parent.mkdir(parents=True, exist_ok=True)
+    lock_path = parent / f".{target.name}.lock"
+    with open(lock_path, "a+b") as handle:
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            raise UserFacingError(
+                f"{what} {target}: another interaction-segmenter command is writing it"
+            ) from None
+        try:
+            yield
+        finally:
+            fcntl.flock(handle, fcntl.LOCK_UN)

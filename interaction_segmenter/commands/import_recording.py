@@ -1,0 +1,133 @@
+"""`interaction-segmenter import`: a C3D, Motive CSV or Vicon CSV take as a bag and a scene."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import yaml
+
+from interaction_segmenter.common.errors import UserFacingError
+from interaction_segmenter.io.bag_writer import write_bag
+from interaction_segmenter.io.mocap_files import read_mocap
+from interaction_segmenter.io.mocap_import import ImportOptions, to_bodies
+from interaction_segmenter.io.outputs import (
+    build_dir_atomic,
+    check_output_dir,
+    out_lock,
+    write_text_atomic,
+)
+from interaction_segmenter.io.scene import parse_scene, scene_to_dict
+
+
+def configure(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("file", type=Path, help="C3D, Motive CSV or Vicon CSV export")
+    parser.add_argument(
+        "--out",
+        required=True,
+        type=Path,
+        help="the bag folder to write; its scene goes beside it as OUT.scene.yaml",
+    )
+    parser.add_argument(
+        "--format", default="auto", choices=("auto", "c3d", "motive", "vicon"), help="file format"
+    )
+    parser.add_argument(
+        "--map",
+        action="append",
+        default=[],
+        metavar="NAME=body",
+        help="call the file's body or marker NAME `body` (repeatable)",
+    )
+    parser.add_argument(
+        "--rigid",
+        action="append",
+        default=[],
+        metavar="body=M1,M2,M3",
+        help="a rigid body made of three or more of the file's markers (repeatable)",
+    )
+    parser.add_argument(
+        "--hand",
+        action="append",
+        default=[],
+        metavar="hand=f1,f2,f3",
+        help="a hand and its finger bodies, for the scene (repeatable); the rest are objects",
+    )
+    parser.add_argument(
+        "--up",
+        default="auto",
+        choices=("auto", "y", "z"),
+        help="the file's up axis (auto: Motive Y, Vicon Z, C3D its POINT:Y_SCREEN, else Z)",
+    )
+    parser.add_argument(
+        "--start-time",
+        type=float,
+        default=0.0,
+        help="stamp of the first frame in s (default 0: bag times are times into the take)",
+    )
+    parser.add_argument("--force", action="store_true", help="replace an existing bag and scene")
+
+
+def _pairs(values: list[str], option: str) -> dict[str, str]:
+    pairs: dict[str, str] = {}
+    for value in values:
+        name, sep, target = value.partition("=")
+        if not sep or not name.strip() or not target.strip():
+            raise UserFacingError(f"{option} {value!r}: expected NAME=VALUE")
+        if name.strip() in pairs:
+            raise UserFacingError(f"{option}: {name.strip()!r} given twice")
+        pairs[name.strip()] = target.strip()
+    return pairs
+
+
+def _lists(values: list[str], option: str) -> dict[str, tuple[str, ...]]:
+    return {
+        name: tuple(v.strip() for v in members.split(",") if v.strip())
+        for name, members in _pairs(values, option).items()
+    }
+
+
+def skeleton_text(imported_scene: dict, point_bodies: tuple[str, ...], report: list[str]) -> str:
+    """The scene as YAML, headed by comments saying how the take was converted."""
+    lines = [
+        "# Scene written by `interaction-segmenter import`: check it, then name the hands",
+        "# (hands: {right_hand: [thumb, index, middle]}) and keep the objects.",
+        *(f"# {line}" for line in report),
+    ]
+    if point_bodies:
+        lines.append(
+            "# single markers (orientation = identity, not measured): " + ", ".join(point_bodies)
+        )
+    body = yaml.safe_dump(imported_scene, sort_keys=False, default_flow_style=None)
+    return "\n".join(lines) + "\n" + body
+
+
+def run(args: argparse.Namespace) -> int:
+    out: Path = args.out
+    scene_path = out.parent / f"{out.name}.scene.yaml"
+    check_output_dir(out, args.force)
+    if scene_path.exists() and not args.force:
+        raise UserFacingError(f"{scene_path}: exists; --force replaces it")
+    options = ImportOptions(
+        up=args.up,
+        rename=_pairs(args.map, "--map"),
+        rigid=_lists(args.rigid, "--rigid"),
+        hands=_lists(args.hand, "--hand"),
+        start_time=args.start_time,
+    )
+    take = read_mocap(args.file, args.format)
+    imported = to_bodies(take, options)
+    data = scene_to_dict(imported.scene)
+    parse_scene(data, str(scene_path))  # never write a scene we could not read back
+    seen = {name: samples for name, samples in imported.bodies.items() if len(samples.stamps)}
+    with out_lock(out):
+        build_dir_atomic(
+            out,
+            lambda folder: write_bag(
+                folder, imported.scene, seen, overwrite=False, transport_delay=False
+            ),
+        )
+        write_text_atomic(scene_path, skeleton_text(data, imported.point_bodies, imported.report))
+    for line in imported.report:
+        print(line)
+    print(f"wrote {out} ({sum(len(s.stamps) for s in seen.values())} poses) and {scene_path}")
+    return 0

@@ -1,0 +1,117 @@
+"""Motion-capture exports written the way other programs write them, from known poses.
+
+* `write_motive_csv`: OptiTrack Motive's CSV export, format version 1.23 / 1.24 header layout
+  as Motive writes it (first line of key,value pairs, a blank line, the Type / Name / ID /
+  property / axis rows; 1.24 labels its rows in column 2 and adds a Parent row for bones),
+  rigid bodies with Rotation X Y Z W, Position X Y Z and Mean Marker Error, Y-up, in the unit
+  asked; a gap is an empty cell.
+* `write_c3d_markers`: a C3D written with the `c3d` package's Writer (another library than
+  the ezc3d reader the import uses): markers in mm, a gap is residual -1.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+Y_UP_FROM_Z_UP = Rotation.from_euler("x", -90, degrees=True)
+UNIT_SCALE = {"Meters": 1.0, "Centimeters": 100.0, "Millimeters": 1000.0}
+
+
+def write_motive_csv(
+    path: Path,
+    names: list[str],
+    times: np.ndarray,
+    positions: np.ndarray,  # (B, T, 3) metres, Z-up world
+    quaternions: np.ndarray,  # (B, T, 4) x y z w
+    valid: np.ndarray,  # (B, T)
+    *,
+    rate_hz: float,
+    units: str = "Millimeters",
+    version: str = "1.23",
+    markers: dict[str, np.ndarray] | None = None,  # name -> (T, 3) metres, NaN = gap
+) -> None:
+    scale = UNIT_SCALE[units]
+    n = len(times)
+    meta = [
+        "Format Version", version, "Take Name", "Take 2026-12-18 02.10.11 PM",
+        "Take Notes", "", "Capture Frame Rate", f"{rate_hz:.6f}",
+        "Export Frame Rate", f"{rate_hz:.6f}", "Capture Start Time",
+        "2026-12-18 02.10.11.432 PM", "Capture Start Frame", "1000",
+        "Total Frames in Take", str(n), "Total Exported Frames", str(n),
+        "Rotation Type", "Quaternion", "Length Units", units, "Coordinate Space", "Global",
+    ]  # fmt: skip
+    kinds, labels, ids, props, axes = [], [], [], [], []
+    for b, name in enumerate(names):
+        kinds += ["Rigid Body"] * 8
+        labels += [name] * 8
+        ids += [str(b + 1)] * 8
+        props += ["Rotation"] * 4 + ["Position"] * 3 + ["Mean Marker Error"]
+        axes += ["X", "Y", "Z", "W", "X", "Y", "Z", ""]
+        # Motive lists the rigid body's own markers after it; the import leaves them out.
+        kinds += ["Rigid Body Marker"] * 4
+        labels += [f"{name}:Marker1"] * 4
+        ids += [f"{b + 1}01"] * 4
+        props += ["Position"] * 3 + ["Marker Quality"]
+        axes += ["X", "Y", "Z", ""]
+    for name in markers or {}:
+        kinds += ["Marker"] * 3
+        labels += [name] * 3
+        ids += ["0"] * 3
+        props += ["Position"] * 3
+        axes += ["X", "Y", "Z"]
+    y_up_p = [Y_UP_FROM_Z_UP.apply(positions[b]) * scale for b in range(len(names))]
+    safe = np.where(valid[..., None], quaternions, [0.0, 0.0, 0.0, 1.0])  # gaps hold zeros
+    y_up_q = [(Y_UP_FROM_Z_UP * Rotation.from_quat(safe[b])).as_quat() for b in range(len(names))]
+    marker_rows = {
+        name: Y_UP_FROM_Z_UP.apply(np.nan_to_num(p)) * scale for name, p in (markers or {}).items()
+    }
+    if version == "1.23":
+        header = [
+            ",".join(["", "", *kinds]),
+            ",".join(["", "", *labels]),
+            ",".join(["", "", *ids]),
+            ",".join(["", "", *props]),
+        ]
+    else:
+        header = [
+            ",".join(["", "Type", *kinds]),
+            ",".join(["", "Name", *labels]),
+            ",".join(["", "ID", *ids]),
+            ",".join(["", "", *props]),
+        ]
+    lines = [",".join(meta), "", *header, ",".join(["Frame", "Time (Seconds)", *axes])]
+    for t in range(n):
+        cells = [str(t), f"{times[t] - times[0]:.6f}"]
+        for b in range(len(names)):
+            if valid[b, t]:
+                q, p = y_up_q[b][t], y_up_p[b][t]
+                cells += [f"{v:.9f}" for v in q] + [f"{v:.9f}" for v in p] + ["0.000120"]
+                cells += [f"{v:.6f}" for v in p] + ["1.0"]
+            else:
+                cells += [""] * 12
+        for name, rows in marker_rows.items():
+            seen = np.isfinite(markers[name][t]).all()  # type: ignore[index]
+            cells += [f"{v:.6f}" for v in rows[t]] if seen else ["", "", ""]
+        lines.append(",".join(cells))
+    path.write_text("\r\n".join(lines) + "\r\n", encoding="utf-8")
+
+
+def write_c3d_markers(path: Path, labels: list[str], points_m: np.ndarray, rate_hz: float) -> None:
+    """`points_m` (T, P, 3) metres, NaN = gap, written in mm with the `c3d` package."""
+    import c3d
+
+    writer = c3d.Writer(point_rate=rate_hz, point_units="mm  ")
+    frames = []
+    for t in range(points_m.shape[0]):
+        block = np.zeros((points_m.shape[1], 5), dtype=np.float32)
+        seen = np.isfinite(points_m[t]).all(axis=1)
+        block[:, :3] = np.where(seen[:, None], points_m[t] * 1000.0, 0.0)
+        block[~seen, 3] = -1.0  # residual -1: the point is not seen in this frame
+        frames.append((block, np.zeros((0, 0), dtype=np.float32)))
+    writer.add_frames(frames)
+    writer.set_point_labels(labels)
+    with path.open("wb") as handle:
+        writer.write(handle)

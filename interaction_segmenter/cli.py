@@ -47,6 +47,7 @@ register(
     "import_recording",
     "a C3D, Motive CSV or Vicon CSV take as a bag and a scene skeleton",
 )
+register("labels", "labels", "labels between ELAN (.eaf) / CSV and the suite's JSON files")
 register("info", "info", "show versions, paths and the ROS middleware this install uses")
 
 

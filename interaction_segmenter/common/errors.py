@@ -75,6 +75,8 @@ def load_json_file(path: str | Path) -> Any:
         raise FileFormatError(
             f"{path}: malformed JSON: line {error.lineno}, column {error.colno}: {error.msg}"
         ) from error
+    except RecursionError:
+        raise FileFormatError(f"{path}: JSON nested too deeply (more than ~1000 levels)") from None
 
 
 def issue_warnings(notes: Iterable[str], stacklevel: int = 3) -> None:

@@ -227,7 +227,10 @@ def _csv_rows(path: Path) -> list[list[str]]:
         raise _error(path, f"not UTF-8 text ({error.reason})") from error
     except OSError as error:
         raise _error(path, f"cannot read: {error.strerror or error}") from error
-    return list(csv.reader(io.StringIO(text)))
+    try:
+        return list(csv.reader(io.StringIO(text)))
+    except csv.Error as error:  # e.g. a cell over the csv module's 128 KiB field limit
+        raise _error(path, f"not a readable CSV file ({error})") from error
 
 
 def _numbers(path: Path, rows: list[list[str]], first_line: int, width: int) -> FloatArray:

@@ -33,10 +33,10 @@
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-tqdm</exec_depend>
   <exec_depend>python3-sklearn</exec_depend>
-  <exec_depend>python3-threadpoolctl</exec_depend>
   <!-- rosbags, backports.zstd (rosbags' own dependency, also used for results.mcap),
-       dtaidistance, hmmlearn and numba are installed with pip (see README): no rosdep key,
-       or (numba) none of the version we test. -->
+       dtaidistance, hmmlearn, numba, ezc3d and pympi-ling are installed with pip (see
+       README): no rosdep key, or (numba) none of the version we test. threadpoolctl has no
+       rosdep key either; python3-sklearn brings it. -->
 
   <test_depend>python3-pytest</test_depend>
 

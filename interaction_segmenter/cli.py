@@ -8,10 +8,12 @@ subcommand runs, so `--help` stays fast and does not load rclpy.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib
 import sys
 import warnings
 from collections.abc import Sequence
+from pathlib import Path
 
 from interaction_segmenter.common.errors import UserFacingError
 
@@ -88,13 +90,36 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.print_help()
         return 0
     try:
-        return int(args._run(args) or 0)
+        with _out_locked(args):
+            return int(args._run(args) or 0)
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130
     except UserFacingError as error:
         print(f"interaction-segmenter {args.command}: error: {error}", file=sys.stderr)
         return 2
+    except OSError as error:
+        # A full disk, a read-only file system, no permission: the environment, not a bug of
+        # ours. The outputs are written under temporary names (io/outputs.py), so the
+        # previous ones are still whole.
+        print(f"interaction-segmenter {args.command}: error: {_os_error(error)}", file=sys.stderr)
+        return 2
+
+
+def _os_error(error: OSError) -> str:
+    where = f"{error.filename}: " if error.filename else ""
+    return f"{where}{error.strerror or error} (the previous outputs are left as they were)"
+
+
+def _out_locked(args: argparse.Namespace) -> contextlib.AbstractContextManager[None]:
+    """Every command writing an `--out` holds a lock on it (io/outputs.py `out_lock`): a
+    second command on the same `--out` is refused instead of the last writer winning."""
+    out = getattr(args, "out", None)
+    if not isinstance(out, Path):
+        return contextlib.nullcontext()
+    from interaction_segmenter.io.outputs import out_lock
+
+    return out_lock(out)
 
 
 if __name__ == "__main__":

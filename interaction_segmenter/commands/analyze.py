@@ -31,6 +31,7 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
+from interaction_segmenter.commands.arguments import add_allow_damaged
 from interaction_segmenter.common import paths
 from interaction_segmenter.common.errors import UserFacingError
 from interaction_segmenter.common.frames import tracks_from_samples
@@ -45,8 +46,8 @@ from interaction_segmenter.io.labels import (
     results_metadata,
     save_results,
 )
-from interaction_segmenter.io.outputs import check_output_dir, write_text_atomic
-from interaction_segmenter.io.scene import load_scene, scene_next_to
+from interaction_segmenter.io.outputs import check_output_dir, staged_outputs, write_text_atomic
+from interaction_segmenter.io.scene import load_scene, load_scene_for_phases, scene_next_to
 from interaction_segmenter.phases.analysis import PhaseTrace, analyze_tracks
 from interaction_segmenter.phases.constraint_messages import constraint_array_bytes
 from interaction_segmenter.phases.foxglove_layout import foxglove_layout_json
@@ -76,6 +77,7 @@ from interaction_segmenter.phases.settings import (
 )
 
 # No tqdm monitor thread: analyze forks only from a single-threaded process (common.forked).
+# The bars are drawn only on a terminal (disable=None): a redirected log gets no "\r" lines.
 tqdm.monitor_interval = 0
 
 
@@ -139,6 +141,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
         help="a bag whose header stamps jump: analyse each part between the jumps on its own "
         "(OUT/segment_K/), as the live node starts afresh at each jump",
     )
+    add_allow_damaged(parser)
 
 
 @dataclasses.dataclass
@@ -172,10 +175,11 @@ def analyze_bag(
     params_file: Path | None = None,
     progress: Any = None,
     processes: int = 1,
+    allow_damaged: bool = False,
 ) -> Analysis:
     """Read and analyse one bag; `processes` > 1 splits its pairs over that many processes."""
     settings = node_settings(params_file)
-    scene = load_scene(scene_path)
+    scene = load_scene_for_phases(scene_path)
     model = prepare_model(model_path, settings)
     step = progress or (lambda label: None)
 
@@ -185,6 +189,7 @@ def analyze_bag(
         scene,
         stamps=settings["stamp_source"],
         clock=frame_clock(scene, settings),
+        allow_damaged=allow_damaged,
         max_stamp_jump_s=settings["max_stamp_jump"],
         expected_frame_id=settings["expected_frame_id"],
     )
@@ -214,16 +219,18 @@ def analyze_segments(
     model_path: Path | None = None,
     params_file: Path | None = None,
     processes: int = 1,
+    allow_damaged: bool = False,
 ) -> list[Analysis]:
     """`analyze_bag` for a bag whose header stamps jump: one analysis per segment between the
     jumps (`--split-on-time-jump`), as the live node starts afresh at each."""
     settings = node_settings(params_file)
-    scene = load_scene(scene_path)
+    scene = load_scene_for_phases(scene_path)
     model = prepare_model(model_path, settings)
     recordings, report = read_segments(
         bag,
         scene,
         stamps=settings["stamp_source"],
+        allow_damaged=allow_damaged,
         max_stamp_jump_s=settings["max_stamp_jump"],
         expected_frame_id=settings["expected_frame_id"],
     )
@@ -300,13 +307,28 @@ def write_outputs(
     mcap: bool = True,
     processes: int = 1,
 ) -> list[Path]:
-    out.mkdir(parents=True, exist_ok=True)
+    names = ["results.json", *(["results.mcap", "foxglove_layout.json"] if mcap else [])]
+    for name in names:
+        if (out / name).exists() and not force:
+            raise UserFacingError(f"{out / name} exists (use --force to overwrite)")
+    # Everything is written into a staging folder first and moved into `out` only when all of
+    # it is written: a full disk leaves the previous results whole (io/outputs.py).
+    with staged_outputs(out) as staging:
+        written = _write_outputs_into(analysis, staging, labels, plots, mcap, processes)
+    return [out / path.name for path in written]
+
+
+def _write_outputs_into(
+    analysis: Analysis,
+    out: Path,
+    labels: Results | None,
+    plots: bool,
+    mcap: bool,
+    processes: int,
+) -> list[Path]:
     written = [out / "results.json"]
     if mcap:
         written += [out / "results.mcap", out / "foxglove_layout.json"]
-    for path in written:
-        if path.exists() and not force:
-            raise UserFacingError(f"{path} exists (use --force to overwrite)")
     extra: list[Path] = []
 
     def other_outputs() -> None:
@@ -397,6 +419,7 @@ class BagJob:
     force: bool
     mcap: bool = True
     processes: int = 1
+    allow_damaged: bool = False
 
 
 def processes_per_bag(requested: int | None, workers: int, cluster: bool) -> int:
@@ -498,6 +521,7 @@ def batch_jobs(args: argparse.Namespace) -> list[BagJob]:
                 processes_per_bag(
                     args.processes, 1 if single else args.workers, bool(args.scheduler)
                 ),
+                args.allow_damaged,
             )
         )
     return jobs
@@ -527,7 +551,12 @@ def analyze_job(job: BagJob) -> BagSummary:
     try:
         labels = checked_labels(job)
         analysis = analyze_bag(
-            job.scene, job.bag, job.model, job.params_file, processes=job.processes
+            job.scene,
+            job.bag,
+            job.model,
+            job.params_file,
+            processes=job.processes,
+            allow_damaged=job.allow_damaged,
         )
         _check_times(labels, analysis, job)
         write_outputs(analysis, job.out, labels, job.plots, job.force, job.mcap, job.processes)
@@ -616,7 +645,9 @@ def run_batch(args: argparse.Namespace, jobs: list[BagJob]) -> int:
     summaries: dict[str, BagSummary] = {}
     try:
         futures = [executor.submit(analyze_job, job) for job in jobs]
-        with tqdm(total=len(jobs), desc="analyze", unit="bag", file=sys.stderr) as bar:
+        with tqdm(
+            total=len(jobs), desc="analyze", unit="bag", file=sys.stderr, disable=None
+        ) as bar:
             for future in as_completed(futures):
                 summary = future.result()
                 summaries[summary.name] = summary
@@ -657,7 +688,7 @@ def run(args: argparse.Namespace) -> int:
     job = jobs[0]
     labels = checked_labels(job)
     stages = ["reading the bag", "phases and constraints", "writing results"]
-    with tqdm(total=len(stages), desc="analyze", unit="step", file=sys.stderr) as bar:
+    with tqdm(total=len(stages), desc="analyze", unit="step", file=sys.stderr, disable=None) as bar:
 
         def progress(label: str) -> None:
             # analyze_tracks reports its stages too: they only rename the current step.
@@ -666,7 +697,13 @@ def run(args: argparse.Namespace) -> int:
             bar.set_postfix_str(label)
 
         analysis = analyze_bag(
-            job.scene, job.bag, job.model, job.params_file, progress, job.processes
+            job.scene,
+            job.bag,
+            job.model,
+            job.params_file,
+            progress,
+            job.processes,
+            allow_damaged=job.allow_damaged,
         )
         _check_times(labels, analysis, job)
         progress("writing results")
@@ -699,7 +736,9 @@ def run_segments(args: argparse.Namespace, jobs: list[Any]) -> int:
         raise UserFacingError("--split-on-time-jump takes one --bag")
     job = jobs[0]
     labels = checked_labels(job)
-    analyses = analyze_segments(job.scene, job.bag, job.model, job.params_file, job.processes)
+    analyses = analyze_segments(
+        job.scene, job.bag, job.model, job.params_file, job.processes, job.allow_damaged
+    )
     print(analyses[0].read_summary)
     for index, analysis in enumerate(analyses):
         out = args.out / f"segment_{index}"

@@ -44,3 +44,13 @@ def recording_triples(args: argparse.Namespace) -> list[tuple[Path, Path, Path]]
     if len(scenes) == 1:
         scenes = scenes * len(bags)
     return list(zip(scenes, bags, labels, strict=True))
+
+
+def add_allow_damaged(parser: argparse.ArgumentParser) -> None:
+    """`--allow-damaged`, which the bag reader's message for a damaged bag suggests."""
+    parser.add_argument(
+        "--allow-damaged",
+        action="store_true",
+        help="read a damaged bag (fewer readable messages than its index lists): the rest, "
+        "with the loss counted",
+    )

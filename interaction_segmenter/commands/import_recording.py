@@ -14,7 +14,6 @@ from interaction_segmenter.io.mocap_import import ImportOptions, to_bodies
 from interaction_segmenter.io.outputs import (
     build_dir_atomic,
     check_output_dir,
-    out_lock,
     write_text_atomic,
 )
 from interaction_segmenter.io.scene import parse_scene, scene_to_dict
@@ -119,14 +118,14 @@ def run(args: argparse.Namespace) -> int:
     data = scene_to_dict(imported.scene)
     parse_scene(data, str(scene_path))  # never write a scene we could not read back
     seen = {name: samples for name, samples in imported.bodies.items() if len(samples.stamps)}
-    with out_lock(out):
-        build_dir_atomic(
-            out,
-            lambda folder: write_bag(
-                folder, imported.scene, seen, overwrite=False, transport_delay=False
-            ),
-        )
-        write_text_atomic(scene_path, skeleton_text(data, imported.point_bodies, imported.report))
+    # cli holds the lock on --out while the command runs
+    build_dir_atomic(
+        out,
+        lambda folder: write_bag(
+            folder, imported.scene, seen, overwrite=False, transport_delay=False
+        ),
+    )
+    write_text_atomic(scene_path, skeleton_text(data, imported.point_bodies, imported.report))
     for line in imported.report:
         print(line)
     print(f"wrote {out} ({sum(len(s.stamps) for s in seen.values())} poses) and {scene_path}")

@@ -18,7 +18,7 @@ from interaction_segmenter.io.label_exchange import (
     write_annotations,
 )
 from interaction_segmenter.io.labels import format_results_json
-from interaction_segmenter.io.outputs import check_output_file, out_lock, write_text_atomic
+from interaction_segmenter.io.outputs import check_output_file, write_text_atomic
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
@@ -77,13 +77,12 @@ def run(args: argparse.Namespace) -> int:
                     f"note: {len(dropped)} annotation values (e.g. {dropped[0]!r}) are not kept: "
                     "a phase file holds the intervals only"
                 )
-    with out_lock(out):
-        if _is_json(out):
-            data = labels_of(kind, tiers, str(args.input))
-            text = format_results_json(data) if kind == "phases" else json.dumps(data, indent=1)
-            write_text_atomic(out, text.rstrip("\n") + "\n")
-        else:
-            write_annotations(out, tiers, args.offset)
+    if _is_json(out):
+        data = labels_of(kind, tiers, str(args.input))
+        text = format_results_json(data) if kind == "phases" else json.dumps(data, indent=1)
+        write_text_atomic(out, text.rstrip("\n") + "\n")
+    else:
+        write_annotations(out, tiers, args.offset)
     count = sum(len(items) for items in tiers.values())
     print(f"{kind}: {count} annotations in {len(tiers)} tiers -> {out}")
     return 0

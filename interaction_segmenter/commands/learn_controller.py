@@ -1,11 +1,14 @@
 """`interaction-segmenter learn-controller`: controller selection and stiffness from kinesthetic
 demonstrations (the variance criterion, method 3).
 
-    interaction-segmenter learn-controller --scene S.yaml --bag D1 --bag D2 ... --out DIR
+    interaction-segmenter learn-controller [--scene S.yaml] --bag D1 --bag D2 ... --out DIR
+
+Without --scene, each bag's scene is the one next to it (NAME.scene.yaml), as for `analyze`.
 
 Writes into DIR:
   controller.json   what controller_node runs (format in control/model_file.py)
-  segments.json     per --bag (as given) its segments on its own bag clock
+  segments.json     per --bag (as given) its segments on its own bag clock, and metadata
+                    (schema_version, t0 per bag, the reference demonstration)
   aligned.png       aligned demonstrations with variance envelopes per reference frame
   criteria.png      C = Var*_win - Var*_trial of position and force per axis and frame
   segmentation.png  reference frame and per-axis variable of interest, psi1 / psi2, theta
@@ -22,6 +25,7 @@ from pathlib import Path
 
 from tqdm import tqdm
 
+from interaction_segmenter.commands.arguments import add_allow_damaged
 from interaction_segmenter.common.errors import UserFacingError
 from interaction_segmenter.control.demo import DemoInputError
 from interaction_segmenter.control.learn import learn
@@ -33,17 +37,18 @@ from interaction_segmenter.control.model_file import (
 from interaction_segmenter.control.recording import demo_from_recording
 from interaction_segmenter.control.settings import EXTENSIONS, ControlSettings
 from interaction_segmenter.io.bag_reader import read_recording
-from interaction_segmenter.io.outputs import check_output_dir, write_text_atomic
-from interaction_segmenter.io.scene import load_scene
+from interaction_segmenter.io.labels import results_metadata
+from interaction_segmenter.io.outputs import check_output_dir, staged_outputs, write_text_atomic
+from interaction_segmenter.io.scene import load_scene, scene_next_to
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--scene",
         action="append",
-        required=True,
         type=Path,
-        help="scene YAML (once for all bags, or once per bag)",
+        help="scene YAML (once for all bags, or once per bag; default: NAME.scene.yaml beside "
+        "each bag)",
     )
     parser.add_argument(
         "--bag", action="append", required=True, help="demonstration bag (repeat, >= 2)"
@@ -67,11 +72,12 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--rate", type=float, help="resampling rate in Hz (default 50)")
     parser.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
     parser.add_argument("--force", action="store_true", help="write into a non-empty --out")
+    add_allow_damaged(parser)
 
 
 def run(args: argparse.Namespace) -> int:
     bags: list[str] = args.bag
-    scenes: list[Path] = args.scene
+    scenes: list[Path] = args.scene or [scene_next_to(Path(bag)) for bag in args.bag]
     if len(bags) < 2:
         raise UserFacingError("give at least two --bag (demonstrations to compare)")
     if len(scenes) not in (1, len(bags)):
@@ -93,15 +99,19 @@ def run(args: argparse.Namespace) -> int:
     demos = []
     per_bag_scenes = scenes * len(bags) if len(scenes) == 1 else scenes
     for bag, scene_path in tqdm(
-        list(zip(bags, per_bag_scenes, strict=True)), desc="reading", unit="bag", file=sys.stderr
+        list(zip(bags, per_bag_scenes, strict=True)),
+        desc="reading",
+        unit="bag",
+        file=sys.stderr,
+        disable=None,  # drawn on a terminal only: no carriage returns in a redirected log
     ):
         scene = load_scene(scene_path)
-        recording, report = read_recording(bag, scene, warn=False)
+        recording, report = read_recording(bag, scene, warn=False, allow_damaged=args.allow_damaged)
         for warning in report.warnings:
             print(f"warning: {warning}", file=sys.stderr)
         demos.append(demo_from_recording(recording, bag))
 
-    steps = tqdm(total=len(demos) + 4, desc="learning", file=sys.stderr)
+    steps = tqdm(total=len(demos) + 4, desc="learning", file=sys.stderr, disable=None)
 
     def progress(message: str) -> None:
         steps.set_postfix_str(message[-40:])
@@ -117,23 +127,36 @@ def run(args: argparse.Namespace) -> int:
         for reason, count in demo.dropped.items():
             print(f"warning: {demo.name}: {count} samples dropped ({reason})", file=sys.stderr)
 
-    out.mkdir(parents=True, exist_ok=True)
     model = model_from_learned(learned, bags[learned.reference_demo])
-    save_controller(model, out / "controller.json")
     per_demo = {bag: learned.demo_segments(i) for i, bag in enumerate(bags)}
-    write_text_atomic(out / "segments.json", json.dumps(segments_file(per_demo), indent=1) + "\n")
-    written = [out / "controller.json", out / "segments.json"]
-    if not args.no_plots:
-        from interaction_segmenter.control.plots import plot_all
+    segments = segments_file(per_demo)
+    t0 = float(learned.times[0])
+    segments["metadata"] = {
+        **results_metadata(t0, reference_demo=bags[learned.reference_demo]),
+        "units": {"time": "s on each bag's header clock", "stiffness": "N/m"},
+        "t0_per_bag": {bag: float(learned.demos[i].times[0]) for i, bag in enumerate(bags)},
+    }
+    # All outputs are written into a staging folder and moved into --out together: a full
+    # disk leaves the previous ones whole.
+    with staged_outputs(out) as staging:
+        save_controller(model, staging / "controller.json")
+        write_text_atomic(staging / "segments.json", json.dumps(segments, indent=1) + "\n")
+        written = [staging / "controller.json", staging / "segments.json"]
+        if not args.no_plots:
+            from interaction_segmenter.control.plots import plot_all
 
-        written.extend(plot_all(learned, out))
+            written.extend(plot_all(learned, staging))
     print(f"reference demonstration: {bags[learned.reference_demo]}")
+    print(f"times in s since t0 = {t0:.3f} s (its first sample, on its bag clock)")
     print(
         f"{'segment':>7} {'t_start':>8} {'t_end':>8} {'reference':>10}  x y z   stiffness x/y/z N/m"
     )
     for i, s in enumerate(learned.segmentation.segments):
         modes = " ".join(s.modes[a][0].upper() for a in "xyz")
         stiffness = "/".join(f"{s.stiffness[a]:.0f}" for a in "xyz")
-        print(f"{i:>7} {s.t_start:8.2f} {s.t_end:8.2f} {s.reference:>10}  {modes}   {stiffness}")
-    print("wrote " + ", ".join(str(p) for p in written))
+        print(
+            f"{i:>7} {s.t_start - t0:8.2f} {s.t_end - t0:8.2f} {s.reference:>10}  {modes}   "
+            f"{stiffness}"
+        )
+    print("wrote " + ", ".join(str(out / p.name) for p in written))
     return 0

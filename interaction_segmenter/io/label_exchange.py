@@ -359,3 +359,21 @@ def guess_kind(tiers: Tiers) -> str | None:
     if annotations and all(CONTROLLER_VALUE.fullmatch(a.value) for a in annotations):
         return "controller"
     return None
+
+
+def check_label_span(path: str | Path, first: float, last: float, tolerance_s: float = 1.0) -> None:
+    """A JSON label file of any kind, bounded as every reader here is (value length, count,
+    finite ordered times) and lying within the recording [first, last] (plus `tolerance_s`):
+    labels on another clock are an error naming the annotation, not silently empty."""
+    from interaction_segmenter.common.errors import load_json_file
+
+    source = str(path)
+    _, tiers = annotations_of(load_json_file(path), source)
+    for tier, items in tiers.items():
+        for k, a in enumerate(items):
+            if a.t_start < first - tolerance_s or a.t_end > last + tolerance_s:
+                raise FileFormatError(
+                    f"{source}: {tier} annotation {k} ({a.value!r}): [{a.t_start:.3f}, "
+                    f"{a.t_end:.3f}] s lies outside the recording [{first:.3f}, {last:.3f}] s "
+                    "(labels on another clock?)"
+                )

@@ -121,22 +121,55 @@ def build_dir_atomic(path: str | Path, build: Callable[[Path], object]) -> None:
 def out_lock(path: str | Path, what: str = "--out") -> Iterator[None]:
     """Hold an exclusive lock on output `path` while a command writes it: a second command
     on the same `--out` is refused at once instead of the last writer silently winning. The
-    lock is a file beside `path` (``.NAME.lock``), released by the kernel when the process
-    ends, so a crashed command never leaves a stale lock."""
+    lock is a file in the temporary folder named by a hash of the real path (the same
+    whether or not `path` exists yet, and nothing is left in the user's folders); the kernel
+    releases it when the process ends, so a crashed command never leaves a stale lock."""
     import fcntl  # POSIX only, like the rest of the suite's file handling
+    import hashlib
 
-    target = Path(path)
-    parent = target.parent if str(target.parent) else Path(".")
-    parent.mkdir(parents=True, exist_ok=True)
-    lock_path = parent / f".{target.name}.lock"
-    with open(lock_path, "a+b") as handle:
+    target = os.path.realpath(path)
+    folder = Path(tempfile.gettempdir()) / "interaction-segmenter-locks"
+    try:
+        folder.mkdir(exist_ok=True)
+        if folder.stat().st_uid == os.getuid():
+            os.chmod(folder, 0o1777)  # shared by every user's commands, like /tmp itself
+        name = hashlib.sha256(target.encode("utf-8", "surrogateescape")).hexdigest()[:32]
+        handle = open(folder / f"{name}.lock", "a+b")  # noqa: SIM115 (closed below)
+    except OSError:
+        yield  # no usable temporary folder: run unlocked rather than not at all
+        return
+    with handle:
         try:
             fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
             raise UserFacingError(
-                f"{what} {target}: another interaction-segmenter command is writing it"
+                f"{what} {path}: another interaction-segmenter command is writing it"
             ) from None
         try:
             yield
         finally:
             fcntl.flock(handle, fcntl.LOCK_UN)
+
+
+@contextmanager
+def staged_outputs(out: str | Path) -> Iterator[Path]:
+    """A fresh folder beside `out` for all of a command's outputs. When the block ends
+    normally, each entry of the folder replaces the one of that name in `out` (a rename on
+    the same file system: it cannot fail for a full disk); files of `out` the command does
+    not write are kept. When the block raises (a full disk, no permission, Ctrl-C), `out` is
+    left exactly as it was and the folder is removed: never new results.json beside old
+    plots, or results.json without its results.mcap."""
+    target = Path(out)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    staging = Path(tempfile.mkdtemp(prefix=f".{target.name}.staged.", dir=target.parent))
+    os.chmod(staging, 0o777 & ~_process_umask())
+    try:
+        yield staging
+        target.mkdir(exist_ok=True)
+        for entry in sorted(staging.iterdir()):
+            destination = target / entry.name
+            if destination.is_dir() and not destination.is_symlink():
+                shutil.rmtree(destination)  # an older results.mcap folder
+            os.replace(entry, destination)
+    finally:
+        shutil.rmtree(staging, ignore_errors=True)

@@ -81,6 +81,7 @@ KNOWN_KEYS = (
     "end_effector",
     "pose_type",
 )
+NO_PAIRS = "the scene has no pair of bodies for interaction phases"
 OPTIONAL_TOPIC_KEYS = ("wrench_topic", "tactile_topic", "joint_state_topic", "tf_topic")
 
 
@@ -309,16 +310,29 @@ def parse_scene(data: Mapping[str, Any], source: str) -> tuple[Scene, list[str]]
     for_other_methods = scene.glove_body or scene.end_effector or scene.joint_state_topic
     no_pairs = not (scene.fingers and scene.objects) and len(scene.objects) < 2
     if no_pairs and not (for_other_methods or scene.wrench_topic):
-        notes.append(
-            f"{source}: the scene has no pair of bodies for interaction phases (it needs a "
-            "finger and an object, or two objects)"
-        )
+        notes.append(f"{source}: {NO_PAIRS} (it needs a finger and an object, or two objects)")
     return scene, notes
 
 
 def read_scene(path: str | Path) -> tuple[Scene, list[str]]:
     """Load a scene file; return it with the warnings instead of issuing them."""
     return parse_scene(load_yaml_mapping(path), str(path))
+
+
+def load_scene_for_phases(path: str | Path) -> Scene:
+    """`load_scene` for interaction phases: a scene without a pair of bodies is an error
+    (naming the keys it ignored, e.g. a misspelt ``objects``), not an empty analysis."""
+    scene, notes = read_scene(path)
+    issue_warnings([note for note in notes if NO_PAIRS not in note])
+    if any(NO_PAIRS in note for note in notes) or not (
+        (scene.fingers and scene.objects) or len(scene.objects) >= 2
+    ):
+        ignored = [note.split(": ", 1)[1] for note in notes if "unknown key ignored" in note]
+        hint = f"; {'; '.join(ignored)}" if ignored else ""
+        raise FileFormatError(
+            f"{path}: {NO_PAIRS} (it needs a finger and an object, or two objects){hint}"
+        )
+    return scene
 
 
 def load_scene(path: str | Path) -> Scene:

@@ -20,7 +20,7 @@ where their tasks allow, loose parts and the assembly get brief displacement tou
 (1-2 s), idle pauses separate the tasks, and at the end the finished assembly is lifted,
 turned for a look and put back down.
 
-Ground truth follows DESIGN.md: a hand (or finger) is in a phase with every part of the
+Ground truth follows io/labels.py: a hand (or finger) is in a phase with every part of the
 (sub-)assembly it holds, as that assembly was when the contact began; two attached parts
 are in a phase from their attachment to the end. Finger-object phases are in the same
 `phases` list with `a` = the finger name; hand phases are the finger vote (2 of 3).

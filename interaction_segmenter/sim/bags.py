@@ -5,7 +5,7 @@
 ``write_glove(sim, out_dir, name) -> DemonstrationFiles``
     A simulated demonstration as ``out_dir/<name>/`` (the bag, `io.bag_writer.write_bag`),
     ``out_dir/<name>.scene.yaml`` and its ground truth: ``<name>.labels.json`` (assembly: the
-    labels format of DESIGN.md, finger phases included with ``a`` = the finger) or
+    labels format of `io.labels`, finger phases included with ``a`` = the finger) or
     ``<name>.truth.json`` (kinesthetic, glove: formats in `sim.kinesthetic` / `sim.glove`); glove
     also ``<name>.labels.json``, the glove labels format (`{"times": [...], "labels": [...]}`).
 """
@@ -79,7 +79,7 @@ def write_glove(sim: SimulatedGlove, out_dir: str | Path, name: str) -> Demonstr
     save_scene(sim.scene, scene_path)
     truth = Path(out_dir) / f"{name}.truth.json"
     _save_json(sim.truth_dict(), truth)
-    # The same truth in the glove labels format of `train-clm` / `segment` (DESIGN.md).
+    # The same truth in the glove labels format of `train-clm` / `segment` (`actions.files`).
     stamps = sim.streams[sim.scene.joint_state_topic or ""].stamps
     labels = {"times": stamps.tolist(), "labels": [x or "empty" for x in sim.frame_labels]}
     _save_json(labels, Path(out_dir) / f"{name}.labels.json")

@@ -28,7 +28,7 @@ Ground-truth JSON (``<name>.truth.json``)::
      "phases": [{"a": "hand", "b": "cup", "intervals": [[t0, t1], ...]}, ...]}
 
 ``frames.times`` are the JointState header stamps; ``phases`` is the same truth in the
-labels format of DESIGN.md (hand-object intervals from the first to the last held frame).
+labels format of `io.labels` (hand-object intervals from the first to the last held frame).
 """
 
 from __future__ import annotations

@@ -158,10 +158,30 @@ def _body_list(value: object, source: str, field_path: str) -> tuple[str, ...]:
     return tuple(_body_name(v, source, f"{field_path}[{i}]") for i, v in enumerate(value))
 
 
-def _topic(value: object, source: str, field_path: str) -> str:
+# A ROS 2 topic name (relative, absolute or private), after "{body}" is filled in: tokens of
+# letters, digits and _ that do not start with a digit, joined by single slashes. rclpy
+# raises InvalidTopicNameException (a traceback) on anything else, so it is refused here,
+# where the live node and the offline reader both read the scene.
+TOPIC_NAME = re.compile(r"(~/|/)?[A-Za-z_][A-Za-z0-9_]*(/[A-Za-z_][A-Za-z0-9_]*)*")
+
+
+def _topic(value: object, source: str, field_path: str, check_name: bool = True) -> str:
     if not isinstance(value, str) or not value.strip():
         raise field_error(source, field_path, f"expected a topic name, got {value!r}")
+    if check_name:
+        _check_topic_name(value, source, field_path)
     return value
+
+
+def _check_topic_name(value: str, source: str, field_path: str) -> None:
+    example = value.replace("{body}", "body")
+    if not TOPIC_NAME.fullmatch(example):
+        raise field_error(
+            source,
+            field_path,
+            f"{value!r} is not a valid ROS topic name (tokens of letters, digits and _, not "
+            "starting with a digit, joined by single '/'; no '..', '//' or trailing '/')",
+        )
 
 
 def _unknown_key_note(source: str, key: object) -> str:
@@ -204,7 +224,7 @@ def parse_scene(data: Mapping[str, Any], source: str) -> tuple[Scene, list[str]]
 
     if "pose_topic" not in data:
         raise field_error(source, "pose_topic", 'missing (e.g. "/mocap/{body}/pose")')
-    pose_topic = _topic(data["pose_topic"], source, "pose_topic")
+    pose_topic = _topic(data["pose_topic"], source, "pose_topic", check_name=False)
     if "{body}" not in pose_topic:
         raise field_error(source, "pose_topic", f'{pose_topic!r} must contain "{{body}}"')
     try:
@@ -213,6 +233,7 @@ def parse_scene(data: Mapping[str, Any], source: str) -> tuple[Scene, list[str]]
         raise field_error(
             source, "pose_topic", f'{pose_topic!r}: only the placeholder "{{body}}" is allowed'
         ) from error
+    _check_topic_name(pose_topic, source, "pose_topic")
 
     hands_data = data.get("hands") or {}
     if not isinstance(hands_data, dict):

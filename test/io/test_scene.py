@@ -234,3 +234,32 @@ def test_typo_gets_a_suggestion_and_a_scene_without_pairs_warns(tmp_path: Path) 
     assert any("did you mean 'objects'" in n for n in notes)
     _, notes = read_scene(write(tmp_path, "rate_hz: 100\npose_topic: '/{body}'\nobjects: [a]\n"))
     assert any("no pair of bodies" in n for n in notes)
+
+
+@pytest.mark.parametrize(
+    "topic", ["/mocap/../{body}/pose", "/mocap//{body}", "/mocap/{body}/", "/9mocap/{body}"]
+)
+def test_a_pose_topic_that_is_no_ros_name_is_refused_offline_and_live(
+    tmp_path: Path, topic: str
+) -> None:
+    import subprocess
+    import sys
+
+    from support.ros_env import isolated_ros_env
+
+    scene = tmp_path / "s.yaml"
+    scene.write_text(f"rate_hz: 100\npose_topic: {topic}\nobjects: [a, b]\n")
+    with pytest.raises(FileFormatError, match=r"pose_topic: .* is not a valid ROS topic name"):
+        load_scene(scene)
+    if topic != "/mocap/../{body}/pose":
+        return  # one live start is enough: the node reads the scene with the same reader
+    node = [sys.executable, "-m", "interaction_segmenter.phases.node"]
+    live = subprocess.run(
+        [*node, "--ros-args", "-p", f"scene_file:={scene}"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        env=isolated_ros_env(),
+    )
+    assert live.returncode != 0
+    assert "is not a valid ROS topic name" in live.stderr and "Traceback" not in live.stderr

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import math
 import os
 import sys
 from collections.abc import Callable
@@ -62,6 +63,7 @@ from interaction_segmenter.phases.reporting import (
     evaluation_report,
     ratio,
     results_table,
+    start_publications,
 )
 from interaction_segmenter.phases.results_bag import (
     ResultsContent,
@@ -332,6 +334,7 @@ def _write_outputs_into(
     extra: list[Path] = []
 
     def other_outputs() -> None:
+        analysis.results.metadata["detection"] = detection_metadata(analysis)
         save_results(analysis.results, written[0])
         if mcap:
             write_text_atomic(written[2], foxglove_layout_json(analysis.scene, analysis.frame_id))
@@ -349,6 +352,27 @@ def _write_outputs_into(
             write_results_mcap(analysis, written[1])
     written += extra
     return written
+
+
+def detection_metadata(analysis: Analysis) -> dict[str, Any]:
+    """When the live node would confirm each phase start (results.json metadata.detection)."""
+    object_pairs = [analysis.trace.pairs[int(k)] for k in analysis.layout.object_pairs]
+    lag = analysis.model.smoothing_lag_s
+    published = start_publications(analysis.results, analysis.trace, object_pairs, lag)
+    return {
+        "what": "per phase, the time (bag clock) the live node confirms each interval's start: "
+        "the dated start plus the smoothing lag, for object pairs once the attachment is known; "
+        "null if never",
+        "smoothing_lag_s": float(lag),
+        "phases": [
+            {
+                "a": a,
+                "b": b,
+                "start_published": [t if math.isfinite(t) else None for t in times],
+            }
+            for (a, b), times in published.items()
+        ],
+    }
 
 
 def results_content(analysis: Analysis) -> ResultsContent:
@@ -586,8 +610,9 @@ def analyze_job(job: BagJob) -> BagSummary:
 def batch_table(summaries: list[BagSummary]) -> list[str]:
     """One row per bag; precision / recall per bag and over all (matches <= 1 s apart)."""
     lines = [
+        f"transitions scored with matches at most {MAX_OFFSET_S:g} s apart (precision P, recall R)",
         f"{'bag':28s} {'frames':>7s} {'s':>7s} {'hand ph':>7s} {'obj ph':>6s} {'constr':>6s} "
-        f"{'hand P':>6s} {'hand R':>6s} {'obj P':>6s} {'obj R':>6s}"
+        f"{'hand P':>6s} {'hand R':>6s} {'obj P':>6s} {'obj R':>6s}",
     ]
     totals = {kind: TransitionScore() for kind in ("hand", "object")}
     for row in summaries:
@@ -660,10 +685,10 @@ def run_batch(args: argparse.Namespace, jobs: list[BagJob]) -> int:
     ordered = [summaries[job.name] for job in jobs]
     table = batch_table(ordered)
     print("\n".join(table))
-    (args.out / "summary.txt").write_text("\n".join(table) + "\n", encoding="utf-8")
-    (args.out / "summary.json").write_text(
+    write_text_atomic(args.out / "summary.txt", "\n".join(table) + "\n")
+    write_text_atomic(
+        args.out / "summary.json",
         json.dumps([dataclasses.asdict(row) for row in ordered], indent=1) + "\n",
-        encoding="utf-8",
     )
     print(f"wrote {args.out / 'summary.txt'} and one results folder per bag")
     return 2 if any(row.error for row in ordered) else 0
@@ -716,6 +741,10 @@ def run(args: argparse.Namespace) -> int:
     if labels is not None:
         times = analysis.tracks.times
         span = (float(times[0]), float(times[-1]) - analysis.model.smoothing_lag_s)
+        print(
+            "scoring: transitions matched by the block rule alone (Baisero et al.); the "
+            f"batch summary and `evaluate` match them at most {MAX_OFFSET_S:g} s apart"
+        )
         print(evaluation_report(analysis.results, labels, analysis.scene, span))
     object_pairs = [analysis.trace.pairs[int(k)] for k in analysis.layout.object_pairs]
     print()

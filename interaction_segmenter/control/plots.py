@@ -99,6 +99,7 @@ def plot_choice(learned: Learned, path: Path) -> Path:
     top.set_title("reference frame (after the w1 majority); psi1 (purple ticks)")
     for p in seg.psi1:
         top.axvline(p, color="tab:purple", lw=1.5, alpha=0.6)
+    labelled: set[str] = set()  # each mode in the legend once, on whichever axis has it
     for a, axis in enumerate(AXES):
         modes = np.asarray(seg.modes[axis])
         for mode, colour in MODE_COLOURS.items():
@@ -111,8 +112,9 @@ def plot_choice(learned: Learned, path: Path) -> Path:
                     where=on,
                     color=colour,
                     step="post",
-                    label=mode if a == 0 else None,
+                    label=None if mode in labelled else mode,
                 )
+                labelled.add(mode)
     for p in seg.psi2:
         bottom.plot([p], [-0.7], marker="^", color="k")
     bottom.set_yticks(range(3), list(AXES))

@@ -139,6 +139,33 @@ def summary_lines(
     return lines
 
 
+def start_publications(
+    results: Results, trace: PhaseTrace, object_pairs: Sequence[tuple[str, str]], lag_s: float
+) -> dict[tuple[str, str], list[float]]:
+    """Per pair, when the live node would confirm each phase start (bag clock): its dated
+    start plus the smoothing lag for finger- and hand-object phases; for an object-object
+    phase, the first frame its attachment is known plus the lag (NaN if never known)."""
+    objects = {tuple(pair) for pair in object_pairs}
+    row_of = {tuple(pair): row for row, pair in enumerate(trace.pairs)}
+    published: dict[tuple[str, str], list[float]] = {}
+    for phase in results.phases:
+        pair = (phase.a, phase.b)
+        row = row_of.get(pair)
+        if pair not in objects:
+            published[pair] = [start + lag_s for start, _ in phase.intervals]
+            continue
+        if row is None:
+            published[pair] = [math.nan for _ in phase.intervals]
+            continue
+        known = trace.times[trace.states[row]]
+        times = []
+        for start, _end in phase.intervals:
+            after = known[known >= start - 1e-9]
+            times.append(float(after[0]) + lag_s if after.size else math.nan)
+        published[pair] = times
+    return published
+
+
 def detection_latency_lines(
     results: Results, trace: PhaseTrace, object_pairs: Sequence[tuple[str, str]], lag_s: float
 ) -> list[str]:
@@ -147,17 +174,14 @@ def detection_latency_lines(
     object-object phase, from its back-dated start to the first frame its attachment is known,
     plus the lag (the live node publishes the decided frame one lag later)."""
     objects = {tuple(pair) for pair in object_pairs}
-    row_of = {tuple(pair): row for row, pair in enumerate(trace.pairs)}
-    latencies: list[float] = []
-    for phase in results.phases:
-        row = row_of.get((phase.a, phase.b))
-        if row is None or (phase.a, phase.b) not in objects:
-            continue
-        known = trace.times[trace.states[row]]
-        for start, _end in phase.intervals:
-            after = known[known >= start - 1e-9]
-            if after.size:
-                latencies.append(float(after[0]) - start + lag_s)
+    published = start_publications(results, trace, object_pairs, lag_s)
+    latencies = [
+        at - start
+        for phase in results.phases
+        if (phase.a, phase.b) in objects
+        for (start, _), at in zip(phase.intervals, published[(phase.a, phase.b)], strict=True)
+        if math.isfinite(at)
+    ]
     lines = ["== detection latency (s) of phase starts: publication - dated time"]
     lines.append(f"finger-, hand-object   {lag_s:.2f} (the smoothing lag; provisional events: 0)")
     if latencies:

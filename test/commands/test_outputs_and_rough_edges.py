@@ -18,6 +18,7 @@ from interaction_segmenter.cli import main
 from interaction_segmenter.commands import analyze as analyze_command
 from interaction_segmenter.common import paths
 from interaction_segmenter.io.outputs import out_lock
+from interaction_segmenter.io.scene import load_scene
 
 BAGS = paths.bags_dir()
 ASSEMBLY = BAGS / "assembly_s5_brisk"
@@ -126,3 +127,56 @@ def test_learn_controller_finds_scenes_and_prints_times_since_t0(tmp_path: Path,
     first_row = next(line for line in captured.out.splitlines() if line.strip().startswith("0 "))
     assert first_row.split()[1] == "0.00"
     assert set(metadata["t0_per_bag"]) == {str(b) for b in KINESTHETIC}
+
+
+def test_results_carry_detection_times_and_the_summaries_name_their_rule(
+    tmp_path: Path, capsys
+) -> None:
+    out = tmp_path / "out"
+    labels = BAGS / "assembly_s5_brisk.labels.json"
+    args = ["analyze", "--bag", str(ASSEMBLY), "--labels", str(labels), "--out", str(out)]
+    assert main([*args, "--no-plots", "--no-mcap"]) == 0
+    printed = capsys.readouterr().out
+    assert "transitions matched by the block rule alone" in printed
+    results = json.loads((out / "results.json").read_text())
+    detection = results["metadata"]["detection"]
+    lag = detection["smoothing_lag_s"]
+    published = {(p["a"], p["b"]): p["start_published"] for p in detection["phases"]}
+    objects = set(load_scene(BAGS / "assembly_s5_brisk.scene.yaml").objects)
+    object_latencies = []
+    for phase in results["phases"]:
+        starts = [start for start, _ in phase["intervals"]]
+        times = published[(phase["a"], phase["b"])]
+        if phase["a"] in objects:  # confirmed once the attachment is known, then one lag
+            assert all(t >= s + lag - 1e-9 for t, s in zip(times, starts, strict=True))
+            object_latencies += [t - s for t, s in zip(times, starts, strict=True)]
+        else:  # finger- and hand-object: exactly one smoothing lag after the dated start
+            assert times == pytest.approx([s + lag for s in starts])
+    # The printed table's maximum is the same figure as the file's.
+    assert f"max {max(object_latencies):.2f}" in printed
+    assert "at most 1 s apart" in analyze_command.batch_table([])[0]
+
+
+def test_segmentation_plot_legend_names_every_mode_it_draws(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from interaction_segmenter.control import plots
+
+    legends: dict[str, set[str]] = {}
+    save = plots._save
+
+    def recording_save(figure, path: Path) -> Path:  # type: ignore[no-untyped-def]
+        legends[Path(path).name] = {
+            text.get_text() for axes in figure.axes if axes.get_legend()
+            for text in axes.get_legend().get_texts()
+        }  # fmt: skip
+        return save(figure, path)
+
+    monkeypatch.setattr(plots, "_save", recording_save)
+    out = tmp_path / "ctl"
+    args = ["learn-controller", *(a for b in KINESTHETIC for a in ("--bag", str(b)))]
+    assert main([*args, "--out", str(out)]) == 0
+    demos = json.loads((out / "segments.json").read_text())["demos"]
+    used = {m for d in demos.values() for s in d["segments"] for m in s["axes"].values()}
+    assert "force" in used  # grating presses along z
+    assert used <= legends["segmentation.png"]

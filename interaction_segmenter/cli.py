@@ -50,6 +50,8 @@ register(
     "a C3D, Motive CSV or Vicon CSV take as a bag and a scene skeleton",
 )
 register("labels", "labels", "labels between ELAN (.eaf) / CSV and the suite's JSON files")
+register("echo", "echo", "print the messages of a live topic as YAML (like ros2 topic echo)")
+register("topics", "topics", "list the live graph's topics with types and endpoints")
 register("info", "info", "show versions, paths and the ROS middleware this install uses")
 
 

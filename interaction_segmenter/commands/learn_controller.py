@@ -9,6 +9,9 @@ Writes into DIR:
   controller.json   what controller_node runs (format in control/model_file.py)
   segments.json     per --bag (as given) its segments on its own bag clock, and metadata
                     (schema_version, t0 per bag, the reference demonstration)
+  controller.mcap   one MCAP file for Foxglove: per bag (topics prefixed /NAME/) its end-
+                    effector and object poses and wrench as recorded, and the stiffness of
+                    its segments (CartesianStiffness on /NAME/stiffness at each segment start)
   aligned.png       aligned demonstrations with variance envelopes per reference frame
   criteria.png      C = Var*_win - Var*_trial of position and force per axis and frame
   segmentation.png  reference frame and per-axis variable of interest, psi1 / psi2, theta
@@ -23,10 +26,12 @@ import sys
 from dataclasses import replace
 from pathlib import Path
 
+import numpy as np
 from tqdm import tqdm
 
 from interaction_segmenter.commands.arguments import add_allow_damaged
 from interaction_segmenter.common.errors import UserFacingError
+from interaction_segmenter.common.types import Scene
 from interaction_segmenter.control.demo import DemoInputError
 from interaction_segmenter.control.learn import learn
 from interaction_segmenter.control.model_file import (
@@ -35,11 +40,14 @@ from interaction_segmenter.control.model_file import (
     segments_file,
 )
 from interaction_segmenter.control.recording import demo_from_recording
+from interaction_segmenter.control.segmentation import Segment
 from interaction_segmenter.control.settings import EXTENSIONS, ControlSettings
 from interaction_segmenter.io.bag_reader import read_recording
 from interaction_segmenter.io.labels import results_metadata
 from interaction_segmenter.io.outputs import check_output_dir, staged_outputs, write_text_atomic
 from interaction_segmenter.io.scene import load_scene, scene_next_to
+from interaction_segmenter.io.timeline_file import Extra, bag_prefix, write_timeline
+from interaction_segmenter.io.typestore import project_typestore
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
@@ -142,6 +150,14 @@ def run(args: argparse.Namespace) -> int:
         save_controller(model, staging / "controller.json")
         write_text_atomic(staging / "segments.json", json.dumps(segments, indent=1) + "\n")
         written = [staging / "controller.json", staging / "segments.json"]
+        scenes_of = dict(zip(bags, per_bag_scenes, strict=True))
+        write_timeline(
+            staging / "controller.mcap",
+            [(Path(bag), _input_topics(load_scene(scenes_of[bag]))) for bag in bags],
+            _stiffness_messages(per_demo, model.damping_ratio),
+            allow_damaged=args.allow_damaged,
+        )
+        written.append(staging / "controller.mcap")
         if not args.no_plots:
             from interaction_segmenter.control.plots import plot_all
 
@@ -160,3 +176,41 @@ def run(args: argparse.Namespace) -> int:
         )
     print("wrote " + ", ".join(str(out / p.name) for p in written))
     return 0
+
+
+STIFFNESS = "interaction_segmenter_msgs/msg/CartesianStiffness"
+AXES6 = ("x", "y", "z", "rx", "ry", "rz")
+
+
+def _input_topics(scene: Scene) -> list[str]:
+    streams = (scene.wrench_topic, scene.tactile_topic, scene.tf_topic)
+    return [*(scene.topic_of(b) for b in scene.tracked_bodies), *(t for t in streams if t)]
+
+
+def _stiffness_messages(per_demo: dict[str, list[Segment]], damping_ratio: float) -> list[Extra]:
+    """Each bag's segments as the setpoints controller_node would publish at their starts."""
+    store = project_typestore()
+    types = store.types
+    out: list[Extra] = []
+    for bag, segments in per_demo.items():
+        topic = f"{bag_prefix(Path(bag)) if len(per_demo) > 1 else ''}/stiffness"
+        for index, segment in enumerate(segments):
+            ns = round(segment.t_start * 1e9)
+            header = types["std_msgs/msg/Header"](
+                stamp=types["builtin_interfaces/msg/Time"](
+                    sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000
+                ),
+                frame_id=segment.reference,
+            )
+            message = types[STIFFNESS](
+                header=header,
+                stiffness=np.array([float(segment.stiffness.get(a, 0.0)) for a in AXES6]),
+                damping_ratio=float(damping_ratio),
+                reference_object=segment.reference,
+                axis_mode=np.array(
+                    [1 if segment.modes.get(a) == "force" else 0 for a in AXES6], dtype=np.uint8
+                ),
+                segment_index=index,
+            )
+            out.append((topic, STIFFNESS, ns, bytes(store.serialize_cdr(message, STIFFNESS))))
+    return out

@@ -26,7 +26,7 @@ from interaction_segmenter.io.outputs import atomic_path
 Extra = tuple[str, str, int, bytes]  # topic, ROS type, log time ns, CDR
 
 
-def _prefix(bag: Path) -> str:
+def bag_prefix(bag: Path) -> str:
     name = bag.stem if bag.is_file() else bag.name
     token = "".join(c if c.isalnum() or c == "_" else "_" for c in name) or "bag"
     return f"/{token if not token[0].isdigit() else '_' + token}"
@@ -45,7 +45,7 @@ def write_timeline(
     for bag, topics in bags:
         with opened_selection(bag, None, allow_damaged=allow_damaged) as selection:
             types = {t.name: t.msgtype for t in selection.info.topics if t.name in topics}
-            prefix = _prefix(Path(bag)) if prefixed else ""
+            prefix = bag_prefix(Path(bag)) if prefixed else ""
             for topic, log_ns, data in read_messages(selection, set(types)):
                 messages.append((log_ns, len(messages), prefix + topic, types[topic], data))
     for topic, msgtype, log_ns, data in extra:

@@ -127,6 +127,23 @@ def test_learn_controller_finds_scenes_and_prints_times_since_t0(tmp_path: Path,
     first_row = next(line for line in captured.out.splitlines() if line.strip().startswith("0 "))
     assert first_row.split()[1] == "0.00"
     assert set(metadata["t0_per_bag"]) == {str(b) for b in KINESTHETIC}
+    # controller.mcap: each bag's streams under its name, and its segments' stiffness.
+    demos = json.loads((out / "segments.json").read_text())["demos"]
+    with AnyReader([out / "controller.mcap"]) as reader:
+        topics = {c.topic for c in reader.connections}
+        for bag in KINESTHETIC:
+            assert f"/{bag.name}/ee/pose" in topics and f"/{bag.name}/ft_sensor/wrench" in topics
+            stiffness = [c for c in reader.connections if c.topic == f"/{bag.name}/stiffness"]
+            found = [
+                (ns / 1e9, list(reader.deserialize(raw, c.msgtype).stiffness[:3]))
+                for c, ns, raw in reader.messages(stiffness)
+            ]
+            expected = [
+                (s["t_start"], [s["stiffness"][a] for a in "xyz"])
+                for s in demos[str(bag)]["segments"]
+            ]
+            assert [t for t, _ in found] == pytest.approx([t for t, _ in expected], abs=1e-9)
+            assert [k for _, k in found] == [k for _, k in expected]
 
 
 def test_results_carry_detection_times_and_the_summaries_name_their_rule(

@@ -47,7 +47,11 @@ setup(
         'backports.zstd; python_version < "3.14"',  # results.mcap chunks (io/mcap_file.py)
     ],
     # `analyze --scheduler tcp://host:8786` runs the batch on a Dask cluster.
-    extras_require={"cluster": ["distributed"], "import": ["ezc3d", "pympi-ling"]},
+    extras_require={
+        "cluster": ["distributed"],
+        "import": ["ezc3d", "pympi-ling"],
+        "foxglove": ["foxglove-sdk"],
+    },
     zip_safe=True,
     maintainer="interaction_segmenter developers",
     maintainer_email="interaction-segmenter@example.com",

@@ -52,6 +52,7 @@ register(
 register("labels", "labels", "labels between ELAN (.eaf) / CSV and the suite's JSON files")
 register("echo", "echo", "print the messages of a live topic as YAML (like ros2 topic echo)")
 register("topics", "topics", "list the live graph's topics with types and endpoints")
+register("foxglove", "foxglove", "serve the live graph to Foxglove over its WebSocket protocol")
 register("info", "info", "show versions, paths and the ROS middleware this install uses")
 
 

@@ -139,6 +139,14 @@ def configure(parser: argparse.ArgumentParser) -> None:
         metavar="SECONDS",
         help="how long children get after SIGINT, and again after SIGTERM (default 10)",
     )
+    parser.add_argument(
+        "--foxglove",
+        nargs="?",
+        type=int,
+        const=8765,
+        metavar="PORT",
+        help="also serve the graph to Foxglove on ws://127.0.0.1:PORT (default 8765)",
+    )
 
 
 def suite_for(
@@ -218,6 +226,9 @@ def node_command(
     return tuple(command)
 
 
+FOXGLOVE_NAME = "foxglove"
+
+
 def replay_command(
     bag: Path, rate: float, loop: bool, wait_topics: Sequence[str]
 ) -> tuple[str, ...]:
@@ -278,6 +289,12 @@ def build_children(args: argparse.Namespace, suite: Sequence[SuiteNode] = SUITE)
         if node is CONTROLLER_NODE:
             command = (*command, "-p", f"controller_file:={controller}")
         children.append(ChildSpec(node.name, command))
+    port = getattr(args, "foxglove", None)
+    if port is not None:
+        if not 0 <= port <= 65535:
+            raise UserFacingError(f"--foxglove {port}: a port from 0 to 65535")
+        command = (sys.executable, "-m", "interaction_segmenter.cli", "foxglove", "--port")
+        children.append(ChildSpec(FOXGLOVE_NAME, (*command, str(port))))
     if bag is not None:
         recorded = _bag_topics(bag)
         # Only the topics a started node subscribes to: the replay waits for their subscribers.

@@ -6,7 +6,7 @@ each one exits 0 and writes what the README says it writes.
 
 Which commands: the lines of the README's ``bash`` blocks that start with
 ``.venv/bin/interaction-segmenter`` (continuation lines joined), except the live ones (`run`,
-`replay`, `echo`, `topics`: they need a DDS graph or run until stopped; their tests cover
+`replay`, `echo`, `topics`, `foxglove`: they need a DDS graph or run until stopped; their tests cover
 them). ``make``, ``colcon``, ``ros2`` and ``pip`` lines are for other set-ups.
 
 Inputs the README assumes a user has are made first, in the scratch copy: ``corpus/`` (two
@@ -35,7 +35,7 @@ from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
 PREFIX = ".venv/bin/interaction-segmenter"
-LIVE = {"run", "replay", "echo", "topics"}
+LIVE = {"run", "replay", "echo", "topics", "foxglove"}
 
 
 @dataclass

@@ -34,9 +34,10 @@
   <exec_depend>python3-tqdm</exec_depend>
   <exec_depend>python3-sklearn</exec_depend>
   <!-- rosbags, backports.zstd (rosbags' own dependency, also used for results.mcap),
-       dtaidistance, hmmlearn, threadpoolctl and numba are installed with pip (see README):
-       no rosdep key, or (numba) none of the version we test. The list they come from is
-       pyproject.toml's; test/test_dependencies.py checks that this file agrees. -->
+       dtaidistance, hmmlearn, threadpoolctl, numba, ezc3d, pympi-ling and foxglove-sdk are
+       installed with pip (see README): no rosdep key, or (numba) none of the version we test.
+       The list they come from is pyproject.toml's; test/test_dependencies.py checks that this
+       file agrees. -->
 
   <test_depend>python3-pytest</test_depend>
 

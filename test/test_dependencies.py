@@ -99,7 +99,7 @@ def test_every_imported_third_party_module_is_a_declared_dependency() -> None:
 def test_package_xml_and_the_readme_colcon_line_cover_every_runtime_dependency() -> None:
     tree = ElementTree.parse(REPO / "package.xml")
     declared = {e.text for e in tree.getroot() if e.tag in ("exec_depend", "depend")}
-    readme = (REPO / "README.md").read_text(encoding="utf-8")
+    readme = (REPO / "README.md").read_text(encoding="utf-8").replace("\\\n", " ")
     pip_installs = [
         line.split("#")[0].split(" install ", 1)[1]
         for line in readme.splitlines()

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import math
 import os
 import sys
 from collections.abc import Callable
@@ -31,6 +32,7 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
+from interaction_segmenter.commands.arguments import add_allow_damaged
 from interaction_segmenter.common import paths
 from interaction_segmenter.common.errors import UserFacingError
 from interaction_segmenter.common.frames import tracks_from_samples
@@ -45,8 +47,8 @@ from interaction_segmenter.io.labels import (
     results_metadata,
     save_results,
 )
-from interaction_segmenter.io.outputs import check_output_dir, write_text_atomic
-from interaction_segmenter.io.scene import load_scene, scene_next_to
+from interaction_segmenter.io.outputs import check_output_dir, staged_outputs, write_text_atomic
+from interaction_segmenter.io.scene import load_scene, load_scene_for_phases, scene_next_to
 from interaction_segmenter.phases.analysis import PhaseTrace, analyze_tracks
 from interaction_segmenter.phases.constraint_messages import constraint_array_bytes
 from interaction_segmenter.phases.foxglove_layout import foxglove_layout_json
@@ -61,6 +63,7 @@ from interaction_segmenter.phases.reporting import (
     evaluation_report,
     ratio,
     results_table,
+    start_publications,
 )
 from interaction_segmenter.phases.results_bag import (
     ResultsContent,
@@ -78,6 +81,7 @@ from interaction_segmenter.phases.settings import (
 )
 
 # No tqdm monitor thread: analyze forks only from a single-threaded process (common.forked).
+# The bars are drawn only on a terminal (disable=None): a redirected log gets no "\r" lines.
 tqdm.monitor_interval = 0
 
 
@@ -149,6 +153,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
         help="a bag whose header stamps jump: analyse each part between the jumps on its own "
         "(OUT/segment_K/), as the live node starts afresh at each jump",
     )
+    add_allow_damaged(parser)
 
 
 @dataclasses.dataclass
@@ -183,11 +188,12 @@ def analyze_bag(
     progress: Any = None,
     processes: int = 1,
     decoder: str = "model",
+    allow_damaged: bool = False,
 ) -> Analysis:
     """Read and analyse one bag; `processes` > 1 splits its pairs over that many processes;
     `decoder`: a preset of `DECODER_PRESETS`."""
     settings = node_settings(params_file)
-    scene = load_scene(scene_path)
+    scene = load_scene_for_phases(scene_path)
     model = decoder_preset(prepare_model(model_path, settings), decoder)
     step = progress or (lambda label: None)
 
@@ -197,6 +203,7 @@ def analyze_bag(
         scene,
         stamps=settings["stamp_source"],
         clock=frame_clock(scene, settings),
+        allow_damaged=allow_damaged,
         max_stamp_jump_s=settings["max_stamp_jump"],
         expected_frame_id=settings["expected_frame_id"],
     )
@@ -227,16 +234,18 @@ def analyze_segments(
     params_file: Path | None = None,
     processes: int = 1,
     decoder: str = "model",
+    allow_damaged: bool = False,
 ) -> list[Analysis]:
     """`analyze_bag` for a bag whose header stamps jump: one analysis per segment between the
     jumps (`--split-on-time-jump`), as the live node starts afresh at each."""
     settings = node_settings(params_file)
-    scene = load_scene(scene_path)
+    scene = load_scene_for_phases(scene_path)
     model = decoder_preset(prepare_model(model_path, settings), decoder)
     recordings, report = read_segments(
         bag,
         scene,
         stamps=settings["stamp_source"],
+        allow_damaged=allow_damaged,
         max_stamp_jump_s=settings["max_stamp_jump"],
         expected_frame_id=settings["expected_frame_id"],
     )
@@ -313,16 +322,32 @@ def write_outputs(
     mcap: bool = True,
     processes: int = 1,
 ) -> list[Path]:
-    out.mkdir(parents=True, exist_ok=True)
+    names = ["results.json", *(["results.mcap", "foxglove_layout.json"] if mcap else [])]
+    for name in names:
+        if (out / name).exists() and not force:
+            raise UserFacingError(f"{out / name} exists (use --force to overwrite)")
+    # Everything is written into a staging folder first and moved into `out` only when all of
+    # it is written: a full disk leaves the previous results whole (io/outputs.py).
+    with staged_outputs(out) as staging:
+        written = _write_outputs_into(analysis, staging, labels, plots, mcap, processes)
+    return [out / path.name for path in written]
+
+
+def _write_outputs_into(
+    analysis: Analysis,
+    out: Path,
+    labels: Results | None,
+    plots: bool,
+    mcap: bool,
+    processes: int,
+) -> list[Path]:
     written = [out / "results.json"]
     if mcap:
         written += [out / "results.mcap", out / "foxglove_layout.json"]
-    for path in written:
-        if path.exists() and not force:
-            raise UserFacingError(f"{path} exists (use --force to overwrite)")
     extra: list[Path] = []
 
     def other_outputs() -> None:
+        analysis.results.metadata["detection"] = detection_metadata(analysis)
         save_results(analysis.results, written[0])
         if mcap:
             write_text_atomic(written[2], foxglove_layout_json(analysis.scene, analysis.frame_id))
@@ -340,6 +365,27 @@ def write_outputs(
             write_results_mcap(analysis, written[1])
     written += extra
     return written
+
+
+def detection_metadata(analysis: Analysis) -> dict[str, Any]:
+    """When the live node would confirm each phase start (results.json metadata.detection)."""
+    object_pairs = [analysis.trace.pairs[int(k)] for k in analysis.layout.object_pairs]
+    lag = analysis.model.smoothing_lag_s
+    published = start_publications(analysis.results, analysis.trace, object_pairs, lag)
+    return {
+        "what": "per phase, the time (bag clock) the live node confirms each interval's start: "
+        "the dated start plus the smoothing lag, for object pairs once the attachment is known; "
+        "null if never",
+        "smoothing_lag_s": float(lag),
+        "phases": [
+            {
+                "a": a,
+                "b": b,
+                "start_published": [t if math.isfinite(t) else None for t in times],
+            }
+            for (a, b), times in published.items()
+        ],
+    }
 
 
 def results_content(analysis: Analysis) -> ResultsContent:
@@ -411,6 +457,7 @@ class BagJob:
     mcap: bool = True
     processes: int = 1
     decoder: str = "model"
+    allow_damaged: bool = False
 
 
 def processes_per_bag(requested: int | None, workers: int, cluster: bool) -> int:
@@ -513,6 +560,7 @@ def batch_jobs(args: argparse.Namespace) -> list[BagJob]:
                     args.processes, 1 if single else args.workers, bool(args.scheduler)
                 ),
                 args.decoder,
+                args.allow_damaged,
             )
         )
     return jobs
@@ -548,6 +596,7 @@ def analyze_job(job: BagJob) -> BagSummary:
             job.params_file,
             processes=job.processes,
             decoder=job.decoder,
+            allow_damaged=job.allow_damaged,
         )
         _check_times(labels, analysis, job)
         write_outputs(analysis, job.out, labels, job.plots, job.force, job.mcap, job.processes)
@@ -577,8 +626,9 @@ def analyze_job(job: BagJob) -> BagSummary:
 def batch_table(summaries: list[BagSummary]) -> list[str]:
     """One row per bag; precision / recall per bag and over all (matches <= 1 s apart)."""
     lines = [
+        f"transitions scored with matches at most {MAX_OFFSET_S:g} s apart (precision P, recall R)",
         f"{'bag':28s} {'frames':>7s} {'s':>7s} {'hand ph':>7s} {'obj ph':>6s} {'constr':>6s} "
-        f"{'hand P':>6s} {'hand R':>6s} {'obj P':>6s} {'obj R':>6s}"
+        f"{'hand P':>6s} {'hand R':>6s} {'obj P':>6s} {'obj R':>6s}",
     ]
     totals = {kind: TransitionScore() for kind in ("hand", "object")}
     for row in summaries:
@@ -636,7 +686,9 @@ def run_batch(args: argparse.Namespace, jobs: list[BagJob]) -> int:
     summaries: dict[str, BagSummary] = {}
     try:
         futures = [executor.submit(analyze_job, job) for job in jobs]
-        with tqdm(total=len(jobs), desc="analyze", unit="bag", file=sys.stderr) as bar:
+        with tqdm(
+            total=len(jobs), desc="analyze", unit="bag", file=sys.stderr, disable=None
+        ) as bar:
             for future in as_completed(futures):
                 summary = future.result()
                 summaries[summary.name] = summary
@@ -649,10 +701,10 @@ def run_batch(args: argparse.Namespace, jobs: list[BagJob]) -> int:
     ordered = [summaries[job.name] for job in jobs]
     table = batch_table(ordered)
     print("\n".join(table))
-    (args.out / "summary.txt").write_text("\n".join(table) + "\n", encoding="utf-8")
-    (args.out / "summary.json").write_text(
+    write_text_atomic(args.out / "summary.txt", "\n".join(table) + "\n")
+    write_text_atomic(
+        args.out / "summary.json",
         json.dumps([dataclasses.asdict(row) for row in ordered], indent=1) + "\n",
-        encoding="utf-8",
     )
     print(f"wrote {args.out / 'summary.txt'} and one results folder per bag")
     return 2 if any(row.error for row in ordered) else 0
@@ -677,7 +729,7 @@ def run(args: argparse.Namespace) -> int:
     job = jobs[0]
     labels = checked_labels(job)
     stages = ["reading the bag", "phases and constraints", "writing results"]
-    with tqdm(total=len(stages), desc="analyze", unit="step", file=sys.stderr) as bar:
+    with tqdm(total=len(stages), desc="analyze", unit="step", file=sys.stderr, disable=None) as bar:
 
         def progress(label: str) -> None:
             # analyze_tracks reports its stages too: they only rename the current step.
@@ -686,7 +738,14 @@ def run(args: argparse.Namespace) -> int:
             bar.set_postfix_str(label)
 
         analysis = analyze_bag(
-            job.scene, job.bag, job.model, job.params_file, progress, job.processes, job.decoder
+            job.scene,
+            job.bag,
+            job.model,
+            job.params_file,
+            progress,
+            job.processes,
+            decoder=job.decoder,
+            allow_damaged=job.allow_damaged,
         )
         _check_times(labels, analysis, job)
         progress("writing results")
@@ -699,6 +758,10 @@ def run(args: argparse.Namespace) -> int:
     if labels is not None:
         times = analysis.tracks.times
         span = (float(times[0]), float(times[-1]) - analysis.model.smoothing_lag_s)
+        print(
+            "scoring: transitions matched by the block rule alone (Baisero et al.); the "
+            f"batch summary and `evaluate` match them at most {MAX_OFFSET_S:g} s apart"
+        )
         print(evaluation_report(analysis.results, labels, analysis.scene, span))
     object_pairs = [analysis.trace.pairs[int(k)] for k in analysis.layout.object_pairs]
     print()
@@ -720,7 +783,13 @@ def run_segments(args: argparse.Namespace, jobs: list[Any]) -> int:
     job = jobs[0]
     labels = checked_labels(job)
     analyses = analyze_segments(
-        job.scene, job.bag, job.model, job.params_file, job.processes, job.decoder
+        job.scene,
+        job.bag,
+        job.model,
+        job.params_file,
+        job.processes,
+        decoder=job.decoder,
+        allow_damaged=job.allow_damaged,
     )
     print(analyses[0].read_summary)
     for index, analysis in enumerate(analyses):

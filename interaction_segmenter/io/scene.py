@@ -81,6 +81,7 @@ KNOWN_KEYS = (
     "end_effector",
     "pose_type",
 )
+NO_PAIRS = "the scene has no pair of bodies for interaction phases"
 OPTIONAL_TOPIC_KEYS = ("wrench_topic", "tactile_topic", "joint_state_topic", "tf_topic")
 
 
@@ -157,10 +158,30 @@ def _body_list(value: object, source: str, field_path: str) -> tuple[str, ...]:
     return tuple(_body_name(v, source, f"{field_path}[{i}]") for i, v in enumerate(value))
 
 
-def _topic(value: object, source: str, field_path: str) -> str:
+# A ROS 2 topic name (relative, absolute or private), after "{body}" is filled in: tokens of
+# letters, digits and _ that do not start with a digit, joined by single slashes. rclpy
+# raises InvalidTopicNameException (a traceback) on anything else, so it is refused here,
+# where the live node and the offline reader both read the scene.
+TOPIC_NAME = re.compile(r"(~/|/)?[A-Za-z_][A-Za-z0-9_]*(/[A-Za-z_][A-Za-z0-9_]*)*")
+
+
+def _topic(value: object, source: str, field_path: str, check_name: bool = True) -> str:
     if not isinstance(value, str) or not value.strip():
         raise field_error(source, field_path, f"expected a topic name, got {value!r}")
+    if check_name:
+        _check_topic_name(value, source, field_path)
     return value
+
+
+def _check_topic_name(value: str, source: str, field_path: str) -> None:
+    example = value.replace("{body}", "body")
+    if not TOPIC_NAME.fullmatch(example):
+        raise field_error(
+            source,
+            field_path,
+            f"{value!r} is not a valid ROS topic name (tokens of letters, digits and _, not "
+            "starting with a digit, joined by single '/'; no '..', '//' or trailing '/')",
+        )
 
 
 def _unknown_key_note(source: str, key: object) -> str:
@@ -203,7 +224,7 @@ def parse_scene(data: Mapping[str, Any], source: str) -> tuple[Scene, list[str]]
 
     if "pose_topic" not in data:
         raise field_error(source, "pose_topic", 'missing (e.g. "/mocap/{body}/pose")')
-    pose_topic = _topic(data["pose_topic"], source, "pose_topic")
+    pose_topic = _topic(data["pose_topic"], source, "pose_topic", check_name=False)
     if "{body}" not in pose_topic:
         raise field_error(source, "pose_topic", f'{pose_topic!r} must contain "{{body}}"')
     try:
@@ -212,6 +233,7 @@ def parse_scene(data: Mapping[str, Any], source: str) -> tuple[Scene, list[str]]
         raise field_error(
             source, "pose_topic", f'{pose_topic!r}: only the placeholder "{{body}}" is allowed'
         ) from error
+    _check_topic_name(pose_topic, source, "pose_topic")
 
     hands_data = data.get("hands") or {}
     if not isinstance(hands_data, dict):
@@ -309,16 +331,29 @@ def parse_scene(data: Mapping[str, Any], source: str) -> tuple[Scene, list[str]]
     for_other_methods = scene.glove_body or scene.end_effector or scene.joint_state_topic
     no_pairs = not (scene.fingers and scene.objects) and len(scene.objects) < 2
     if no_pairs and not (for_other_methods or scene.wrench_topic):
-        notes.append(
-            f"{source}: the scene has no pair of bodies for interaction phases (it needs a "
-            "finger and an object, or two objects)"
-        )
+        notes.append(f"{source}: {NO_PAIRS} (it needs a finger and an object, or two objects)")
     return scene, notes
 
 
 def read_scene(path: str | Path) -> tuple[Scene, list[str]]:
     """Load a scene file; return it with the warnings instead of issuing them."""
     return parse_scene(load_yaml_mapping(path), str(path))
+
+
+def load_scene_for_phases(path: str | Path) -> Scene:
+    """`load_scene` for interaction phases: a scene without a pair of bodies is an error
+    (naming the keys it ignored, e.g. a misspelt ``objects``), not an empty analysis."""
+    scene, notes = read_scene(path)
+    issue_warnings([note for note in notes if NO_PAIRS not in note])
+    if any(NO_PAIRS in note for note in notes) or not (
+        (scene.fingers and scene.objects) or len(scene.objects) >= 2
+    ):
+        ignored = [note.split(": ", 1)[1] for note in notes if "unknown key ignored" in note]
+        hint = f"; {'; '.join(ignored)}" if ignored else ""
+        raise FileFormatError(
+            f"{path}: {NO_PAIRS} (it needs a finger and an object, or two objects){hint}"
+        )
+    return scene
 
 
 def load_scene(path: str | Path) -> Scene:

@@ -62,7 +62,13 @@ def configure(parser: argparse.ArgumentParser) -> None:
         choices=EXTENSIONS,
         default=None,
         help="extra candidates: torque (rotational axes: orientation vs torque), velocity (a "
-        "third mode per axis)",
+        "third mode per axis, per segment), tactile (the tactile sum may decide a press for force)",
+    )
+    parser.add_argument(
+        "--force-prior",
+        action="store_true",
+        help="the old task prior: force is a candidate only above 1.5 N along an axis the tool "
+        "moves slower than 0.03 m/s along (off by default; docs/control.md measures it)",
     )
     parser.add_argument("--rate", type=float, help="resampling rate in Hz (default 50)")
     parser.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
@@ -85,6 +91,8 @@ def run(args: argparse.Namespace) -> int:
             settings = replace(settings, normalisation=args.normalisation)
         if args.extension:
             settings = replace(settings, extensions=tuple(dict.fromkeys(args.extension)))
+        if args.force_prior:
+            settings = replace(settings, force_prior=True)
         if args.rate is not None:
             settings = replace(settings, rate_hz=args.rate)
     except ValueError as error:
@@ -113,12 +121,12 @@ def run(args: argparse.Namespace) -> int:
         raise UserFacingError(str(error)) from None
     finally:
         steps.close()
-    for demo in learned.demos:
+    for demo in learned.sources or learned.demos:
         for reason, count in demo.dropped.items():
             print(f"warning: {demo.name}: {count} samples dropped ({reason})", file=sys.stderr)
 
     out.mkdir(parents=True, exist_ok=True)
-    model = model_from_learned(learned, bags[learned.reference_demo])
+    model = model_from_learned(learned, bags[learned.reference_source])
     save_controller(model, out / "controller.json")
     per_demo = {bag: learned.demo_segments(i) for i, bag in enumerate(bags)}
     write_text_atomic(out / "segments.json", json.dumps(segments_file(per_demo), indent=1) + "\n")
@@ -127,7 +135,12 @@ def run(args: argparse.Namespace) -> int:
         from interaction_segmenter.control.plots import plot_all
 
         written.extend(plot_all(learned, out))
-    print(f"reference demonstration: {bags[learned.reference_demo]}")
+    print(f"reference demonstration: {bags[learned.reference_source]}")
+    if learned.units:
+        print(
+            f"repetitive: {len(learned.units)} repetitions (one contact each) of {len(bags)} "
+            "demonstrations are the trials; the segments below are one repetition's"
+        )
     print(
         f"{'segment':>7} {'t_start':>8} {'t_end':>8} {'reference':>10}  x y z   stiffness x/y/z N/m"
     )

@@ -30,7 +30,8 @@ from interaction_segmenter.control.parameters import (
     frame_parameters,
     nominal_orientations,
 )
-from interaction_segmenter.control.segmentation import Segment, Segmentation, segment
+from interaction_segmenter.control.repetition import Unit, cut, units_of
+from interaction_segmenter.control.segmentation import Evidence, Segment, Segmentation, segment
 from interaction_segmenter.control.settings import ControlSettings
 from interaction_segmenter.control.stiffness import segment_stiffness, stiffness_profile
 
@@ -91,12 +92,46 @@ def raw_features(
     return np.stack(columns, axis=-1)
 
 
+def rest_noise(frames: Sequence[DemoFrames], rest_s: float) -> tuple[float, float]:
+    """The noise floor, from the data: the variance of one force component and of one velocity
+    component over the first `rest_s` of every demonstration (a demonstration starts at rest,
+    the same stretch the wrench bias is taken from), averaged. At least 2 frames are used."""
+    force, velocity = [], []
+    for f in frames:
+        n = max(2, round(float(rest_s / (f.times[1] - f.times[0]))) + 1) if f.n_frames > 1 else 1
+        force.append(f.force[:n].var(axis=0).mean())
+        velocity.append(frame_velocity(f)[:n].var(axis=0).mean())
+    return float(np.mean(force)), float(np.mean(velocity))
+
+
+def evidence_of(
+    aligned: FloatArray, criterion: Criterion, noise: tuple[float, float], settings: ControlSettings
+) -> Evidence:
+    """What the segmentation decides from, besides C: means and trial variances of force and
+    velocity in every frame, the raw variances, the noise floor (force, velocity) and the
+    options."""
+    force, velocity = aligned[..., 4:7], aligned[..., 13:16]
+    return Evidence(
+        force.mean(axis=0),
+        force.var(axis=0),
+        velocity.mean(axis=0),
+        velocity.var(axis=0),
+        noise[0],
+        noise[1],
+        criterion.var_win,
+        criterion.var_trial,
+        (settings.contact_force_n, settings.contact_speed_mps) if settings.force_prior else None,
+        per_episode=settings.mode_decision == "episode",
+        frame_trace=settings.frame_choice == "trace",
+    )
+
+
 @dataclass
 class Learned:
     settings: ControlSettings
     references: tuple[str, ...]
     reference_demo: int
-    demos: list[DemoFrames]
+    demos: list[DemoFrames]  # the trials: the input demonstrations, or their repetitions
     features: AlignmentFeatures
     reference_features: FloatArray  # (T, F) normalised rows of the reference demonstration
     paths: list[IntArray]  # per demo (L, 2): reference index, demo index
@@ -108,16 +143,40 @@ class Learned:
     stiffness: FloatArray  # (T, 6)
     force_models: list[ForceModel]
     nominal: dict[str, FloatArray]
+    sources: list[DemoFrames] | None = None  # the input demonstrations, resampled
+    units: list[Unit] | None = None  # per trial (demonstration, first, end frame) if cut
 
     @property
     def times(self) -> FloatArray:
         return self.demos[self.reference_demo].times
 
-    def demo_segments(self, index: int) -> list[Segment]:
-        """The segments with their times on demonstration `index`'s own clock."""
+    @property
+    def reference_source(self) -> int:
+        """The input demonstration the reference trial comes from."""
+        return self.units[self.reference_demo][0] if self.units else self.reference_demo
+
+    def trial_segments(self, trial: int) -> list[Segment]:
         return map_segments(
-            self.segmentation.segments, self.paths[index], self.times, self.demos[index].times
+            self.segmentation.segments, self.paths[trial], self.times, self.demos[trial].times
         )
+
+    def demo_segments(self, index: int) -> list[Segment]:
+        """The segments with their times on input demonstration `index`'s own clock (its
+        repetitions' segments joined: a segment that runs on across a cut is one)."""
+        if not self.units:
+            return self.trial_segments(index)
+        joined: list[Segment] = []
+        for trial, (d, _, _) in enumerate(self.units):
+            if d != index:
+                continue
+            for s in self.trial_segments(trial):
+                if joined and joined[-1].reference == s.reference and joined[-1].modes == s.modes:
+                    joined[-1].t_end = s.t_end
+                    continue
+                if joined:
+                    joined[-1].t_end = s.t_start  # the cut: one frame's gap closed
+                joined.append(s)
+        return joined
 
 
 def map_segments(
@@ -153,6 +212,14 @@ def learn(
                 f"{list(objects)}"
             )
     references = (WORLD, *objects)
+    noise = rest_noise(frames, settings.bias_window_s)  # on the whole demonstrations: at rest
+    sources = frames
+    units = None
+    if settings.repetitions == "auto":
+        units = units_of(frames, noise[0], settings.frames(settings.mode_window_s))
+    if units is not None:
+        frames = [cut(sources[d], a, b, k) for k, (d, a, b) in enumerate(units)]
+        step(f"{len(units)} repetitions of {len(sources)} demonstrations are the trials")
 
     raw = [
         raw_features(f.ee_positions, frame_velocity(f), f.force, f.objects, objects) for f in frames
@@ -181,21 +248,19 @@ def learn(
         aligned, settings.frames(settings.variance_window_s), settings.normalisation
     )
     mean_force = aligned[..., 4:7].mean(axis=0)  # (T, R, 3) F in every frame
-    mean_velocity = aligned[..., 13:16].mean(axis=0)  # (T, R, 3) V in every frame
     times = frames[reference].times
+    evidence = evidence_of(aligned, criterion, noise, settings)
     segmentation = segment(
         times,
         criterion.criterion,
         references,
-        mean_force,
-        mean_velocity,
-        contact_force_n=settings.contact_force_n,
-        contact_speed=settings.contact_speed_mps,
+        evidence,
         reference_window=settings.frames(settings.reference_window_s),
         mode_window=settings.frames(settings.mode_window_s),
         merge_tolerance_s=settings.merge_tolerance_s,
         min_segment_s=settings.min_segment_s,
         extensions=settings.extensions,
+        open_ends=units is not None,
     )
     lam, stiffness = stiffness_profile(
         criterion.criterion, segmentation.reference_index, settings, segmentation.force_allowed
@@ -209,6 +274,8 @@ def learn(
         references=references,
         reference_demo=reference,
         demos=frames,
+        sources=sources,
+        units=units,
         features=features,
         reference_features=rows[reference],
         paths=paths,

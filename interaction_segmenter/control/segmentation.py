@@ -65,32 +65,86 @@ def candidates(extensions: tuple[str, ...]) -> tuple[str, ...]:
 _LETTER = {"position": "P", "force": "F", "velocity": "V"}
 
 
+SIGNIFICANCE = 3.0  # a mean is "consistently non-zero" when it exceeds 3 of its standard errors
+
+
+def consistent(mean: FloatArray, trial_var: FloatArray, noise_var: float) -> NDArray[np.bool_]:
+    """Where every demonstration pushes (or moves) the same way along an axis: the mean over
+    the demonstrations exceeds SIGNIFICANCE times both the spread across them and the sensor's
+    own noise at rest (estimated from the data). No task constant: a zero force is no candidate
+    (it repeats trivially but nothing is pressed), a force whose sign or size differs between
+    demonstrations is no regulated force."""
+    spread = np.sqrt(np.maximum(trial_var, 0.0) + noise_var)
+    return np.asarray(np.abs(mean) > SIGNIFICANCE * spread)
+
+
 def pressing(
     mean_force: FloatArray,
-    mean_velocity: FloatArray,
-    threshold: float,
-    max_speed: float,
+    candidate: NDArray[np.bool_],
+    floor: float,
     window: int,
 ) -> NDArray[np.bool_]:
-    """Where the demonstrations press steadily along an axis: |mean force| above `threshold`
-    while the end effector does not move along it (|mean velocity| below `max_speed`), for at
-    least `window` frames (a morphological opening). A force along an axis the tool moves along
-    (friction against a stroke) is a reaction to motion on a position axis, not a regulated
-    force. Each region found then extends over the connected stretch where |mean force| is
-    above half the region's median (its plateau): the edges sit in the middle of the force's
-    rise and fall, whatever the contact force."""
+    """Episodes where force is a candidate: `candidate` for at least `window` frames (a
+    morphological opening), each extended over the connected stretch where |mean force| is
+    above half the episode's median (its plateau) and above `floor`: the edges sit in the
+    middle of the force's rise and fall, whatever the contact force."""
     magnitude = np.abs(mean_force)
-    above = (magnitude > threshold) & (np.abs(mean_velocity) < max_speed)
     structure = np.ones(max(1, window), dtype=bool)
-    steady = binary_opening(above, structure=structure) & above
+    steady = binary_opening(candidate, structure=structure) & candidate
     labels, n_regions = label(steady)
     out = np.zeros_like(steady)
     for region in range(1, n_regions + 1):
         inside = labels == region
         plateau = float(np.median(magnitude[inside]))
-        half = magnitude > max(threshold, 0.5 * plateau)
+        half = magnitude > max(floor, 0.5 * plateau)
         out |= binary_propagation(inside & half, mask=half)
     return np.asarray(out)
+
+
+def task_prior(
+    mean_force: FloatArray, mean_velocity: FloatArray, force_n: float, speed: float
+) -> NDArray[np.bool_]:
+    """The optional task prior (``force_prior``): |mean force| above `force_n` while the tool
+    does not move along the axis (|mean velocity| below `speed`)."""
+    return np.asarray((np.abs(mean_force) > force_n) & (np.abs(mean_velocity) < speed))
+
+
+@dataclass
+class Evidence:
+    """Per frame of the reference clock and every reference frame (T, R, 3): the mean over the
+    aligned demonstrations and the variance across them of force and velocity, and the noise
+    variances at rest of one force component and one velocity component."""
+
+    mean_force: FloatArray
+    var_force: FloatArray
+    mean_velocity: FloatArray
+    var_velocity: FloatArray
+    force_noise_var: float
+    velocity_noise_var: float
+    var_win: FloatArray  # (T, R, V) raw window variance of every parameter
+    var_trial: FloatArray  # (T, R, V) raw trial variance
+    prior: tuple[float, float] | None = None  # (force N, speed m/s): the old gate, off
+    per_episode: bool = True  # force vs position decided once per pressing episode (below)
+    frame_trace: bool = True  # reference frame from the trace over x, y, z (below)
+
+
+def episode_prefers_force(
+    var_win: FloatArray, var_trial: FloatArray, episode: NDArray[np.bool_], margin: int
+) -> bool:
+    """Force or position on one axis for one pressing episode: the criterion
+    C = Var*_win - Var*_trial of each (columns 0 = position, 1 = force; rows = time), both
+    variances divided by the largest window variance the variable reaches around the episode
+    (the episode widened by `margin` frames on each side: entering the contact, the force steps
+    up and the position comes to rest). The scale is the variable's own change at this contact,
+    not its largest change anywhere in the task (a long reach elsewhere would make any height
+    difference at the contact look small). Force where its mean C over the episode is larger:
+    it repeats across demonstrations better than the position does, relative to how each
+    changes here."""
+    idx = np.flatnonzero(episode)
+    lo, hi = max(0, idx[0] - margin), min(len(episode), idx[-1] + 1 + margin)
+    scale = np.maximum(var_win[lo:hi].max(axis=0), 1e-300)
+    c = (var_win[episode] - var_trial[episode]) / scale
+    return bool(c[:, 1].mean() > c[:, 0].mean())
 
 
 def episode_majority(labels: IntArray, allowed_force: NDArray[np.bool_], n_labels: int) -> IntArray:
@@ -168,16 +222,14 @@ def segment(
     times: FloatArray,
     criterion: FloatArray,
     references: tuple[str, ...],
-    mean_force: FloatArray,
-    mean_velocity: FloatArray,
+    evidence: Evidence,
     *,
-    contact_force_n: float,
-    contact_speed: float,
     reference_window: int,
     mode_window: int,
     merge_tolerance_s: float,
     min_segment_s: float,
     extensions: tuple[str, ...],
+    open_ends: bool = False,
 ) -> Segmentation:
     n = len(times)
     # Reference frame: the three translational axes vote for the frame with the largest C(P).
@@ -188,8 +240,17 @@ def segment(
     # Each axis votes with its margin over the runner-up: an axis along which the frames do not
     # differ (z of objects lying on the same table) must not decide by the order of the names.
     margin = ordered[:, -1, :] - ordered[:, -2, :] if len(references) > 1 else np.ones((n, 3))
-    for a in range(len(AXES)):
-        votes[np.arange(n), best[:, a]] += margin[:, a]
+    if evidence.frame_trace:
+        # Rotation-invariant: the trace of the position's trial covariance in each frame (the
+        # window variance's trace is the same in every frame of a static object), so the frame
+        # in which the motion repeats best wins whatever the objects' orientation.
+        p = [VARIABLE_INDEX["P" + a] for a in AXES]
+        trace = evidence.var_trial[:, :, p].sum(axis=2)
+        votes = -trace / np.maximum(evidence.var_win[:, :, p].sum(axis=2).max(), 1e-300)
+        position = np.repeat(votes[:, :, None], 3, axis=2)
+    else:
+        for a in range(len(AXES)):
+            votes[np.arange(n), best[:, a]] += margin[:, a]
     reference_index = window_votes(votes, reference_window)
     psi1_index = []
     for k in changes(reference_index):
@@ -203,21 +264,64 @@ def segment(
     psi2_index: list[int] = []
     frames_t = np.arange(n)
     force_allowed = np.zeros((n, 3), dtype=bool)
+
+    def chosen(values: FloatArray, a: int) -> FloatArray:
+        return np.asarray(values[frames_t, reference_index, a])
+
+    dominant = np.argmax(np.abs(evidence.mean_force[frames_t, reference_index]), axis=1)
+    velocity_scores: dict[str, FloatArray] = {}  # axis -> C(V) - C(P) where moving
     for a, axis in enumerate(AXES):
-        allowed = pressing(
-            mean_force[frames_t, reference_index, a],
-            mean_velocity[frames_t, reference_index, a],
-            contact_force_n,
-            contact_speed,
-            mode_window,
-        )
+        force = chosen(evidence.mean_force, a)
+        if evidence.prior is None:
+            candidate = consistent(force, chosen(evidence.var_force, a), evidence.force_noise_var)
+            # ... and the largest component of the mean force: with one contact and a friction
+            # coefficient below 1 the friction along a stroke never exceeds the pressing force.
+            candidate &= dominant == a
+            floor = SIGNIFICANCE * float(np.sqrt(evidence.force_noise_var))
+        else:
+            candidate = task_prior(force, chosen(evidence.mean_velocity, a), *evidence.prior)
+            floor = evidence.prior[0]
+        allowed = pressing(force, candidate, floor, mode_window)
         force_allowed[:, a] = allowed
-        moving = np.abs(mean_velocity[frames_t, reference_index, a]) >= contact_speed
+        moving = consistent(
+            chosen(evidence.mean_velocity, a),
+            chosen(evidence.var_velocity, a),
+            evidence.velocity_noise_var,
+        )
         scores = candidate_scores(criterion, reference_index, allowed, axis, names, moving)
-        labels = window_majority(np.argmax(scores, axis=1), len(names), mode_window)
-        labels = episode_majority(labels, allowed, len(names))
+        if evidence.per_episode:
+            # Position until a pressing episode says force; velocity, a description of the same
+            # motion, is chosen per segment below and makes no segmentation point of its own.
+            labels = np.full(n, names.index("position"), dtype=np.intp)
+            velocity_scores[axis] = np.where(moving, scores[:, -1] - scores[:, 0], np.nan)
+            pair = [VARIABLE_INDEX["P" + axis], VARIABLE_INDEX["F" + axis]]
+            win = evidence.var_win[frames_t, reference_index][:, pair]
+            trial = evidence.var_trial[frames_t, reference_index][:, pair]
+            episodes, n_episodes = label(allowed)
+            pressure = [VARIABLE_INDEX["P" + axis], VARIABLE_INDEX["tactile"]]
+            for e in range(1, n_episodes + 1):
+                inside = episodes == e
+                # tactile: the contact pressure (frame-free) may speak for force too; it makes
+                # no episode of its own, so it cannot add a segmentation point.
+                if episode_prefers_force(win, trial, inside, mode_window) or (
+                    "tactile" in extensions
+                    and episode_prefers_force(
+                        evidence.var_win[frames_t, reference_index][:, pressure],
+                        evidence.var_trial[frames_t, reference_index][:, pressure],
+                        inside,
+                        mode_window,
+                    )
+                ):
+                    labels[inside] = names.index("force")
+        else:
+            labels = window_majority(np.argmax(scores, axis=1), len(names), mode_window)
+            labels = episode_majority(labels, allowed, len(names))
         refined = []
+        force_label = names.index("force")
         for k in changes(labels):
+            if evidence.per_episode and force_label in (labels[k], labels[k - 1]):
+                refined.append(int(k))  # an episode edge: the middle of the force's rise or fall
+                continue
             gain = scores[:, labels[k]] - scores[:, labels[k - 1]]
             refined.append(refine_change(gain, int(k), mode_window // 2))
         labels = _relabel(labels, refined)
@@ -232,20 +336,18 @@ def segment(
             ],
             axis=1,
         )
-        if len(rotation_names) > 1:
-            contact = (
-                np.linalg.norm(mean_force[frames_t, reference_index], axis=1) > contact_force_n
-            )
-            scores[~contact, 1] = GATED
+        if len(rotation_names) > 1:  # torque competes where some axis is pressed
+            scores[~force_allowed.any(axis=1), 1] = GATED
         labels = window_majority(np.argmax(scores, axis=1), len(rotation_names), mode_window)
         modes["r" + axis] = [rotation_names[i] for i in labels]
 
     psi1 = [float(times[k]) for k in psi1_index]
     psi2 = [float(times[k]) for k in psi2_index]
     merged = merge_points(psi1 + psi2, merge_tolerance_s)
-    boundaries = [
-        b for b in merged if b - times[0] >= min_segment_s and times[-1] - b >= min_segment_s
-    ]
+    # open_ends: the clock is one repetition, whose first and last segments continue into the
+    # neighbouring repetitions: they may be short here.
+    end_gap = 0.0 if open_ends else min_segment_s
+    boundaries = [b for b in merged if b - times[0] >= end_gap and times[-1] - b >= end_gap]
     boundaries = _drop_short(boundaries, min_segment_s)
     edges = [float(times[0]), *boundaries, float(times[-1])]
     segments = []
@@ -256,10 +358,20 @@ def segment(
         for axis in ALL_AXES:
             values, counts = np.unique(np.asarray(modes[axis])[inside], return_counts=True)
             segment_modes[axis] = str(values[np.argmax(counts)])
+            gain = velocity_scores.get(axis, np.full(n, np.nan))[inside]
+            if segment_modes[axis] == "position" and "velocity" in names and _mostly(gain):
+                segment_modes[axis] = "velocity"
         segments.append(Segment(t0, t1, references[ref], segment_modes))
     return Segmentation(
         times, reference_index, force_allowed, modes, psi1, psi2, boundaries, segments
     )
+
+
+def _mostly(gain: FloatArray) -> bool:
+    """Velocity for a segment's axis: where the tool moves consistently along it (finite gain)
+    for most of the segment, C(V) beats C(P) on average there."""
+    moving = np.isfinite(gain)
+    return bool(moving.mean() > 0.5 and gain[moving].mean() > 0.0)
 
 
 def _relabel(labels: IntArray, refined: list[int]) -> IntArray:

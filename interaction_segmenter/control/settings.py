@@ -9,10 +9,11 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass, fields
 from typing import Any
 
-# torque: the rotational axes choose orientation vs torque; velocity: a third mode per axis.
+# torque: the rotational axes choose orientation vs torque; velocity: a third mode per axis
+# (chosen per segment); tactile: the tactile sum may decide a pressing episode for force.
 # (Distance, orientation, torque, velocity and the tactile sum are always computed, in the
 # criterion arrays; these only decide what competes for an axis.)
-EXTENSIONS = ("torque", "velocity")
+EXTENSIONS = ("torque", "velocity", "tactile")
 
 
 @dataclass(frozen=True)
@@ -26,8 +27,21 @@ class ControlSettings:
     mode_window_s: float = 1.0  # w2: majority window of the per-axis variable of interest
     merge_tolerance_s: float = 0.3  # segmentation points closer than this are merged
     min_segment_s: float = 1.0  # shorter segments are absorbed by their neighbours
-    contact_force_n: float = 1.5  # force is a candidate only above this mean force along the axis
-    contact_speed_mps: float = 0.03  # ... and where the tool moves slower than this along it
+    # force_prior: force is a candidate only above contact_force_n along the axis while the tool
+    # moves slower than contact_speed_mps along it (a task prior, off: docs/control.md measures
+    # it); without it, where the demonstrations consistently press along the axis.
+    force_prior: bool = False
+    # episode: force vs position once per pressing episode, on the variances scaled around it;
+    # frames: per-frame argmax of C, window majority, then the episode's majority (the old way).
+    mode_decision: str = "episode"
+    # trace: the frame where the position's trial covariance trace is least (rotation-invariant);
+    # axes: per-axis votes with the margin of C(P) (the old way).
+    frame_choice: str = "trace"
+    # auto: demonstrations with differing numbers of contacts (>= 2 each) are cut into one
+    # contact each, and the repetitions are the trials (control/repetition.py); off: whole.
+    repetitions: str = "auto"
+    contact_force_n: float = 1.5
+    contact_speed_mps: float = 0.03
     extensions: tuple[str, ...] = ()
     k_base_translation: float = 1500.0  # Kb, N/m
     k_base_rotation: float = 60.0  # Kb, Nm/rad
@@ -73,6 +87,14 @@ class ControlSettings:
             raise ValueError(
                 f"normalisation must be 'separate' or 'shared', got {self.normalisation!r}"
             )
+        if self.mode_decision not in ("episode", "frames"):
+            raise ValueError(
+                f"mode_decision must be 'episode' or 'frames', got {self.mode_decision!r}"
+            )
+        if self.frame_choice not in ("trace", "axes"):
+            raise ValueError(f"frame_choice must be 'trace' or 'axes', got {self.frame_choice!r}")
+        if self.repetitions not in ("auto", "off"):
+            raise ValueError(f"repetitions must be 'auto' or 'off', got {self.repetitions!r}")
         unknown = set(self.extensions) - set(EXTENSIONS)
         if unknown:
             raise ValueError(f"unknown extensions {sorted(unknown)}; known: {list(EXTENSIONS)}")

@@ -108,6 +108,13 @@ class KinestheticStyle:
     stale_per_s: float = 0.0  # rate of stretches where the sensor repeats its last value
     stale_s: tuple[float, float] = (0.05, 0.25)
     tactile_noise_n: float = 0.03
+    # Harder variations (sim/kinesthetic_hard.py), all off by default; each draws random numbers
+    # only when on, so the streams of the plain tasks stay as they were.
+    object_tilt_rad: tuple[float, float] = (0.0, 0.0)  # surface inclined about its own y
+    stroke_spread: int = 0  # contact strokes per demonstration: nominal +- this
+    speed_spread: float = 0.0  # per-demonstration time scale drawn in 1 +- this
+    wrench_drift_n: float = 0.0  # force sensor drift over the demonstration (N, random axis)
+    consume_m: float = 0.0  # the contact height sinks by this during a contact (grated away)
     object_tracker: TrackerStyle = field(
         default_factory=lambda: TrackerStyle(occlusions_per_minute=1.0)
     )
@@ -298,10 +305,10 @@ def _demonstration(
     for name in objects:
         shift = rng.uniform(-0.5, 0.5, 2) * style.object_shift_m
         centre = np.asarray(PLACEMENT[name])
-        placements[name] = (
-            centre + np.array([shift[0], shift[1], 0.0]),
-            Rotation.from_euler("z", rng.uniform(-1.0, 1.0) * style.object_yaw_rad),
-        )
+        yaw = Rotation.from_euler("z", rng.uniform(-1.0, 1.0) * style.object_yaw_rad)
+        if np.any(style.object_tilt_rad):
+            yaw = yaw * Rotation.from_euler("y", rng.uniform(*style.object_tilt_rad))
+        placements[name] = (centre + np.array([shift[0], shift[1], 0.0]), yaw)
     height = rng.uniform(-0.5, 0.5) * style.height_spread_m  # tool length difference
     normal_force = style.normal_force_n + rng.normal(0.0, style.normal_force_spread_n)
     friction = rng.uniform(*style.friction)
@@ -311,8 +318,15 @@ def _demonstration(
     ramp_out = rng.uniform(*style.ramp_out_s) if np.ptp(style.ramp_out_s) else style.ramp_out_s[0]
     wander_phase = rng.uniform(0, 2 * np.pi, 3) if style.force_wander_n or style.tilt_rad else None
     idle = rng.uniform(0.4, 0.8)
-    durations = [rng.uniform(*spec.duration_s) * style.time_scale for spec in specs]
+    speed = 1.0 + rng.uniform(-1.0, 1.0) * style.speed_spread if style.speed_spread else 1.0
+    durations = [rng.uniform(*spec.duration_s) * style.time_scale * speed for spec in specs]
     strokes = [max(1, round(spec.strokes * style.time_scale)) for spec in specs]
+    if style.stroke_spread:
+        for k, spec in enumerate(specs):
+            if spec.contact:  # each stroke takes as long as before: more strokes, longer contact
+                extra = int(rng.integers(-style.stroke_spread, style.stroke_spread + 1))
+                durations[k] *= max(1, strokes[k] + extra) / strokes[k]
+                strokes[k] = max(1, strokes[k] + extra)
     edges = np.concatenate([[0.0], np.cumsum(durations)])
     edges[1:] += idle  # the first segment starts with the teacher holding still
     end = edges[-1] + rng.uniform(0.4, 0.8)
@@ -331,6 +345,7 @@ def _demonstration(
             x = keys[0, 0] + spec.stroke_length_m / 2 * (1.0 - np.cos(2 * np.pi * phase))
             out = np.tile(keys[0], (len(t), 1))
             out[:, 0] = x
+            out[:, 2] -= style.consume_m * tau
             return out
         if len(keys) == 1:
             return np.tile(keys[0], (len(t), 1))
@@ -443,6 +458,12 @@ def _demonstration(
     )
     noise[:, 3:] *= 0.05
     wrench = np.concatenate([force_sensor, torque_sensor], axis=1) + bias + noise
+    if style.wrench_drift_n:
+        direction = rng.normal(size=3)
+        drift = np.outer(
+            wrench_times / end, style.wrench_drift_n * direction / np.linalg.norm(direction)
+        )
+        wrench[:, :3] += drift
     wrench = _stale_stretches(rng, wrench_times, wrench, style)
 
     tactile_times = _regular_stamps(rng, end, style.tactile_rate_hz)

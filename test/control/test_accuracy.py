@@ -1,10 +1,10 @@
 """Must-show 1: accuracy on held-out simulated demonstrations, with the change-point peer.
 
 Held out: these seeds were not used while the method and its defaults were developed (seeds
-1-8 and 101, 202 were). Targets (issue 10): interior boundaries within 0.8 % of the duration on
-average, reference frame and per-axis variable correct >= 95 % of the time, force axes softer
-than position axes in every force segment; on the wiping task like the real recordings
-(3 demonstrations, no objects, F/T at 80-100 Hz with stale stretches): boundaries within 4 %.
+1-8 and 101, 202 were; for the hard tasks of `sim.kinesthetic_hard` and the prior-free criterion,
+seeds 1-3). Targets (issue 21): interior boundaries within 0.5 % of the duration on average and
+below the peer's, no extra boundary, reference frame and per-axis variable correct >= 97 % of
+the time, force axes softer than position axes in every force segment.
 The peer (ruptures Binseg, RBF cost, on speed and |force|) runs on the same demonstrations;
 the table is printed (pytest -s) and in docs/control.md.
 """
@@ -16,12 +16,19 @@ from support.kinesthetic_scoring import TaskScore, demo_input, score_task
 
 from interaction_segmenter.control.learn import learn
 from interaction_segmenter.sim.kinesthetic import kinesthetic_style, simulate_kinesthetic
+from interaction_segmenter.sim.kinesthetic_hard import HARD_TASKS, hard_style
 
 HELD_OUT = [
     ("grating", 9001),
     ("stations", 9003),
     ("wiping", 9004),
     ("wiping", 9005),
+    ("grating_hard", 9101),
+    ("stations_hard", 9102),
+    ("wiping_hard", 9103),
+    ("wiping_hard", 9104),
+    ("wiping_hard", 9105),
+    ("wiping_hard", 9106),
 ]
 
 
@@ -29,7 +36,8 @@ HELD_OUT = [
 def scores() -> dict[tuple[str, int], TaskScore]:
     out, counts = {}, {}
     for task, seed in HELD_OUT:
-        sim = simulate_kinesthetic(seed, kinesthetic_style(task))
+        style = hard_style(task) if task in HARD_TASKS else kinesthetic_style(task)
+        sim = simulate_kinesthetic(seed, style)
         learned = learn([demo_input(d) for d in sim.demonstrations])
         out[(task, seed)] = score_task(learned, sim)
         counts[(task, seed)] = len(sim.demonstrations)
@@ -44,22 +52,12 @@ def scores() -> dict[tuple[str, int], TaskScore]:
     return out
 
 
-@pytest.mark.parametrize(("task", "seed"), [k for k in HELD_OUT if k[0] != "wiping"])
-def test_twelve_demo_tasks_meet_the_targets(
+@pytest.mark.parametrize(("task", "seed"), HELD_OUT)
+def test_every_task_meets_the_targets(
     scores: dict[tuple[str, int], TaskScore], task: str, seed: int
 ) -> None:
     s = scores[(task, seed)]
-    assert s.method_error <= 0.8
+    assert s.method_error <= 0.5 and s.method_error < s.peer_error
     assert s.extra_boundaries == 0
-    assert s.reference_correct >= 0.95 and s.modes_correct >= 0.95
-    assert s.force_axes_softer
-
-
-@pytest.mark.parametrize(("task", "seed"), [k for k in HELD_OUT if k[0] == "wiping"])
-def test_wiping_like_the_real_recordings(
-    scores: dict[tuple[str, int], TaskScore], task: str, seed: int
-) -> None:
-    s = scores[(task, seed)]
-    assert s.method_error <= 4.0
-    assert s.reference_correct >= 0.95 and s.modes_correct >= 0.95
+    assert s.reference_correct >= 0.97 and s.modes_correct >= 0.97
     assert s.force_axes_softer

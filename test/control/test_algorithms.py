@@ -19,7 +19,7 @@ from interaction_segmenter.control.dtw import (
 )
 from interaction_segmenter.control.force_model import GaussianMixtureRegression, fit_gmr
 from interaction_segmenter.control.parameters import VARIABLE_INDEX, VARIABLES
-from interaction_segmenter.control.segmentation import refine_change, segment
+from interaction_segmenter.control.segmentation import Evidence, refine_change, segment
 from interaction_segmenter.control.settings import ControlSettings
 from interaction_segmenter.control.stiffness import stiffness_profile
 
@@ -120,6 +120,16 @@ def synthetic_criterion(n: int, change: int, rng: np.random.Generator) -> np.nda
     return c
 
 
+def prior_evidence(force: np.ndarray, velocity: np.ndarray) -> Evidence:
+    """The old way, kept as options: the task prior (1.5 N, 0.03 m/s), per-frame mode choice and
+    per-axis frame votes, on a criterion given directly."""
+    zeros = np.zeros((*force.shape[:2], len(VARIABLES)))
+    return Evidence(
+        force, zeros[..., :3], velocity, zeros[..., :3], 0.0, 0.0, zeros, zeros,
+        (1.5, 0.03), per_episode=False, frame_trace=False,
+    )  # fmt: skip
+
+
 def test_segmentation_finds_known_boundaries_within_a_frame() -> None:
     rng = np.random.default_rng(4)
     n, change = 600, 437
@@ -131,10 +141,7 @@ def test_segmentation_finds_known_boundaries_within_a_frame() -> None:
         times,
         c,
         ("world", "a", "b"),
-        force,
-        np.zeros((n, 3, 3)),
-        contact_force_n=1.5,
-        contact_speed=0.03,
+        prior_evidence(force, np.zeros((n, 3, 3))),
         reference_window=51,
         mode_window=31,
         merge_tolerance_s=0.3,
@@ -170,10 +177,7 @@ def test_force_gate_rejects_friction_that_reverses_with_motion() -> None:
         times,
         c,
         ("world", "a", "b"),
-        force,
-        velocity,
-        contact_force_n=1.5,
-        contact_speed=0.03,
+        prior_evidence(force, velocity),
         reference_window=51,
         mode_window=31,
         merge_tolerance_s=0.3,

@@ -60,9 +60,15 @@ def score_demo(learned: Learned, index: int, demo: KinestheticDemonstration) -> 
             for t, e in zip(truth_index, est_index, strict=True)
         ]
     )
+
+    def same(truth: str, estimate: str) -> bool:
+        # Velocity (an extension) moves the axis like position does: the truth names only
+        # position or force.
+        return truth == estimate or (truth == "position" and estimate == "velocity")
+
     mode_ok = np.array(
         [
-            [demo.segments[t].variable_of_interest[a] == segments[e].modes[a] for a in "xyz"]
+            [same(demo.segments[t].variable_of_interest[a], segments[e].modes[a]) for a in "xyz"]
             for t, e in zip(truth_index, est_index, strict=True)
         ]
     )

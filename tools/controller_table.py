@@ -73,8 +73,6 @@ def agreement(
 
 
 def real_table(real: Path, out_png: Path | None) -> None:
-    from support.kinesthetic_scoring import binseg_boundaries
-
     from interaction_segmenter.control.recording import demo_from_recording
     from interaction_segmenter.io.bag_reader import read_recording
     from interaction_segmenter.io.scene import load_scene
@@ -90,35 +88,65 @@ def real_table(real: Path, out_png: Path | None) -> None:
             if labels.exists():
                 segments = json.loads(labels.read_text())["segments"]
                 changes.append([float(s["t_start"]) for s in segments[1:]])
-        learned = learn(demos)
-        print(f"{task}: reference demonstration {folders[learned.reference_demo].name}")
-        print(
-            "| demo | boundaries | label changes | method: changes found / boundaries on a change "
-            "| Binseg rbf told the count | force-controlled share of the time |"
-        )
-        print("|---|---|---|---|---|---|")
-        for i, folder in enumerate(folders):
-            segments = learned.demo_segments(i)
-            estimated = [s.t_end for s in segments[:-1]]
-            duration = segments[-1].t_end - segments[0].t_start
-            forced = (
-                sum(s.t_end - s.t_start for s in segments if "force" in s.modes.values()) / duration
+        for repetitions in ("auto", "off"):
+            learned = learn(demos, ControlSettings(repetitions=repetitions))
+            print(
+                f"{task}, repetitions {repetitions}: reference demonstration "
+                f"{folders[learned.reference_source].name}, "
+                f"{len(learned.units or [])} repetitions as trials"
             )
-            if changes:
-                mine = agreement(estimated, changes[i])
-                peer = agreement(binseg_boundaries(learned.demos[i], len(changes[i])), changes[i])
-                print(
-                    f"| {folder.name} | {len(estimated)} | {len(changes[i])} "
-                    f"| {mine[0]:.2f} / {mine[1]:.2f} | {peer[0]:.2f} / {peer[1]:.2f} "
-                    f"| {forced:.2f} |"
-                )
-            else:
-                print(f"| {folder.name} | {len(estimated)} | - | - | - | {forced:.2f} |")
-        if changes and out_png is not None:
-            plot_against_labels(learned, demos, changes, folders, out_png)
+            real_rows(learned, folders, changes)
+            if changes and out_png is not None and repetitions == "auto":
+                plot_against_labels(learned, changes, folders, out_png)
 
 
-def plot_against_labels(learned, demos, changes, folders, out_png: Path) -> None:  # type: ignore[no-untyped-def]
+def coarse(frames):  # type: ignore[no-untyped-def]
+    """Every 5th frame (10 Hz): the RBF cost of Binseg is quadratic in the length; the peer is
+    given the same signal (speed, |F|) at a rate its run time allows."""
+    from dataclasses import replace as swap
+
+    step = slice(None, None, 5)
+    return swap(
+        frames,
+        times=frames.times[step],
+        ee_positions=frames.ee_positions[step],
+        ee_quaternions=frames.ee_quaternions[step],
+        force=frames.force[step],
+        torque=frames.torque[step],
+        tactile=frames.tactile[step],
+        objects={},
+    )
+
+
+def real_rows(learned, folders, changes) -> None:  # type: ignore[no-untyped-def]
+    from support.kinesthetic_scoring import binseg_boundaries
+
+    sources = learned.sources or learned.demos
+    print(
+        "| demo | boundaries | label changes | method: changes found / boundaries on a change "
+        "| Binseg rbf told the count | force-controlled share of the time |"
+    )
+    print("|---|---|---|---|---|---|")
+    for i, folder in enumerate(folders):
+        segments = learned.demo_segments(i)
+        estimated = [s.t_end for s in segments[:-1]]
+        duration = segments[-1].t_end - segments[0].t_start
+        forced = (
+            sum(s.t_end - s.t_start for s in segments if "force" in s.modes.values()) / duration
+        )
+        if changes:
+            mine = agreement(estimated, changes[i])
+            peer = agreement(binseg_boundaries(coarse(sources[i]), len(changes[i])), changes[i])
+            print(
+                f"| {folder.name} | {len(estimated)} | {len(changes[i])} "
+                f"| {mine[0]:.2f} / {mine[1]:.2f} | {peer[0]:.2f} / {peer[1]:.2f} "
+                f"| {forced:.2f} |"
+            )
+        else:
+            print(f"| {folder.name} | {len(estimated)} | - | - | - | {forced:.2f} |")
+
+
+def plot_against_labels(learned, changes, folders, out_png: Path) -> None:  # type: ignore[no-untyped-def]
     import matplotlib
 
     matplotlib.use("Agg")
@@ -126,7 +154,7 @@ def plot_against_labels(learned, demos, changes, folders, out_png: Path) -> None
 
     fig, axes = plt.subplots(len(folders), 1, figsize=(14, 3.2 * len(folders)), squeeze=False)
     for i, ax in enumerate(axes[:, 0]):
-        frames = learned.demos[i]
+        frames = (learned.sources or learned.demos)[i]
         t = frames.times - frames.times[0]
         ax.plot(t, np.linalg.norm(frames.force, axis=1), color="black", lw=0.8, label="|F| (N)")
         for s in learned.demo_segments(i):

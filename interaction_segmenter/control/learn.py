@@ -219,7 +219,6 @@ def learn(
         units = units_of(frames, noise[0], settings.frames(settings.mode_window_s))
     if units is not None:
         frames = [cut(sources[d], a, b, k) for k, (d, a, b) in enumerate(units)]
-        step(f"{len(units)} repetitions of {len(sources)} demonstrations are the trials")
 
     raw = [
         raw_features(f.ee_positions, frame_velocity(f), f.force, f.objects, objects) for f in frames

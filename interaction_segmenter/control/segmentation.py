@@ -1,20 +1,19 @@
 """Reference frame and variable of interest per time, segmentation points, segments.
 
-On the reference clock, from the criterion C (T, R, V) of `criterion.variance_criterion`:
+On the reference clock, from the criterion C (T, R, V) of `criterion.variance_criterion` and the
+raw variances, without task constants (docs/control.md, "Segmentation"):
 
-* reference frame: per translational axis, the reference whose position criterion C(P_axis) is
-  the largest (forces in two frames differ only by a rotation, so they cannot tell frames apart);
-  each axis votes with its margin over the runner-up (a tie is no vote), the votes are summed
-  over a sliding window of w1 frames and the largest sum wins.
-  Its changes are psi1.
-* variable of interest: per axis, in the chosen frame, the candidate with the largest criterion
-  (position P; force F where the demonstrations press steadily along that axis, see `pressing`;
-  velocity V when enabled), majority over w2 frames, then one variable per pressing episode
-  (`episode_majority`); changes are psi2.
-* a window majority places a change only to within half a window, so every change is refined
-  inside its window: the split that best separates "old wins" from "new wins", i.e. the argmin
-  of the running sum of (score_new - score_old) over the window (one change point, least
-  disagreement on both sides).
+* reference frame: the frame whose position trial covariance has the least trace (rotation-
+  invariant), majority over w1 frames; its changes are psi1, refined inside their window to the
+  split that best separates the old from the new winner (argmin of a running sum).
+  (Option: the old per-axis votes on C(P) with the runner-up's margin.)
+* force candidates per axis of the chosen frame: where every demonstration pushes the same way
+  (`consistent`: the mean beyond 3 standard errors and the measured noise floor) on the largest
+  component of the mean force; stretches of at least w2 are pressing episodes, extended to half
+  their plateau (`pressing`). (Option: the old task prior, 1.5 N and 0.03 m/s.)
+* force or position once per episode (`episode_prefers_force`); its edges are psi2. Velocity
+  (extension) per segment, tactile (extension) inside an episode's decision: neither makes a
+  point. (Option: per-frame argmax, window majority and episode majority, refined.)
 * theta = psi1 U psi2, points closer than the merge tolerance merged into their mean; each
   segment gets its majority reference and per-axis mode.
 """

@@ -115,6 +115,7 @@ class KinestheticStyle:
     speed_spread: float = 0.0  # per-demonstration time scale drawn in 1 +- this
     wrench_drift_n: float = 0.0  # force sensor drift over the demonstration (N, random axis)
     consume_m: float = 0.0  # the contact height sinks by this during a contact (grated away)
+    stroke_rise_m: float = 0.0  # the surface rises by this along a stroke (not flat in its frame)
     object_tracker: TrackerStyle = field(
         default_factory=lambda: TrackerStyle(occlusions_per_minute=1.0)
     )
@@ -346,6 +347,7 @@ def _demonstration(
             out = np.tile(keys[0], (len(t), 1))
             out[:, 0] = x
             out[:, 2] -= style.consume_m * tau
+            out[:, 2] += style.stroke_rise_m / 2 * (1.0 - np.cos(2 * np.pi * phase))
             return out
         if len(keys) == 1:
             return np.tile(keys[0], (len(t), 1))

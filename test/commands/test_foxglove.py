@@ -93,7 +93,10 @@ def test_a_websocket_client_receives_the_live_graph() -> None:
             for message in poses:  # the bag's messages, byte for byte decoded
                 assert (message.header.stamp.sec, message.header.stamp.nanosec) in truth
                 assert message.header.frame_id == "world"
-            assert b"hand" in transforms[0] and b"world" in transforms[0]  # child, parent frames
+            # Each transform names the parent frame and one of the bag's bodies as the child.
+            bodies = (b"hand", b"cup", b"box")
+            for payload in transforms:
+                assert b"world" in payload and sum(b in payload for b in bodies) == 1
     finally:
         for process in (bridge, replay):
             process.terminate()

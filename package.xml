@@ -34,7 +34,7 @@
   <exec_depend>python3-tqdm</exec_depend>
   <exec_depend>python3-sklearn</exec_depend>
   <!-- rosbags, backports.zstd (rosbags' own dependency, also used for results.mcap),
-       dtaidistance, hmmlearn, numba, ezc3d, pympi-ling and foxglove-sdk are installed with pip (see
+       dtaidistance, hmmlearn, numba, c3d, pympi-ling and foxglove-sdk are installed with pip (see
        README): no rosdep key, or (numba) none of the version we test. threadpoolctl has no
        rosdep key either; python3-sklearn brings it. -->
 

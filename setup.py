@@ -49,7 +49,7 @@ setup(
     # `analyze --scheduler tcp://host:8786` runs the batch on a Dask cluster.
     extras_require={
         "cluster": ["distributed"],
-        "import": ["ezc3d", "pympi-ling"],
+        "import": ["c3d", "pympi-ling"],
         "foxglove": ["foxglove-sdk"],
     },
     zip_safe=True,

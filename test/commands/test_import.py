@@ -1,5 +1,5 @@
 """`interaction-segmenter import` end to end: a Motive CSV (the published 1.24 header layout,
-Y-up, mm) and a C3D written by the `c3d` package (three markers per body) made from the poses
+Y-up, mm) and a C3D written by ezc3d (three markers per body) made from the poses
 of a shipped bag are imported, and `analyze` on the result finds the phases it finds on the
 original bag (the truth here: the same poses, only through another program's file)."""
 

@@ -543,10 +543,10 @@ def test_package_xml_lists_every_runtime_dependency_the_code_imports() -> None:
         "sklearn": "python3-sklearn",
     }
     # pip-installed, said in package.xml and the README; threadpoolctl has no rosdep key
-    # (python3-sklearn depends on it); ezc3d, pympi (pympi-ling) and foxglove (foxglove-sdk)
+    # (python3-sklearn depends on it); c3d, pympi (pympi-ling) and foxglove (foxglove-sdk)
     # are imported only by `import`, `labels` and the Foxglove bridge (setup.py extras).
     no_rosdep_key = {"rosbags", "backports", "dtaidistance", "hmmlearn", "numba"}
-    no_rosdep_key |= {"threadpoolctl", "ezc3d", "pympi", "foxglove"}
+    no_rosdep_key |= {"threadpoolctl", "c3d", "pympi", "foxglove"}
     # The standard library's zstd from Python 3.14 (io/mcap_file.py; backports.zstd before).
     no_rosdep_key |= {"compression"}
     # Optional: imported only by `analyze --scheduler` (setup.py extra "cluster").

@@ -8,10 +8,12 @@ a model that loads back equal).
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 from pathlib import Path
 
+import numpy as np
 import pytest
 import yaml
 from hypothesis import HealthCheck, given, settings
@@ -166,3 +168,60 @@ def test_model_reader_raises_only_file_format_errors(
         return
     assert 0 <= model.smoothing_lag_s <= 60 and 1 <= model.decimation <= 1000
     assert all(math.isfinite(float(v)) for v in model.feature_scale)
+
+
+# --- motion-capture exports and label exchange files (io/mocap_files.py, io/label_exchange.py)
+
+_MOTIVE_HEAD = (
+    "Format Version,1.24,Export Frame Rate,120,Rotation Type,Quaternion,Length Units,Meters\n\n"
+    ",Type,Rigid Body,Rigid Body,Rigid Body,Rigid Body,Rigid Body,Rigid Body,Rigid Body\n"
+    ",Name,A,A,A,A,A,A,A\n,ID,1,1,1,1,1,1,1\n"
+    ",,Rotation,Rotation,Rotation,Rotation,Position,Position,Position\n"
+    "Frame,Time (Seconds),X,Y,Z,W,X,Y,Z\n"
+)
+_VICON_HEAD = "Trajectories\n100\n,,S:M,,\nFrame,Sub Frame,X,Y,Z\n,,mm,mm,mm\n"
+cells = st.one_of(
+    st.sampled_from(["", "0", "1", "-1", "nan", "inf", "1e308", "0.5", "x", '"', "1,2"]),
+    st.text(max_size=6),
+)
+rows = st.lists(st.lists(cells, max_size=12).map(",".join), max_size=8).map("\n".join)
+
+
+@FUZZ
+@given(body=rows, head=st.sampled_from([_MOTIVE_HEAD, _VICON_HEAD, ""]))
+def test_mocap_readers_raise_only_file_format_errors(tmp_path: Path, body: str, head: str) -> None:
+    from interaction_segmenter.common.errors import UserFacingError
+    from interaction_segmenter.io.mocap_files import read_mocap
+    from interaction_segmenter.io.mocap_import import ImportOptions, to_bodies
+
+    path = tmp_path / "take.csv"
+    path.write_text(head + body, encoding="utf-8")
+    try:
+        take = read_mocap(path)
+        imported = to_bodies(take, ImportOptions())
+    except UserFacingError:
+        return  # FileFormatError included: one line for the user
+    for samples in imported.bodies.values():  # what goes into a bag is finite and ordered
+        assert np.isfinite(samples.positions).all() and np.isfinite(samples.quaternions).all()
+        assert np.all(np.diff(samples.stamps) > 0)
+        norms = np.linalg.norm(samples.quaternions, axis=1)
+        assert np.allclose(norms, 1.0)
+
+
+@FUZZ
+@given(body=rows)
+def test_label_csv_reader_raises_only_file_format_errors(tmp_path: Path, body: str) -> None:
+    from interaction_segmenter.io.label_exchange import labels_of, read_annotations
+
+    path = tmp_path / "labels.csv"
+    path.write_text("tier,t_start,t_end,label\n" + body, encoding="utf-8")
+    try:
+        tiers = read_annotations(path)
+        for kind in ("phases", "actions", "controller"):
+            with contextlib.suppress(FileFormatError):
+                labels_of(kind, tiers, str(path))
+    except FileFormatError:
+        return
+    for items in tiers.values():
+        for a in items:
+            assert math.isfinite(a.t_start) and a.t_start <= a.t_end

@@ -1,5 +1,5 @@
 """Motion-capture exports read and converted: Motive CSV (both header layouts), Vicon CSV, C3D
-written by another library (`c3d`), units, Y-up to Z-up, gaps, rigid bodies from markers, and
+written by another library (ezc3d), units, Y-up to Z-up, gaps, rigid bodies from markers, and
 the bounds checked before anything is allocated. Truth: closed-form poses written into the
 files by hand (or by the other library)."""
 
@@ -205,3 +205,27 @@ def _tiny_motive(tmp_path: Path) -> Path:
 def test_body_names_become_ros_name_tokens() -> None:
     assert body_name("Hand:Thumb") == "Hand_Thumb"
     assert body_name("3 cup") == "_3_cup"
+
+
+def test_a_corrupted_c3d_is_an_error_or_a_take_never_a_crash(tmp_path: Path) -> None:
+    # ezc3d crashed the process (segmentation fault) on some of these; the reader used now
+    # raises, and the import turns that into one line.
+    n = 40
+    points = np.stack([np.linspace(0, 1, n), np.zeros(n), np.ones(n)], axis=1)[:, None, :]
+    clean = tmp_path / "clean.c3d"
+    write_c3d_markers(clean, ["a", "b", "c"], np.repeat(points, 3, axis=1), RATE)
+    data = clean.read_bytes()
+    rng = np.random.default_rng(1)
+    outcomes = {"read": 0, "refused": 0}
+    for k in range(60):
+        damaged = bytearray(data[: int(rng.integers(512, len(data)))])
+        for _ in range(int(rng.integers(1, 20))):
+            damaged[int(rng.integers(0, len(damaged)))] = int(rng.integers(0, 256))
+        path = tmp_path / f"d{k}.c3d"
+        path.write_bytes(bytes(damaged))
+        try:
+            read_mocap(path, "c3d")
+            outcomes["read"] += 1
+        except FileFormatError:
+            outcomes["refused"] += 1
+    assert outcomes["refused"] > 0

@@ -5,8 +5,8 @@
   property / axis rows; 1.24 labels its rows in column 2 and adds a Parent row for bones),
   rigid bodies with Rotation X Y Z W, Position X Y Z and Mean Marker Error, Y-up, in the unit
   asked; a gap is an empty cell.
-* `write_c3d_markers`: a C3D written with the `c3d` package's Writer (another library than
-  the ezc3d reader the import uses): markers in mm, a gap is residual -1.
+* `write_c3d_markers`: a C3D written with ezc3d's writer (another library than the `c3d`
+  package the import reads with): markers in mm, a gap is an invalid point (residual -1).
 """
 
 from __future__ import annotations
@@ -100,18 +100,15 @@ def write_motive_csv(
 
 
 def write_c3d_markers(path: Path, labels: list[str], points_m: np.ndarray, rate_hz: float) -> None:
-    """`points_m` (T, P, 3) metres, NaN = gap, written in mm with the `c3d` package."""
-    import c3d
+    """`points_m` (T, P, 3) metres, NaN = gap, written in mm with ezc3d (a C++ library; the
+    import reads C3D with the pure-Python `c3d` package)."""
+    import ezc3d
 
-    writer = c3d.Writer(point_rate=rate_hz, point_units="mm  ")
-    frames = []
-    for t in range(points_m.shape[0]):
-        block = np.zeros((points_m.shape[1], 5), dtype=np.float32)
-        seen = np.isfinite(points_m[t]).all(axis=1)
-        block[:, :3] = np.where(seen[:, None], points_m[t] * 1000.0, 0.0)
-        block[~seen, 3] = -1.0  # residual -1: the point is not seen in this frame
-        frames.append((block, np.zeros((0, 0), dtype=np.float32)))
-    writer.add_frames(frames)
-    writer.set_point_labels(labels)
-    with path.open("wb") as handle:
-        writer.write(handle)
+    c3d_file = ezc3d.c3d()
+    c3d_file["parameters"]["POINT"]["RATE"]["value"] = [float(rate_hz)]
+    c3d_file["parameters"]["POINT"]["LABELS"]["value"] = list(labels)
+    c3d_file["parameters"]["POINT"]["UNITS"]["value"] = ["mm"]
+    data = np.ones((4, points_m.shape[1], points_m.shape[0]))
+    data[:3] = np.transpose(points_m * 1000.0, (2, 1, 0))  # NaN: ezc3d marks the point invalid
+    c3d_file["data"]["points"] = data
+    c3d_file.write(str(path))

@@ -6,8 +6,8 @@ each one exits 0 and writes what the README says it writes.
 
 Which commands: the lines of the README's ``bash`` blocks that start with
 ``.venv/bin/interaction-segmenter`` (continuation lines joined), except the live ones (`run`,
-`replay`, `echo`, `topics`, `foxglove`: they need a DDS graph or run until stopped; their tests cover
-them). ``make``, ``colcon``, ``ros2`` and ``pip`` lines are for other set-ups.
+`replay`, `echo`, `topics`, `foxglove`: they need a DDS graph or run until stopped; their
+tests cover them). ``make``, ``colcon``, ``ros2`` and ``pip`` lines are for other set-ups.
 
 Inputs the README assumes a user has are made first, in the scratch copy: ``corpus/`` (two
 shipped assembly bags with scenes and labels beside them, the layout `simulate` writes) and

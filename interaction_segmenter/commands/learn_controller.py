@@ -118,7 +118,8 @@ def run(args: argparse.Namespace) -> int:
             print(f"warning: {demo.name}: {count} samples dropped ({reason})", file=sys.stderr)
 
     out.mkdir(parents=True, exist_ok=True)
-    model = model_from_learned(learned, bags[learned.reference_demo])
+    reference_scene = load_scene(per_bag_scenes[learned.reference_demo])
+    model = model_from_learned(learned, bags[learned.reference_demo], reference_scene)
     save_controller(model, out / "controller.json")
     per_demo = {bag: learned.demo_segments(i) for i, bag in enumerate(bags)}
     write_text_atomic(out / "segments.json", json.dumps(segments_file(per_demo), indent=1) + "\n")

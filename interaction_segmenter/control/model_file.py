@@ -10,10 +10,15 @@
                    "rx": ...}, "stiffness": {"x": N/m, ..., "rz": Nm/rad}}, ...],
      "stiffness_profile": [[kx, ky, kz, krx, kry, krz], ...],  # (T, 6) on the aligned clock
      "damping_ratio": 0.7,
-     "force_models": [{"segment_index", "reference", "attractor", "force_axes": {...}}, ...]}
+     "force_models": [{"segment_index", "reference", "attractor", "force_axes": {...}}, ...],
+     "scene": {"end_effector", "objects", "wrench_topic", "tactile_topic", "topics"}}  # optional
 
 Segment times are on the aligned clock (the reference demonstration's own bag clock). Loading
-validates every field and raises FileFormatError naming the file and the field.
+validates every field and raises FileFormatError naming the file and the field: sizes are
+bounded before anything is allocated (n_frames <= MAX_FRAMES, the arrays' lengths checked on
+the parsed lists), segments must be in order (t_start <= t_end, each starting where or after
+the previous one ends) and their stiffness in (0, 1e5] N/m, (0, 1e4] Nm/rad. `scene` binds
+the file to the scene it was learned with (bodies and topics; `scene_mismatch` compares).
 """
 
 from __future__ import annotations
@@ -27,6 +32,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from interaction_segmenter.common.errors import FileFormatError, field_error, read_text_file
+from interaction_segmenter.common.types import Scene
 from interaction_segmenter.control.force_model import ForceModel
 from interaction_segmenter.control.learn import AlignmentFeatures, Learned
 from interaction_segmenter.control.segmentation import ALL_AXES, Segment
@@ -34,6 +40,9 @@ from interaction_segmenter.control.settings import ControlSettings
 from interaction_segmenter.io.outputs import write_text_atomic
 
 FloatArray = NDArray[np.float64]
+MAX_FRAMES = 500_000  # about 2.8 h of reference demonstration at 50 Hz
+MAX_SEGMENTS = 10_000
+STIFFNESS_BOUNDS = (1e5, 1e5, 1e5, 1e4, 1e4, 1e4)  # exclusive 0, inclusive these
 FORMAT = "interaction_segmenter.controller"
 VERSION = 1
 MODES = ("position", "force", "velocity")
@@ -50,6 +59,7 @@ class ControllerModel:
     segments: list[Segment]
     stiffness_profile: FloatArray  # (T, 6)
     force_models: list[ForceModel]
+    scene: dict[str, Any] | None = None  # what it was learned with (`scene_record`)
 
     @property
     def damping_ratio(self) -> float:
@@ -90,10 +100,49 @@ class ControllerModel:
             "stiffness_profile": np.round(self.stiffness_profile, 3).tolist(),
             "damping_ratio": self.damping_ratio,
             "force_models": [m.to_dict() for m in self.force_models],
+            **({"scene": self.scene} if self.scene is not None else {}),
         }
 
 
-def model_from_learned(learned: Learned, reference_name: str) -> ControllerModel:
+def scene_record(scene: Scene) -> dict[str, Any]:
+    """What a controller is bound to: the end effector, the reference objects, the streams and
+    the topics of those bodies."""
+    objects = sorted(o for o in scene.objects if o != scene.end_effector)
+    bodies = [b for b in (scene.end_effector, *objects) if b]
+    return {
+        "end_effector": scene.end_effector or "",
+        "objects": objects,
+        "wrench_topic": scene.wrench_topic or "",
+        "tactile_topic": scene.tactile_topic or "",
+        "topics": {body: scene.topic_of(body) for body in bodies},
+    }
+
+
+def scene_mismatch(model: ControllerModel, scene: Scene) -> tuple[list[str], list[str]]:
+    """(errors, warnings) of running `model` in `scene`: other bodies or streams are errors (a
+    controller learned for another set-up); other topics only a warning (a live driver may
+    publish the same bodies elsewhere than the recording did)."""
+    if model.scene is None:
+        return [], ["the controller file names no scene (learned before files were bound)"]
+    learned, now = model.scene, scene_record(scene)
+    errors, warnings = [], []
+    for key in ("end_effector", "objects"):
+        if learned.get(key) != now[key]:
+            errors.append(f"{key}: learned with {learned.get(key)!r}, the scene has {now[key]!r}")
+    for key in ("wrench_topic", "tactile_topic"):
+        if bool(learned.get(key)) != bool(now[key]):
+            errors.append(f"{key}: learned with {learned.get(key)!r}, the scene has {now[key]!r}")
+        elif learned.get(key) != now[key]:
+            warnings.append(f"{key}: learned on {learned.get(key)!r}, now {now[key]!r}")
+    for body, topic in now["topics"].items():
+        if learned.get("topics", {}).get(body, topic) != topic:
+            warnings.append(f"{body}: learned on {learned['topics'][body]!r}, now {topic!r}")
+    return errors, warnings
+
+
+def model_from_learned(
+    learned: Learned, reference_name: str, scene: Scene | None = None
+) -> ControllerModel:
     return ControllerModel(
         settings=learned.settings,
         references=learned.references,
@@ -104,6 +153,7 @@ def model_from_learned(learned: Learned, reference_name: str) -> ControllerModel
         segments=learned.segmentation.segments,
         stiffness_profile=learned.stiffness,
         force_models=learned.force_models,
+        scene=scene_record(scene) if scene is not None else None,
     )
 
 
@@ -139,6 +189,25 @@ def controller_from_dict(data: Any, source: str = "controller.json") -> Controll
             raise field_error(source, where, "contains NaN or infinity")
         return out
 
+    def number(value: Any, where: str) -> float:
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise field_error(source, where, f"expected a number, got {value!r}")
+        if not np.isfinite(value):
+            raise field_error(source, where, "must be finite")
+        return float(value)
+
+    def sequence(
+        value: Any, where: str, length: int | None = None, at_most: int | None = None
+    ) -> list[Any]:
+        """A JSON list, its length checked before numpy sees it."""
+        if not isinstance(value, list):
+            raise field_error(source, where, "expected a list")
+        if length is not None and len(value) != length:
+            raise field_error(source, where, f"expected {length} rows, got {len(value)}")
+        if at_most is not None and len(value) > at_most:
+            raise field_error(source, where, f"more than {at_most} entries")
+        return value
+
     if not isinstance(data, dict) or data.get("format") != FORMAT:
         raise field_error(source, "format", f"not a controller file (expected {FORMAT!r})")
     if data.get("version") != VERSION:
@@ -147,25 +216,31 @@ def controller_from_dict(data: Any, source: str = "controller.json") -> Controll
         settings = ControlSettings.from_dict(need(data, "settings", ""))
     except (TypeError, ValueError) as error:
         raise field_error(source, "settings", str(error)) from None
-    references = tuple(str(r) for r in need(data, "references", ""))
+    if not 0.0 < settings.rate_hz <= 1000.0:
+        raise field_error(source, "settings.rate_hz", "must be in (0, 1000]")
+    references = tuple(str(r) for r in sequence(need(data, "references", ""), "references"))
     base = need(data, "time_base", "")
-    n = int(need(base, "n_frames", "time_base"))
-    rate = float(need(base, "rate_hz", "time_base"))
-    if n < 2 or not rate > 0:
-        raise field_error(source, "time_base", "needs n_frames >= 2 and rate_hz > 0")
-    times = float(need(base, "t0", "time_base")) + np.arange(n) / rate
+    n = number(need(base, "n_frames", "time_base"), "time_base.n_frames")
+    rate = number(need(base, "rate_hz", "time_base"), "time_base.rate_hz")
+    t0 = number(need(base, "t0", "time_base"), "time_base.t0")
+    if n != int(n) or not 2 <= n <= MAX_FRAMES:
+        raise field_error(source, "time_base.n_frames", f"must be an integer in [2, {MAX_FRAMES}]")
+    n = int(n)
+    if not np.isclose(rate, settings.rate_hz):
+        raise field_error(source, "time_base.rate_hz", "must equal settings.rate_hz")
+    times = t0 + np.arange(n) / rate
     alignment = need(data, "alignment", "")
-    objects = tuple(str(o) for o in need(alignment, "objects", "alignment"))
+    objects = tuple(str(o) for o in sequence(need(alignment, "objects", "alignment"), "objects"))
     n_features = 1 + (len(objects) if objects else 3) + 1
     mean = array(need(alignment, "mean", "alignment"), "alignment.mean")
     scale = array(need(alignment, "scale", "alignment"), "alignment.scale")
-    rows = array(need(alignment, "features", "alignment"), "alignment.features", (n_features,))
+    rows_raw = sequence(need(alignment, "features", "alignment"), "alignment.features", n)
+    rows = array(rows_raw, "alignment.features", (n_features,))
     if len(mean) != n_features or len(scale) != n_features or (scale <= 0).any():
         raise field_error(source, "alignment", f"mean/scale need {n_features} values, scale > 0")
-    if len(rows) != n:
-        raise field_error(source, "alignment.features", f"expected {n} rows, got {len(rows)}")
-    segments = []
-    for i, raw in enumerate(need(data, "segments", "")):
+    segments: list[Segment] = []
+    raw_segments = sequence(need(data, "segments", ""), "segments", None, MAX_SEGMENTS)
+    for i, raw in enumerate(raw_segments):
         where = f"segments[{i}]"
         reference = str(need(raw, "reference", where))
         if reference not in references:
@@ -179,10 +254,20 @@ def controller_from_dict(data: Any, source: str = "controller.json") -> Controll
         if not isinstance(stiffness, dict) or set(stiffness) != set(ALL_AXES):
             raise field_error(source, where + ".stiffness", f"needs exactly {list(ALL_AXES)}")
         values = array([stiffness[a] for a in ALL_AXES], where + ".stiffness")
+        if not ((values > 0) & (values <= np.asarray(STIFFNESS_BOUNDS))).all():
+            raise field_error(
+                source, where + ".stiffness", "must be > 0 and <= 1e5 N/m, 1e4 Nm/rad"
+            )
+        t_start = number(need(raw, "t_start", where), where + ".t_start")
+        t_end = number(need(raw, "t_end", where), where + ".t_end")
+        if t_start > t_end:
+            raise field_error(source, where, f"t_start {t_start} > t_end {t_end}")
+        if segments and t_start < segments[-1].t_end - 1e-6:
+            raise field_error(source, where, f"starts at {t_start}, before segment {i - 1} ends")
         segments.append(
             Segment(
-                float(need(raw, "t_start", where)),
-                float(need(raw, "t_end", where)),
+                t_start,
+                t_end,
                 reference,
                 {str(k): str(v) for k, v in axes.items()},
                 dict(zip(ALL_AXES, values.tolist(), strict=True)),
@@ -190,13 +275,19 @@ def controller_from_dict(data: Any, source: str = "controller.json") -> Controll
         )
     if not segments:
         raise field_error(source, "segments", "no segments")
-    profile = array(need(data, "stiffness_profile", ""), "stiffness_profile", (6,))
-    if len(profile) != n:
-        raise field_error(source, "stiffness_profile", f"expected {n} rows, got {len(profile)}")
+    profile_raw = sequence(need(data, "stiffness_profile", ""), "stiffness_profile", n)
+    profile = array(profile_raw, "stiffness_profile", (6,))
     try:
         force_models = [ForceModel.from_dict(m) for m in need(data, "force_models", "")]
     except (KeyError, TypeError, ValueError) as error:
         raise field_error(source, "force_models", str(error)) from None
+    scene = data.get("scene")
+    if scene is not None and not (
+        isinstance(scene, dict)
+        and isinstance(scene.get("objects"), list)
+        and isinstance(scene.get("topics"), dict)
+    ):
+        raise field_error(source, "scene", "expected end_effector, objects, streams and topics")
     return ControllerModel(
         settings=settings,
         references=references,
@@ -207,6 +298,7 @@ def controller_from_dict(data: Any, source: str = "controller.json") -> Controll
         segments=segments,
         stiffness_profile=profile,
         force_models=force_models,
+        scene=scene,
     )
 
 

@@ -1,13 +1,18 @@
-"""The controller as the live node runs it, without ROS: inputs in, setpoints out.
+"""The controller as the live node runs it, without ROS: inputs in, guarded setpoints out.
 
 `ControllerRuntime` keeps the latest end-effector pose, wrench, tactile and object poses
-(times are arrival times on the node's clock), estimates the wrench bias from the first
-``bias_window_s`` of wrench samples (as `learn` does), builds the alignment features of
-`learn.AlignmentFeatures`, steps the `ProgressTracker` at the controller's own rate and turns
-progress into setpoints with the `StiffnessScheduler`. Inputs older than ``stale_timeout_s``
-(no end-effector pose, or no wrench while the controller uses force) make the setpoint the safe
-stiffness; so does the warm-up before the bias is known. A wrench sample that repeats the
-previous one exactly (a stalled driver) does not count as fresh.
+(times are arrival times on a steady clock: the node passes time.monotonic(), so a wall clock
+or /clock that jumps changes neither the stale fallback nor the ramps), estimates the wrench
+bias from the first ``bias_window_s`` of wrench samples (as `learn` does), builds the alignment
+features of `learn.AlignmentFeatures`, steps the `ProgressTracker` at the controller's own rate
+and turns progress into setpoints: the segment's stiffness in its reference frame, rotated into
+the compliance frame (`control.frames`), through the `SetpointGuard` (finite, clamped,
+rate-limited). Inputs older than ``stale_timeout_s`` (no end-effector pose, or no wrench while
+the controller uses force) make the setpoint the safe stiffness; so does the warm-up before the
+bias is known, and a missing orientation of the frames the stiffness is rotated between. A
+wrench sample that repeats the previous one exactly (a stalled driver) does not count as fresh;
+`control.inputs` drops pose glitches and out-of-range wrenches before they reach the tracker.
+No end-effector pose for ``auto_reset_s``: the next run starts from the beginning (`reset`).
 
 `segment_new_demo` is the offline counterpart for a demonstration that was not learned from:
 the whole demonstration aligned to the reference by banded DTW and the segments mapped onto
@@ -23,17 +28,41 @@ from numpy.typing import NDArray
 
 from interaction_segmenter.control.demo import DemoInput, resample_demo
 from interaction_segmenter.control.dtw import band_frames, dtw_path
+from interaction_segmenter.control.frames import IDENTITY, relative_rotation, rotate_stiffness
+from interaction_segmenter.control.guard import Limits, SetpointGuard
+from interaction_segmenter.control.inputs import PoseGate, WrenchGate
 from interaction_segmenter.control.learn import map_segments
 from interaction_segmenter.control.model_file import ControllerModel
 from interaction_segmenter.control.segmentation import Segment
-from interaction_segmenter.control.tracker import (
-    Limits,
-    ProgressTracker,
-    Setpoint,
-    StiffnessScheduler,
-)
+from interaction_segmenter.control.tracker import ProgressTracker, SegmentSchedule
 
 FloatArray = NDArray[np.float64]
+WORLD = "world"
+END_EFFECTOR = "end_effector"
+
+
+@dataclass
+class RuntimeOptions:
+    stale_timeout_s: float = 0.2
+    compliance_frame: str = END_EFFECTOR  # or "world", or one of the controller's objects
+    pose_gate: bool = True
+    max_speed_mps: float = 1.0
+    pose_tolerance_m: float = 0.005
+    pose_reanchor_s: float = 0.25
+    max_force_n: float = 200.0
+    max_torque_nm: float = 20.0
+    auto_reset_s: float = 5.0
+    cost_cap: float | None = None
+
+
+@dataclass
+class Setpoint:
+    stiffness: FloatArray  # (6,) guarded, in the compliance frame
+    segment_index: int
+    segment: Segment
+    stale: bool
+    fault: str | None = None  # the guard replaced the proposal by the safe stiffness: why
+    off_diagonal: float = 0.0  # share of R K R^T dropped by sending its diagonal
 
 
 @dataclass
@@ -45,56 +74,114 @@ class RuntimeStatus:
 
 
 class ControllerRuntime:
-    def __init__(self, model: ControllerModel, limits: Limits, stale_timeout_s: float) -> None:
+    def __init__(
+        self,
+        model: ControllerModel,
+        limits: Limits,
+        stale_timeout_s: float | None = None,
+        options: RuntimeOptions | None = None,
+    ) -> None:
         self.model = model
         self.limits = limits
-        self.stale_timeout_s = stale_timeout_s
-        self.tracker = ProgressTracker(model.reference_features)
-        self.scheduler = StiffnessScheduler(model.segments, limits)
+        self.options = options or RuntimeOptions()
+        if stale_timeout_s is not None:
+            self.options.stale_timeout_s = stale_timeout_s
+        self.stale_timeout_s = self.options.stale_timeout_s
+        frame = self.options.compliance_frame
+        if frame not in (END_EFFECTOR, WORLD, *model.features.objects):
+            raise ValueError(
+                f"compliance_frame {frame!r}: not end_effector, world or one of the "
+                f"controller's objects {list(model.features.objects)}"
+            )
+        self.tracker = ProgressTracker(model.reference_features, cost_cap=self.options.cost_cap)
+        self.schedule = SegmentSchedule(model.segments)
+        self.guard = SetpointGuard(limits)
         self.step_period = 1.0 / model.settings.rate_hz
         self.objects = model.features.objects
-        self.reset()
-
-    def reset(self) -> None:
-        self.tracker.reset()
-        self.scheduler = StiffnessScheduler(self.model.segments, self.limits)
-        self.ee: tuple[float, FloatArray, FloatArray] | None = None  # time, position, quat
-        self.wrench: tuple[float, FloatArray] | None = None
-        self.last_wrench_values: FloatArray | None = None
-        self.tactile_time: float | None = None
-        self.object_poses: dict[str, tuple[float, FloatArray]] = {}
-        self.bias_samples: list[FloatArray] = []
-        self.bias: FloatArray | None = None
-        self.first_wrench_time: float | None = None
-        self.last_step_time: float | None = None
-        self.last_step_position: FloatArray | None = None
+        o = self.options
+        self.pose_gate = PoseGate(
+            o.max_speed_mps, o.pose_tolerance_m, o.pose_reanchor_s, o.pose_gate
+        )
+        self.wrench_gate = WrenchGate(o.max_force_n, o.max_torque_nm)
         self.counts = {
             "poses": 0,
             "wrenches": 0,
             "repeated_wrenches": 0,
             "tactile": 0,
             "rejected": 0,
+            "resets": 0,
+            "auto_resets": 0,
         }
+        self.reset()
+        self.counts["resets"] = 0
+
+    def reset(self) -> None:
+        """A new run: progress from the beginning, the wrench bias estimated again. The guard
+        keeps its last output (the ramps hold across a reset)."""
+        self.tracker.reset()
+        self.pose_gate.reset()
+        self.ee: tuple[float, FloatArray, FloatArray] | None = None  # time, position, quat
+        self.wrench: tuple[float, FloatArray] | None = None
+        self.last_wrench_values: FloatArray | None = None
+        self.tactile_time: float | None = None
+        self.object_poses: dict[str, tuple[float, FloatArray, FloatArray]] = {}
+        self.bias_samples: list[FloatArray] = []
+        self.bias: FloatArray | None = None
+        self.first_wrench_time: float | None = None
+        self.last_step_time: float | None = None
+        self.last_step_position: FloatArray | None = None
+        self.counts["resets"] += 1
+
+    @property
+    def all_counts(self) -> dict[str, int]:
+        gates = {**self.pose_gate.counts, **self.wrench_gate.counts}
+        return {**self.counts, **gates, **self.guard.counts}
 
     # --- inputs ---------------------------------------------------------------------
 
-    def on_end_effector(self, now: float, position: FloatArray, quaternion: FloatArray) -> None:
-        norm = float(np.linalg.norm(quaternion))
+    def on_end_effector(
+        self,
+        now: float,
+        position: FloatArray,
+        quaternion: FloatArray,
+        stamp: float | None = None,
+    ) -> None:
+        """`stamp`: the sample's header stamp (s) when it has one; only the pose gate uses it."""
+        position = np.asarray(position, dtype=np.float64)
+        quaternion = np.asarray(quaternion, dtype=np.float64)
+        with np.errstate(over="ignore", invalid="ignore"):
+            norm = float(np.linalg.norm(quaternion))
         if not (np.isfinite(position).all() and np.isfinite(quaternion).all() and norm > 1e-9):
             self.counts["rejected"] += 1
             return
-        self.ee = (now, np.asarray(position, float), np.asarray(quaternion, float) / norm)
+        if self.ee is not None and now - self.ee[0] > self.options.auto_reset_s:
+            self.reset()
+            self.counts["auto_resets"] += 1
+        if not self.pose_gate.accept(now, position, stamp):
+            return
+        self.ee = (now, position, quaternion / norm)
         self.counts["poses"] += 1
 
-    def on_object(self, name: str, now: float, position: FloatArray) -> None:
-        if name in self.objects and np.isfinite(position).all():
-            self.object_poses[name] = (now, np.asarray(position, float))
+    def on_object(
+        self, name: str, now: float, position: FloatArray, quaternion: FloatArray | None = None
+    ) -> None:
+        position = np.asarray(position, dtype=np.float64)
+        q = IDENTITY if quaternion is None else np.asarray(quaternion, dtype=np.float64)
+        with np.errstate(over="ignore", invalid="ignore"):
+            norm = float(np.linalg.norm(q))
+        finite = np.isfinite(position).all() and np.isfinite(q).all()
+        if name in self.objects and finite and norm > 1e-9:
+            self.object_poses[name] = (now, position, q / norm)
+            return
+        self.counts["rejected"] += 1
 
     def on_wrench(self, now: float, values: FloatArray) -> bool:
-        """Returns True when the sample is fresh (not a repeat, finite)."""
+        """Returns True when the sample is fresh (not a repeat, finite, in range)."""
         values = np.asarray(values, dtype=np.float64)
         if values.shape != (6,) or not np.isfinite(values).all():
             self.counts["rejected"] += 1
+            return False
+        if not self.wrench_gate.accept(values):
             return False
         if self.last_wrench_values is not None and np.array_equal(values, self.last_wrench_values):
             self.counts["repeated_wrenches"] += 1
@@ -146,10 +233,20 @@ class ControllerRuntime:
         raw = self.model.features.raw(position[None, :], velocity[None, :], force[None, :], objects)
         return self.model.features.normalise(raw)[0]
 
+    def orientation(self, frame: str) -> FloatArray | None:
+        if frame == WORLD:
+            return IDENTITY
+        if frame == END_EFFECTOR:
+            return None if self.ee is None else self.ee[2]
+        pose = self.object_poses.get(frame)
+        return None if pose is None else pose[2]
+
     def update(self, now: float) -> RuntimeStatus:
+        if self.ee is not None and now - self.ee[0] > self.options.auto_reset_s:
+            self.reset()
+            self.counts["auto_resets"] += 1
         reasons = self.stale_reasons(now)
-        stale = bool(reasons)
-        if not stale and (
+        if not reasons and (
             self.last_step_time is None or now - self.last_step_time >= 0.999 * self.step_period
         ):
             row = self.features(now)
@@ -159,7 +256,24 @@ class ControllerRuntime:
                 self.last_step_time, self.last_step_position = now, self.ee[1]
         progress = self.tracker.progress
         reference_time = float(self.model.times[progress])
-        setpoint = self.scheduler.update(now, reference_time, stale)
+        index = self.schedule.index(reference_time)
+        segment = self.schedule.segments[index]
+        reference = self.orientation(segment.reference)
+        compliance = self.orientation(self.options.compliance_frame)
+        if reference is None or compliance is None:
+            reasons.append("no orientation of the reference or the compliance frame")
+        off_diagonal = 0.0
+        if reasons:
+            proposed = self.limits.safe_stiffness
+        else:
+            assert reference is not None and compliance is not None
+            proposed, off_diagonal = rotate_stiffness(
+                self.schedule.stiffness(index), relative_rotation(reference, compliance)
+            )
+        guarded = self.guard.apply(proposed, now)
+        setpoint = Setpoint(
+            guarded.stiffness, index, segment, bool(reasons), guarded.fault, off_diagonal
+        )
         return RuntimeStatus(setpoint, progress, reference_time, reasons)
 
 

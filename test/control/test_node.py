@@ -1,6 +1,13 @@
 """The live controller node on a real DDS graph (node in its own process): a held-out
 demonstration drives it; the fzi bridge sets the parameters of a stand-in compliance controller;
-clamps, rate limits and the stale-input fallback hold."""
+clamps, rate limits and the stale-input fallback hold.
+
+The demonstration is sent with the end effector's orientation turned 90 degrees about z (the
+compliance frame, the end effector, is then rotated 90 degrees about z from the grater and the
+world, tool down; the wrench is turned with it so the force in the world is unchanged): the
+stand-in must receive diag(R K R^T), x and y exchanged, exactly. During the force segment a
+10 cm, 30 ms pose glitch is injected: the segment sequence must stay the same (issue 25,
+row 2)."""
 
 from __future__ import annotations
 
@@ -17,6 +24,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PoseStamped, WrenchStamped
 from interaction_segmenter_msgs.msg import CartesianStiffness
 from rclpy.qos import QoSProfile, ReliabilityPolicy
+from scipy.spatial.transform import Rotation
 from support.kinesthetic_live import StandInCompliance, learned_setup
 from support.kinesthetic_scoring import demo_input
 from support.ros_env import VENV_PYTHON, isolated_ros_env, joined_context
@@ -30,6 +38,10 @@ SPEED = 1.0  # as recorded (the velocity features are in m/s)
 K_MIN, K_MAX, RATE_T, RATE_R = 100.0, 1200.0, 1500.0, 80.0
 SAFE_T, SAFE_R = 300.0, 20.0
 BRIDGE_HZ = 5.0
+# The end effector as sent: tool down (180 deg about x, as simulated, without its rocking),
+# then 90 deg about z: exactly axis-aligned with the (level) objects and the world.
+SENT = Rotation.from_euler("xz", [180, 90], degrees=True)
+GLITCH_M, GLITCH_S = 0.10, 0.03
 
 
 def test_node_follows_a_demo_bridges_to_fzi_and_falls_back_when_stale(tmp_path: Path) -> None:
@@ -95,7 +107,10 @@ def test_node_follows_a_demo_bridges_to_fzi_and_falls_back_when_stale(tmp_path: 
         for name, stream in demo.objects.items():
             events += [(t, name, i) for i, t in enumerate(stream.stamps)]
         events.sort(key=lambda e: e[0])
+        glitch_start = 0.5 * (offline[0] + offline[1])  # the middle of the force segment
         start_wall, start_demo = time.monotonic(), events[0][0]
+        glitched = 0
+        ee_rotations = Rotation.from_quat(demo.end_effector.quaternions)
         for t, kind, i in events:
             delay = start_wall + (t - start_demo) / SPEED - time.monotonic()
             if delay > 0:
@@ -103,14 +118,27 @@ def test_node_follows_a_demo_bridges_to_fzi_and_falls_back_when_stale(tmp_path: 
             if kind == "wrench":
                 msg = WrenchStamped()
                 msg.header.frame_id = "ft_sensor" if i % 50 else "camera"  # 1 in 50 foreign
+                # in the end-effector frame as sent: SENT^T R_true v, so that the force in the
+                # world stays the same (R_true of the nearest pose sample)
+                j = min(np.searchsorted(demo.end_effector.stamps, t), len(ee_rotations) - 1)
+                turn = SENT.inv() * ee_rotations[j]
                 v = demo.wrench.values[i]
+                v = np.concatenate([turn.apply(v[:3]), turn.apply(v[3:])])
                 msg.wrench.force.x, msg.wrench.force.y, msg.wrench.force.z = map(float, v[:3])
                 msg.wrench.torque.x, msg.wrench.torque.y, msg.wrench.torque.z = map(float, v[3:])
                 wrench_pub.publish(msg)
                 continue
             stream = demo.end_effector if kind == "ee" else demo.objects[kind]
             pose = PoseStamped()
-            p, q = stream.positions[i], stream.quaternions[i]
+            pose.header.stamp.sec, pose.header.stamp.nanosec = divmod(round(t * 1e9), 10**9)
+            p, q = stream.positions[i].copy(), stream.quaternions[i]
+            if kind == "ee":
+                q = SENT.as_quat()
+                if glitch_start <= t < glitch_start + GLITCH_S:
+                    p[0] += GLITCH_M
+                    glitched += 1
+            else:
+                q = np.array([0.0, 0.0, 0.0, 1.0])  # objects level: R exactly axis-aligned
             pose.pose.position.x, pose.pose.position.y, pose.pose.position.z = map(float, p)
             o = pose.pose.orientation
             o.x, o.y, o.z, o.w = map(float, q)
@@ -133,21 +161,42 @@ def test_node_follows_a_demo_bridges_to_fzi_and_falls_back_when_stale(tmp_path: 
     segments = np.array([m.segment_index for _, m in received])
     assert np.isfinite(stiffness).all()
     assert (stiffness[:, :3] >= K_MIN - 1e-9).all() and (stiffness[:, :3] <= K_MAX + 1e-9).all()
-    # Rate limits between consecutive setpoints (by the node's own stamps; float seconds since
-    # the epoch carry ~0.2 us, hence the 1 us slack).
-    dt = np.diff(stamps) + 1e-6
+    # Rate limits between consecutive setpoints. The guard ramps on the node's steady clock
+    # (exactly, tested in-process in test_guard.py); the stamps are a second clock read on the
+    # next line, so 2 ms of their difference is allowed for a loaded machine.
+    dt = np.diff(stamps) + 0.002
     step = np.abs(np.diff(stiffness, axis=0))
-    assert (step[:, :3] <= RATE_T * dt[:, None]).all()
+    bad = np.flatnonzero((step[:, :3] > RATE_T * dt[:, None]).any(axis=1))
+    assert len(bad) == 0, [(i, np.diff(stamps)[i], stiffness[i : i + 2]) for i in bad[:3]]
     assert (step[:, 3:] <= RATE_R * dt[:, None]).all()
-    # The segments follow the demonstration: 0 -> 1 -> 2, switching near the offline times.
+    # The segments follow the demonstration: 0 -> 1 -> 2, the glitch in segment 1 changed
+    # nothing (before the gate, a 5 cm glitch made the node leave the force segment for good).
+    assert glitched == 3
     during = (walls >= start_wall) & (walls <= end_wall)
     assert list(np.unique(segments[during])) == [0, 1, 2]
     assert (np.diff(segments[during]) >= 0).all()
+    assert int(stale_report["pose_glitches"]) == glitched
+    assert int(stale_report["pose_reanchored"]) == 0
     # How close the switches come to the offline ones is checked where the inputs come at the
     # bag's own pace (test_live_equals_offline.py, 0.25 s). Fed at wall-clock pace here, the
     # online progress tracker missed the second switch by 0.6-2.1 s in 3 of 9 idle runs: a
-    # known weakness (closing note of issue 10), not asserted here.
+    # known weakness (closing note of issue 10), not asserted here. Early is what a glitch did.
     assert len(offline) == 2
+    leave_force = walls[during][np.argmax(segments[during] == 2)] - start_wall
+    assert leave_force >= (offline[1] - start_demo) / SPEED - 0.3
+    # The frame: the stiffness is in the end effector's frame, turned 90 deg about z from the
+    # grater: x and y exchanged. Once the ramp has settled in a segment, every setpoint is the
+    # learned stiffness with x <-> y (and rx <-> ry), clamped.
+    assert {m.header.frame_id for _, m in received} == {setup.sim.scene.end_effector}
+    swap = [1, 0, 2, 4, 3, 5]
+    low = np.array([K_MIN] * 3 + [5.0] * 3)
+    high = np.array([K_MAX] * 3 + [60.0] * 3)
+    for index, segment in enumerate(setup.model.segments):
+        learned = np.array([segment.stiffness[a] for a in ("x", "y", "z", "rx", "ry", "rz")])
+        expected = np.clip(learned[swap], low, high)
+        inside = during & (segments == index)
+        settled = [k for k in stiffness[inside] if np.allclose(k, expected, rtol=1e-12, atol=1e-9)]
+        assert len(settled) >= 0.3 * inside.sum(), (index, expected, stiffness[inside][-1])
     # In the force segment z is softer than x and y, and flagged force.
     force = [m for w, m in received if start_wall < w < end_wall and m.segment_index == 1]
     # (most of its setpoints: the first and last ones ramp from and to the neighbours)
@@ -157,19 +206,24 @@ def test_node_follows_a_demo_bridges_to_fzi_and_falls_back_when_stale(tmp_path: 
     # Stale: back to the safe stiffness, and /diagnostics says why.
     assert np.allclose(stiffness[-1], [SAFE_T] * 3 + [SAFE_R] * 3)
     assert "no wrench" in stale_report["stale"] and "no end-effector pose" in stale_report["stale"]
-    assert levels[0] == DiagnosticStatus.STALE  # before any input
+    assert levels[0] in (DiagnosticStatus.STALE, DiagnosticStatus.WARN)  # before any input
     assert last_level == DiagnosticStatus.WARN
     assert DiagnosticStatus.OK in levels  # while the demo ran
+    assert DiagnosticStatus.ERROR not in levels  # no guard fault, no bridge problem
     foreign = sum(1 for i in range(len(demo.wrench.stamps)) if i % 50 == 0)
-    # Best-effort input: samples may be lost in transport, most at the start while discovery
-    # completes (seen: 34 and 36 of 37).
-    assert 0.8 * foreign <= int(stale_report["wrench_foreign_frame"]) <= foreign
-    # The fzi bridge: values arrived, within the clamps, at most BRIDGE_HZ calls a second.
+    assert int(stale_report["wrench_foreign_frame"]) == foreign  # reliable: none lost
+    assert stale_report["bridge_not_sent"].startswith("damping_ratio")
+    # The fzi bridge: every set atomic (all six in one callback), accepted, within the clamps,
+    # at most BRIDGE_HZ calls a second, and the values of the topic.
     sets = stand_in.requests()
     assert len(sets) >= 5
     assert all(set(values) == set(FZI_PARAMETERS) for _, values in sets)
+    assert int(stale_report["bridge_accepted"]) == len(sets)
     trans = np.array([[v[f"stiffness.trans_{a}"] for a in "xyz"] for _, v in sets])
     assert (trans >= K_MIN - 1e-9).all() and (trans <= K_MAX + 1e-9).all()
+    sent_rows = np.array([[v[name] for name in FZI_PARAMETERS] for _, v in sets])
+    topic_rows = {tuple(np.round(k, 9)) for k in stiffness}
+    assert all(tuple(np.round(row, 9)) in topic_rows for row in sent_rows)
     times = np.array([t for t, _ in sets])
     # The rate limit, by count over the run: arrival gaps alone jitter on a loaded machine
     # (two requests sent 0.2 s apart were seen arriving 9 ms apart).

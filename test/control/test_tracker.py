@@ -1,15 +1,11 @@
-"""The online progress tracker against a known time warp (pauses, faster and slower stretches),
-and the setpoint scheduler's clamps, ramps and stale fallback."""
+"""The online progress tracker against a known time warp (pauses, faster and slower
+stretches); a single wild frame moves it at most max_skip frames."""
 
 from __future__ import annotations
 
 import numpy as np
-import pytest
 
-from interaction_segmenter.control.segmentation import Segment
-from interaction_segmenter.control.tracker import Limits, StiffnessScheduler, track
-
-AXES6 = ("x", "y", "z", "rx", "ry", "rz")
+from interaction_segmenter.control.tracker import ProgressTracker, track
 
 
 def reference_features(n: int = 400) -> np.ndarray:
@@ -47,47 +43,15 @@ def test_progress_ignores_a_non_finite_frame() -> None:
     assert abs(progress[-1] - 199) <= 2
 
 
-def segments(k_first: float, k_second: float) -> list[Segment]:
-    modes = dict.fromkeys(AXES6, "position")
-    return [
-        Segment(0.0, 1.0, "world", modes, dict.fromkeys(AXES6, k_first)),
-        Segment(1.0, 2.0, "world", modes, dict.fromkeys(AXES6, k_second)),
-    ]
-
-
-LIMITS = Limits(
-    k_min=(100.0, 5.0), k_max=(1000.0, 50.0), max_rate=(500.0, 20.0), safe=(300.0, 10.0)
-)
-
-
-def test_scheduler_ramps_clamps_and_falls_back() -> None:
-    scheduler = StiffnessScheduler(segments(800.0, 5000.0), LIMITS)
-    dt = 0.01
-    out = [scheduler.update(i * dt, reference_time=i * dt, stale=False) for i in range(300)]
-    stiffness = np.array([s.stiffness for s in out])
-    # Starts at the safe stiffness, ramps at <= max_rate, never leaves the clamps.
-    assert np.allclose(stiffness[0], [300.0] * 3 + [10.0] * 3)
-    steps = np.abs(np.diff(stiffness, axis=0))
-    assert (steps[:, :3] <= 500.0 * dt + 1e-9).all() and (steps[:, 3:] <= 20.0 * dt + 1e-9).all()
-    assert (stiffness[:, :3] <= 1000.0).all() and (stiffness[:, :3] >= 100.0).all()
-    assert (stiffness[:, 3:] <= 50.0).all() and (stiffness[:, 3:] >= 5.0).all()
-    assert out[99].segment_index == 0 and out[150].segment_index == 1
-    assert np.allclose(stiffness[-1], [1000.0] * 3 + [50.0] * 3)  # 5000 clamped
-    # Stale: back to the safe stiffness at the same ramp.
-    stale = [scheduler.update(3.0 + i * dt, 2.0, stale=True) for i in range(1, 200)]
-    assert np.allclose(stale[-1].stiffness, [300.0] * 3 + [10.0] * 3)
-    assert stale[-1].stale
-
-
-def test_scheduler_never_returns_nan() -> None:
-    scheduler = StiffnessScheduler(segments(float("nan"), 400.0), LIMITS)
-    for i in range(50):
-        setpoint = scheduler.update(i * 0.01, 0.5, stale=False)
-        assert np.isfinite(setpoint.stiffness).all()
-
-
-def test_limits_are_validated() -> None:
-    with pytest.raises(ValueError, match="safe"):
-        Limits((100.0, 5.0), (1000.0, 50.0), (500.0, 20.0), (2000.0, 10.0))
-    with pytest.raises(ValueError, match="k_min"):
-        Limits((100.0, 60.0), (1000.0, 50.0), (500.0, 20.0), (300.0, 55.0))
+def test_one_wild_frame_moves_progress_at_most_max_skip() -> None:
+    """A frame that matches a far reference frame exactly (a glitch) pulls the open-end DTW's
+    argmin there; the reported progress moves only as far as a path can in one step."""
+    reference = reference_features()
+    tracker = ProgressTracker(reference, max_skip=3)
+    for row in reference[:100]:
+        tracker.step(row)
+    before = tracker.progress
+    tracker.step(reference[250])
+    assert before < tracker.progress <= before + 3
+    unbounded = int(np.argmin(tracker._cost))  # what the unbounded argmin would have said
+    assert unbounded > before + 3

@@ -43,7 +43,7 @@ def learned_setup(root: Path, seed: int = 31, n_learn: int = 6) -> LearnedSetup:
     a bag with its scene)."""
     sim = simulate_kinesthetic(seed, kinesthetic_style("grating", n_demonstrations=n_learn + 1))
     learned = learn([demo_input(d) for d in sim.demonstrations[:n_learn]])
-    model = model_from_learned(learned, "demo0")
+    model = model_from_learned(learned, "demo0", sim.scene)
     controller_file = save_controller(model, root / "controller.json")
     scene_file = root / "scene.yaml"
     save_scene(sim.scene, scene_file)
@@ -55,31 +55,26 @@ def learned_setup(root: Path, seed: int = 31, n_learn: int = 6) -> LearnedSetup:
 
 
 class StandInCompliance(Node):
-    """Declares the FZI controller's stiffness parameters and records every value set
-    (rclpy's set_parameters service applies the parameters of one request one at a time)."""
+    """Declares the FZI controller's stiffness parameters (doubles, or integers with
+    `integer=True`: a set of doubles is then refused) and records every accepted set: one
+    entry per parameter callback, which is one per request for set_parameters_atomically."""
 
-    def __init__(self, name: str, **kwargs: Any) -> None:
+    def __init__(self, name: str, integer: bool = False, **kwargs: Any) -> None:
         super().__init__(name, **kwargs)
         for parameter in FZI_PARAMETERS:
-            self.declare_parameter(parameter, 0.0)
-        self.history: list[tuple[float, str, float]] = []
+            self.declare_parameter(parameter, 0 if integer else 0.0)
+        self.sets: list[tuple[float, dict[str, float]]] = []
         self.add_on_set_parameters_callback(self._on_set)
 
     def _on_set(self, parameters: list[Any]) -> SetParametersResult:
         import time
 
-        now = time.monotonic()
-        self.history.extend((now, p.name, float(p.value)) for p in parameters)
+        self.sets.append((time.monotonic(), {p.name: float(p.value) for p in parameters}))
         return SetParametersResult(successful=True)
 
-    def requests(self, gap_s: float = 0.1) -> list[tuple[float, dict[str, float]]]:
-        """The values set, grouped into requests (entries closer than `gap_s`: rclpy may call the
-        parameter callback once per parameter, and a loaded machine spreads those; the bridge
-        sends at most a few requests a second, so requests are much further apart)."""
-        groups: list[tuple[float, dict[str, float]]] = []
-        for t, name, value in self.history:
-            if groups and t - groups[-1][0] < gap_s and name not in groups[-1][1]:
-                groups[-1][1][name] = value
-            else:
-                groups.append((t, {name: value}))
-        return groups
+    def requests(self) -> list[tuple[float, dict[str, float]]]:
+        """The sets that carried stiffness values (not the declarations)."""
+        return [(t, v) for t, v in self.sets if set(v) & set(FZI_PARAMETERS)]
+
+    def current(self) -> dict[str, float]:
+        return {p: float(self.get_parameter(p).value) for p in FZI_PARAMETERS}

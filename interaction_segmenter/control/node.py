@@ -513,12 +513,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     node = None
     executor = SingleThreadedExecutor()
     link_executor = SingleThreadedExecutor()
+    spinners: list[threading.Thread] = []
     try:
         node = ControllerNode()
         executor.add_node(node)
         link_executor.add_node(node.link)
         for spinning in (executor, link_executor):
-            threading.Thread(target=spinning.spin, daemon=True).start()
+            spinners.append(threading.Thread(target=spinning.spin, daemon=True))
+            spinners[-1].start()
         if node.config["autostart"]:
             if node.trigger_configure() != TransitionCallbackReturn.SUCCESS:
                 print(f"{NODE_NAME}: error: {node.configure_error}", file=sys.stderr)
@@ -533,6 +535,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     finally:
         executor.shutdown(timeout_sec=2.0)
         link_executor.shutdown(timeout_sec=2.0)
+        for spinner in spinners:
+            spinner.join(timeout=2.0)
         if node is not None:
             node.link.destroy_node()
             node.destroy_node()

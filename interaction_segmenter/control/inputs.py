@@ -10,7 +10,9 @@ counted before it can move progress.
   ``max_torque``) is dropped.
 * `FrameVote`: without a configured wrench frame, the frame is the majority of the frame_ids
   seen over ``window_s`` from the first message (more than half of them), never the first one
-  alone; until then wrench samples are held back.
+  alone. While voting, a sample is used when its frame leads the vote so far (more than half
+  of the messages seen): a stream in one frame is not delayed, a stray first message is used
+  at most until the others outnumber it, and a tie holds samples back.
 
 Times are on a steady clock (seconds); no ROS here.
 """
@@ -94,22 +96,23 @@ class FrameVote:
         if self.configured:
             self.decided = self.configured
 
-    def frame(self, now: float, frame_id: str) -> str | None:
-        """The expected frame once known (None while voting)."""
+    def frame(self, now: float, frame_id: str) -> tuple[str | None, bool]:
+        """(the frame a sample must have now, whether that is decided); (None, False) while the
+        vote is tied."""
         if self.decided is not None:
-            return self.decided
+            return self.decided, True
         if self.started is None:
             self.started = now
         self.votes[frame_id] += 1
-        if now - self.started < self.window_s:
-            return None
         total = sum(self.votes.values())
         winner, count = self.votes.most_common(1)[0]
+        if now - self.started < self.window_s:
+            return (winner if 2 * count > total else None), False
         if 2 * count > total:
             self.decided = winner
             self.note = f"wrench frame '{winner}': {count} of {total} messages in the first window"
-            return winner
+            return winner, True
         self.note = f"no majority among wrench frames {dict(self.votes)}: voting again"
         self.votes.clear()
         self.started = now
-        return None
+        return None, False

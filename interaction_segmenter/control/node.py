@@ -152,6 +152,7 @@ class ControllerNode(LifecycleNode):
                 max_force_n=c["max_force_n"],
                 max_torque_nm=c["max_torque_nm"],
                 auto_reset_s=max(c["auto_reset_s"], c["stale_timeout_s"]),
+                cost_cap=c["tracker_cost_cap"] or None,
             )
             self.runtime = ControllerRuntime(self.model, self.limits, options=options)
         except ValueError as error:
@@ -164,7 +165,7 @@ class ControllerNode(LifecycleNode):
         qos = (
             qos_profile_sensor_data
             if c["reliability"] == "best_effort"
-            else QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+            else QoSProfile(depth=c["reliable_queue_depth"], reliability=ReliabilityPolicy.RELIABLE)
         )
         ee = self.scene.end_effector
         pose_class = pose_message_class(self.scene)
@@ -333,13 +334,13 @@ class ControllerNode(LifecycleNode):
 
     def on_wrench(self, msg: WrenchStamped) -> None:
         now = time.monotonic()
-        expected = self.vote.frame(now, msg.header.frame_id)
-        if expected is None:
-            self.wrench_voting += 1
-            return
+        expected, decided = self.vote.frame(now, msg.header.frame_id)
         if self.vote.note:
             self.get_logger().info(self.vote.note)
             self.vote.note = ""
+        if not decided and msg.header.frame_id != expected:
+            self.wrench_voting += 1  # a tie, or not the leading frame while voting
+            return
         if msg.header.frame_id != expected:
             self.wrench_foreign_frame += 1
             self.get_logger().warning(
@@ -378,8 +379,7 @@ class ControllerNode(LifecycleNode):
         with self._lock:
             if self.runtime is None or not self.active:
                 return
-            # Read here, beside the stamp (message()): the ramp's dt and the stamps' agree.
-            now = time.monotonic()
+            now, stamp = self.clocks()
             try:
                 status = self.runtime.update(now)
             except Exception as error:
@@ -390,10 +390,22 @@ class ControllerNode(LifecycleNode):
             self.last_status = status
             if status.setpoint.fault is not None:
                 self.last_fault = status.setpoint.fault
-            self.stiffness_pub.publish(self.message(status))
+            self.stiffness_pub.publish(self.message(status, stamp))
             self.update_ms.append((time.perf_counter() - start) * 1e3)
             if self.bridge is not None:
                 self.bridge.push(status.setpoint.stiffness)
+
+    def clocks(self) -> tuple[float, Any]:
+        """The steady time (the ramps') and the node's clock (the stamp) read together: again
+        when another thread came between the two (a loaded machine), so that the stamps'
+        intervals are the ramps' to within 0.5 ms."""
+        for _ in range(5):
+            before = time.monotonic()
+            stamp = self.get_clock().now().to_msg()
+            after = time.monotonic()
+            if after - before < 5e-4:
+                break
+        return after, stamp
 
     def compliance_frame_id(self) -> str:
         frame = self.config["compliance_frame"]
@@ -401,11 +413,12 @@ class ControllerNode(LifecycleNode):
             return str(self.scene.end_effector)
         return self.config["world_frame"] if frame == WORLD else frame
 
-    def message(self, status: RuntimeStatus) -> CartesianStiffness:
-        """The guarded setpoint, stamped with the node's clock (/clock with use_sim_time)."""
+    def message(self, status: RuntimeStatus, stamp: Any = None) -> CartesianStiffness:
+        """The guarded setpoint, stamped with the node's clock (/clock with use_sim_time) when
+        it was computed."""
         setpoint = status.setpoint
         msg = CartesianStiffness()
-        msg.header.stamp = self.get_clock().now().to_msg()
+        msg.header.stamp = self.get_clock().now().to_msg() if stamp is None else stamp
         msg.header.frame_id = self.compliance_frame_id()
         msg.stiffness = [float(v) for v in setpoint.stiffness]
         msg.damping_ratio = float(self.model.damping_ratio)

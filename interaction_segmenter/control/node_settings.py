@@ -51,6 +51,13 @@ PARAMETERS = (
         one_of("best_effort", "reliable"),
     ),
     Param(
+        "reliable_queue_depth",
+        100,
+        "reliability reliable: the input queues' depth (a deeper queue loses nothing to a "
+        "stalled node, but its backlog is old data); [1, 100000]",
+        lambda v: None if 1 <= v <= 100_000 else "must be in [1, 100000]",
+    ),
+    Param(
         "stale_timeout_s",
         0.2,
         "no pose or wrench for longer (steady clock): the safe stiffness; (0, 10]",
@@ -98,11 +105,11 @@ PARAMETERS = (
     ),
     Param(
         "max_speed_mps",
-        1.0,
+        2.0,
         "pose gate: fastest plausible motion, m/s; (0, 10]",
         positive_up_to(10.0),
     ),
-    Param("pose_tolerance_m", 0.005, "pose gate: noise allowance, m; [0, 0.5]", within(0.0, 0.5)),
+    Param("pose_tolerance_m", 0.01, "pose gate: noise allowance, m; [0, 0.5]", within(0.0, 0.5)),
     Param(
         "pose_reanchor_s",
         0.25,
@@ -120,6 +127,14 @@ PARAMETERS = (
         20.0,
         "wrench samples with |torque| above (Nm) are dropped; (0, 1e3]",
         positive_up_to(1e3),
+    ),
+    Param(
+        "tracker_cost_cap",
+        4.0,
+        "progress tracker: each feature's squared difference is capped at this (z-scored "
+        "units; one glitching frame shifts the costs by at most this per feature); 0: off; "
+        "[0, 1e6]",
+        within(0.0, 1e6),
     ),
     Param(
         "auto_reset_s",

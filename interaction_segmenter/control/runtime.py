@@ -5,8 +5,9 @@
 or /clock that jumps changes neither the stale fallback nor the ramps), estimates the wrench
 bias from the first ``bias_window_s`` of wrench samples (as `learn` does), builds the alignment
 features of `learn.AlignmentFeatures`, steps the `ProgressTracker` at the controller's own rate
-and turns progress into setpoints: the segment's stiffness in its reference frame, rotated into
-the compliance frame (`control.frames`), through the `SetpointGuard` (finite, clamped,
+on the end-effector samples' own clock (their stamps, as the offline resampling does) and
+turns progress into setpoints: the segment's stiffness in its reference frame, rotated into the
+compliance frame (`control.frames`), through the `SetpointGuard` (finite, clamped,
 rate-limited). Inputs older than ``stale_timeout_s`` (no end-effector pose, or no wrench while
 the controller uses force) make the setpoint the safe stiffness; so does the warm-up before the
 bias is known, and a missing orientation of the frames the stiffness is rotated between. A
@@ -38,6 +39,7 @@ from interaction_segmenter.control.tracker import ProgressTracker, SegmentSchedu
 
 FloatArray = NDArray[np.float64]
 WORLD = "world"
+MAX_STEP_GAP_S = 1.0  # end-effector stamps further apart (or going back): the speed restarts
 END_EFFECTOR = "end_effector"
 
 
@@ -46,13 +48,13 @@ class RuntimeOptions:
     stale_timeout_s: float = 0.2
     compliance_frame: str = END_EFFECTOR  # or "world", or one of the controller's objects
     pose_gate: bool = True
-    max_speed_mps: float = 1.0
-    pose_tolerance_m: float = 0.005
+    max_speed_mps: float = 2.0
+    pose_tolerance_m: float = 0.01
     pose_reanchor_s: float = 0.25
     max_force_n: float = 200.0
     max_torque_nm: float = 20.0
     auto_reset_s: float = 5.0
-    cost_cap: float | None = None
+    cost_cap: float | None = 4.0  # per feature, z-scored units; None: off
 
 
 @dataclass
@@ -121,6 +123,7 @@ class ControllerRuntime:
         self.tracker.reset()
         self.pose_gate.reset()
         self.ee: tuple[float, FloatArray, FloatArray] | None = None  # time, position, quat
+        self.ee_sample_time: float | None = None  # its stamp (arrival time without one)
         self.wrench: tuple[float, FloatArray] | None = None
         self.last_wrench_values: FloatArray | None = None
         self.tactile_time: float | None = None
@@ -160,7 +163,9 @@ class ControllerRuntime:
         if not self.pose_gate.accept(now, position, stamp):
             return
         self.ee = (now, position, quaternion / norm)
+        self.ee_sample_time = now if stamp is None else stamp
         self.counts["poses"] += 1
+        self.step(now)
 
     def on_object(
         self, name: str, now: float, position: FloatArray, quaternion: FloatArray | None = None
@@ -217,14 +222,34 @@ class ControllerRuntime:
             reasons.append(f"object never seen: {', '.join(missing)}")
         return reasons
 
-    def features(self, now: float) -> FloatArray | None:
+    def step(self, now: float) -> None:
+        """Advance the tracker by the end-effector sample just accepted, once per step period of
+        the samples' own clock (their stamps): samples that queued in transport and arrive in a
+        burst still step it as often as they were taken. Not while an input is stale."""
+        assert self.ee is not None and self.ee_sample_time is not None
+        sample_time = self.ee_sample_time
+        if self.last_step_time is not None:
+            dt = sample_time - self.last_step_time
+            jumped = not 0.0 <= dt <= MAX_STEP_GAP_S  # a stamp jump: restart the speed
+            if not jumped and dt < 0.999 * self.step_period:
+                return
+            if jumped:
+                self.last_step_time = self.last_step_position = None
+        if self.stale_reasons(now):
+            return
+        row = self.features(sample_time)
+        if row is not None:
+            self.tracker.step(row)
+            self.last_step_time, self.last_step_position = sample_time, self.ee[1]
+
+    def features(self, sample_time: float) -> FloatArray | None:
         if self.ee is None or self.wrench is None or self.bias is None:
             return None
         _, position, quaternion = self.ee
         force = rotate(quaternion, (self.wrench[1] - self.bias)[:3])
         velocity = np.zeros(3)
         if self.last_step_position is not None and self.last_step_time is not None:
-            dt = now - self.last_step_time
+            dt = sample_time - self.last_step_time
             if dt > 0:
                 velocity = (position - self.last_step_position) / dt
         objects = {
@@ -246,14 +271,6 @@ class ControllerRuntime:
             self.reset()
             self.counts["auto_resets"] += 1
         reasons = self.stale_reasons(now)
-        if not reasons and (
-            self.last_step_time is None or now - self.last_step_time >= 0.999 * self.step_period
-        ):
-            row = self.features(now)
-            if row is not None:
-                self.tracker.step(row)
-                assert self.ee is not None
-                self.last_step_time, self.last_step_position = now, self.ee[1]
         progress = self.tracker.progress
         reference_time = float(self.model.times[progress])
         index = self.schedule.index(reference_time)

@@ -91,13 +91,15 @@ def test_the_wrench_frame_is_the_majority_of_the_first_window_not_the_first_mess
     vote = FrameVote("", window_s=1.0)
     frames = ["tool0"] + ["ft_sensor"] * 80 + ["tool0"] * 5
     decided = [vote.frame(i * 0.0125, f) for i, f in enumerate(frames)]
-    assert all(d is None for d in decided[:80])  # held back while voting
-    assert decided[-1] == "ft_sensor" and vote.decided == "ft_sensor"
+    assert decided[0] == ("tool0", False)  # provisional: 1 of 1
+    assert decided[1] == (None, False)  # a tie holds back
+    assert all(d == ("ft_sensor", False) for d in decided[2:80])
+    assert decided[-1] == ("ft_sensor", True) and vote.decided == "ft_sensor"
     tie = FrameVote("", window_s=0.1)
     for i, f in enumerate(["a", "b"] * 5):
         tie.frame(i * 0.02, f)
     assert tie.decided is None and "no majority" in tie.note
-    assert FrameVote("ft", window_s=1.0).frame(0.0, "tool0") == "ft"
+    assert FrameVote("ft", window_s=1.0).frame(0.0, "tool0") == ("ft", True)
 
 
 def test_stiffness_in_the_compliance_frame_is_r_k_rt() -> None:

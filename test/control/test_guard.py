@@ -253,9 +253,9 @@ def test_a_body_that_really_moved_is_followed_after_the_reanchor_time() -> None:
         0.2,
         RuntimeOptions(compliance_frame="world"),
     )
-    drive(runtime, 1.0, glitch=(0.5, 2.0, np.array([0.3, 0.0, 0.0])))
+    drive(runtime, 1.0, glitch=(0.5, 2.0, np.array([0.8, 0.0, 0.0])))
     assert runtime.pose_gate.counts["pose_reanchored"] == 1
-    assert runtime.ee is not None and abs(runtime.ee[1][0] - 0.3) < 1e-9
+    assert runtime.ee is not None and abs(runtime.ee[1][0] - 0.8) < 1e-9
 
 
 def test_a_second_run_after_a_stale_pause_starts_from_the_beginning() -> None:

@@ -65,6 +65,9 @@ def test_node_follows_a_demo_bridges_to_fzi_and_falls_back_when_stale(tmp_path: 
         "safe_stiffness_rotation": SAFE_R,
         "diagnostics_period": 0.3,
         "wrench_frame_id": "ft_sensor",
+        # nothing lost to a stalled node on a loaded machine: it lags instead, and the test
+        # waits for it
+        "reliable_queue_depth": 5000,
     }.items():
         command += ["-p", f"{name}:={value}"]
     node = subprocess.Popen(command, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
@@ -144,7 +147,19 @@ def test_node_follows_a_demo_bridges_to_fzi_and_falls_back_when_stale(tmp_path: 
             o.x, o.y, o.z, o.w = map(float, q)
             poses[kind].publish(pose)
         end_wall = time.monotonic()
-        time.sleep(1.5)  # inputs stop: stale after 0.2 s, then the ramp to the safe stiffness
+
+        def settled_safe() -> bool:  # inputs stop: stale after 0.2 s, the ramp to the safe
+            if not diagnostics or not received:
+                return False
+            report = {kv.key: kv.value for kv in diagnostics[-1].status[0].values}
+            return "no wrench" in report.get("stale", "") and np.allclose(
+                received[-1][1].stiffness, [SAFE_T] * 3 + [SAFE_R] * 3
+            )
+
+        deadline = time.monotonic() + 60
+        while not settled_safe():
+            assert time.monotonic() < deadline, "never back to the safe stiffness"
+            time.sleep(0.05)
         assert node.poll() is None, "the node died"
         stale_report = {kv.key: kv.value for kv in diagnostics[-1].status[0].values}
         last_level = diagnostics[-1].status[0].level
@@ -163,8 +178,9 @@ def test_node_follows_a_demo_bridges_to_fzi_and_falls_back_when_stale(tmp_path: 
     assert (stiffness[:, :3] >= K_MIN - 1e-9).all() and (stiffness[:, :3] <= K_MAX + 1e-9).all()
     # Rate limits between consecutive setpoints. The guard ramps on the node's steady clock
     # (exactly, tested in-process in test_guard.py); the stamps are a second clock read on the
-    # next line, so 2 ms of their difference is allowed for a loaded machine.
-    dt = np.diff(stamps) + 0.002
+    # next statement, which another thread may delay (2.6 ms seen at load average 19): 10 ms
+    # of their difference is allowed.
+    dt = np.diff(stamps) + 0.010
     step = np.abs(np.diff(stiffness, axis=0))
     bad = np.flatnonzero((step[:, :3] > RATE_T * dt[:, None]).any(axis=1))
     assert len(bad) == 0, [(i, np.diff(stamps)[i], stiffness[i : i + 2]) for i in bad[:3]]
@@ -172,7 +188,14 @@ def test_node_follows_a_demo_bridges_to_fzi_and_falls_back_when_stale(tmp_path: 
     # The segments follow the demonstration: 0 -> 1 -> 2, the glitch in segment 1 changed
     # nothing (before the gate, a 5 cm glitch made the node leave the force segment for good).
     assert glitched == 3
-    during = (walls >= start_wall) & (walls <= end_wall)
+    # during: from the start to the first setpoint after the inputs stopped that is stale
+    # (the node may lag behind the sender on a loaded machine)
+    first_safe = next(
+        i
+        for i in range(len(received))
+        if walls[i] > end_wall and np.allclose(stiffness[i], [SAFE_T] * 3 + [SAFE_R] * 3)
+    )
+    during = (walls >= start_wall) & (np.arange(len(received)) < first_safe)
     assert list(np.unique(segments[during])) == [0, 1, 2]
     assert (np.diff(segments[during]) >= 0).all()
     assert int(stale_report["pose_glitches"]) == glitched
@@ -198,7 +221,7 @@ def test_node_follows_a_demo_bridges_to_fzi_and_falls_back_when_stale(tmp_path: 
         settled = [k for k in stiffness[inside] if np.allclose(k, expected, rtol=1e-12, atol=1e-9)]
         assert len(settled) >= 0.3 * inside.sum(), (index, expected, stiffness[inside][-1])
     # In the force segment z is softer than x and y, and flagged force.
-    force = [m for w, m in received if start_wall < w < end_wall and m.segment_index == 1]
+    force = [m for (_, m), d in zip(received, during, strict=True) if d and m.segment_index == 1]
     # (most of its setpoints: the first and last ones ramp from and to the neighbours)
     flagged = [m.axis_mode[2] == CartesianStiffness.MODE_FORCE for m in force]
     softer = [m.stiffness[2] < min(m.stiffness[0], m.stiffness[1]) for m in force]
@@ -211,7 +234,8 @@ def test_node_follows_a_demo_bridges_to_fzi_and_falls_back_when_stale(tmp_path: 
     assert DiagnosticStatus.OK in levels  # while the demo ran
     assert DiagnosticStatus.ERROR not in levels  # no guard fault, no bridge problem
     foreign = sum(1 for i in range(len(demo.wrench.stamps)) if i % 50 == 0)
-    assert int(stale_report["wrench_foreign_frame"]) == foreign  # reliable: none lost
+    # Reliable with a deep queue; the first samples may go before the match (seen: 36 of 37).
+    assert foreign - 2 <= int(stale_report["wrench_foreign_frame"]) <= foreign
     assert stale_report["bridge_not_sent"].startswith("damping_ratio")
     # The fzi bridge: every set atomic (all six in one callback), accepted, within the clamps,
     # at most BRIDGE_HZ calls a second, and the values of the topic.

@@ -249,16 +249,20 @@ def test_lifecycle_deactivate_and_ctrl_c_send_the_safe_stiffness_first(
         assert pressing.segment_index == 1 and not np.allclose(pressing.stiffness, SAFE)
         stand_in_before = graph.stand_in.current()
         assert not np.allclose(list(stand_in_before.values()), SAFE)
+        asked = time.time()
         assert graph.transition(Transition.TRANSITION_DEACTIVATE)
-        answered = time.monotonic()
+        answered = time.time()
         # The robot controller has the safe stiffness when the transition returns (waited
-        # for), and the topic's safe setpoint comes within one period.
+        # for); on the topic the setpoint after the last regular one is the safe stiffness at
+        # once (no ramp over further periods), stamped during the transition.
         assert np.allclose([graph.stand_in.current()[p] for p in FZI_PARAMETERS], SAFE)
         graph.wait(
             lambda: np.allclose(graph.received[-1][1].stiffness, SAFE), "the safe setpoint", 5.0
         )
-        safe_at = next(w for w, m in reversed(graph.received) if np.allclose(m.stiffness, SAFE))
-        assert safe_at <= answered + 1.0 / RATE_HZ
+        last, before = graph.received[-1][1], graph.received[-2][1]
+        assert not np.allclose(before.stiffness, SAFE)  # pressing, then safe: one step
+        stamp = last.header.stamp.sec + 1e-9 * last.header.stamp.nanosec
+        assert asked - 0.01 <= stamp <= answered + 0.01
         count = len(graph.received)
         time.sleep(0.3)
         assert len(graph.received) == count  # inactive: nothing more
@@ -306,6 +310,7 @@ def test_a_refused_or_missing_robot_controller_is_an_error_with_the_reason(
             assert "rejected the set" in problem and "type" in problem.lower()
             assert int(graph.last_status("bridge_rejected")) >= 1
         assert graph.process.poll() is None  # the node keeps running (and sending the topic)
+        graph.wait(lambda: bool(graph.received), "setpoints on the topic")
         assert np.allclose(graph.received[-1][1].stiffness, SAFE)
     finally:
         graph.close()

@@ -43,8 +43,8 @@ controller_node:
     # from the last accepted one is a glitch (dropped, counted); a new place held for
     # pose_reanchor_s is accepted.
     pose_gate: true
-    max_speed_mps: 2.0        # (0, 10]
-    pose_tolerance_m: 0.01    # [0, 0.5]
+    max_speed_mps: 1.0        # (0, 10]
+    pose_tolerance_m: 0.005   # [0, 0.5]
     pose_reanchor_s: 0.25     # (0, 5]
     # Wrench samples beyond these are dropped (counted). (0, 1e4] N, (0, 1e3] Nm
     max_force_n: 200.0

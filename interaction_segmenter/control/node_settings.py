@@ -105,11 +105,11 @@ PARAMETERS = (
     ),
     Param(
         "max_speed_mps",
-        2.0,
+        1.0,
         "pose gate: fastest plausible motion, m/s; (0, 10]",
         positive_up_to(10.0),
     ),
-    Param("pose_tolerance_m", 0.01, "pose gate: noise allowance, m; [0, 0.5]", within(0.0, 0.5)),
+    Param("pose_tolerance_m", 0.005, "pose gate: noise allowance, m; [0, 0.5]", within(0.0, 0.5)),
     Param(
         "pose_reanchor_s",
         0.25,

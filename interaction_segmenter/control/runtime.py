@@ -48,8 +48,8 @@ class RuntimeOptions:
     stale_timeout_s: float = 0.2
     compliance_frame: str = END_EFFECTOR  # or "world", or one of the controller's objects
     pose_gate: bool = True
-    max_speed_mps: float = 2.0
-    pose_tolerance_m: float = 0.01
+    max_speed_mps: float = 1.0
+    pose_tolerance_m: float = 0.005
     pose_reanchor_s: float = 0.25
     max_force_n: float = 200.0
     max_torque_nm: float = 20.0

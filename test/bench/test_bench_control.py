@@ -138,18 +138,22 @@ def test_controller_node_update_time(tmp_path: Path) -> None:
     stepping, holding = [], []
     for t, kind, i in events:
         if kind == 0:
+            # the tracker steps on end-effector samples: a pose that stepped it, plus an update
+            steps_before = runtime.last_step_time
+            start = time.perf_counter()
             runtime.on_end_effector(
-                t, demo.end_effector.positions[i], demo.end_effector.quaternions[i]
+                t, demo.end_effector.positions[i], demo.end_effector.quaternions[i], t
             )
+            if runtime.last_step_time != steps_before:
+                runtime.update(t)
+                stepping.append(time.perf_counter() - start)
         elif kind == 2:
             name, j = i
             runtime.on_object(name, t, demo.objects[name].positions[j])
         elif runtime.on_wrench(t, demo.wrench.values[i]):
-            steps_before = runtime.last_step_time
             start = time.perf_counter()
             runtime.update(t)
-            elapsed = time.perf_counter() - start
-            (stepping if runtime.last_step_time != steps_before else holding).append(elapsed)
+            holding.append(time.perf_counter() - start)
     reference = setup.model.reference_features
     row = reference[len(reference) // 2]
     start = time.perf_counter()

@@ -152,8 +152,12 @@ def test_node_follows_a_demo_bridges_to_fzi_and_falls_back_when_stale(tmp_path: 
             if not diagnostics or not received:
                 return False
             report = {kv.key: kv.value for kv in diagnostics[-1].status[0].values}
-            return "no wrench" in report.get("stale", "") and np.allclose(
-                received[-1][1].stiffness, [SAFE_T] * 3 + [SAFE_R] * 3
+            sets = stand_in.requests()
+            bridged = bool(sets) and np.isclose(sets[-1][1]["stiffness.trans_x"], SAFE_T)
+            return (
+                bridged
+                and "no wrench" in report.get("stale", "")
+                and np.allclose(received[-1][1].stiffness, [SAFE_T] * 3 + [SAFE_R] * 3)
             )
 
         deadline = time.monotonic() + 60
@@ -242,7 +246,8 @@ def test_node_follows_a_demo_bridges_to_fzi_and_falls_back_when_stale(tmp_path: 
     sets = stand_in.requests()
     assert len(sets) >= 5
     assert all(set(values) == set(FZI_PARAMETERS) for _, values in sets)
-    assert int(stale_report["bridge_accepted"]) == len(sets)
+    # (the last answer may come after the report that was read)
+    assert len(sets) - 1 <= int(stale_report["bridge_accepted"]) <= len(sets)
     trans = np.array([[v[f"stiffness.trans_{a}"] for a in "xyz"] for _, v in sets])
     assert (trans >= K_MIN - 1e-9).all() and (trans <= K_MAX + 1e-9).all()
     sent_rows = np.array([[v[name] for name in FZI_PARAMETERS] for _, v in sets])

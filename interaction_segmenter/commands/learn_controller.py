@@ -143,7 +143,8 @@ def run(args: argparse.Namespace) -> int:
         for reason, count in demo.dropped.items():
             print(f"warning: {demo.name}: {count} samples dropped ({reason})", file=sys.stderr)
 
-    model = model_from_learned(learned, bags[learned.reference_source])
+    reference_scene = load_scene(per_bag_scenes[learned.reference_source])
+    model = model_from_learned(learned, bags[learned.reference_source], reference_scene)
     per_demo = {bag: learned.demo_segments(i) for i, bag in enumerate(bags)}
     segments = segments_file(per_demo)
     t0 = float(learned.times[0])

@@ -50,3 +50,10 @@ interaction_node:
     max_backlog: 1.0
     # Health is ERROR when a body that was delivering has been silent this long (s).
     input_timeout: 2.0
+    # World -> body transforms on /tf per frame, for RViz / Foxglove. Off: a mocap driver
+    # (vrpn_mocap, mocap4r2) often publishes them already, and two publishers make tf jump.
+    publish_tf: false
+    # A frame-locked marker per body on `body_markers` (MarkerArray), once a second.
+    publish_markers: false
+    # Parent frame of those transforms: the frame the poses are given in.
+    world_frame: world

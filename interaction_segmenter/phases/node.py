@@ -15,6 +15,9 @@ frame:
 * `/tf_static` (tf2_msgs/TFMessage, transient-local, the tf_static convention: one message
   with every current constraint, re-sent with each `constraints` message): each constraint
   as the frame PARENT/constraint/CHILD in the parent's frame (`phases.visualization`);
+* with `publish_tf` / `publish_markers` (off by default: a mocap driver often publishes tf
+  itself): world -> body on `/tf` per frame, parent `world_frame`, and a frame-locked marker
+  per body on `body_markers` once a second (`phases.live_visuals`), for RViz and Foxglove;
 * `/diagnostics` (DiagnosticArray) every `diagnostics_period` seconds: samples sent (from the
   publishers' sequence numbers), received, accepted, and lost by cause (in transport, invalid,
   out of order, outlier stamp, foreign frame, undecodable) per body; frames computed and shed;
@@ -35,6 +38,7 @@ of the same bag agree. A bad message is dropped and counted; it never stops the 
 
 from __future__ import annotations
 
+import math
 import sys
 import time
 from collections import deque
@@ -65,6 +69,7 @@ from rclpy.qos import (
 )
 from std_srvs.srv import Trigger
 from tf2_msgs.msg import TFMessage
+from visualization_msgs.msg import MarkerArray
 
 from interaction_segmenter.common.frame_stream import Frame, FrameAssembler
 from interaction_segmenter.common.health import (
@@ -81,6 +86,7 @@ from interaction_segmenter.io.scene import load_scene
 from interaction_segmenter.phases.constraint_messages import constraint_array_bytes
 from interaction_segmenter.phases.constraint_timeline import PublicationSchedule
 from interaction_segmenter.phases.frame_outputs import PhaseOutputs
+from interaction_segmenter.phases.live_visuals import LiveVisuals
 from interaction_segmenter.phases.model import InteractionModel
 from interaction_segmenter.phases.model_file import default_model_path
 from interaction_segmenter.phases.settings import (
@@ -180,6 +186,17 @@ class InteractionNode(Node):
         # Absolute: tf listeners read /tf_static whatever the node's namespace.
         self.tf_static_pub = self.create_publisher(TFMessage, "/tf_static", latched)
         self.diagnostics_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        # For RViz / Foxglove without a driver's tf: world -> body and a shape per body.
+        self.visuals = LiveVisuals(self.scene, self.config["world_frame"])
+        self.tf_pub = (
+            self.create_publisher(TFMessage, "/tf", 100) if self.config["publish_tf"] else None
+        )
+        self.marker_pub = (
+            self.create_publisher(MarkerArray, "body_markers", 1)
+            if self.config["publish_markers"]
+            else None
+        )
+        self.markers_due = -math.inf  # frame time of the next marker message
 
         self.model_file = Path(model_file)
         self.create_service(Trigger, "~/reset", self._on_reset_request)
@@ -431,6 +448,16 @@ class InteractionNode(Node):
         self.latencies_ms.append((done - arrival) * 1e3)
         if source_ns:
             self.sample_to_publication_ms.append((time.time_ns() - source_ns) * 1e-6)
+        self.publish_visuals(frame)
+
+    def publish_visuals(self, frame: Frame) -> None:
+        if self.tf_pub is not None:
+            tf = self.visuals.tf_bytes(frame.time, frame.positions, frame.quaternions, frame.valid)
+            if tf is not None:
+                self.tf_pub.publish(tf)
+        if self.marker_pub is not None and frame.time >= self.markers_due:
+            self.marker_pub.publish(self.visuals.marker_bytes(frame.time))
+            self.markers_due = frame.time + 1.0
 
     def publish_constraints(self, stamp: float) -> None:
         constraints = self.tracker.current_constraints()

@@ -69,6 +69,13 @@ PARAMETERS = (
     Param(
         "input_timeout", 2.0, "s of silence of a delivering body before health is ERROR", positive
     ),
+    Param(
+        "publish_tf",
+        False,
+        "world -> body transforms on /tf per frame (off: a mocap driver often publishes them)",
+    ),
+    Param("publish_markers", False, "a frame-locked marker per body on body_markers, 1 Hz"),
+    Param("world_frame", "world", "parent frame of the /tf transforms (the poses' frame)"),
 )
 
 

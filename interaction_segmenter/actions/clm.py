@@ -27,7 +27,7 @@ from interaction_segmenter.actions.dynamics import (
     solve_async,
     solve_blocked,
 )
-from interaction_segmenter.actions.features import ActionFeatures, FeatureScaling
+from interaction_segmenter.actions.features import ActionFeatures, FeatureScaling, SequenceNorm
 from interaction_segmenter.actions.interactions import (
     CellStatistics,
     InteractionKind,
@@ -66,6 +66,8 @@ class ClmSettings:
     anchors_per_label: int = 40
     solver: Solver = "async"
     index_weight: float = 0.0  # weight of the frame-index proximity (docs/clm.md)
+    per_sequence: bool = False  # features in each sequence's own units (`SequenceNorm`)
+    anchor_weight: float = 0.0  # clamped training anchors as a bias per layer (`anchor_bias`)
 
 
 @dataclass
@@ -86,6 +88,7 @@ class ClmModel:
     seed: int = 0
     solver: Solver = "async"
     training: dict[str, object] = field(default_factory=dict)
+    anchor_weight: float = 0.0
 
     @property
     def values(self) -> FloatArray:
@@ -127,7 +130,9 @@ def train(
         if len(labels) != features.n_frames:
             raise ValueError("one label per glove frame is needed")
     labels_all = sorted({label for _, labels in sequences for label in frame_labels(labels)})
-    scaling = FeatureScaling.fit([f for f, _ in sequences], settings.index_weight)
+    scaling = FeatureScaling.fit(
+        [f for f, _ in sequences], settings.index_weight, settings.per_sequence
+    )
     rng = np.random.default_rng(settings.seed)
     labelled = [
         LabelledSequence(scaling.apply(f), f.evidence, _targets(frame_labels(lab), labels_all))
@@ -171,6 +176,7 @@ def train(
         seed=settings.seed,
         solver=settings.solver,
         training={"frames": int(sum(f.n_frames for f, _ in sequences))},
+        anchor_weight=settings.anchor_weight,
     )
 
 
@@ -206,12 +212,35 @@ def anchor_affinity(
     return lateral.between(scaled, evidence, anchors, anchor_evidence)
 
 
+def anchor_bias(model: ClmModel, affinity: FloatArray) -> FloatArray | None:
+    """The support of the training anchors, clamped in their label's layer, per frame and layer.
+
+    Layer a < len(labels) stands for ``model.labels[a]``; its bias at frame t is
+    ``anchor_weight`` x N / L x the mean learned interaction between t and that label's
+    anchors: as if the label's training frames were a layer of N / L frames of this sequence,
+    weighted. None when ``anchor_weight`` is 0 (the plain CLM).
+    """
+    if model.anchor_weight <= 0:
+        return None
+    n = len(affinity)
+    bias = np.zeros((n, model.n_layers))
+    anchor_labels = np.array(model.anchor_labels)
+    for layer, label in enumerate(model.labels[: model.n_layers]):
+        mine = anchor_labels == label
+        if mine.any():
+            bias[:, layer] = affinity[:, mine].mean(axis=1)
+    return bias * (model.anchor_weight * n / model.n_layers)
+
+
 def solve(
-    model: ClmModel, f: FloatArray, init: IntArray | None = None, restarts: int = 8
+    model: ClmModel,
+    f: FloatArray,
+    init: IntArray | None = None,
+    restarts: int = 8,
+    bias: FloatArray | None = None,
 ) -> ClmResult:
-    if model.solver == "blocked":
-        return solve_blocked(f, model.n_layers, seed=model.seed, init=init, restarts=restarts)
-    return solve_async(f, model.n_layers, seed=model.seed, init=init, restarts=restarts)
+    solver = solve_blocked if model.solver == "blocked" else solve_async
+    return solver(f, model.n_layers, seed=model.seed, init=init, restarts=restarts, bias=bias)
 
 
 def relabel_like(winners: IntArray, previous: IntArray, n_layers: int) -> IntArray:
@@ -241,10 +270,9 @@ def segment(model: ClmModel, features: ActionFeatures) -> Segmentation:
     lateral = model.lateral()
     scaled = scaled_features(model, features)
     f = lateral.matrix(scaled, features.evidence)
-    result = solve(model, f)
-    return finish(
-        model, features.times, result, anchor_affinity(model, lateral, scaled, features.evidence)
-    )
+    affinity = anchor_affinity(model, lateral, scaled, features.evidence)
+    result = solve(model, f, bias=anchor_bias(model, affinity))
+    return finish(model, features.times, result, affinity)
 
 
 class StreamingSegmenter:
@@ -281,6 +309,8 @@ class StreamingSegmenter:
         self._affinity = np.zeros((0, len(model.anchor_labels)))
         self._winners = np.zeros(0, dtype=np.intp)
         self._pending = 0
+        self._norm: SequenceNorm | None = None  # the window's units once it was full
+        self._norm_used: SequenceNorm | None = None
         self.first_frame = 0  # absolute index of the window's first frame
         self.last: Segmentation | None = None
 
@@ -313,9 +343,19 @@ class StreamingSegmenter:
         n = len(self._times)
         values = self._values.copy()
         values[:, -1] -= values[0, -1]  # frame index from the window start
-        scaled = self.model.scaling.apply(
-            ActionFeatures(self._times, values, self._evidence, self.model.feature_names)
-        )
+        window = ActionFeatures(self._times, values, self._evidence, self.model.feature_names)
+        norm = self._norm
+        if self.model.scaling.per_sequence and norm is None:
+            # The window's own units, re-measured until the window is full once, then kept
+            # (so that cached rows stay valid); a change makes every row new.
+            norm = SequenceNorm.of(window)
+            if n >= self.window:
+                self._norm = norm
+            if norm != self._norm_used:
+                kept_old = 0
+                f_old, affinity_old = f_old[:0, :0], affinity_old[:0]
+            self._norm_used = norm
+        scaled = self.model.scaling.apply(window, norm)
         new = slice(kept_old, n)
         f = np.zeros((n, n))
         f[:kept_old, :kept_old] = f_old
@@ -330,22 +370,25 @@ class StreamingSegmenter:
                 anchor_affinity(self.model, self._lateral, scaled[new], self._evidence[new]),
             ]
         )
-        init = np.concatenate([winners_old, np.full(n - kept_old, -1, dtype=np.intp)])
-        if final or not kept_old:
-            cold = solve(self.model, f, restarts=8 if final else self.restarts)
+        known = len(winners_old)
+        init = np.concatenate([winners_old, np.full(n - known, -1, dtype=np.intp)])
+        bias = anchor_bias(self.model, affinity)
+        layers = self.model.n_layers
+        if final or not known:
+            cold = solve(self.model, f, restarts=8 if final else self.restarts, bias=bias)
         else:  # the reversed greedy start: the one the time-ordered warm start is not
-            reversed_start = greedy_init(f, self.model.n_layers, np.arange(n)[::-1])
-            cold = solve(self.model, f, init=reversed_start)
+            reversed_start = greedy_init(f, layers, np.arange(n)[::-1], bias)
+            cold = solve(self.model, f, init=reversed_start, bias=bias)
         result = cold
-        if kept_old:
-            warm = solve(self.model, f, init=init)
-            if energy(warm.support, warm.winners) >= energy(cold.support, cold.winners):
+        if known:
+            warm = solve(self.model, f, init=init, bias=bias)
+            if energy(warm.support, warm.winners, bias) >= energy(cold.support, cold.winners, bias):
                 result = warm
-            else:
-                winners = relabel_like(cold.winners, init, self.model.n_layers)
-                support = f @ one_hot(winners, self.model.n_layers)
+            elif bias is None:  # with anchors every layer keeps its label: no permutation
+                winners = relabel_like(cold.winners, init, layers)
+                support = f @ one_hot(winners, layers)
                 result = ClmResult(
-                    winners, one_hot(winners, self.model.n_layers), cold.iterations, True, support
+                    winners, one_hot(winners, layers), cold.iterations, True, support
                 )
         self._f, self._affinity, self._winners = f, affinity, result.winners
         self._pending = 0

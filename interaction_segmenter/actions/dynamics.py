@@ -59,7 +59,8 @@ class ClmResult:
     activity: FloatArray  # (N, L) final state
     iterations: int  # sweeps over all columns (Euler: steps)
     converged: bool
-    support: FloatArray  # (N, L) lateral support f x at the end
+    support: FloatArray  # (N, L) lateral support f x at the end (+ the bias, when given)
+    bias: FloatArray | None = None  # (N, L) constant input per unit (`solve_async`'s ``bias``)
 
     @property
     def n_layers(self) -> int:
@@ -87,11 +88,21 @@ def one_hot(winners: IntArray, n_layers: int) -> FloatArray:
     return x
 
 
-def greedy_init(f: FloatArray, n_layers: int, order: IntArray | None = None) -> IntArray:
+def greedy_init(
+    f: FloatArray,
+    n_layers: int,
+    order: IntArray | None = None,
+    bias: FloatArray | None = None,
+) -> IntArray:
+    """Frames in ``order`` join the occupied layer of largest positive support, or open one.
+
+    With a ``bias`` every layer is occupied from the start (its bias names it).
+    """
     n = len(f)
     winners = np.full(n, -1, dtype=np.intp)
-    support = np.zeros((n_layers, n))  # layer-major: adding a row of f is contiguous
-    used = 0
+    # layer-major: adding a row of f is contiguous
+    support = np.zeros((n_layers, n)) if bias is None else np.ascontiguousarray(bias.T)
+    used = 0 if bias is None else n_layers
     for t in order if order is not None else range(n):
         s = support[:used, t].tolist()  # a handful of layers: plain Python is faster here
         best = max(range(used), key=s.__getitem__) if used else -1
@@ -113,6 +124,7 @@ def _initial(
     init: IntArray | None,
     kind: InitKind,
     rng: np.random.Generator,
+    bias: FloatArray | None = None,
 ) -> IntArray:
     if init is not None:
         winners = np.asarray(init, dtype=np.intp).copy()
@@ -120,14 +132,14 @@ def _initial(
         if unset.any():  # frames without a previous layer: greedy given the others
             x = one_hot(np.where(unset, 0, winners), n_layers)
             x[unset] = 0.0
-            support = f @ x
+            support = f @ x if bias is None else f @ x + bias
             for t in np.flatnonzero(unset):
                 winners[t] = int(np.argmax(support[t]))
                 support[:, winners[t]] += f[t] * H
         return winners
     if kind == "random":
         return rng.integers(0, n_layers, len(f)).astype(np.intp)
-    return greedy_init(f, n_layers)
+    return greedy_init(f, n_layers, bias=bias)
 
 
 def _column_sweeps(
@@ -228,6 +240,7 @@ def _solve(
     run_moves: bool,
     restarts: int,
     block: int,
+    bias: FloatArray | None = None,
 ) -> ClmResult:
     n = len(f)
     if init is None and init_kind == "greedy" and restarts > 1 and n > 1:
@@ -239,23 +252,26 @@ def _solve(
                 f,
                 n_layers,
                 seed=seed + k,
-                init=greedy_init(f, n_layers, order),
+                init=greedy_init(f, n_layers, order, bias),
                 init_kind=init_kind,
                 max_sweeps=max_sweeps,
                 run_moves=run_moves,
                 restarts=1,
                 block=block,
+                bias=bias,
             )
             for k, order in enumerate(orders[:restarts])
         ]
-        best = max(results, key=lambda r: energy(r.support, r.winners))
+        best = max(results, key=lambda r: energy(r.support, r.winners, r.bias))
         best.iterations = sum(r.iterations for r in results)
         return best
     rng = np.random.default_rng(seed)
-    winners = _initial(f, n_layers, init, init_kind, rng)
+    winners = _initial(f, n_layers, init, init_kind, rng, bias)
     support = f @ one_hot(winners, n_layers)
+    if bias is not None:
+        support += bias
     if n == 0:
-        return ClmResult(winners, one_hot(winners, n_layers), 0, True, support)
+        return ClmResult(winners, one_hot(winners, n_layers), 0, True, support, bias)
     sweeps, converged = _column_sweeps(f, winners, support, rng, max_sweeps, block)
     while run_moves and converged and sweeps < max_sweeps:
         move = _best_run_move(f, winners, support)
@@ -269,7 +285,7 @@ def _solve(
     if block > 1 and converged:  # make sure: single-column consistency
         more, converged = _column_sweeps(f, winners, support, rng, max_sweeps, 1)
         sweeps += more
-    return ClmResult(winners, one_hot(winners, n_layers), sweeps, converged, support)
+    return ClmResult(winners, one_hot(winners, n_layers), sweeps, converged, support, bias)
 
 
 def solve_async(
@@ -282,8 +298,13 @@ def solve_async(
     max_sweeps: int = 200,
     run_moves: bool = True,
     restarts: int = 8,
+    bias: FloatArray | None = None,
 ) -> ClmResult:
-    """Asynchronous column updates, run moves and greedy restarts (see the module doc)."""
+    """Asynchronous column updates, run moves and greedy restarts (see the module doc).
+
+    ``bias`` (N, L): a constant input of every unit (the support of clamped anchor frames,
+    `clm.segment`); it adds 2 sum bias . x to E.
+    """
     return _solve(
         f,
         n_layers,
@@ -294,6 +315,7 @@ def solve_async(
         run_moves=run_moves,
         restarts=restarts,
         block=1,
+        bias=bias,
     )
 
 
@@ -308,6 +330,7 @@ def solve_blocked(
     max_sweeps: int = 200,
     run_moves: bool = True,
     restarts: int = 8,
+    bias: FloatArray | None = None,
 ) -> ClmResult:
     """The vectorised variant: ``block`` columns per update (block = 1 is `solve_async`)."""
     return _solve(
@@ -320,12 +343,15 @@ def solve_blocked(
         run_moves=run_moves,
         restarts=restarts,
         block=block,
+        bias=bias,
     )
 
 
-def energy(support: FloatArray, winners: IntArray) -> float:
-    """E = sum_a x_a^T f x_a from the supports S = f x (x = h one-hot)."""
-    return H * float(support[np.arange(len(winners)), winners].sum())
+def energy(support: FloatArray, winners: IntArray, bias: FloatArray | None = None) -> float:
+    """E = sum_a x_a^T f x_a (+ 2 bias . x) from the supports S = f x (+ bias), x = h one-hot."""
+    rows = np.arange(len(winners))
+    extra = 0.0 if bias is None else float(bias[rows, winners].sum())
+    return H * (float(support[rows, winners].sum()) + extra)
 
 
 def solve_euler(

@@ -33,6 +33,7 @@ FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
 
 DEFAULT_MAX_GAP_S = 0.2
+POSE_BUFFER = 4096  # pose samples kept per body by `FeatureStream` (34 s at 120 Hz)
 
 
 def feature_names(objects: Sequence[str]) -> tuple[str, ...]:
@@ -173,8 +174,10 @@ class FeatureStream:
     `ActionFeatures` block, frame index counted from the first glove frame) whose stamp is at
     least ``max_gap`` older than the newest glove stamp: any pose sample that could change
     them has then arrived (poses come in stamp order). ``flush()`` returns the rest.
-    Samples not newer than their stream's last one, non-finite values and glove messages of
-    another width than the first are dropped and counted in ``dropped``.
+    Samples not newer than their stream's last one and non-finite values are dropped and
+    counted in ``dropped`` (the stamp and layout gates in front of it: `actions.glove_input`).
+    At most ``POSE_BUFFER`` samples per body are kept, so poses far ahead of the glove's clock
+    cannot fill the memory.
     """
 
     def __init__(self, objects: Sequence[str], max_gap: float = DEFAULT_MAX_GAP_S) -> None:
@@ -185,28 +188,32 @@ class FeatureStream:
         self.reset()
 
     def reset(self) -> None:
-        n_bodies = len(self.objects) + 1
         self._glove: deque[tuple[float, float]] = deque()  # (stamp, joint sum) not yet emitted
-        self._poses: list[deque[tuple[float, FloatArray]]] = [deque() for _ in range(n_bodies)]
         self._last_glove: float = -np.inf
-        self._width: int | None = None
-        self._last_pose = [-np.inf] * n_bodies
         self._previous: tuple[float, float, FloatArray, BoolArray] | None = None
         self._next_index = 0
+        self.reset_poses()
+
+    def reset_poses(self) -> None:
+        """Forget the pose samples (their clock jumped): the next ones start afresh."""
+        n_bodies = len(self.objects) + 1
+        self._poses: list[deque[tuple[float, FloatArray]]] = [
+            deque(maxlen=POSE_BUFFER) for _ in range(n_bodies)
+        ]
+        self._last_pose = [-np.inf] * n_bodies
 
     def push_glove(self, stamp: float, joint_angles: FloatArray) -> None:
         values = np.asarray(joint_angles, dtype=float).ravel()
-        width_changed = self._width is not None and values.size != self._width
-        if not stamp > self._last_glove or not np.all(np.isfinite(values)) or width_changed:
-            self.dropped += 1  # as the bag reader: out of order, non-finite or another width
+        if not (stamp > self._last_glove and np.isfinite(stamp) and np.all(np.isfinite(values))):
+            self.dropped += 1  # as the bag reader: out of order or non-finite
             return
-        self._width = values.size
         self._last_glove = stamp
         self._glove.append((stamp, float(values.sum())))
 
     def push_pose(self, body: int, stamp: float, position: FloatArray) -> None:
         values = np.asarray(position, dtype=float)
-        if not stamp > self._last_pose[body] or not np.all(np.isfinite(values)):
+        finite = np.isfinite(stamp) and np.all(np.isfinite(values))
+        if not (stamp > self._last_pose[body] and finite):
             self.dropped += 1
             return
         self._last_pose[body] = stamp
@@ -278,14 +285,64 @@ def concatenate(blocks: Sequence[ActionFeatures]) -> ActionFeatures:
 
 
 MOTION_REFERENCE_QUANTILE = 0.1
+# Per-sequence normalisation (`SequenceNorm`): the joint sum's spread between these quantiles
+# and the hand speed at this quantile are the units of the sequence.
+JOINT_RANGE_QUANTILES = (0.05, 0.95)
+SPEED_QUANTILE = 0.9
+
+
+@dataclass(frozen=True)
+class SequenceNorm:
+    """Units of one sequence, so that its glove calibration and the person's speed do not matter.
+
+    ``joint_range``: the spread of the joint-angle sum between its 5 % and 95 % quantiles (open
+    hand to grasp: a glove reading gain x angle + offset changes the sum by a gain and an
+    offset; the offset cancels in every proximity, the gain here). f0 and f1 are divided by it.
+    ``speed``: the hand's 90 % speed quantile; speeds are divided by it, dot products of two
+    velocities by its square (a person moving 1.6x faster gives the same columns).
+    """
+
+    joint_range: float
+    speed: float
+
+    @classmethod
+    def of(cls, features: ActionFeatures) -> SequenceNorm:
+        values, evidence = features.values, features.evidence
+        joint = values[evidence[:, 0], 0]
+        low, high = JOINT_RANGE_QUANTILES
+        spread = float(np.quantile(joint, high) - np.quantile(joint, low)) if joint.size else 0.0
+        speeds = values[evidence[:, 2], 2] if values.shape[1] > 3 else np.zeros(0)
+        speed = float(np.quantile(speeds, SPEED_QUANTILE)) if speeds.size else 0.0
+        return cls(spread if spread > 1e-9 else 1.0, speed if speed > 1e-9 else 1.0)
+
+    def apply(self, values: FloatArray, n_objects: int) -> FloatArray:
+        out = values.astype(float, copy=True)
+        out[:, :2] /= self.joint_range
+        speeds = slice(2, 3 + n_objects)
+        out[:, speeds] /= self.speed
+        out[:, 3 + n_objects : -1] /= self.speed**2
+        return out
+
+
+def n_objects_of(n_columns: int) -> int:
+    """Objects n from the column count D = 4 + 2 n + n (n - 1) / 2 (`feature_names`)."""
+    n = 0
+    while 4 + 2 * n + n * (n - 1) // 2 < n_columns:
+        n += 1
+    if 4 + 2 * n + n * (n - 1) // 2 != n_columns:
+        raise ValueError(f"{n_columns} feature columns fit no number of objects")
+    return n
 
 
 @dataclass(frozen=True)
 class FeatureScaling:
     """Scaling learned on training features and stored in the model.
 
+    With ``per_sequence`` (the default of new models), every sequence is first expressed in
+    its own units (`SequenceNorm`: joint-sum spread, hand speed), so that another glove
+    calibration or a faster person changes nothing (docs/clm.md has the measurement).
     The motion columns (speeds and dot products: every column but f0, f1 and the frame index)
-    are compressed first, x -> sign(x) log(1 + |x| / r) with r their 10 % quantile of |x| in
+    are then compressed, x -> sign(x) log(1 + |x| / r) with r their 10 % quantile of |x| in
     training: whether something moves matters more for "same action?" than how fast, and the
     squared differences of raw speeds are dominated by the fastest moments. Then every column
     is divided by its standard deviation over the frames with evidence; the frame index is
@@ -295,14 +352,20 @@ class FeatureScaling:
     scale: FloatArray  # (D,)
     reference: FloatArray  # (D,) compression reference r (1 where not compressed)
     index_weight: float = 0.0
+    per_sequence: bool = False
 
     @staticmethod
     def motion_columns(n_columns: int) -> slice:
         return slice(2, n_columns - 1)
 
     @classmethod
-    def fit(cls, features: Sequence[ActionFeatures], index_weight: float = 0.0) -> FeatureScaling:
-        values = np.concatenate([f.values for f in features])
+    def fit(
+        cls,
+        features: Sequence[ActionFeatures],
+        index_weight: float = 0.0,
+        per_sequence: bool = False,
+    ) -> FeatureScaling:
+        values = np.concatenate([_normalised(f, per_sequence) for f in features])
         evidence = np.concatenate([f.evidence for f in features])
         n_columns = values.shape[1]
         reference = np.ones(n_columns)
@@ -317,19 +380,30 @@ class FeatureScaling:
             kept = compressed[evidence[:, column], column]
             spread = float(np.std(kept)) if kept.size > 1 else 0.0
             scale[column] = spread if spread > 1e-12 else 1.0
-        return cls(scale, reference, index_weight)
+        return cls(scale, reference, index_weight, per_sequence)
 
-    def apply(self, features: ActionFeatures) -> FloatArray:
+    def apply(self, features: ActionFeatures, norm: SequenceNorm | None = None) -> FloatArray:
+        """Scaled features; ``norm``: the sequence's units (default: measured on ``features``)."""
         n_columns = features.values.shape[1]
         if n_columns != len(self.scale):
             raise ValueError(
                 f"features have {n_columns} columns, the model {len(self.scale)}"
                 " (another number of objects?)"
             )
-        scaled = _compress(features.values, self.reference, self.motion_columns(n_columns))
+        values = _normalised(features, self.per_sequence, norm)
+        scaled = _compress(values, self.reference, self.motion_columns(n_columns))
         scaled /= self.scale
         scaled[:, -1] *= self.index_weight
         return scaled
+
+
+def _normalised(
+    features: ActionFeatures, per_sequence: bool, norm: SequenceNorm | None = None
+) -> FloatArray:
+    if not per_sequence:
+        return features.values
+    norm = norm or SequenceNorm.of(features)
+    return norm.apply(features.values, n_objects_of(features.values.shape[1]))
 
 
 def _compress(values: FloatArray, reference: FloatArray, columns: slice) -> FloatArray:

@@ -4,7 +4,8 @@ Model file (``train-clm --out``)::
 
     {"format": "interaction_segmenter/clm_model", "version": 1,
      "feature_names": [...], "labels": [...], "scale": [...], "reference": [...],
-     "index_weight": 0.0, "neutral": [...], "prototypes": [[...], ...],
+     "index_weight": 0.0, "per_sequence": true, "anchor_weight": w,
+     "neutral": [...], "prototypes": [[...], ...],
      "same": [...], "different": [...], "lambda": l, "lambda_bounds": [low, high],
      "interactions": "binary" | "continuous", "n_layers": L,
      "anchors": [[... null where no evidence ...]], "anchor_labels": [...],
@@ -52,6 +53,8 @@ def model_to_dict(model: ClmModel) -> dict[str, Any]:
         "scale": _floats(model.scaling.scale),
         "reference": _floats(model.scaling.reference),
         "index_weight": model.scaling.index_weight,
+        "per_sequence": model.scaling.per_sequence,
+        "anchor_weight": model.anchor_weight,
         "neutral": _floats(model.neutral),
         "prototypes": _floats(model.prototypes),
         "same": _floats(model.same),
@@ -126,7 +129,9 @@ def load_model(path: str | Path) -> ClmModel:
         return ClmModel(
             feature_names=names,
             labels=tuple(str(x) for x in data["labels"]),
-            scaling=FeatureScaling(scale, reference, float(data["index_weight"])),
+            scaling=FeatureScaling(
+                scale, reference, float(data["index_weight"]), bool(data.get("per_sequence"))
+            ),
             neutral=neutral,
             prototypes=prototypes,
             same=same,
@@ -140,6 +145,7 @@ def load_model(path: str | Path) -> ClmModel:
             seed=int(data.get("seed", 0)),
             solver="blocked" if data.get("solver") == "blocked" else "async",
             training=dict(data.get("training", {})),
+            anchor_weight=_anchor_weight(data.get("anchor_weight", 0.0), source),
         )
     except KeyError as error:
         raise FileFormatError(f"{source}: missing field {error.args[0]!r}") from error
@@ -147,6 +153,13 @@ def load_model(path: str | Path) -> ClmModel:
         if isinstance(error, FileFormatError):
             raise
         raise FileFormatError(f"{source}: malformed model: {error}") from error
+
+
+def _anchor_weight(value: Any, source: str) -> float:
+    weight = float(value)
+    if not (math.isfinite(weight) and weight >= 0):
+        raise FileFormatError(f"{source}: anchor_weight must be a finite number >= 0")
+    return weight
 
 
 def read_labels(path: str | Path, times: np.ndarray) -> list[str]:

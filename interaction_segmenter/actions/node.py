@@ -12,8 +12,11 @@ new frames (`actions.clm.StreamingSegmenter`, warm-started) and publishes:
 * ``/diagnostics`` every ``diagnostics_period`` s: frames, drops, CLM update time (mean, p99).
 
 After ``idle_flush`` s without glove messages the waiting frames are segmented too (the end of
-a recording). A jump back of the clock (a looped replay) starts afresh. A bad message is
-dropped and counted; it never stops the node.
+a recording). A jump back of the clock (a looped replay) starts afresh. The inputs pass the
+bag reader's gates (`actions.glove_input`: a stamp gate for the glove, one for the poses, and
+the glove layout decided by a vote over the first second), so one bad stamp or a changed joint
+count never stops the output and live and offline use the same samples. A bad message is
+dropped and counted by cause; it never stops the node.
 """
 
 from __future__ import annotations
@@ -35,8 +38,9 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import JointState
 
 from interaction_segmenter.actions.clm import Segmentation, StreamingSegmenter
-from interaction_segmenter.actions.features import ActionFeatures, FeatureStream
+from interaction_segmenter.actions.features import ActionFeatures
 from interaction_segmenter.actions.files import load_model
+from interaction_segmenter.actions.glove_input import GloveInput
 from interaction_segmenter.actions.recording import glove_bodies
 from interaction_segmenter.actions.settings import NODE_NAME, PARAMETERS
 from interaction_segmenter.common import paths
@@ -101,7 +105,13 @@ class ActionNode(Node):
         )
 
     def reset(self) -> None:
-        self.features = FeatureStream(self.bodies.objects, self.config["max_gap"])
+        previous: GloveInput | None = getattr(self, "inputs", None)
+        if previous is not None:  # the drops so far stay counted
+            self.dropped += previous.total_dropped
+        self.inputs = GloveInput(self.bodies.objects, self.config["max_gap"])
+        self.restart_segmenter()
+
+    def restart_segmenter(self) -> None:
         self.segmenter = StreamingSegmenter(
             self.model, self.config["window_frames"], self.config["update_every"]
         )
@@ -125,16 +135,16 @@ class ActionNode(Node):
                 self.resets += 1
                 self.reset()
             stamp = self._stamp(msg.header.stamp.sec, msg.header.stamp.nanosec)
-            values = np.asarray(msg.position, dtype=float)
-            if stamp is None or values.size == 0:
+            if stamp is None:
                 self.dropped += 1
                 return
-            before = self.features.dropped
-            self.features.push_glove(stamp, values)
-            self.dropped += self.features.dropped - before
+            tail = self.inputs.push_glove(stamp, msg.name, np.asarray(msg.position, dtype=float))
+            if tail is not None:  # the glove clock jumped: finish the old stream, start afresh
+                self.process(tail, force=True)
+                self.restart_segmenter()
             self.last_glove_wall = time.monotonic()
             self.flushed = False
-            self.process(self.features.pop_ready())
+            self.process(self.inputs.pop_ready())
         except Exception as error:  # one bad message must never stop the node
             self.callback_errors += 1
             self.get_logger().error(f"dropped a glove message: {error!r}", throttle_duration_sec=5)
@@ -146,9 +156,7 @@ class ActionNode(Node):
             if pose is None or stamp is None:  # not a pose message, or a bad stamp
                 self.dropped += 1
                 return
-            before = self.features.dropped
-            self.features.push_pose(body, stamp, np.asarray(pose.position, dtype=float))
-            self.dropped += self.features.dropped - before
+            self.inputs.push_pose(body, stamp, np.asarray(pose.position, dtype=float))
         except Exception as error:
             self.callback_errors += 1
             self.get_logger().error(f"dropped a pose: {error!r}", throttle_duration_sec=5)
@@ -157,7 +165,7 @@ class ActionNode(Node):
         if self.flushed or time.monotonic() - self.last_glove_wall < self.config["idle_flush"]:
             return
         self.flushed = True
-        self.process(self.features.flush(), force=True)
+        self.process(self.inputs.flush(), force=True)
 
     # --- CLM ----------------------------------------------------------------------
 
@@ -192,9 +200,14 @@ class ActionNode(Node):
     # --- health -------------------------------------------------------------------
 
     def publish_diagnostics(self) -> None:
+        dropped = self.dropped + self.inputs.total_dropped
         values = {
             "frames": str(self.frames),
-            "dropped": str(self.dropped),
+            "dropped": str(dropped),
+            **{f"dropped_{cause}": str(n) for cause, n in sorted(self.inputs.dropped.items())},
+            "dropped_out_of_order_or_invalid": str(self.inputs.features.dropped),
+            "glove_stamp_jumps": str(self.inputs.glove_jumps),
+            "pose_stamp_jumps": str(self.inputs.pose_jumps),
             "callback_errors": str(self.callback_errors),
             "resets_on_time_jump": str(self.resets),
         }
@@ -202,7 +215,7 @@ class ActionNode(Node):
             times = np.asarray(self.updates_ms)
             values["update_ms_mean"] = f"{times.mean():.3f}"
             values["update_ms_p99"] = f"{np.percentile(times, 99):.3f}"
-        problems = self.dropped + self.callback_errors
+        problems = dropped + self.callback_errors
         status = DiagnosticStatus(
             name=f"{self.get_fully_qualified_name()}: input",
             hardware_id="glove",

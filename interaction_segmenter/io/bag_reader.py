@@ -41,9 +41,12 @@ Robustness
 ----------
 * messages out of order are sorted (counted as ``reordered``); a second message with the same
   stamp on one topic is dropped (``dropped_duplicate``);
-* a NaN / infinite value, a zero-norm quaternion, a header ``nanosec`` >= 1e9, or a stream
-  message whose width differs from the first is dropped (``dropped_invalid``); quaternions are
-  normalised once (`common.frames.clean_pose_samples`), their sign is left to the frame clock;
+* a NaN / infinite value, a zero-norm quaternion or a header ``nanosec`` >= 1e9 is dropped
+  (``dropped_invalid``); so is a glove / tactile message whose layout (names, width) is not
+  the one most messages of the stream's first second have, until 30 in a row confirm a change
+  (`common.layout_gate`); those streams' stamps pass a `StampGate` of their own (outliers
+  ``dropped_outlier``), as in the live action node; quaternions are normalised once
+  (`common.frames.clean_pose_samples`), their sign is left to the frame clock;
 * bytes that do not decode as the topic's type are dropped (``undecodable``);
 * a topic the scene does not name is ignored and listed in ``ignored_topics``;
 * a bag lacking some of the scene's topics gives a warning naming them; those bodies have no
@@ -488,9 +491,13 @@ def _read(
                 times, values, usable, counts, WRENCH_NAMES, raw[topic].receive_ns
             )
         elif msgtype == FLOAT32_MULTI_ARRAY:
-            stream = variable_stream(raw[topic], typestore, stamps, counts, tactile_values)
+            stream = variable_stream(
+                raw[topic], typestore, stamps, counts, tactile_values, max_stamp_jump_s
+            )
         else:
-            stream = variable_stream(raw[topic], typestore, stamps, counts, joint_state_values)
+            stream = variable_stream(
+                raw[topic], typestore, stamps, counts, joint_state_values, max_stamp_jump_s
+            )
         streams[topic] = stream
 
     recordings = []

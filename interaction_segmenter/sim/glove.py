@@ -7,13 +7,13 @@ flex to the object's grasp posture: a power grasp for the cup, a precision pinch
 box), carries it (the object moves rigidly with the hand), puts it down, opens and goes back
 to rest. Each object is picked 1-2 times; the order and the timing vary per seed.
 
-Styles (`GloveStyle`, named presets in `GLOVE_STYLES`) vary the person and the session: 2 or
-3 objects (cup, box, ball: a spherical grasp), a speed factor on every duration, the glove's
-per-joint calibration (the glove reads gain * angle + offset, gain uniform in a range, offset
-normal), re-grasps (the object is put down, let go, grasped again on the spot and carried a
-little further: two held intervals with a short empty gap), idle periods, and a target length
-(``target_frames``: picks are added, objects in turn, until the sequence is that long, e.g.
-350-400 or ~1500 frames). The default style reproduces the original two-object sequences
+Styles (`GloveStyle`, named presets in `GLOVE_STYLES`) vary the person and the session: 2 to
+4 objects (cup, box, ball: a spherical grasp, bottle: a lateral grasp), a speed factor on every
+duration, the glove's per-joint calibration (the glove reads gain * angle + offset, gain uniform
+in a range, offset normal), re-grasps (the object is put down, let go, grasped again on the spot
+and carried a little further: two held intervals with a short empty gap), idle periods, and a
+target length (``target_frames``: picks are added, objects in turn, until the sequence is that
+long, e.g. 350-400 or ~1500 frames). The default style reproduces the original two-object sequences
 exactly. The scene names the hand as ``glove_body``; ``objects`` are the objects only.
 
 Ground truth, per glove frame (one label per JointState message): "" (empty hand) or the name
@@ -55,8 +55,8 @@ from interaction_segmenter.sim.motion import (
 )
 from interaction_segmenter.sim.tracker import TrackerStyle, quantized_stamps, track_body
 
-HAND, CUP, BOX, BALL = "hand", "cup", "box", "ball"
-OBJECTS = (CUP, BOX, BALL)
+HAND, CUP, BOX, BALL, BOTTLE = "hand", "cup", "box", "ball", "bottle"
+OBJECTS = (CUP, BOX, BALL, BOTTLE)
 JOINT_STATE_TOPIC = "/glove/joint_states"
 JOINT_NAMES = (
     "thumb_rotation",
@@ -101,9 +101,13 @@ GRASP_POSTURE = {
         0.8, 0.5, 0.4, 0.6, 0.6, 0.75, 0.45, 0.6, 0.8, 0.45, 0.2,
         0.6, 0.8, 0.45, 0.2, 0.6, 0.75, 0.4, 0.2, 0.3, 0.05, -0.05,
     ]),
+    BOTTLE: np.array([  # lateral grasp of a thin cylinder: fingers wrapped, thumb over them
+        0.6, 0.7, 0.6, 0.2, 1.2, 1.3, 0.8, 1.25, 1.35, 0.8, 0.0,
+        1.25, 1.35, 0.8, 0.0, 1.2, 1.3, 0.75, 0.0, 0.5, 0.2, -0.1,
+    ]),
 }
 # fmt: on
-OBJECT_HEIGHT = {CUP: 0.05, BOX: 0.03, BALL: 0.04}
+OBJECT_HEIGHT = {CUP: 0.05, BOX: 0.03, BALL: 0.04, BOTTLE: 0.12}
 
 
 @dataclass(frozen=True)
@@ -123,7 +127,7 @@ class GloveStyle:
     min_frames: int = 350
     max_frames: int = 2000
     # Person and session style (the defaults reproduce the original two-object sequences).
-    n_objects: int = 2  # 2 or 3 (cup, box, ball)
+    n_objects: int = 2  # 2, 3 or 4 (cup, box, ball, bottle)
     speed: float = 1.0  # divides every duration above
     calibration_gain: tuple[float, float] = (1.0, 1.0)  # per joint, uniform in this range
     calibration_offset_rad: float = 0.0  # per joint, normal spread of the sensor offset
@@ -168,6 +172,50 @@ GLOVE_STYLES: dict[str, GloveStyle] = {
         regrasp_probability=0.2,
         idle_s=(0.5, 1.0),
     ),
+    # Held-out styles (never used to choose a default): another glove whose sensors read
+    # 0.6-0.8 of the angle with large offsets, a slow person; a brisk person who re-grasps
+    # often; four objects (a bottle besides); and the long forms of the first two.
+    "glove_other_slow": GloveStyle(
+        target_frames=(350, 420),
+        speed=0.8,
+        calibration_gain=(0.6, 0.8),
+        calibration_offset_rad=0.15,
+        regrasp_probability=0.2,
+        idle_s=(0.8, 2.0),
+    ),
+    "person_d_fast": GloveStyle(
+        target_frames=(350, 420),
+        speed=1.6,
+        calibration_gain=(0.85, 1.2),
+        calibration_offset_rad=0.08,
+        regrasp_probability=0.5,
+        idle_s=(0.4, 1.2),
+    ),
+    "person_e_4obj": GloveStyle(
+        target_frames=(650, 750),
+        n_objects=4,
+        speed=1.2,
+        calibration_gain=(0.9, 1.1),
+        calibration_offset_rad=0.05,
+        regrasp_probability=0.3,
+        idle_s=(0.5, 1.5),
+    ),
+    "glove_other_slow_long": GloveStyle(
+        target_frames=(1450, 1550),
+        speed=0.8,
+        calibration_gain=(0.6, 0.8),
+        calibration_offset_rad=0.15,
+        regrasp_probability=0.2,
+        idle_s=(0.8, 2.0),
+    ),
+    "person_d_fast_long": GloveStyle(
+        target_frames=(1450, 1550),
+        speed=1.6,
+        calibration_gain=(0.85, 1.2),
+        calibration_offset_rad=0.08,
+        regrasp_probability=0.5,
+        idle_s=(0.4, 1.2),
+    ),
 }
 
 
@@ -199,8 +247,8 @@ class SimulatedGlove:
 
 
 def glove_objects(style: GloveStyle) -> tuple[str, ...]:
-    if style.n_objects not in (2, 3):
-        raise ValueError("the glove simulator has 2 or 3 objects")
+    if style.n_objects not in (2, 3, 4):
+        raise ValueError("the glove simulator has 2, 3 or 4 objects")
     return OBJECTS[: style.n_objects]
 
 
@@ -279,6 +327,7 @@ def simulate_glove(seed: int, style: GloveStyle | None = None) -> SimulatedGlove
         CUP: [np.array([0.35, 0.15]), np.array([0.45, 0.30])],
         BOX: [np.array([0.40, -0.15]), np.array([0.50, -0.02])],
         BALL: [np.array([0.60, 0.10]), np.array([0.62, -0.12])],
+        BOTTLE: [np.array([0.30, -0.35]), np.array([0.55, -0.30])],
     }
     object_rest = {
         obj: (
@@ -290,7 +339,8 @@ def simulate_glove(seed: int, style: GloveStyle | None = None) -> SimulatedGlove
     initial_pose = dict(object_rest)
     rest_position = np.array([0.15, 0.0, 0.12])
     palm_down = Rotation.from_euler("x", np.pi)
-    grasp_height = {CUP: 0.05, BOX: 0.06, BALL: 0.05}  # hand frame above the object's centre
+    # hand frame above the object's centre
+    grasp_height = {CUP: 0.05, BOX: 0.06, BALL: 0.05, BOTTLE: 0.04}
 
     # Hand keyframes and grasp events.
     key_times = [0.0]

@@ -84,7 +84,8 @@ def test_stream_drops_bad_glove_messages_and_counts_them() -> None:
     stream.push_glove(0.0, np.ones(4))
     stream.push_glove(0.0, np.ones(4))  # same stamp
     stream.push_glove(0.1, np.array([1.0, np.nan, 1.0, 1.0]))
-    stream.push_glove(0.2, np.ones(5))  # another width
-    stream.push_glove(0.3, np.ones(4))
+    stream.push_glove(0.2, np.ones(4))
+    stream.push_glove(np.inf, np.ones(4))  # a non-finite stamp
     assert stream.dropped == 3
     assert stream.flush().n_frames == 2
+    # Widths are the layout gate's (`GloveInput`, test_glove_input.py), not the first message's.

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -162,3 +163,37 @@ def test_segment_refuses_a_non_empty_out_without_force(
     assert "--force" in capsys.readouterr().err
     assert main([*args, "--force"]) == 0
     assert (tmp_path / "segments.json").is_file() and (tmp_path / "old.txt").is_file()
+
+
+def test_segment_accepts_a_bag_whose_first_joint_state_has_21_joints(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Issue 25 row 17: the width is voted over the first second, not fixed by message 0."""
+    from support.glove_features import rewrite_joint_states
+
+    def first_short(k: int, message: Any) -> Any:
+        if k == 0:
+            message.name = message.name[:-1]
+            message.position = message.position[:-1]
+        return message
+
+    bag = rewrite_joint_states(BAGS / "glove_s2", tmp_path / "bag", first_short)
+    out = tmp_path / "out"
+    code = main(
+        [
+            "segment",
+            "--scene",
+            str(BAGS / "glove_s2.scene.yaml"),
+            "--bag",
+            str(bag),
+            "--labels",
+            str(BAGS / "glove_s2.labels.json"),
+            "--out",
+            str(out),
+        ]
+    )
+    assert code == 0
+    written = json.loads((out / "segments.json").read_text())
+    truth = json.loads((BAGS / "glove_s2.labels.json").read_text())
+    assert written["times"] == truth["times"][1:]  # every frame but the 21-joint one
+    assert "accuracy after the optimal permutation" in capsys.readouterr().out

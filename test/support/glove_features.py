@@ -2,7 +2,12 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
 from interaction_segmenter.actions.features import ActionFeatures, compute_features
+from interaction_segmenter.io.typestore import project_typestore
 from interaction_segmenter.sim.glove import (
     GLOVE_STYLES,
     HAND,
@@ -10,6 +15,8 @@ from interaction_segmenter.sim.glove import (
     SimulatedGlove,
     simulate_glove,
 )
+
+JOINT_STATE = "sensor_msgs/msg/JointState"
 
 
 def features_of(sim: SimulatedGlove) -> ActionFeatures:
@@ -28,3 +35,42 @@ def features_of(sim: SimulatedGlove) -> ActionFeatures:
 def labelled(seed: int, style: str) -> tuple[ActionFeatures, list[str]]:
     sim = simulate_glove(seed, GLOVE_STYLES[style])
     return features_of(sim), list(sim.frame_labels)
+
+
+def rewrite_joint_states(
+    source: Path, target: Path, edit: Callable[[int, Any], Any | None]
+) -> Path:
+    """A copy of a glove bag whose k-th JointState message is ``edit(k, message)`` (None drops
+    it); every other message is copied as it is, in the same order and receive time."""
+    from rosbags.rosbag2 import Reader, StoragePlugin, Writer
+
+    store = project_typestore()
+    with (
+        Reader(source) as reader,
+        Writer(target, version=Writer.VERSION_LATEST, storage_plugin=StoragePlugin.MCAP) as writer,
+    ):
+        out = {
+            c.topic: writer.add_connection(c.topic, c.msgtype, typestore=store)
+            for c in reader.connections
+        }
+        k = 0
+        for connection, receive_ns, raw in reader.messages():
+            if connection.msgtype == JOINT_STATE:
+                message = edit(k, store.deserialize_cdr(raw, JOINT_STATE))
+                k += 1
+                if message is None:
+                    continue
+                raw = bytes(store.serialize_cdr(message, JOINT_STATE))
+            writer.write(out[connection.topic], receive_ns, raw)
+    return target
+
+
+def bag_messages(bag: Path) -> list[tuple[str, int, Any]]:
+    """(topic, receive ns, decoded message) of every message in bag order."""
+    from rosbags.rosbag2 import Reader
+
+    store = project_typestore()
+    with Reader(bag) as reader:
+        return [
+            (c.topic, t, store.deserialize_cdr(raw, c.msgtype)) for c, t, raw in reader.messages()
+        ]

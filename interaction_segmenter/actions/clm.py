@@ -66,8 +66,11 @@ class ClmSettings:
     anchors_per_label: int = 40
     solver: Solver = "async"
     index_weight: float = 0.0  # weight of the frame-index proximity (docs/clm.md)
-    per_sequence: bool = False  # features in each sequence's own units (`SequenceNorm`)
-    anchor_weight: float = 0.0  # clamped training anchors as a bias per layer (`anchor_bias`)
+    per_sequence: bool = True  # features in each sequence's own units (`SequenceNorm`)
+    anchor_weight: float = 1.0  # clamped training anchors as a bias per layer (`anchor_bias`)
+    # Weight of the joint-sum columns f0, f1; None: sqrt(motion columns / 2), so that the two
+    # weigh as much as all speeds and dot products together (docs/clm.md).
+    joint_weight: float | None = None
 
 
 @dataclass
@@ -131,7 +134,10 @@ def train(
             raise ValueError("one label per glove frame is needed")
     labels_all = sorted({label for _, labels in sequences for label in frame_labels(labels)})
     scaling = FeatureScaling.fit(
-        [f for f, _ in sequences], settings.index_weight, settings.per_sequence
+        [f for f, _ in sequences],
+        settings.index_weight,
+        settings.per_sequence,
+        settings.joint_weight,
     )
     rng = np.random.default_rng(settings.seed)
     labelled = [
@@ -346,9 +352,13 @@ class StreamingSegmenter:
         window = ActionFeatures(self._times, values, self._evidence, self.model.feature_names)
         norm = self._norm
         if self.model.scaling.per_sequence and norm is None:
-            # The window's own units, re-measured until the window is full once, then kept
-            # (so that cached rows stay valid); a change makes every row new.
-            norm = SequenceNorm.of(window)
+            # The training data's units until the window is full once (a few seconds of idle
+            # hand say nothing about the glove), then the window's own, kept so that cached
+            # rows stay valid; the last solve of a shorter recording measures its own units,
+            # as `segment` does. A change of units makes every row new.
+            norm = self.model.scaling.prior
+            if n >= self.window or final:
+                norm = SequenceNorm.of(window)
             if n >= self.window:
                 self._norm = norm
             if norm != self._norm_used:
@@ -381,15 +391,16 @@ class StreamingSegmenter:
             cold = solve(self.model, f, init=reversed_start, bias=bias)
         result = cold
         if known:
+            # Candidates in order of preference on equal E: warm, the cold state with its layer
+            # ids permuted to agree with the previous window (equal E without anchors; with
+            # anchors E decides whether the permutation is worth its bias), the cold state.
             warm = solve(self.model, f, init=init, bias=bias)
-            if energy(warm.support, warm.winners, bias) >= energy(cold.support, cold.winners, bias):
-                result = warm
-            elif bias is None:  # with anchors every layer keeps its label: no permutation
-                winners = relabel_like(cold.winners, init, layers)
-                support = f @ one_hot(winners, layers)
-                result = ClmResult(
-                    winners, one_hot(winners, layers), cold.iterations, True, support
-                )
+            winners = relabel_like(cold.winners, init, layers)
+            support = f @ one_hot(winners, layers) + (0.0 if bias is None else bias)
+            relabelled = ClmResult(
+                winners, one_hot(winners, layers), cold.iterations, True, support, bias
+            )
+            result = max((warm, relabelled, cold), key=lambda c: energy(c.support, c.winners, bias))
         self._f, self._affinity, self._winners = f, affinity, result.winners
         self._pending = 0
         self.last = finish(self.model, self._times.copy(), result, affinity)

@@ -353,6 +353,9 @@ class FeatureScaling:
     reference: FloatArray  # (D,) compression reference r (1 where not compressed)
     index_weight: float = 0.0
     per_sequence: bool = False
+    joint_weight: float = 1.0  # f0 and f1 multiplied by this after the scaling
+    # The training sequences' mean units: the live node's until its window is full once.
+    prior: SequenceNorm = SequenceNorm(1.0, 1.0)
 
     @staticmethod
     def motion_columns(n_columns: int) -> slice:
@@ -364,6 +367,7 @@ class FeatureScaling:
         features: Sequence[ActionFeatures],
         index_weight: float = 0.0,
         per_sequence: bool = False,
+        joint_weight: float | None = None,
     ) -> FeatureScaling:
         values = np.concatenate([_normalised(f, per_sequence) for f in features])
         evidence = np.concatenate([f.evidence for f in features])
@@ -380,7 +384,13 @@ class FeatureScaling:
             kept = compressed[evidence[:, column], column]
             spread = float(np.std(kept)) if kept.size > 1 else 0.0
             scale[column] = spread if spread > 1e-12 else 1.0
-        return cls(scale, reference, index_weight, per_sequence)
+        if joint_weight is None:  # balanced: f0, f1 weigh as much as all motion columns
+            joint_weight = float(np.sqrt(len(motion) / 2))
+        norms = [SequenceNorm.of(f) for f in features]
+        prior = SequenceNorm(
+            float(np.mean([n.joint_range for n in norms])), float(np.mean([n.speed for n in norms]))
+        )
+        return cls(scale, reference, index_weight, per_sequence, joint_weight, prior)
 
     def apply(self, features: ActionFeatures, norm: SequenceNorm | None = None) -> FloatArray:
         """Scaled features; ``norm``: the sequence's units (default: measured on ``features``)."""
@@ -393,6 +403,7 @@ class FeatureScaling:
         values = _normalised(features, self.per_sequence, norm)
         scaled = _compress(values, self.reference, self.motion_columns(n_columns))
         scaled /= self.scale
+        scaled[:, :2] *= self.joint_weight
         scaled[:, -1] *= self.index_weight
         return scaled
 

@@ -4,7 +4,8 @@ Model file (``train-clm --out``)::
 
     {"format": "interaction_segmenter/clm_model", "version": 1,
      "feature_names": [...], "labels": [...], "scale": [...], "reference": [...],
-     "index_weight": 0.0, "per_sequence": true, "anchor_weight": w,
+     "index_weight": 0.0, "per_sequence": true, "joint_weight": j, "anchor_weight": w,
+     "prior_units": [joint range, speed],
      "neutral": [...], "prototypes": [[...], ...],
      "same": [...], "different": [...], "lambda": l, "lambda_bounds": [low, high],
      "interactions": "binary" | "continuous", "n_layers": L,
@@ -26,7 +27,7 @@ from typing import Any
 import numpy as np
 
 from interaction_segmenter.actions.clm import EMPTY, ClmModel, Segmentation
-from interaction_segmenter.actions.features import FeatureScaling
+from interaction_segmenter.actions.features import FeatureScaling, SequenceNorm
 from interaction_segmenter.common.errors import FileFormatError, load_json_file
 from interaction_segmenter.io.outputs import write_text_atomic
 
@@ -54,6 +55,8 @@ def model_to_dict(model: ClmModel) -> dict[str, Any]:
         "reference": _floats(model.scaling.reference),
         "index_weight": model.scaling.index_weight,
         "per_sequence": model.scaling.per_sequence,
+        "joint_weight": model.scaling.joint_weight,
+        "prior_units": [model.scaling.prior.joint_range, model.scaling.prior.speed],
         "anchor_weight": model.anchor_weight,
         "neutral": _floats(model.neutral),
         "prototypes": _floats(model.prototypes),
@@ -109,8 +112,15 @@ def load_model(path: str | Path) -> ClmModel:
         different = _array(data, "different", source, 1)
         anchors = _array(data, "anchors", source, 2)
         low, high = data["lambda_bounds"]
+        prior = data.get("prior_units", [1.0, 1.0])
+        if not (
+            isinstance(prior, list)
+            and len(prior) == 2
+            and all(_finite(v, "prior_units", source) > 0 for v in prior)
+        ):
+            raise FileFormatError(f"{source}: prior_units must be [joint range, speed] > 0")
         kind = data["interactions"]
-        if kind not in ("binary", "continuous"):
+        if kind not in ("binary", "binary01", "continuous"):
             raise FileFormatError(f"{source}: interactions: {kind!r} is not binary/continuous")
         d = len(names)
         if (
@@ -130,7 +140,12 @@ def load_model(path: str | Path) -> ClmModel:
             feature_names=names,
             labels=tuple(str(x) for x in data["labels"]),
             scaling=FeatureScaling(
-                scale, reference, float(data["index_weight"]), bool(data.get("per_sequence"))
+                scale,
+                reference,
+                float(data["index_weight"]),
+                bool(data.get("per_sequence")),
+                _finite(data.get("joint_weight", 1.0), "joint_weight", source),
+                SequenceNorm(*(_finite(v, "prior_units", source) for v in prior)),
             ),
             neutral=neutral,
             prototypes=prototypes,
@@ -145,7 +160,7 @@ def load_model(path: str | Path) -> ClmModel:
             seed=int(data.get("seed", 0)),
             solver="blocked" if data.get("solver") == "blocked" else "async",
             training=dict(data.get("training", {})),
-            anchor_weight=_anchor_weight(data.get("anchor_weight", 0.0), source),
+            anchor_weight=_finite(data.get("anchor_weight", 0.0), "anchor_weight", source),
         )
     except KeyError as error:
         raise FileFormatError(f"{source}: missing field {error.args[0]!r}") from error
@@ -155,10 +170,10 @@ def load_model(path: str | Path) -> ClmModel:
         raise FileFormatError(f"{source}: malformed model: {error}") from error
 
 
-def _anchor_weight(value: Any, source: str) -> float:
+def _finite(value: Any, key: str, source: str) -> float:
     weight = float(value)
     if not (math.isfinite(weight) and weight >= 0):
-        raise FileFormatError(f"{source}: anchor_weight must be a finite number >= 0")
+        raise FileFormatError(f"{source}: {key} must be a finite number >= 0")
     return weight
 
 

@@ -21,7 +21,7 @@ chunked so that N = 1500 frames, 1.1 M pairs, never needs more than one chunk of
    (c+ . c-)/(c- . c-) < lambda < (c+ . c+)/(c+ . c-). (Written with numerator and denominator
    swapped in the issue's notation; by Cauchy-Schwarz this is the non-empty order.)
 5. ``binary``: f_j = +1 where the normalised coefficient (1 + c_j / max|c|) / 2 exceeds 0.5,
-   else -1; ``continuous``: f_j = c_j / max|c|.
+   else -1 (``binary01``: the paper's 1, else 0); ``continuous``: f_j = c_j / max|c|.
 
 On a new sequence f_tt' = f_j of the prototype nearest to d_tt' (`interaction_matrix`, chunked);
 f_tt = 0 (no self-interaction).
@@ -40,7 +40,7 @@ from sklearn.cluster import KMeans
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.intp]
-InteractionKind = Literal["binary", "continuous"]
+InteractionKind = Literal["binary", "continuous", "binary01"]
 
 PAIR_CHUNK = 200_000  # pairs per chunk: 200k x D=9 doubles = 14 MB
 
@@ -183,9 +183,11 @@ def interaction_values(c: FloatArray, kind: InteractionKind) -> FloatArray:
     normalised = c / top if top > 0 else c
     if kind == "binary":
         return np.where((1.0 + normalised) / 2.0 > 0.5, 1.0, -1.0)
+    if kind == "binary01":  # the paper's threshold to {1, 0} (docs/clm.md: why not the default)
+        return np.where((1.0 + normalised) / 2.0 > 0.5, 1.0, 0.0)
     if kind == "continuous":
         return normalised
-    raise ValueError(f"interactions must be 'binary' or 'continuous', not {kind!r}")
+    raise ValueError(f"interactions must be 'binary', 'binary01' or 'continuous', not {kind!r}")
 
 
 @dataclass

@@ -76,31 +76,45 @@ class TableRow:
     run: int
     clm_binary: tuple[float, float]  # (training sequence, new sequence)
     clm_continuous: tuple[float, float]
-    ffnn: tuple[float, float]
+    ffnn: tuple[float, float]  # our training protocol (`baselines.train_ffnn`)
     # Continuous CLM with one surplus layer, scored by the labels its layers are named with
     # through the prototypes (what `segment` writes; several layers may share a label).
     clm_surplus_named: tuple[float, float] = (float("nan"), float("nan"))
+    clm_binary01: tuple[float, float] = (float("nan"), float("nan"))  # the paper's {1, 0}
+    ffnn_paper: tuple[float, float] = (float("nan"), float("nan"))  # 10 000 episodes
+    clm_plain: tuple[float, float] = (float("nan"), float("nan"))  # no anchors, global units
 
 
 def table_run(run: int, train: Labelled, new: Labelled, settings: clm.ClmSettings) -> TableRow:
     results = {}
-    for kind in ("binary", "continuous"):
-        model = clm.train([train], replace(settings, interactions=kind, seed=run))
-        results[kind] = (clm_accuracy(model, *train), clm_accuracy(model, *new))
+    model = clm.train([train], replace(settings, seed=run))  # one set of prototypes
+    for kind in ("binary", "binary01", "continuous"):
+        variant = model.with_lambda(model.lam, kind)
+        results[kind] = (clm_accuracy(variant, *train), clm_accuracy(variant, *new))
+    plain = clm.train([train], replace(settings, seed=run, per_sequence=False, anchor_weight=0.0))
+    results["plain"] = (clm_accuracy(plain, *train), clm_accuracy(plain, *new))
     scaled_train = model.scaling.apply(train[0])
-    network = train_ffnn(scaled_train, clm.frame_labels(train[1]), run)
-    ffnn = (
-        label_accuracy(ffnn_labels(network, scaled_train), clm.frame_labels(train[1])),
-        label_accuracy(ffnn_labels(network, model.scaling.apply(new[0])), clm.frame_labels(new[1])),
-    )
-    surplus = clm.train(
-        [train],
-        replace(
-            settings, interactions="continuous", seed=run, extra_layers=settings.extra_layers + 1
-        ),
-    )
+    scaled_new = model.scaling.apply(new[0])
+    ffnn_results = {}
+    for protocol in ("ours", "paper"):
+        network = train_ffnn(scaled_train, clm.frame_labels(train[1]), run, protocol)
+        ffnn_results[protocol] = (
+            label_accuracy(ffnn_labels(network, scaled_train), clm.frame_labels(train[1])),
+            label_accuracy(ffnn_labels(network, scaled_new), clm.frame_labels(new[1])),
+        )
+    ffnn = ffnn_results["ours"]
+    surplus = replace(model.with_lambda(model.lam, "continuous"), n_layers=model.n_layers + 1)
     named = tuple(
         label_accuracy(clm.segment(surplus, features).labels, clm.frame_labels(labels))
         for features, labels in (train, new)
     )
-    return TableRow(run, results["binary"], results["continuous"], ffnn, (named[0], named[1]))
+    return TableRow(
+        run,
+        results["binary"],
+        results["continuous"],
+        ffnn,
+        (named[0], named[1]),
+        results["binary01"],
+        ffnn_results["paper"],
+        results["plain"],
+    )

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 from pathlib import Path
 
 from interaction_segmenter.actions import clm
@@ -49,7 +50,21 @@ def configure(parser: argparse.ArgumentParser) -> None:
         help="lambda (default: 5 %% of the way from its lower to its upper bound)",
     )
     parser.add_argument(
-        "--interactions", choices=("binary", "continuous"), default=clm.ClmSettings.interactions
+        "--interactions",
+        choices=("binary", "binary01", "continuous"),
+        default=clm.ClmSettings.interactions,
+    )
+    parser.add_argument(
+        "--anchor-weight",
+        type=float,
+        default=clm.ClmSettings.anchor_weight,
+        help="weight of the training anchors clamped in their label's layer; 0: the plain "
+        "CLM (default %(default)s; docs/clm.md)",
+    )
+    parser.add_argument(
+        "--global-units",
+        action="store_true",
+        help="scale the features with the training data's units instead of each sequence's own",
     )
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--out", required=True, type=Path, help="model JSON to write")
@@ -63,6 +78,8 @@ def run(args: argparse.Namespace) -> int:
         raise UserFacingError("give one --labels (and one --scene, or a single one) per --bag")
     if args.prototypes < 2:
         raise UserFacingError("--prototypes must be at least 2")
+    if not (math.isfinite(args.anchor_weight) and args.anchor_weight >= 0):
+        raise UserFacingError("--anchor-weight must be a finite number >= 0")
     sequences = []
     for scene_path, bag, label_path in zip(scenes, bags, labels, strict=True):
         scene = load_scene(scene_path)
@@ -71,7 +88,12 @@ def run(args: argparse.Namespace) -> int:
         sequences.append((features, read_labels(label_path, features.times)))
         print(f"{bag}: {features.n_frames} glove frames")
     settings = clm.ClmSettings(
-        prototypes=args.prototypes, lam=args.lam, interactions=args.interactions, seed=args.seed
+        prototypes=args.prototypes,
+        lam=args.lam,
+        interactions=args.interactions,
+        seed=args.seed,
+        per_sequence=not args.global_units,
+        anchor_weight=args.anchor_weight,
     )
     try:
         model = clm.train(sequences, settings)

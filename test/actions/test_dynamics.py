@@ -88,3 +88,25 @@ def test_surplus_layers_may_stay_empty_and_runs_are_segments() -> None:
     result = solve_async(f, 4)
     assert len(set(result.winners.tolist())) == 2
     assert [(s, e) for s, e, _ in runs(result.winners)] == [(0, 6), (7, 15)]
+
+
+def test_bias_moves_enter_the_energy_and_the_consistency_conditions() -> None:
+    """With a constant input b per unit, E = x f x + 2 b x (brute force) and at convergence
+    no layer's support f x + b exceeds the winner's in any column."""
+    from interaction_segmenter.actions.dynamics import energy
+
+    rng = np.random.default_rng(3)
+    f = block_interactions([10, 15, 8], noise=0.8, seed=3)
+    bias = rng.normal(0.0, 2.0, (len(f), 3))
+    for solver in (solve_async, solve_blocked):
+        result = solver(f, 3, seed=1, bias=bias)
+        x = one_hot(result.winners, 3)
+        support = f @ x + bias
+        assert result.converged
+        assert np.all(support.max(axis=1) <= support[np.arange(len(f)), result.winners] + 1e-9)
+        brute = float(np.sum(x * (f @ x)) + 2 * np.sum(bias * x))
+        np.testing.assert_allclose(energy(result.support, result.winners, bias), brute)
+        # A bias strong enough for one layer everywhere wins over the lateral grouping.
+        strong = np.zeros_like(bias)
+        strong[:, 2] = 10 * np.abs(f).sum(axis=1).max()
+        assert np.all(solver(f, 3, seed=1, bias=strong).winners == 2)

@@ -89,3 +89,37 @@ def test_stream_drops_bad_glove_messages_and_counts_them() -> None:
     assert stream.dropped == 3
     assert stream.flush().n_frames == 2
     # Widths are the layout gate's (`GloveInput`, test_glove_input.py), not the first message's.
+
+
+def _glove_like(seed: int) -> tuple[object, object]:
+    from support.glove_features import labelled
+
+    return labelled(seed, "person_b")
+
+
+def test_per_sequence_units_make_glove_gain_offset_and_speed_irrelevant() -> None:
+    """Another glove (joint sum g x + o) and a faster person (speeds x k, dot products x k^2)
+    give the same proximities, hence the same interactions: checked on every frame pair."""
+    from dataclasses import replace
+
+    from interaction_segmenter.actions import clm
+
+    features, labels = _glove_like(31)
+    model = clm.train([(features, labels)], clm.ClmSettings(prototypes=40))
+    assert model.scaling.per_sequence
+    changed = features.values.copy()
+    changed[:, 0] = 0.7 * changed[:, 0] + 2.5  # gain and offset of the joint-angle sum
+    changed[:, 1] *= 0.7
+    changed[:, 2:5] *= 1.6  # speeds of hand, cup, box
+    changed[:, 5:8] *= 1.6**2  # dot products of two velocities
+    changed[:, 8] += 1000  # the frame index: another start
+    other = replace(features, values=changed)
+    lateral = model.lateral()
+    a = lateral.matrix(clm.scaled_features(model, features), features.evidence)
+    b = lateral.matrix(clm.scaled_features(model, other), other.evidence)
+    np.testing.assert_array_equal(a, b)
+    # Without per-sequence units the same change does alter the interactions.
+    plain = replace(model, scaling=replace(model.scaling, per_sequence=False))
+    c = plain.lateral().matrix(clm.scaled_features(plain, other), other.evidence)
+    d = plain.lateral().matrix(clm.scaled_features(plain, features), features.evidence)
+    assert np.mean(c != d) > 0.05

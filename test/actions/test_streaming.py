@@ -26,9 +26,12 @@ def test_window_matrix_equals_batch_and_final_solve_matches_offline() -> None:
             first = sliding.first_frame
             n = len(sliding._f)
             window = features.window(first, first + n)
-            batch = lateral.matrix(clm.scaled_features(model, window), window.evidence)
+            # The window's own units until it was full once, then those kept (`SequenceNorm`).
+            scaled = model.scaling.apply(window, sliding._norm_used)
+            batch = lateral.matrix(scaled, window.evidence)
             np.testing.assert_array_equal(sliding._f, batch)
     assert sliding.first_frame > 0  # the window slid
+    assert sliding._norm is not None  # and its units were kept once it was full
 
     whole = clm.StreamingSegmenter(model, window=features.n_frames + 10, every=10)
     for start in range(0, features.n_frames, 3):

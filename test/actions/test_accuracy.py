@@ -32,12 +32,18 @@ def test_clm_accuracy_on_training_and_new_sequences() -> None:
     assert np.mean(scores.clm_new) >= np.mean(scores.ffnn_new)
 
 
-def test_three_objects_work_end_to_end_but_less_well() -> None:
-    """13 features with a third object (ball): the pipeline runs; accuracy is lower (docs)."""
+def test_three_objects_with_the_joint_sum_weighted_like_the_motion_columns() -> None:
+    """13 features with a third object (ball): with the balanced joint weight (2.35) the CLM
+    fits its training sequence; with equal weights it reached 0.87-0.90 there (docs/clm.md)."""
     train = labelled(1, "person_c_3obj")
     new = [labelled(seed, "person_c_3obj") for seed in (2, 3)]
     assert train[0].values.shape[1] == 13
     scores = score(train, new, clm.ClmSettings(), peers=False)
-    print(f"\n3 objects: train {scores.clm_train:.3f}, new {np.round(scores.clm_new, 3)}")
-    assert scores.clm_train >= 0.85
-    assert min(scores.clm_new) >= 0.75
+    equal = score(train, new, clm.ClmSettings(joint_weight=1.0), peers=False)
+    print(
+        f"\n3 objects: train {scores.clm_train:.3f}, new {np.round(scores.clm_new, 3)}; "
+        f"equal weights: train {equal.clm_train:.3f}, new {np.round(equal.clm_new, 3)}"
+    )
+    assert scores.clm_train >= 0.93
+    assert min(scores.clm_new) >= 0.85
+    assert scores.clm_train > equal.clm_train

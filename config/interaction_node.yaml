@@ -21,6 +21,9 @@ interaction_node:
     smoothing_lag_s: -1.0
     # Input QoS: best_effort (sensor data; what vrpn_mocap and most drivers publish) or reliable.
     reliability: best_effort
+    # With reliable input: each input queue's depth (samples per topic). Deeper loses nothing
+    # to a node that stalls, but what it holds is old data by the time it is taken.
+    reliable_queue_depth: 100
     # Time of a sample: the PoseStamped header stamp ("header") or its arrival time ("receive").
     stamp_source: header
     # How long (s) a frame waits for a body that has gone silent before it is emitted with that

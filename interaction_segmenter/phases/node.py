@@ -202,7 +202,7 @@ class InteractionNode(Node):
         self.create_service(Trigger, "~/reset", self._on_reset_request)
         accept_live_changes(self, PARAMETERS, self._apply_live_changes)
 
-        input_qos = self._input_qos(self.config["reliability"])
+        input_qos = self._input_qos(self.config["reliability"], self.config["reliable_queue_depth"])
         # Raw subscriptions: the poses are decoded straight from their CDR bytes (io.cdr), which
         # costs a fraction of building a Python message object for each of thousands per second.
         self.body_index = {body: index for index, body in enumerate(self.bodies)}
@@ -269,10 +269,10 @@ class InteractionNode(Node):
         )
 
     @staticmethod
-    def _input_qos(reliability: str) -> QoSProfile:
+    def _input_qos(reliability: str, depth: int) -> QoSProfile:
         if reliability == "best_effort":
             return qos_profile_sensor_data
-        return QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+        return QoSProfile(depth=depth, reliability=ReliabilityPolicy.RELIABLE)
 
     # --- input ----------------------------------------------------------------------
 

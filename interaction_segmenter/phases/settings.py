@@ -45,6 +45,13 @@ PARAMETERS = (
         live=True,
     ),
     Param("reliability", "best_effort", "input QoS", one_of("best_effort", "reliable")),
+    Param(
+        "reliable_queue_depth",
+        100,
+        "reliability reliable: each input queue's depth (deeper loses nothing to a stalled "
+        "node, but its backlog is old data); [1, 100000]",
+        lambda v: None if 1 <= v <= 100_000 else "must be in [1, 100000]",
+    ),
     Param("stamp_source", "header", "sample time", one_of("header", "receive")),
     Param("max_frame_skew", 0.1, "s a frame waits for a silent body", positive),
     Param("frame_tolerance", 0.0, "s a sample may be off its frame; 0: half a period", at_least(0)),

@@ -123,9 +123,25 @@ def expected_messages(stream, bad) -> dict[int, bytes]:
 
 
 def start_node(env: dict[str, str], scene_file: Path, *extra: str) -> subprocess.Popen:
+    # Reliable input with queues deep enough for what the test sends ahead of the node (see
+    # `keep_pace`): the test decides every sample the node gets, however busy the machine.
     command = [VENV_PYTHON, "-m", "interaction_segmenter.phases.node", "--ros-args"]
-    command += ["-p", f"scene_file:={scene_file}", "-p", "reliability:=reliable", *extra]
+    command += ["-p", f"scene_file:={scene_file}", "-p", "reliability:=reliable"]
+    command += ["-p", "reliable_queue_depth:=5000", *extra]
     return subprocess.Popen(command, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+
+
+def keep_pace(
+    recorder: PhaseRecorder, frames_sent: int, ahead: int, node: subprocess.Popen
+) -> None:
+    """Wait until the node has computed all but `ahead` of the frames sent (each computed frame
+    is one `hand_phases_filtered` message): a sender paced by the node's own output never
+    runs further ahead than its input queues hold, on an idle machine or a loaded one."""
+    deadline = time.monotonic() + 60
+    while len(recorder.filtered_hand_phases) < frames_sent - ahead:
+        assert node.poll() is None, "the node died"
+        assert time.monotonic() < deadline, f"the node computed no frame for 60 s ({frames_sent})"
+        time.sleep(0.002)
 
 
 def test_node_survives_bad_input_and_keeps_every_pair_correct(tmp_path: Path) -> None:
@@ -173,8 +189,19 @@ def test_node_survives_bad_input_and_keeps_every_pair_correct(tmp_path: Path) ->
             ) = quat
             publishers[body].publish(msg if frame_id != GARBAGE else b"\x00\x01\x00\x00junk")
             if i % per_frame == 0:
-                time.sleep(1.0 / (2 * RATE))  # twice real time
-        time.sleep(2.0)
+                # The never-seen body holds each frame back by max_frame_skew (12 frames).
+                keep_pace(recorder, round((stamp - 100.0) * RATE), 30, node)
+        # Every decided frame but the last max_frame_skew (not complete when the input stops),
+        # then two more reports for the counts of the whole run.
+        deadline = time.monotonic() + 60
+        while len(recorder.phases) < len(expected) - int(0.1 * RATE) - 2:
+            assert node.poll() is None, "the node died"
+            assert time.monotonic() < deadline, "the node stopped publishing"
+            time.sleep(0.01)
+        reports = len(diagnostics)
+        while len(diagnostics) < reports + 2:
+            assert time.monotonic() < deadline + 10, "no /diagnostics"
+            time.sleep(0.01)
         assert node.poll() is None, "the node died"
         received = {}
         for raw in recorder.phases:
@@ -284,6 +311,17 @@ class NodeSession:
     def send(self, body: str, stamp: float, position: tuple, quat: tuple) -> None:
         self.publishers[body].publish(pose_stamped(stamp, position, quat))
 
+    def settle(self, frames_sent: int) -> None:
+        """Wait until the node has computed every frame sent (the last one may wait for more
+        input) and reported twice since: its last report then counts the whole run."""
+        keep_pace(self.recorder, frames_sent - 1, 0, self.node)
+        reports = len(self.reports)
+        deadline = time.monotonic() + 30
+        while len(self.reports) < reports + 2:
+            assert self.node.poll() is None, "the node died"
+            assert time.monotonic() < deadline, "no /diagnostics"
+            time.sleep(0.01)
+
 
 @contextlib.contextmanager
 def node_session(tmp_path: Path, scene: Scene) -> Iterator[NodeSession]:
@@ -342,7 +380,7 @@ def test_a_pose_stamped_a_day_ahead_is_dropped_and_the_node_goes_on(tmp_path: Pa
         rss_before = delay = None
         for k in range(n_frames):
             if k == outlier_at:
-                time.sleep(0.5)
+                keep_pace(recorder, k, 0, session.node)
                 rss_before = rss_mb(session.node.pid)
                 stamp, position, quat = samples["box"][k]
                 session.send("box", stamp + DAY_S, position, quat)  # the outlier
@@ -351,12 +389,11 @@ def test_a_pose_stamped_a_day_ahead_is_dropped_and_the_node_goes_on(tmp_path: Pa
                 session.send(body, *samples[body][k])
             if k == outlier_at:
                 sent = time.monotonic()
-                while len(recorder.phases) == seen and time.monotonic() < sent + 5.0:
+                while len(recorder.phases) == seen and time.monotonic() < sent + 30.0:
                     time.sleep(0.0005)
                 delay = recorder.arrivals[seen] - sent if len(recorder.phases) > seen else None
-            time.sleep(1.0 / (2 * RATE))  # twice real time
-        time.sleep(1.0)
-        assert session.node.poll() is None, "the node died"
+            keep_pace(recorder, k + 1, 5, session.node)
+        session.settle(n_frames)
         rss_after = rss_mb(session.node.pid)
         status = session.status()
     print(
@@ -365,8 +402,8 @@ def test_a_pose_stamped_a_day_ahead_is_dropped_and_the_node_goes_on(tmp_path: Pa
     )
     assert status["samples_outlier_stamp"] == "1"
     assert status["time_jumps"] == "0"
+    # Published with no further input, not after a day of frames (how soon: test/bench).
     assert delay is not None
-    assert delay < 0.25  # published at once, not after a day of frames
     assert rss_after - rss_before < 5.0
     assert int(status["frames"]) >= n_frames - 20
 
@@ -395,16 +432,22 @@ def test_header_stamps_jumping_back_start_a_new_segment(tmp_path: Path) -> None:
 
 
 def _run_node_on(
-    tmp_path: Path, scene: Scene, send_frame, speed: float = 2.0
+    tmp_path: Path, scene: Scene, send_frame, speed: float | None = None
 ) -> tuple[object, dict[str, str]]:
     """Start the node on `scene`, call `send_frame(publishers, k)` for every frame of the
-    motion (`speed` x real time), return the decoded phases and the last diagnostics."""
+    motion (`speed` x real time; None: as fast as the node computes them), return the decoded
+    phases and the last diagnostics."""
+    frames = int(3.0 * RATE)
     with node_session(tmp_path, scene) as session:
         start = time.monotonic()
-        for k in range(int(3.0 * RATE)):
+        for k in range(frames):
             send_frame(session.publishers, k)
-            time.sleep(max(0.0, start + (k + 1) / (speed * RATE) - time.monotonic()))
-        time.sleep(1.5)
+            if speed is None:
+                keep_pace(session.recorder, k + 1, 5, session.node)
+            else:
+                time.sleep(max(0.0, start + (k + 1) / (speed * RATE) - time.monotonic()))
+        # Stamped on arrival, a timed run may merge a few samples into one frame.
+        session.settle(frames if speed is None else int(0.9 * frames))
         assert session.node.poll() is None, "the node died"
         return decode_phase_arrays(list(session.recorder.phases)), session.status()
 
@@ -446,18 +489,16 @@ def test_tf_and_transform_stamped_input_give_the_same_phases_as_pose_stamped_inp
         for body in PUBLISHED:
             publishers[body].publish(transform(body, k, body))
 
-    # At real time: the node's input queues (100 samples a topic) then hold 0.8 s of input.
-    # At twice real time one run once lost 170 of 1800 samples, most likely to a stall of the
-    # node on a loaded machine longer than its queues held; the runs must agree sample for
-    # sample.
-    by_pose, pose_status = _run_node_on(tmp_path, scene, send_poses, speed=1.0)
+    # Paced by the node's output: the runs must agree sample for sample, and a node that fell
+    # behind on a loaded machine would lose samples in its queues.
+    by_pose, pose_status = _run_node_on(tmp_path, scene, send_poses)
     tf_scene = dataclasses.replace(scene, tf_topic="/tf")
-    by_tf, tf_status = _run_node_on(tmp_path, tf_scene, send_tf, speed=1.0)
+    by_tf, tf_status = _run_node_on(tmp_path, tf_scene, send_tf)
     # natnet_ros2's layout: TransformStamped on /<body>/pose_stamped.
     natnet = dataclasses.replace(
         scene, pose_topic="/{body}/pose_stamped", pose_type="TransformStamped"
     )
-    by_transforms, transforms_status = _run_node_on(tmp_path, natnet, send_transforms, speed=1.0)
+    by_transforms, transforms_status = _run_node_on(tmp_path, natnet, send_transforms)
     for other, status in ((by_tf, tf_status), (by_transforms, transforms_status)):
         assert pose_status["samples_accepted"] == status["samples_accepted"] == str(5 * 360)
         n = min(len(by_pose.frame_indices), len(other.frame_indices))

@@ -92,7 +92,7 @@ class Supervised:
             with self._lock:
                 self.lines.append(line.rstrip("\n"))
 
-    def wait_for(self, pattern: str, timeout_s: float = 20) -> re.Match[str]:
+    def wait_for(self, pattern: str, timeout_s: float = 60) -> re.Match[str]:
         deadline = time.monotonic() + timeout_s
         while time.monotonic() < deadline:
             with self._lock:

@@ -59,7 +59,7 @@ class SedsModel:
     def responsibilities(self, x: FloatArray) -> FloatArray:
         """h_k of positions x (N, 3), attractor coordinates; log-sum-exp keeps far points finite."""
         diff = x[:, None, :] - self.means[None, :, :]
-        maha = np.einsum("nki,kij,nkj->nk", diff, self._precisions, diff)
+        maha = np.einsum("nkj,nkj->nk", np.einsum("nki,kij->nkj", diff, self._precisions), diff)
         log_w = self._log_norm[None, :] - 0.5 * maha
         return np.asarray(np.exp(log_w - logsumexp(log_w, axis=1, keepdims=True)))
 
@@ -69,8 +69,7 @@ class SedsModel:
         single = p.ndim == 1
         x = p.reshape(-1, DIM) - self.attractor
         h = self.responsibilities(x)
-        per_component = np.einsum("kij,nj->nki", self.gains, x)
-        v = np.einsum("nk,nki->ni", h, per_component)
+        v = np.einsum("nk,kni->ni", h, x @ self.gains.transpose(0, 2, 1))
         return np.asarray(v[0] if single else v)
 
     def to_dict(self) -> dict[str, Any]:
@@ -202,18 +201,25 @@ def _optimise_gains(
 ) -> FloatArray:
     """SLSQP on the velocity MSE over the A_k, one eigenvalue constraint per component."""
     k = gains0.shape[0]
+    # The MSE is quadratic in the A_k: with features f_n = (h_nk x_nj)_kj it is
+    # sum_i a_i' G a_i - 2 c_i' a_i + const, a_i the i-th rows of all A_k; G and c are
+    # precomputed so each SLSQP step costs O(K^2), not O(samples).
+    features = (h[:, :, None] * x[:, None, :]).reshape(len(x), k * DIM)
     scale = 1.0 / max(float(np.mean(xdot**2)), 1e-12)
+    gram = scale * features.T @ features / len(x)
+    cross = scale * features.T @ xdot / len(x)  # (K*3, 3): column i for output i
 
-    def residual(theta: FloatArray) -> FloatArray:
-        gains = theta.reshape(k, DIM, DIM)
-        pred = np.einsum("nk,kij,nj->ni", h, gains, x)
-        return np.asarray(xdot - pred)
+    def rows(theta: FloatArray) -> FloatArray:
+        # (K*3, 3): entry [(k, j), i] = A_k[i, j]
+        return np.asarray(theta.reshape(k, DIM, DIM).transpose(0, 2, 1).reshape(k * DIM, DIM))
 
     def objective(theta: FloatArray) -> tuple[float, FloatArray]:
-        r = residual(theta)
-        value = scale * float(np.mean(np.sum(r**2, axis=1)))
-        grad = -2.0 * scale / len(x) * np.einsum("nk,ni,nj->kij", h, r, x)
-        return value, grad.ravel()
+        a = rows(theta)
+        ga = gram @ a
+        value = float(np.sum(a * ga) - 2.0 * np.sum(cross * a))
+        grad_rows = 2.0 * (ga - cross)
+        grad = grad_rows.reshape(k, DIM, DIM).transpose(0, 2, 1)
+        return value, np.asarray(grad).ravel()
 
     def constraint(theta: FloatArray) -> FloatArray:
         gains = theta.reshape(k, DIM, DIM)
@@ -235,7 +241,7 @@ def _optimise_gains(
         jac=True,
         method="SLSQP",
         constraints=[{"type": "ineq", "fun": constraint, "jac": constraint_jac}],
-        options={"maxiter": 300, "ftol": 1e-10},
+        options={"maxiter": 300, "ftol": 1e-9},
     )
     gains = np.asarray(result.x).reshape(k, DIM, DIM)
     # SLSQP may end a hair outside the feasible set; the projection restores the guarantee.

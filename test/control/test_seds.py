@@ -145,6 +145,11 @@ def test_held_out_demo_sets(seed: int) -> None:
     starts = TARGET + np.random.default_rng(seed).uniform(-BOX, BOX, size=(200, 3))
     assert converged_fraction(model.velocity, starts) == 1.0
     assert lyapunov_violations(model, grid(11)) == 0
+    print(
+        f"\nseed {seed} ({len(demos)} demos): SEDS reproduction "
+        f"{reproduction_error(model.velocity, demos) * 1000:.1f} mm, "
+        f"fit {model.fit_seconds:.2f} s"
+    )
 
 
 def test_json_round_trip_and_validation(fitted) -> None:

@@ -136,6 +136,10 @@ def test_reproduction_and_peer_comparison(fitted) -> None:
     )
     assert seds_error < 0.03  # within 3 cm of reaches 20-50 cm long
     assert gmr_converged < 1.0  # measured: the unconstrained field strands some starts
+    # Where they are stranded: at rest away from x*, the spurious attractor SEDS excludes.
+    end = integrate(gmr, starts, HORIZON, samples=2)[-1]
+    stranded = np.linalg.norm(end - TARGET, axis=1) > 0.01
+    assert (np.linalg.norm(gmr(end[stranded]), axis=1) < 1e-3).all()
 
 
 @pytest.mark.parametrize("seed", [5, 8])

@@ -295,7 +295,9 @@ def test_a_refused_or_missing_robot_controller_is_an_error_with_the_reason(
         stand_in=case != "absent",
         integer=True,
         bridge="fzi",
-        fzi_controller="/stand_in_compliance",
+        # A name no other test's stand-in has: a stand-in still shutting down in a reused
+        # domain once answered for the absent controller.
+        fzi_controller="/stand_in_compliance" if case != "absent" else "/absent_compliance",
         bridge_timeout_s=0.5,
     )
     try:
@@ -305,7 +307,7 @@ def test_a_refused_or_missing_robot_controller_is_an_error_with_the_reason(
         )
         problem = graph.last_status("bridge_problem")
         if case == "absent":
-            assert "absent" in problem and "/stand_in_compliance" in problem
+            assert "absent" in problem and "/absent_compliance" in problem
         else:
             assert "rejected the set" in problem and "type" in problem.lower()
             assert int(graph.last_status("bridge_rejected")) >= 1

@@ -1,7 +1,7 @@
 """Must-show tables of the variance-criterion controller selection (docs/control.md).
 
     .venv/bin/python tools/controller_table.py sim [--seeds 9001 9002] [--extension torque] ...
-    .venv/bin/python tools/controller_table.py real [--real-dir ../shared/real]
+    .venv/bin/python tools/controller_table.py real --real-dir DIR  # peeling/, fender_wiping/
 
 ``sim``: per simulator task (plain and hard), on the given seeds, the method and the change-point
 peer (ruptures Binseg, RBF cost, on end-effector speed and |force|, told the true number of
@@ -190,7 +190,12 @@ def main() -> int:
     sim.add_argument("--extension", action="append", default=[])
     sim.add_argument("--set", action="append", default=[], help="setting=value (floats)")
     real = sub.add_parser("real")
-    real.add_argument("--real-dir", type=Path, default=REPO.parent / "shared" / "real")
+    real.add_argument(
+        "--real-dir",
+        type=Path,
+        required=True,
+        help="folder of the real recordings: peeling/demo_N and fender_wiping/demo_N",
+    )
     real.add_argument("--plot", type=Path, default=None, help="PNG of peeling vs its labels")
     args = parser.parse_args()
     if args.what == "real":

@@ -165,7 +165,17 @@ def test_node_follows_a_demo_bridges_to_fzi_and_falls_back_when_stale(tmp_path: 
             assert time.monotonic() < deadline, "never back to the safe stiffness"
             time.sleep(0.05)
         assert node.poll() is None, "the node died"
-        stale_report = {kv.key: kv.value for kv in diagnostics[-1].status[0].values}
+
+        def report() -> dict[str, str]:
+            return {kv.key: kv.value for kv in diagnostics[-1].status[0].values}
+
+        # Safe values change no more, so the sets stop; wait for a report that has counted
+        # their answers (the one read at the switch may be a period older than the last set).
+        deadline = time.monotonic() + 30
+        while int(report().get("bridge_accepted", "0")) < len(stand_in.requests()) - 1:
+            assert time.monotonic() < deadline, "the bridge's answers were never counted"
+            time.sleep(0.05)
+        stale_report = report()
         last_level = diagnostics[-1].status[0].level
         levels = [d.status[0].level for d in diagnostics]
     finally:

@@ -94,7 +94,8 @@ def skeleton_text(imported_scene: dict, point_bodies: tuple[str, ...], report: l
     ]
     if point_bodies:
         lines.append(
-            "# single markers (orientation = identity, not measured): " + ", ".join(point_bodies)
+            "# single markers (markers: point; position only, their orientation is never used): "
+            + ", ".join(point_bodies)
         )
     body = yaml.safe_dump(imported_scene, sort_keys=False, default_flow_style=None)
     return "\n".join(lines) + "\n" + body

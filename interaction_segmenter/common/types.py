@@ -46,6 +46,9 @@ class Scene:
     end_effector: str | None = None  # the robot's end-effector body (kinesthetic demos)
     # Message type of the per-body pose topics (`pose_topic`, `body_topics`): see POSE_TYPES.
     pose_type: str = "PoseStamped"
+    # Bodies tracked as single markers (scene ``markers: {name: point}``): position only; the
+    # features that need their orientation carry no evidence (`phases.layout`).
+    point_bodies: tuple[str, ...] = ()
 
     @property
     def fingers(self) -> tuple[str, ...]:

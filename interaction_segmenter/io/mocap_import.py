@@ -192,5 +192,6 @@ def to_bodies(take: MocapTake, options: ImportOptions) -> Imported:
         pose_topic=POSE_TOPIC,
         hands={hand: tuple(members) for hand, members in options.hands.items()},
         objects=tuple(name for name in raw if name not in fingers),
+        point_bodies=tuple(points),
     )
     return Imported(scene, bodies, tuple(points), report, up)

@@ -34,9 +34,14 @@ Format
     body_topics: {ee: /ee/pose}           # optional: per-body pose topic overriding pose_topic
     glove_body: hand                      # optional: the tracked body wearing the data glove
     end_effector: ee                      # optional: the robot's end-effector body
+    markers: {right_hand: point, cup: rigid}  # optional: `point` for bodies tracked as one
+                                          #   marker (position only; a hand: all its fingers);
+                                          #   `rigid` (the default) for rigid bodies
 
 ``glove_body`` and ``end_effector`` need not be listed in ``objects``: they are tracked (their
 poses are read) without forming interaction pairs. ``body_topics`` may name any tracked body.
+A ``point`` body's orientation is never used: the interaction features that need it carry no
+evidence, and its relative position is taken in the other body's frame (`phases.layout`).
 
 A name may appear only once among hands, fingers and objects: phases and constraints refer to
 bodies and hands by name, so a duplicate would be ambiguous.
@@ -80,7 +85,9 @@ KNOWN_KEYS = (
     "glove_body",
     "end_effector",
     "pose_type",
+    "markers",
 )
+MARKER_KINDS = ("rigid", "point")
 NO_PAIRS = "the scene has no pair of bodies for interaction phases"
 OPTIONAL_TOPIC_KEYS = ("wrench_topic", "tactile_topic", "joint_state_topic", "tf_topic")
 
@@ -314,6 +321,7 @@ def parse_scene(data: Mapping[str, Any], source: str) -> tuple[Scene, list[str]]
             "only to per-body pose topics",
         )
 
+    point_bodies = _point_bodies(data.get("markers"), source, hands, tracked)
     scene = Scene(
         rate_hz=float(rate),
         pose_topic=pose_topic,
@@ -327,12 +335,42 @@ def parse_scene(data: Mapping[str, Any], source: str) -> tuple[Scene, list[str]]
         glove_body=special["glove_body"],
         end_effector=special["end_effector"],
         pose_type=str(pose_type),
+        point_bodies=point_bodies,
     )
     for_other_methods = scene.glove_body or scene.end_effector or scene.joint_state_topic
     no_pairs = not (scene.fingers and scene.objects) and len(scene.objects) < 2
     if no_pairs and not (for_other_methods or scene.wrench_topic):
         notes.append(f"{source}: {NO_PAIRS} (it needs a finger and an object, or two objects)")
     return scene, notes
+
+
+def _point_bodies(
+    value: object, source: str, hands: Mapping[str, tuple[str, ...]], tracked: set[str]
+) -> tuple[str, ...]:
+    """The bodies `markers:` marks as `point` (a hand's entry stands for all its fingers),
+    in the order they are named."""
+    if value is None:
+        return ()
+    if not isinstance(value, dict):
+        raise field_error(
+            source, "markers", "expected a mapping body (or hand) name -> point or rigid"
+        )
+    points: dict[str, None] = {}
+    for name, kind in value.items():
+        body = _body_name(name, source, f"markers.{name}")
+        if kind not in MARKER_KINDS:
+            raise field_error(
+                source,
+                f"markers.{body}",
+                f"expected one of {', '.join(MARKER_KINDS)}, got {kind!r}",
+            )
+        if body not in tracked and body not in hands:
+            raise field_error(
+                source, f"markers.{body}", f"{body!r} is not a body or hand of the scene"
+            )
+        if kind == "point":
+            points.update(dict.fromkeys(hands.get(body, (body,))))
+    return tuple(points)
 
 
 def read_scene(path: str | Path) -> tuple[Scene, list[str]]:
@@ -381,6 +419,8 @@ def scene_to_dict(scene: Scene) -> dict[str, Any]:
         data["body_topics"] = {str(b): str(t) for b, t in scene.body_topics.items()}
     if scene.pose_type != "PoseStamped":
         data["pose_type"] = scene.pose_type
+    if scene.point_bodies:
+        data["markers"] = {str(b): "point" for b in scene.point_bodies}
     return data
 
 

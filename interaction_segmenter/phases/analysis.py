@@ -104,12 +104,13 @@ def model_scores(
         tracks.positions,
         tracks.quaternions,
         tracks.valid,
-        layout.pair_a[chosen],
-        layout.pair_b[chosen],
+        layout.feature_pairs[0][chosen],
+        layout.feature_pairs[1][chosen],
         window_samples(model.windows_s, rate),
         rate,
         relative_out,
         relative_row,
+        point=layout.point,
     ):
         first = -(-rows.frames.start // step)  # the first CRF step in the block
         offset = first * step - rows.frames.start

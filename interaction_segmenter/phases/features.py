@@ -40,12 +40,14 @@ from interaction_segmenter.phases.feature_kernel import (
 
 __all__ = [
     "FEATURES_PER_WINDOW",
+    "IDENTITY",
     "REFRESH_EVERY",
     "SIGNAL_DIMS",
     "FeatureRows",
     "IntArray",
     "batch_pair_features",
     "feature_names",
+    "orientation_columns",
     "pair_feature_rows",
     "relative_pose",
     "window_samples",
@@ -67,6 +69,20 @@ _PER_SOURCE = (
     "slope_qz",
     "slope_qw",
 )
+
+
+# The relative source's orientation features in each window's 18 (rel var_quat, rel slope_qx
+# ... slope_qw): zero for a pair with a position-only body (`phases.layout`).
+_REL_ORIENTATION = (10, 14, 15, 16, 17)
+IDENTITY = np.array([0.0, 0.0, 0.0, 1.0])
+
+
+def orientation_columns(n_windows: int) -> IntArray:
+    """The columns that need both bodies' orientation, over `n_windows` windows."""
+    return np.asarray(
+        [FEATURES_PER_WINDOW * w + c for w in range(n_windows) for c in _REL_ORIENTATION],
+        dtype=np.int64,
+    )
 
 
 def feature_names(windows_s: Sequence[float]) -> tuple[str, ...]:
@@ -136,6 +152,7 @@ def pair_feature_rows(
     rate_hz: float,
     relative_out: FloatArray | None = None,
     relative_row: IntArray | None = None,
+    point: BoolArray | None = None,
 ) -> Iterator[FeatureRows]:
     """The features of `batch_pair_features`, chunk of frames by block of pairs: every
     (pair, frame, window) exactly once, feature-major.
@@ -146,11 +163,15 @@ def pair_feature_rows(
     whole (P, T, K) array: for 105 pairs of a 10-minute 120 Hz recording that is over a
     gigabyte. With `relative_out` (R, T, 7) and `relative_row` (P,) (the row of each pair
     there, -1: none), the pairs' relative signals (B's pose in A's frame, the quaternion
-    sign-continuous) are kept too.
+    sign-continuous) are kept too. `point` (B,): position-only bodies (their quaternion is
+    taken as the identity; the orientation columns of their pairs are zero).
     """
     valid = np.asarray(valid, dtype=bool)
     state = FeatureState.empty(len(valid), pair_a, pair_b, windows)
     a, b = state.pair_a, state.pair_b
+    point = None if point is None or not np.any(point) else np.asarray(point, dtype=bool)
+    masked = np.zeros(0, np.int64) if point is None else np.flatnonzero(point[a] | point[b])
+    free = orientation_columns(len(windows))[:, None]
     n_pairs, n_frames = a.size, valid.shape[-1]
     kept = None if relative_row is None else np.flatnonzero(np.asarray(relative_row) >= 0)
     for start in range(0, n_frames, _CHUNK):
@@ -158,16 +179,21 @@ def pair_feature_rows(
         length = frames.stop - start
         out = np.empty((length, state.n_features, n_pairs))
         relative = np.empty((length, n_pairs, SIGNAL_DIMS))
+        rotations = _frame_major(quaternions, frames, np.float64)
+        if point is not None:
+            rotations[:, point] = IDENTITY
         if state.frames(
             float(rate_hz),
             REFRESH_EVERY,
             _frame_major(positions, frames, np.float64),
-            _frame_major(quaternions, frames, np.float64),
+            rotations,
             _frame_major(valid, frames, np.bool_),
             out,
             relative,
         ):
             raise ValueError(ZERO_NORM)
+        if masked.size:
+            out[:, free, masked] = 0.0
         if relative_out is not None and relative_row is not None and kept is not None:
             relative_out[relative_row[kept], frames] = np.moveaxis(relative[:, kept], 0, 1)
         pair_valid = valid[a, frames] & valid[b, frames]
@@ -187,11 +213,15 @@ def batch_pair_features(
     pair_b: Sequence[int] | IntArray,
     windows: Sequence[int],
     rate_hz: float,
+    point: BoolArray | None = None,
 ) -> FloatArray:
     """Features (P, T, 18 * len(windows)) of every pair over a whole recording (the inputs
     of `pair_feature_rows`)."""
     n_frames = np.shape(valid)[-1]
     features = np.empty((len(pair_a), n_frames, FEATURES_PER_WINDOW * len(windows)))
-    for rows in pair_feature_rows(positions, quaternions, valid, pair_a, pair_b, windows, rate_hz):
+    rows_of = pair_feature_rows(
+        positions, quaternions, valid, pair_a, pair_b, windows, rate_hz, point=point
+    )
+    for rows in rows_of:
         features[rows.pairs, rows.frames, rows.columns] = np.moveaxis(rows.values, 0, -1)
     return features

@@ -1,4 +1,14 @@
-"""Which bodies of a scene form which pairs (finger-object, object-object, hand-object)."""
+"""Which bodies of a scene form which pairs (finger-object, object-object, hand-object).
+
+Position-only bodies (scene ``markers: point``, a finger tracked as one marker) have no
+orientation: the features take their quaternion as the identity (so their own orientation
+terms are zero), the pair's relative orientation terms are zero (`ORIENTATION_FREE` columns:
+no evidence, as for a missing body), and a finger-object pair whose finger is a point is
+turned round for the features (`feature_pairs`): its relative position is the finger's in the
+object's frame instead of the object's in the finger's. Object-object pairs keep their order
+(their relative pose also serves the constraints); with a point body first, the relative
+position is in world axes.
+"""
 
 from __future__ import annotations
 
@@ -28,6 +38,7 @@ class PairLayout:
     hand_fingers: np.ndarray  # (H, F_max) pair indices of that hand's fingers, -1 padded
     hand_finger_count: np.ndarray  # (H,)
     object_pairs: np.ndarray  # (Q,) pair indices of the object-object pairs
+    point: np.ndarray  # (B,) position-only bodies (scene markers: point)
 
     @property
     def names(self) -> list[tuple[str, str]]:
@@ -71,7 +82,15 @@ class PairLayout:
             hand_fingers=hand_fingers,
             hand_finger_count=np.asarray([len(r) for r in rows], dtype=np.int64),
             object_pairs=np.flatnonzero(np.asarray(kind) == 1),
+            point=np.asarray([name in scene.point_bodies for name in bodies], dtype=bool),
         )
+
+    @cached_property
+    def feature_pairs(self) -> tuple[np.ndarray, np.ndarray]:
+        """(a, b) body indices per pair as the features take them: a point finger with a
+        rigid object turned round (see the module docstring), every other pair as it is."""
+        turn = (self.kind == 0) & self.point[self.pair_a] & ~self.point[self.pair_b]
+        return np.where(turn, self.pair_b, self.pair_a), np.where(turn, self.pair_a, self.pair_b)
 
     @cached_property
     def _finger_groups(self) -> list[tuple[np.ndarray, np.ndarray]]:

@@ -20,7 +20,12 @@ from interaction_segmenter.phases.feature_kernel import (
     FeatureState,
     IntArray,
 )
-from interaction_segmenter.phases.features import FEATURES_PER_WINDOW, REFRESH_EVERY
+from interaction_segmenter.phases.features import (
+    FEATURES_PER_WINDOW,
+    IDENTITY,
+    REFRESH_EVERY,
+    orientation_columns,
+)
 from interaction_segmenter.phases.score_kernel import score_step
 
 _warm = False
@@ -52,11 +57,20 @@ class StreamingPairFeatures:
         rate_hz: float,
         refresh_every: int = REFRESH_EVERY,
         warm: bool = True,
+        point: BoolArray | None = None,
     ):
+        """`point` (B,): position-only bodies, as in `pair_feature_rows`."""
         if warm:
             warm_up()
         self.state = FeatureState.empty(n_bodies, pair_a, pair_b, windows)
         self.pair_a, self.pair_b = self.state.pair_a, self.state.pair_b
+        self.point = None if point is None or not np.any(point) else np.asarray(point, bool)
+        self._masked = (
+            np.zeros(0, np.int64)
+            if self.point is None
+            else np.flatnonzero(self.point[self.pair_a] | self.point[self.pair_b])
+        )
+        self._free = orientation_columns(len(windows))[:, None]
         self.n_bodies = n_bodies
         self.rate_hz = float(rate_hz)
         self.refresh_every = int(refresh_every)
@@ -85,7 +99,12 @@ class StreamingPairFeatures:
             )
         if valid.shape != shape:
             raise ValueError(f"a frame's valid flags are ({shape[0]},)")
+        if self.point is not None:
+            quaternions = quaternions.copy()  # the caller's frame stays as it was
+            quaternions[self.point] = IDENTITY
         out = np.empty((self.n_features, self.pair_a.size))  # the step writes feature-major
         if self.state.step(self.rate_hz, self.refresh_every, positions, quaternions, valid, out):
             raise ValueError(ZERO_NORM)
+        if self._masked.size:
+            out[self._free, self._masked] = 0.0
         return out.T

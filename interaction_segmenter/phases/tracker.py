@@ -87,10 +87,10 @@ class InteractionTracker:
         n_pairs = len(layout.pair_a)
         self.features = StreamingPairFeatures(
             len(layout.bodies),
-            layout.pair_a,
-            layout.pair_b,
+            *layout.feature_pairs,
             window_samples(model.windows_s, self.rate_hz),
             self.rate_hz,
+            point=layout.point,
         )
         self._kind_pairs = [np.flatnonzero(layout.kind == k) for k in range(len(PAIR_KINDS))]
         self._weights = [model.crfs[name].state_weights for name in PAIR_KINDS]

@@ -64,10 +64,10 @@ def _raw_features(recording: TrainingRecording, windows_s: tuple[float, ...]) ->
         tracks.positions,
         tracks.quaternions,
         tracks.valid,
-        layout.pair_a,
-        layout.pair_b,
+        *layout.feature_pairs,
         window_samples(windows_s, rate),
         rate,
+        point=layout.point,
     )
 
 

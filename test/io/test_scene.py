@@ -171,6 +171,19 @@ def test_unknown_keys_warn_once_each_and_are_counted(tmp_path: Path) -> None:
             "pose_type: PoseStamped\n",
             r"pose_type: poses come as TFMessage on tf_topic '/tf'",
         ),
+        # position-only bodies
+        (
+            "rate_hz: 1\npose_topic: '/{body}'\nobjects: [a]\nmarkers: point\n",
+            r"markers: expected a mapping body \(or hand\) name -> point or rigid",
+        ),
+        (
+            "rate_hz: 1\npose_topic: '/{body}'\nobjects: [a]\nmarkers: {a: dot}\n",
+            r"markers.a: expected one of rigid, point, got 'dot'",
+        ),
+        (
+            "rate_hz: 1\npose_topic: '/{body}'\nobjects: [a]\nmarkers: {b: point}\n",
+            r"markers.b: 'b' is not a body or hand of the scene",
+        ),
     ],
 )
 def test_malformed_scene_names_file_and_field(tmp_path: Path, text: str, expected: str) -> None:
@@ -263,3 +276,24 @@ def test_a_pose_topic_that_is_no_ros_name_is_refused_offline_and_live(
     )
     assert live.returncode != 0
     assert "is not a valid ROS topic name" in live.stderr and "Traceback" not in live.stderr
+
+
+def test_point_markers_by_body_or_by_hand_and_their_round_trip(tmp_path: Path) -> None:
+    text = (
+        GOOD
+        + "markers: {left_hand: point, handle: point, right_index: point, long_side_1: rigid}\n"
+    )
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # a known key
+        scene = load_scene(write(tmp_path, text))
+    assert scene.point_bodies == (
+        "left_thumb",
+        "left_index",
+        "left_middle",
+        "handle",
+        "right_index",
+    )
+    path = tmp_path / "out.yaml"
+    save_scene(scene, path)
+    assert load_scene(path) == scene
+    assert load_scene(write(tmp_path, GOOD)).point_bodies == ()

@@ -71,6 +71,10 @@ class ClmSettings:
     # Weight of the joint-sum columns f0, f1; None: sqrt(motion columns / 2), so that the two
     # weigh as much as all speeds and dot products together (docs/clm.md).
     joint_weight: float | None = None
+    # Weight of the hand-object distance columns (ours; 0: the paper's columns alone).
+    distance_weight: float = 1.0
+    # Every label pair weighs the same in the cell statistics (`cell_statistics`; ours).
+    balanced_pairs: bool = False
 
 
 @dataclass
@@ -138,6 +142,7 @@ def train(
         settings.index_weight,
         settings.per_sequence,
         settings.joint_weight,
+        settings.distance_weight,
     )
     rng = np.random.default_rng(settings.seed)
     labelled = [
@@ -147,7 +152,7 @@ def train(
     neutral = neutral_proximity(labelled, rng)
     pairs = sample_pairs(labelled, neutral, settings.max_kmeans_pairs, rng)
     prototypes = fit_prototypes(pairs, settings.prototypes, settings.seed)
-    stats = cell_statistics(labelled, prototypes, neutral)
+    stats = cell_statistics(labelled, prototypes, neutral, settings.balanced_pairs)
     low, high = lambda_bounds(stats.same, stats.different)
     lam = settings.lam
     if lam is None:

@@ -51,6 +51,7 @@ IntArray = NDArray[np.intp]
 InitKind = Literal["greedy", "random"]
 
 H = 1.0
+SCAN = 64  # columns tested at once by a single-column sweep (`_single_column_sweep`)
 
 
 @dataclass
@@ -158,19 +159,42 @@ def _column_sweeps(
         changed = 0
         order = rng.permutation(n)
         if block <= 1:
-            for t in order:
-                s = support[t]
-                current = winners[t]
-                best = int(s.argmax())
-                if s[best] > s[current]:
-                    _move(f, winners, support, t, best)
-                    changed += 1
+            changed = _single_column_sweep(f, winners, support, order)
         else:
             for start in range(0, n, block):
                 changed += _block_update(f, winners, support, order[start : start + block])
         if changed == 0:
             return sweeps, True
     return sweeps, False
+
+
+def _single_column_sweep(
+    f: FloatArray, winners: IntArray, support: FloatArray, order: IntArray
+) -> int:
+    """Visit the columns in ``order``, each moving to its layer of largest support.
+
+    The same moves as visiting them one by one, found vectorised: the columns before the next
+    one that moves have unchanged supports, so one array test over the next ``SCAN`` columns of
+    the order finds it (most sweeps near convergence move few columns or none, and a Python
+    step per column was most of the node's update time).
+    """
+    changed = 0
+    position = 0
+    n = len(order)
+    while position < n:
+        ahead = order[position : position + SCAN]
+        s = support[ahead]
+        best = s.argmax(axis=1)
+        rows = np.arange(len(ahead))
+        wants = np.flatnonzero(s[rows, best] > s[rows, winners[ahead]])
+        if not len(wants):
+            position += len(ahead)
+            continue
+        k = int(wants[0])
+        _move(f, winners, support, int(ahead[k]), int(best[k]))
+        changed += 1
+        position += k + 1
+    return changed
 
 
 def _move(f: FloatArray, winners: IntArray, support: FloatArray, t: int, layer: int) -> None:

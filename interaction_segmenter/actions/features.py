@@ -6,6 +6,9 @@ one hand and objects ``o_1 .. o_n`` the columns are (the paper's f0-f8 for n = 2
 * ``f0`` = sum of the joint angles (how closed the hand is), ``f1`` = df0/dt;
 * ``|v_hand|``, ``|v_o_i|`` for every object;
 * ``v_hand . v_o_i`` for every object, ``v_o_i . v_o_j`` for every object pair;
+* ``|p_hand - p_o_i|`` for every object (ours, not the paper's: an object held still moves no
+  more than one lying on the table, and the joint sums of two grasps can be close; the hand's
+  distance tells which one it holds; docs/clm.md has the measurement);
 * the frame index.
 
 Poses come on their own clocks and rates. A body's position at a glove stamp is linearly
@@ -41,6 +44,7 @@ def feature_names(objects: Sequence[str]) -> tuple[str, ...]:
     names += [f"speed_{o}" for o in objects]
     names += [f"dot_hand_{o}" for o in objects]
     names += [f"dot_{a}_{b}" for i, a in enumerate(objects) for b in objects[i + 1 :]]
+    names += [f"distance_hand_{o}" for o in objects]
     names.append("frame_index")
     return tuple(names)
 
@@ -130,6 +134,9 @@ def features_from_resampled(
         for j in range(i + 1, n_bodies):
             columns.append(np.einsum("ij,ij->i", velocity[i], velocity[j]))
             evidence.append(velocity_ok[i] & velocity_ok[j])
+    for body in range(1, n_bodies):
+        columns.append(np.linalg.norm(positions[body] - positions[0], axis=1))
+        evidence.append(valid[0] & valid[body])
     columns.append(np.arange(first_index, first_index + n, dtype=float))
     evidence.append(np.ones(n, dtype=bool))
     values = np.stack(columns, axis=1)
@@ -316,22 +323,29 @@ class SequenceNorm:
         return cls(spread if spread > 1e-9 else 1.0, speed if speed > 1e-9 else 1.0)
 
     def apply(self, values: FloatArray, n_objects: int) -> FloatArray:
+        """Distances stay in metres: neither the glove nor the person's speed changes them."""
         out = values.astype(float, copy=True)
         out[:, :2] /= self.joint_range
         speeds = slice(2, 3 + n_objects)
         out[:, speeds] /= self.speed
-        out[:, 3 + n_objects : -1] /= self.speed**2
+        out[:, 3 + n_objects : -1 - n_objects] /= self.speed**2
         return out
 
 
 def n_objects_of(n_columns: int) -> int:
-    """Objects n from the column count D = 4 + 2 n + n (n - 1) / 2 (`feature_names`)."""
+    """Objects n from the column count D = 4 + 3 n + n (n - 1) / 2 (`feature_names`)."""
     n = 0
-    while 4 + 2 * n + n * (n - 1) // 2 < n_columns:
+    while 4 + 3 * n + n * (n - 1) // 2 < n_columns:
         n += 1
-    if 4 + 2 * n + n * (n - 1) // 2 != n_columns:
+    if 4 + 3 * n + n * (n - 1) // 2 != n_columns:
         raise ValueError(f"{n_columns} feature columns fit no number of objects")
     return n
+
+
+def distance_columns(n_columns: int) -> slice:
+    """The hand-object distances: the n columns before the frame index."""
+    n = n_objects_of(n_columns)
+    return slice(n_columns - 1 - n, n_columns - 1)
 
 
 @dataclass(frozen=True)
@@ -346,7 +360,8 @@ class FeatureScaling:
     training: whether something moves matters more for "same action?" than how fast, and the
     squared differences of raw speeds are dominated by the fastest moments. Then every column
     is divided by its standard deviation over the frames with evidence; the frame index is
-    multiplied by ``index_weight`` after that (0 turns its proximity off; docs/clm.md).
+    multiplied by ``index_weight`` after that (0 turns its proximity off; docs/clm.md), the
+    hand-object distances by ``distance_weight`` (0: the paper's columns alone).
     """
 
     scale: FloatArray  # (D,)
@@ -356,6 +371,7 @@ class FeatureScaling:
     joint_weight: float = 1.0  # f0 and f1 multiplied by this after the scaling
     # The training sequences' mean units: the live node's until its window is full once.
     prior: SequenceNorm = SequenceNorm(1.0, 1.0)
+    distance_weight: float = 0.0
 
     @staticmethod
     def motion_columns(n_columns: int) -> slice:
@@ -368,6 +384,7 @@ class FeatureScaling:
         index_weight: float = 0.0,
         per_sequence: bool = False,
         joint_weight: float | None = None,
+        distance_weight: float = 0.0,
     ) -> FeatureScaling:
         values = np.concatenate([_normalised(f, per_sequence) for f in features])
         evidence = np.concatenate([f.evidence for f in features])
@@ -384,13 +401,16 @@ class FeatureScaling:
             kept = compressed[evidence[:, column], column]
             spread = float(np.std(kept)) if kept.size > 1 else 0.0
             scale[column] = spread if spread > 1e-12 else 1.0
-        if joint_weight is None:  # balanced: f0, f1 weigh as much as all motion columns
-            joint_weight = float(np.sqrt(len(motion) / 2))
+        if joint_weight is None:  # balanced: f0, f1 weigh as much as all velocity columns
+            velocity = len(motion) - n_objects_of(n_columns)
+            joint_weight = float(np.sqrt(velocity / 2))
         norms = [SequenceNorm.of(f) for f in features]
         prior = SequenceNorm(
             float(np.mean([n.joint_range for n in norms])), float(np.mean([n.speed for n in norms]))
         )
-        return cls(scale, reference, index_weight, per_sequence, joint_weight, prior)
+        return cls(
+            scale, reference, index_weight, per_sequence, joint_weight, prior, distance_weight
+        )
 
     def apply(self, features: ActionFeatures, norm: SequenceNorm | None = None) -> FloatArray:
         """Scaled features; ``norm``: the sequence's units (default: measured on ``features``)."""
@@ -404,6 +424,7 @@ class FeatureScaling:
         scaled = _compress(values, self.reference, self.motion_columns(n_columns))
         scaled /= self.scale
         scaled[:, :2] *= self.joint_weight
+        scaled[:, distance_columns(n_columns)] *= self.distance_weight
         scaled[:, -1] *= self.index_weight
         return scaled
 

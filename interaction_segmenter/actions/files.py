@@ -2,9 +2,10 @@
 
 Model file (``train-clm --out``)::
 
-    {"format": "interaction_segmenter/clm_model", "version": 1,
+    {"format": "interaction_segmenter/clm_model", "version": 2,
      "feature_names": [...], "labels": [...], "scale": [...], "reference": [...],
-     "index_weight": 0.0, "per_sequence": true, "joint_weight": j, "anchor_weight": w,
+     "index_weight": 0.0, "per_sequence": true, "joint_weight": j, "distance_weight": w_d,
+     "anchor_weight": w,
      "prior_units": [joint range, speed],
      "neutral": [...], "prototypes": [[...], ...],
      "same": [...], "different": [...], "lambda": l, "lambda_bounds": [low, high],
@@ -32,7 +33,7 @@ from interaction_segmenter.common.errors import FileFormatError, load_json_file
 from interaction_segmenter.io.outputs import write_text_atomic
 
 FORMAT = "interaction_segmenter/clm_model"
-VERSION = 1
+VERSION = 2  # 2: hand-object distance columns
 
 
 def _floats(values: Any) -> list[Any]:
@@ -56,6 +57,7 @@ def model_to_dict(model: ClmModel) -> dict[str, Any]:
         "index_weight": model.scaling.index_weight,
         "per_sequence": model.scaling.per_sequence,
         "joint_weight": model.scaling.joint_weight,
+        "distance_weight": model.scaling.distance_weight,
         "prior_units": [model.scaling.prior.joint_range, model.scaling.prior.speed],
         "anchor_weight": model.anchor_weight,
         "neutral": _floats(model.neutral),
@@ -146,6 +148,7 @@ def load_model(path: str | Path) -> ClmModel:
                 bool(data.get("per_sequence")),
                 _finite(data.get("joint_weight", 1.0), "joint_weight", source),
                 SequenceNorm(*(_finite(v, "prior_units", source) for v in prior)),
+                _finite(data["distance_weight"], "distance_weight", source),
             ),
             neutral=neutral,
             prototypes=prototypes,

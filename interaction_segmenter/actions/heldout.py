@@ -17,6 +17,7 @@ import numpy as np
 from interaction_segmenter.actions import clm
 from interaction_segmenter.actions.baselines import ffnn_labels, train_ffnn
 from interaction_segmenter.actions.evaluation import Labelled, clm_accuracy
+from interaction_segmenter.actions.features import n_objects_of
 from interaction_segmenter.actions.layers import label_accuracy
 
 # (training style, test styles): one group per object count.
@@ -54,6 +55,8 @@ ABLATIONS: dict[str, dict[str, object]] = {
     "no anchors": {"anchor_weight": 0.0},
     "joint weight 1": {"joint_weight": 1.0},
     "none of the three": {"per_sequence": False, "anchor_weight": 0.0, "joint_weight": 1.0},
+    "no distance columns": {"distance_weight": 0.0},
+    "balanced pairs (option)": {"balanced_pairs": True},
 }
 
 
@@ -70,19 +73,42 @@ def _ffnn(model: clm.ClmModel, train: Sequence[Labelled], seed: int) -> Callable
     return accuracy
 
 
+def training_sequence(sequences: Sequences, seed: int, style: str) -> Labelled:
+    """The sequence of ``seed``, or of seed + 10 000, + 20 000, ... until one shows every action.
+
+    A training sequence must demonstrate every action: no supervised method can learn a label
+    it never saw (the CLM would have a layer too few, the FFNN a class too few). With three or
+    four objects the simulator's target length cuts off the last pick of about 1 in 20
+    sequences; those are skipped as training sequences (new sequences are kept as they are).
+    """
+    for attempt in range(100):
+        data = sequences(seed + 10_000 * attempt, style)
+        wanted = 1 + n_objects_of(data[0].values.shape[1])  # every object and "empty"
+        if len(set(clm.frame_labels(data[1]))) == wanted:
+            return data
+    raise ValueError(f"no sequence of style {style} near seed {seed} shows every action")
+
+
 def heldout_run(
     run: int,
     sequences: Sequences,
     settings: clm.ClmSettings,
     groups: Sequence[tuple[str, Sequence[str]]] = HELD_OUT_GROUPS,
     ablations: bool = False,
+    ablation_names: Sequence[str] | None = None,
 ) -> list[StyleScore]:
+    """``ablations``: also the CLM variants of `ABLATIONS` (``ablation_names``: these only)."""
     scores: list[StyleScore] = []
     for g, (train_style, styles) in enumerate(groups):
-        train = sequences(5000 + 100 * g + run, train_style)
+        train = training_sequence(sequences, 5000 + 100 * g + run, train_style)
         model = clm.train([train], replace(settings, seed=run))
         variants = {}
-        for name, change in ABLATIONS.items() if ablations else ():
+        chosen = {
+            name: change
+            for name, change in ABLATIONS.items()
+            if ablation_names is None or name in ablation_names
+        }
+        for name, change in chosen.items() if ablations else ():
             changed = replace(settings, seed=run, **change)  # type: ignore[arg-type]
             if set(change) == {"anchor_weight"}:  # same prototypes: only the dynamics change
                 variants[name] = replace(model, anchor_weight=changed.anchor_weight)

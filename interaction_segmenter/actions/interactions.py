@@ -147,20 +147,55 @@ class CellStatistics:
         return self.counts - self.different
 
 
+def label_pair_weights(sequences: Sequence[LabelledSequence]) -> FloatArray:
+    """(L, L) weight of a frame pair by its two labels: every label pair weighs the same.
+
+    1 / (number of training pairs with these two labels), times the number of pairs over the
+    number of label pairs present (so that the weights sum to the pair count, as unweighted).
+    """
+    n_labels = sequences[0].targets.shape[1]
+    n = np.zeros(n_labels)
+    pairs = np.zeros((n_labels, n_labels))
+    for seq in sequences:
+        counts = seq.targets.sum(axis=0)
+        n += counts
+        within = np.outer(counts, counts)
+        within[np.diag_indices(n_labels)] = counts * (counts - 1) / 2
+        pairs += within
+    upper = np.triu(pairs)
+    present = upper > 0
+    weights = np.zeros((n_labels, n_labels))
+    weights[present] = upper.sum() / present.sum() / upper[present]
+    return np.maximum(weights, weights.T)
+
+
 def cell_statistics(
-    sequences: Sequence[LabelledSequence], prototypes: FloatArray, neutral: FloatArray
+    sequences: Sequence[LabelledSequence],
+    prototypes: FloatArray,
+    neutral: FloatArray,
+    balanced: bool = False,
 ) -> CellStatistics:
+    """Counts and label scatters per cell; ``balanced``: pairs weighted by `label_pair_weights`.
+
+    Unweighted, the most frequent label's pairs (an idle empty hand) dominate both c+ and c-,
+    and the lambda bounds then keep only *that* label apart from the others: with four objects
+    the pairs of two carries are a few per cent of all pairs, and the cells they share with
+    same-label pairs end up positive (docs/clm.md). Balanced, every label pair has the same say.
+    """
     k = len(prototypes)
     n_labels = sequences[0].targets.shape[1]
+    weights = label_pair_weights(sequences) if balanced else np.ones((n_labels, n_labels))
     tree = cKDTree(prototypes)
     counts = np.zeros(k)
     scatter = np.zeros((k, n_labels, n_labels))
     for seq in sequences:
+        label = np.argmax(seq.targets, axis=1)
         for i, j in pair_chunks(len(seq.scaled)):
             _, cell = tree.query(proximity(seq.scaled, seq.evidence, i, j, neutral))
-            counts += np.bincount(cell, minlength=k)
+            w = weights[label[i], label[j]]
+            counts += np.bincount(cell, weights=w, minlength=k)
             delta = seq.targets[i] - seq.targets[j]
-            outer = delta[:, :, None] * delta[:, None, :]
+            outer = delta[:, :, None] * delta[:, None, :] * w[:, None, None]
             np.add.at(scatter, cell, outer)
     return CellStatistics(counts, scatter)
 

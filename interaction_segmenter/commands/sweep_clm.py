@@ -34,6 +34,7 @@ from tqdm import tqdm
 from interaction_segmenter.actions import clm
 from interaction_segmenter.actions.features import ActionFeatures, compute_features
 from interaction_segmenter.actions.heldout import (
+    ABLATIONS,
     TRAINING_PEOPLE,
     SizeScore,
     StyleScore,
@@ -65,6 +66,11 @@ def configure(parser: argparse.ArgumentParser) -> None:
         "--ablations", type=int, default=0, help="held-out: the first N runs also ablated"
     )
     parser.add_argument(
+        "--ablation-names",
+        default="",
+        help="held-out ablations: only these (comma list of the table's column names)",
+    )
+    parser.add_argument(
         "--training-sizes", default="", help="also train on 1..5 sequences, e.g. 1,2,3,4,5"
     )
     parser.add_argument("--no-sweep", action="store_true", help="skip the K x lambda grid")
@@ -92,6 +98,11 @@ def run(args: argparse.Namespace) -> int:
         ks = list(range(100, 281, 20)) if args.full_grid else [int(k) for k in args.ks.split(",")]
     except ValueError as error:
         raise UserFacingError(f"--ks: not a comma list of integers: {args.ks}") from error
+    unknown = {n.strip() for n in args.ablation_names.split(",") if n.strip()} - set(ABLATIONS)
+    if unknown:
+        raise UserFacingError(
+            f"--ablation-names: unknown {sorted(unknown)}; known {list(ABLATIONS)}"
+        )
     if args.runs < 1 or args.lambdas < 1 or min(ks) < 2:
         raise UserFacingError("--runs and --lambdas must be >= 1 and every K >= 2")
     try:
@@ -129,6 +140,7 @@ def run(args: argparse.Namespace) -> int:
         + (" --same-data" if args.same_data else "")
         + (" --held-out" if args.held_out else "")
         + (f" --ablations {args.ablations}" if args.ablations else "")
+        + (f' --ablation-names "{args.ablation_names}"' if args.ablation_names else "")
         + (f" --training-sizes {args.training_sizes}" if sizes else "")
         + (" --no-sweep" if args.no_sweep else "")
         + (" --no-table" if args.no_table else "")
@@ -171,7 +183,15 @@ def _one_run(
     points = [] if args.no_sweep else sweep_run(r, train, new, ks, args.lambdas, settings)
     row = None if args.no_table else table_run(r, train, new, settings)
     held = (
-        heldout_run(r, _labelled, settings, ablations=r < args.ablations) if args.held_out else []
+        heldout_run(
+            r,
+            _labelled,
+            settings,
+            ablations=r < args.ablations,
+            ablation_names=[n.strip() for n in args.ablation_names.split(",") if n.strip()] or None,
+        )
+        if args.held_out
+        else []
     )
     size_scores = training_size_run(r, _labelled, settings, sizes) if sizes else []
     return points, row, held, size_scores

@@ -66,6 +66,19 @@ def configure(parser: argparse.ArgumentParser) -> None:
         action="store_true",
         help="scale the features with the training data's units instead of each sequence's own",
     )
+    parser.add_argument(
+        "--distance-weight",
+        type=float,
+        default=clm.ClmSettings.distance_weight,
+        help="weight of the hand-object distance columns; 0: the paper's columns alone "
+        "(default %(default)s; docs/clm.md)",
+    )
+    parser.add_argument(
+        "--unbalanced-pairs",
+        action="store_true",
+        help="count every frame pair once in the cell statistics instead of giving every "
+        "label pair the same weight (docs/clm.md)",
+    )
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--out", required=True, type=Path, help="model JSON to write")
 
@@ -80,6 +93,8 @@ def run(args: argparse.Namespace) -> int:
         raise UserFacingError("--prototypes must be at least 2")
     if not (math.isfinite(args.anchor_weight) and args.anchor_weight >= 0):
         raise UserFacingError("--anchor-weight must be a finite number >= 0")
+    if not (math.isfinite(args.distance_weight) and args.distance_weight >= 0):
+        raise UserFacingError("--distance-weight must be a finite number >= 0")
     sequences = []
     for scene_path, bag, label_path in zip(scenes, bags, labels, strict=True):
         scene = load_scene(scene_path)
@@ -94,6 +109,8 @@ def run(args: argparse.Namespace) -> int:
         seed=args.seed,
         per_sequence=not args.global_units,
         anchor_weight=args.anchor_weight,
+        distance_weight=args.distance_weight,
+        balanced_pairs=not args.unbalanced_pairs,
     )
     try:
         model = clm.train(sequences, settings)

@@ -32,18 +32,20 @@ def test_clm_accuracy_on_training_and_new_sequences() -> None:
     assert np.mean(scores.clm_new) >= np.mean(scores.ffnn_new)
 
 
-def test_three_objects_with_the_joint_sum_weighted_like_the_motion_columns() -> None:
-    """13 features with a third object (ball): with the balanced joint weight (2.35) the CLM
-    fits its training sequence; with equal weights it reached 0.87-0.90 there (docs/clm.md)."""
-    train = labelled(1, "person_c_3obj")
-    new = [labelled(seed, "person_c_3obj") for seed in (2, 3)]
-    assert train[0].values.shape[1] == 13
+def test_four_objects_with_the_hand_object_distances() -> None:
+    """22 features with four objects (cup, box, ball, bottle; the bottle's grasp closes the hand
+    almost as far as the cup's, the ball's almost as the box's): held still, two objects differ
+    only in the joint sum; the hand-object distance columns tell them apart on new sequences
+    (measured: 0.928 / 0.937 with them, 0.911 / 0.871 without; docs/clm.md)."""
+    train = labelled(1, "person_e_4obj")
+    new = [labelled(seed, "person_e_4obj") for seed in (2, 3)]
+    assert train[0].values.shape[1] == 22
     scores = score(train, new, clm.ClmSettings(), peers=False)
-    equal = score(train, new, clm.ClmSettings(joint_weight=1.0), peers=False)
+    plain = score(train, new, clm.ClmSettings(distance_weight=0.0), peers=False)
     print(
-        f"\n3 objects: train {scores.clm_train:.3f}, new {np.round(scores.clm_new, 3)}; "
-        f"equal weights: train {equal.clm_train:.3f}, new {np.round(equal.clm_new, 3)}"
+        f"\n4 objects: train {scores.clm_train:.3f}, new {np.round(scores.clm_new, 3)}; "
+        f"without distances: train {plain.clm_train:.3f}, new {np.round(plain.clm_new, 3)}"
     )
     assert scores.clm_train >= 0.93
-    assert min(scores.clm_new) >= 0.85
-    assert scores.clm_train > equal.clm_train
+    assert min(scores.clm_new) >= 0.90
+    assert np.mean(scores.clm_new) > np.mean(plain.clm_new)

@@ -110,3 +110,33 @@ def test_bias_moves_enter_the_energy_and_the_consistency_conditions() -> None:
         strong = np.zeros_like(bias)
         strong[:, 2] = 10 * np.abs(f).sum(axis=1).max()
         assert np.all(solver(f, 3, seed=1, bias=strong).winners == 2)
+
+
+def test_vectorised_sweep_makes_the_moves_of_a_column_by_column_visit() -> None:
+    """`_single_column_sweep` against the plain loop (each column in order to its best layer,
+    supports updated after each move), on random symmetric f from random states: the same
+    winners, supports and number of moves, with sweeps both longer and shorter than SCAN."""
+    from interaction_segmenter.actions.dynamics import SCAN, _single_column_sweep
+
+    rng = np.random.default_rng(11)
+    for n, layers in [(5, 2), (SCAN + 7, 3), (3 * SCAN + 1, 5)]:
+        a = rng.normal(size=(n, n))
+        f = (a + a.T) / 2
+        np.fill_diagonal(f, 0.0)
+        start = rng.integers(0, layers, n).astype(np.intp)
+        order = rng.permutation(n)
+        winners = start.copy()
+        support = f @ one_hot(winners, layers)
+        moves = 0
+        for t in order:  # the reference
+            best = int(support[t].argmax())
+            if support[t, best] > support[t, winners[t]]:
+                support[:, winners[t]] -= f[t]
+                support[:, best] += f[t]
+                winners[t] = best
+                moves += 1
+        fast = start.copy()
+        fast_support = f @ one_hot(fast, layers)
+        assert _single_column_sweep(f, fast, fast_support, order) == moves > 0
+        np.testing.assert_array_equal(fast, winners)
+        np.testing.assert_allclose(fast_support, support, atol=1e-12)

@@ -14,8 +14,10 @@ from interaction_segmenter.actions.features import (
 
 
 def test_names_for_any_number_of_objects() -> None:
-    assert len(feature_names(["a", "b"])) == 9  # the paper's f0-f8
-    assert len(feature_names(["a", "b", "c"])) == 3 + 3 + 3 + 3 + 1
+    names = feature_names(["a", "b"])
+    assert len(names) == 9 + 2  # the paper's f0-f8 and a hand-object distance per object
+    assert names[-3:] == ("distance_hand_a", "distance_hand_b", "frame_index")
+    assert len(feature_names(["a", "b", "c"])) == 3 + 3 + 3 + 3 + 3 + 1
 
 
 def test_resampling_interpolates_short_gaps_and_flags_long_ones() -> None:
@@ -43,8 +45,11 @@ def test_constant_velocity_gives_closed_form_features() -> None:
     np.testing.assert_allclose(f.values[rows, 4], 0.0, atol=1e-12)
     np.testing.assert_allclose(f.values[rows, 5], 0.03, rtol=1e-9)  # v_hand . v_cup
     np.testing.assert_allclose(f.values[rows, 7], 0.0, atol=1e-12)  # v_cup . v_box
-    np.testing.assert_array_equal(f.values[:, 8], np.arange(40))
-    assert not f.evidence[0, 1:8].any() and f.evidence[1:].all()
+    t = glove  # |p_hand - p_cup| = t |(0.2, -0.2, 0)|, |p_hand - p_box| = 0.3 t
+    np.testing.assert_allclose(f.values[:, 8], t * np.hypot(0.2, 0.2), atol=1e-12)
+    np.testing.assert_allclose(f.values[:, 9], 0.3 * t, atol=1e-12)
+    np.testing.assert_array_equal(f.values[:, 10], np.arange(40))
+    assert not f.evidence[0, 1:8].any() and f.evidence[1:].all() and f.evidence[0, 8:].all()
 
 
 def test_stream_equals_batch() -> None:
@@ -112,7 +117,7 @@ def test_per_sequence_units_make_glove_gain_offset_and_speed_irrelevant() -> Non
     changed[:, 1] *= 0.7
     changed[:, 2:5] *= 1.6  # speeds of hand, cup, box
     changed[:, 5:8] *= 1.6**2  # dot products of two velocities
-    changed[:, 8] += 1000  # the frame index: another start
+    changed[:, -1] += 1000  # the frame index: another start (distances 8, 9: metres, unchanged)
     other = replace(features, values=changed)
     lateral = model.lateral()
     a = lateral.matrix(clm.scaled_features(model, features), features.evidence)

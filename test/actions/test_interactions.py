@@ -67,6 +67,39 @@ def test_scatter_matches_brute_force_and_counts_on_a_partition() -> None:
         np.testing.assert_allclose(coefficients(stats, lam), same - lam * different)
 
 
+def test_balanced_statistics_give_every_label_pair_the_same_total_weight() -> None:
+    """Two sequences, labels of very different frequency: counted by brute force over every
+    pair, each label pair's weights sum to the same total, and the cells get those weights."""
+    rng = np.random.default_rng(3)
+    seqs = []
+    for n in (30, 17):
+        labels = rng.choice(3, n, p=[0.7, 0.2, 0.1])
+        labels[:3] = [0, 1, 2]  # every label in every sequence
+        seqs.append(
+            LabelledSequence(rng.normal(size=(n, 2)), np.ones((n, 2), bool), np.eye(3)[labels])
+        )
+    prototypes = rng.random((4, 2)) * 2
+    neutral = np.zeros(2)
+    stats = cell_statistics(seqs, prototypes, neutral, balanced=True)
+    pairs = []  # (label a <= label b, cell)
+    for seq in seqs:
+        lab = np.argmax(seq.targets, axis=1)
+        for i in range(len(lab)):
+            for j in range(i + 1, len(lab)):
+                d = (seq.scaled[i] - seq.scaled[j]) ** 2
+                cell = int(np.argmin(((prototypes - d) ** 2).sum(axis=1)))
+                pairs.append((min(lab[i], lab[j]), max(lab[i], lab[j]), cell))
+    kinds = {(a, b) for a, b, _ in pairs}
+    count = {kind: sum((a, b) == kind for a, b, _ in pairs) for kind in kinds}
+    same, different = np.zeros(4), np.zeros(4)
+    for a, b, cell in pairs:  # weight: pairs / label pairs / pairs of this label pair
+        w = len(pairs) / len(kinds) / count[(a, b)]
+        (same if a == b else different)[cell] += w
+    np.testing.assert_allclose(stats.same, same)
+    np.testing.assert_allclose(stats.different, different)
+    np.testing.assert_allclose(stats.counts.sum(), len(pairs))  # as many as unweighted
+
+
 def test_lambda_bounds_make_same_pairs_positive_and_different_pairs_negative() -> None:
     rng = np.random.default_rng(3)
     same, different = rng.random(30) * 50, rng.random(30) * 80

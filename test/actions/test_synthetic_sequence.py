@@ -25,7 +25,9 @@ def sequence(plan: list[tuple[str, int]], seed: int) -> tuple[ActionFeatures, li
         values[t, 5] = speeds[0] * speeds[1]
         values[t, 6] = speeds[0] * speeds[2]
         values[t, 7] = speeds[1] * speeds[2]
-        values[t, 8] = t
+        values[t, 8] = 0.05 if label == "cup" else 0.3 + 0.05 * rng.random()  # |p_hand - p_cup|
+        values[t, 9] = 0.05 if label == "box" else 0.3 + 0.05 * rng.random()
+        values[t, -1] = t
     values[1:, 1] = np.diff(values[:, 0]) * 30
     times = np.arange(n) / 30.0
     return ActionFeatures(times, values, np.ones_like(values, dtype=bool), NAMES), labels

@@ -96,7 +96,9 @@ def test_default_model_is_used_without_model(tmp_path: Path) -> None:
     [
         ("{not json", "malformed JSON"),
         ('{"format": "other"}', "not a CLM model file"),
-        ('{"format": "interaction_segmenter/clm_model", "version": 1}', "missing field"),
+        ('{"format": "interaction_segmenter/clm_model", "version": 2}', "missing field"),
+        # a model of before the distance columns: its columns would not match the features
+        ('{"format": "interaction_segmenter/clm_model", "version": 1}', "model version 1 != 2"),
     ],
 )
 def test_bad_model_file_is_one_line_and_exit_2(

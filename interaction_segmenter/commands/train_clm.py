@@ -74,10 +74,10 @@ def configure(parser: argparse.ArgumentParser) -> None:
         "(default %(default)s; docs/clm.md)",
     )
     parser.add_argument(
-        "--unbalanced-pairs",
+        "--balanced-pairs",
         action="store_true",
-        help="count every frame pair once in the cell statistics instead of giving every "
-        "label pair the same weight (docs/clm.md)",
+        help="give every label pair the same weight in the cell statistics instead of counting "
+        "every frame pair once (an option, off by default; docs/clm.md)",
     )
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--out", required=True, type=Path, help="model JSON to write")
@@ -110,7 +110,7 @@ def run(args: argparse.Namespace) -> int:
         per_sequence=not args.global_units,
         anchor_weight=args.anchor_weight,
         distance_weight=args.distance_weight,
-        balanced_pairs=not args.unbalanced_pairs,
+        balanced_pairs=args.balanced_pairs,
     )
     try:
         model = clm.train(sequences, settings)

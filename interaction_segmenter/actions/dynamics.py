@@ -104,6 +104,12 @@ def greedy_init(
     # layer-major: adding a row of f is contiguous
     support = np.zeros((n_layers, n)) if bias is None else np.ascontiguousarray(bias.T)
     used = 0 if bias is None else n_layers
+    if used == n_layers:  # every layer occupied (a bias): each frame joins its best layer
+        for t in order if order is not None else range(n):
+            layer = int(support[:, t].argmax())  # the first of equal ones, as max() below
+            winners[t] = layer
+            support[layer] += f[t]  # f symmetric: row t is column t; x = h = 1
+        return winners
     for t in order if order is not None else range(n):
         s = support[:used, t].tolist()  # a handful of layers: plain Python is faster here
         best = max(range(used), key=s.__getitem__) if used else -1

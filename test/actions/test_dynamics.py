@@ -140,3 +140,28 @@ def test_vectorised_sweep_makes_the_moves_of_a_column_by_column_visit() -> None:
         assert _single_column_sweep(f, fast, fast_support, order) == moves > 0
         np.testing.assert_array_equal(fast, winners)
         np.testing.assert_allclose(fast_support, support, atol=1e-12)
+
+
+def test_greedy_start_with_a_bias_joins_each_frame_to_its_best_layer() -> None:
+    """With a bias every layer is occupied: against a plain loop over the frames (support =
+    bias + f of the frames placed so far, the first best layer on ties), random and tied f."""
+    from interaction_segmenter.actions.dynamics import greedy_init
+
+    rng = np.random.default_rng(5)
+    for n, layers, tied in [(30, 3, False), (70, 4, True)]:
+        a = rng.integers(-2, 3, size=(n, n)).astype(float) if tied else rng.normal(size=(n, n))
+        f = np.triu(a, 1) + np.triu(a, 1).T
+        bias = (
+            rng.integers(-1, 2, size=(n, layers)).astype(float)
+            if tied
+            else rng.normal(size=(n, layers))
+        )
+        order = rng.permutation(n)
+        expected = np.full(n, -1)
+        for t in order:
+            placed = expected >= 0
+            support = bias[t] + np.array(
+                [f[t, placed & (expected == b)].sum() for b in range(layers)]
+            )
+            expected[t] = int(np.argmax(support))
+        np.testing.assert_array_equal(greedy_init(f, layers, order, bias), expected)

@@ -25,12 +25,8 @@ from interaction_segmenter.common.types import (
     Results,
     Scene,
 )
-from interaction_segmenter.phases.attachment_batch import (
-    AttachmentSettingsFrames,
-    NearToleranceError,
-    attachment_history,
-    publication_updates,
-)
+from interaction_segmenter.phases.attachment import AttachmentSettingsFrames
+from interaction_segmenter.phases.attachment_batch import attachment_history, publication_updates
 from interaction_segmenter.phases.constraint_timeline import (
     ConstraintUpdate,
     PublicationSchedule,
@@ -51,7 +47,6 @@ from interaction_segmenter.phases.model import PAIR_KINDS, InteractionModel
 from interaction_segmenter.phases.stillness import GateFrames, gate_still_phases
 from interaction_segmenter.phases.tracker import (
     attachment_patience,
-    attachment_tracker,
     finger_hands,
 )
 from interaction_segmenter.phases.voting import hysteresis
@@ -220,30 +215,10 @@ def _rigid_object_phases(
     rel_signal: FloatArray,
     pair_valid: BoolArray,
 ) -> _ObjectPhases:
-    """The tracker's sequential attachment detector over the recording, with its constraint
-    publications on the node's schedule: in bulk (`phases.attachment_batch`), or fed frame
-    by frame when a tolerance test is too close to call that way. rel_signal (Q, T, 7) and
-    pair_valid (Q, T): the object pairs' relative poses (as `pair_signals`)."""
-    try:
-        return _rigid_in_bulk(
-            ordered, layout, scene, model, rate, constraint_period_s, rel_signal, pair_valid
-        )
-    except NearToleranceError:
-        return _rigid_frame_by_frame(
-            ordered, layout, scene, model, rate, constraint_period_s, rel_signal, pair_valid
-        )
-
-
-def _rigid_in_bulk(
-    ordered: PoseTracks,
-    layout: PairLayout,
-    scene: Scene,
-    model: InteractionModel,
-    rate: float,
-    constraint_period_s: float,
-    rel_signal: FloatArray,
-    pair_valid: BoolArray,
-) -> _ObjectPhases:
+    """The tracker's sequential attachment detector over the recording
+    (`phases.attachment_batch`), with its constraint publications on the node's schedule.
+    rel_signal (Q, T, 7) and pair_valid (Q, T): the object pairs' relative poses (as
+    `pair_signals`)."""
     objects = layout.object_pairs
     names = [layout.names[p] for p in objects]
     times = ordered.times
@@ -281,47 +256,6 @@ def _rigid_in_bulk(
         intervals=history.intervals,
         constraints=published[-1][1],
         first_times=history.first_phase,
-        updates=updates,
-    )
-
-
-def _rigid_frame_by_frame(
-    ordered: PoseTracks,
-    layout: PairLayout,
-    scene: Scene,
-    model: InteractionModel,
-    rate: float,
-    constraint_period_s: float,
-    rel_signal: FloatArray,
-    pair_valid: BoolArray,
-) -> _ObjectPhases:
-    objects = layout.object_pairs
-    names = [layout.names[p] for p in objects]
-    times = ordered.times
-    attachments = attachment_tracker(names, model.attachment, rate)
-    pos_a = ordered.positions[layout.pair_a[objects]]
-    pos_b = ordered.positions[layout.pair_b[objects]]
-    schedule = PublicationSchedule(constraint_period_s)
-    states = np.zeros((len(objects), len(times)), dtype=bool)
-    updates: list[ConstraintUpdate] = []
-    for t in range(len(times)):
-        established, updated = attachments.update(
-            pair_valid[:, t],
-            rel_signal[:, t, :3],
-            rel_signal[:, t, 3:],
-            pos_a[:, t],
-            pos_b[:, t],
-            float(times[t]),
-        )
-        states[:, t] = attachments.in_phase
-        if schedule.due(float(times[t]), bool(established.any()), bool(updated.any())):
-            order = assembly_order(scene.objects, names, attachments.first_phase)
-            updates.append(ConstraintUpdate(float(times[t]), attachments.estimates(), order))
-    return _ObjectPhases(
-        states=states,
-        intervals=[attachments.phase_intervals(k) for k in range(len(objects))],
-        constraints=attachments.estimates(),
-        first_times=attachments.first_phase,
         updates=updates,
     )
 

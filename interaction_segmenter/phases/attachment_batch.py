@@ -1,23 +1,14 @@
-"""`RigidAttachmentTracker` over a whole recording at once: the same phases, constraint sums
-and publications as feeding it frame by frame, without a Python step per frame.
+"""The rigid attachment tracker over a whole recording at once: the same phases, constraint
+sums and publications as feeding `phases.attachment.RigidAttachmentTracker` frame by frame,
+without a Python step per frame.
 
-Why: fed frame by frame the tracker makes some forty numpy calls per frame on a few dozen
-pairs, about 100 us: 7 s for a 10-minute 120 Hz recording. The tracker is a recursion along
-each pair's frames (a run's mean decides which frame is inside, the inside frames change the
-mean), so it has no vectorised form over frames; but the pairs are independent of each other.
-`_track_pairs` is that recursion written once more as a loop, pair by pair and frame by frame,
-compiled by numba: the same tests in the same order (squared distances, cosines of half
-angles), the same running sums and the tracker's renormalised running mean quaternion,
-m_k = N(c m_{k-1} + a_k). It records which frames were inside (and added flipped, q ~ -q),
-where runs began and where phases started and ended; the constraint estimates published along
-the way are rebuilt from the inside frames by the same in-order sums as the tracker's
-(`history_snapshots`).
-
-Sums of three or four products may round differently in a compiled loop and in numpy's einsum,
-so every tolerance test must clear its tolerance by `_MARGIN` (relative for squared distances):
-a frame closer than that (never seen on real or simulated recordings) makes the caller fall
-back to the frame-by-frame tracker (`NearToleranceError`), so the result is the tracker's in
-every case.
+The tracker is a recursion along each pair's frames (a run's mean decides which frame is
+inside, the inside frames change the mean), so it has no vectorised form over frames; but the
+pairs are independent of each other. `attachment_history` runs the tracker's one compiled step
+in a compiled loop over each pair's frames (`phases.attachment.track_pairs`) and records which
+frames were inside (and added flipped, q ~ -q), where runs began and where phases started and
+ended; the constraint estimates published along the way are rebuilt from the inside frames by
+the same in-order sums as the tracker's (`history_snapshots`).
 """
 
 from __future__ import annotations
@@ -27,29 +18,20 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from interaction_segmenter.common.compiled import compiled
 from interaction_segmenter.common.types import BoolArray, ConstraintEstimate, FloatArray
+from interaction_segmenter.phases.attachment import (
+    PHASE_ENDS,
+    PHASE_STARTS,
+    AttachmentSettingsFrames,
+    AttachmentState,
+    track_pairs,
+    unit_signal,
+)
 from interaction_segmenter.phases.constraints import ConstraintAccumulator, assembly_order
 
 IntArray = NDArray[np.int64]
 
-_MARGIN = 1e-9  # |cos| and squared-distance tests must clear their tolerance by this
 _SUM_CHUNK = 8192  # frames per block of the in-order sums of the constraint snapshots
-_PHASE_STARTS, _PHASE_ENDS = 1, -1  # phase_change codes
-
-
-class NearToleranceError(Exception):
-    """A tolerance test too close to call in the compiled loop: use the tracker."""
-
-
-@dataclass(frozen=True)
-class AttachmentSettingsFrames:
-    """`RigidAttachmentTracker`'s parameters (patience in frames)."""
-
-    position_tolerance_m: float
-    angle_tolerance_rad: float
-    patience: int
-    joint_motion_m: float
 
 
 @dataclass
@@ -69,18 +51,6 @@ class AttachmentHistory:
     signal: FloatArray = field(default_factory=lambda: np.zeros((0, 0, 7)))  # relative poses
 
 
-def _unit_signal(signal: FloatArray) -> FloatArray:
-    """[position, unit quaternion] (..., 7) of [position, quaternion] (..., 7): the
-    quaternions normalised as the tracker does, q / sqrt(q . q) with its einsum (bitwise)."""
-    out = np.empty_like(signal)
-    out[..., :3] = signal[..., :3]
-    quats = signal[..., 3:]
-    with np.errstate(invalid="ignore", divide="ignore"):
-        norms = np.sqrt(np.einsum("...i,...i->...", quats, quats))
-        np.divide(quats, norms[..., None], out=out[..., 3:])
-    return out
-
-
 def attachment_history(
     seen: BoolArray,
     relative_signal: FloatArray,
@@ -89,38 +59,35 @@ def attachment_history(
     body_b: IntArray,
     times: FloatArray,
     settings: AttachmentSettingsFrames,
-    margin: float = _MARGIN,
 ) -> AttachmentHistory:
     """The tracker fed frames 0..T-1 of pairs seen (Q, T) with relative poses (Q, T, 7)
-    [position, quaternion] of bodies body_a / body_b (Q,) whose positions are (B, T, 3);
-    raises `NearToleranceError` (see the module docstring)."""
+    [position, quaternion] of bodies body_a / body_b (Q,) whose positions are (B, T, 3)."""
     n_pairs, n_frames = seen.shape
     inside = np.zeros((n_pairs, n_frames), dtype=bool)
     flipped = np.zeros((n_pairs, n_frames), dtype=bool)
     run_begins = np.zeros((n_pairs, n_frames), dtype=bool)
     phase_change = np.zeros((n_pairs, n_frames), dtype=np.int8)
-    tolerance_sq = settings.position_tolerance_m**2
-    motion_sq = settings.joint_motion_m**2
-    near = _track_pairs(
+    state = AttachmentState.empty(n_pairs)
+    track_pairs(
         np.ascontiguousarray(seen, dtype=np.bool_),
         np.ascontiguousarray(relative_signal, dtype=np.float64),
         np.ascontiguousarray(body_positions, dtype=np.float64),
         np.asarray(body_a, dtype=np.int64),
         np.asarray(body_b, dtype=np.int64),
-        tolerance_sq,
-        float(np.cos(settings.angle_tolerance_rad / 2.0)),
-        int(settings.patience),
-        motion_sq,
-        margin * tolerance_sq,
-        margin,
-        margin * motion_sq,
+        *settings.kernel_arguments(),
+        state.count,
+        state.strikes,
+        state.in_phase,
+        state.total,
+        state.mean,
+        state.start_a,
+        state.start_b,
+        state.quat,
         inside,
         flipped,
         run_begins,
         phase_change,
     )
-    if near:
-        raise NearToleranceError
     return _history(relative_signal, times, inside, flipped, run_begins, phase_change)
 
 
@@ -137,8 +104,8 @@ def _history(
     phase_runs: list[list[tuple[int, int, int]]] = []
     for k in range(inside.shape[0]):
         begins = np.flatnonzero(run_begins[k])
-        starts = np.flatnonzero(phase_change[k] == _PHASE_STARTS).tolist()
-        ends = np.flatnonzero(phase_change[k] == _PHASE_ENDS).tolist()
+        starts = np.flatnonzero(phase_change[k] == PHASE_STARTS).tolist()
+        ends = np.flatnonzero(phase_change[k] == PHASE_ENDS).tolist()
         ends += [last + 1] * (len(starts) - len(ends))  # a phase still going at the end
         firsts = begins[np.searchsorted(begins, starts, side="right") - 1].tolist()
         phase_runs.append(
@@ -167,114 +134,6 @@ def _history(
         flipped=flipped,
         signal=signal,
     )
-
-
-@compiled
-def _track_pairs(
-    seen: BoolArray,
-    signal: FloatArray,
-    body_positions: FloatArray,
-    body_a: IntArray,
-    body_b: IntArray,
-    tolerance_sq: float,
-    cos_tolerance: float,
-    patience: int,
-    motion_sq: float,
-    position_margin: float,
-    angle_margin: float,
-    motion_margin: float,
-    inside: BoolArray,
-    flipped: BoolArray,
-    run_begins: BoolArray,
-    phase_change: NDArray[np.int8],
-) -> bool:
-    """`RigidAttachmentTracker.update` for every frame, pair by pair (see the module
-    docstring); writes the per-frame records and returns True if a test was too close to call.
-    Plain loops over scalars, compiled by numba (`common.compiled`)."""
-    n_pairs, n_frames = seen.shape
-    near = False
-    total = np.zeros(3)
-    mean = np.zeros(4)
-    quat = np.zeros(4)
-    start_a = np.zeros(3)
-    start_b = np.zeros(3)
-    for k in range(n_pairs):
-        a, b = body_a[k], body_b[k]
-        count, strikes, in_phase = 0, 0, False
-        total[:] = 0.0
-        mean[:] = 0.0
-        mean[3] = 1.0
-        for t in range(n_frames):
-            visible = seen[k, t]
-            outside = False
-            dot = 1.0
-            if visible:
-                x, y, z, w = signal[k, t, 3], signal[k, t, 4], signal[k, t, 5], signal[k, t, 6]
-                norm = np.sqrt(x * x + y * y + z * z + w * w)
-                quat[0], quat[1], quat[2], quat[3] = x / norm, y / norm, z / norm, w / norm
-                if count > 0:
-                    dx = signal[k, t, 0] - total[0] / count
-                    dy = signal[k, t, 1] - total[1] / count
-                    dz = signal[k, t, 2] - total[2] / count
-                    distance_sq = dx * dx + dy * dy + dz * dz
-                    dot = 0.0
-                    for i in range(4):
-                        dot += quat[i] * mean[i]
-                    far = distance_sq > tolerance_sq
-                    if abs(distance_sq - tolerance_sq) < position_margin:
-                        near = True
-                    if not far and abs(abs(dot) - cos_tolerance) < angle_margin:
-                        near = True
-                    outside = far or abs(dot) < cos_tolerance
-                if outside:
-                    strikes += 1
-                else:
-                    strikes = 0
-                if count == 0 or strikes >= patience:  # the tracker's restart
-                    if in_phase:
-                        phase_change[k, t] = _PHASE_ENDS
-                    in_phase = False
-                    strikes = 0
-                    count = 0
-                    total[:] = 0.0
-                    for i in range(3):
-                        start_a[i] = body_positions[a, t, i]
-                        start_b[i] = body_positions[b, t, i]
-                    mean[:] = quat
-                    dot = 1.0
-                    run_begins[k, t] = not outside
-            if visible and not outside:
-                sign = -1.0 if dot < 0 else 1.0
-                flipped[k, t] = dot < 0
-                inside[k, t] = True
-                count += 1
-                for i in range(3):
-                    total[i] += signal[k, t, i]
-                for i in range(4):
-                    mean[i] = mean[i] * (count - 1) + sign * quat[i]
-            else:
-                for i in range(4):
-                    mean[i] = mean[i] + mean[i]
-            norm = np.sqrt(mean[0] ** 2 + mean[1] ** 2 + mean[2] ** 2 + mean[3] ** 2)
-            for i in range(4):
-                mean[i] /= norm
-            if visible and not outside and not in_phase:
-                moved_a = 0.0
-                moved_b = 0.0
-                for i in range(3):
-                    da = body_positions[a, t, i] - start_a[i]
-                    db = body_positions[b, t, i] - start_b[i]
-                    moved_a += da * da
-                    moved_b += db * db
-                if (
-                    abs(moved_a - motion_sq) < motion_margin
-                    or abs(moved_b - motion_sq) < motion_margin
-                ):
-                    near = True
-                if moved_a > motion_sq or moved_b > motion_sq:
-                    in_phase = True
-                    phase_change[k, t] = _PHASE_STARTS
-    return near
 
 
 def history_snapshots(
@@ -347,7 +206,7 @@ def _run_sums(
         stop = min(start + _SUM_CHUNK, stop_all)
         inside = history.inside[pair, start:stop]
         column = inside[:, None]
-        signal = _unit_signal(history.signal[pair, start:stop])
+        signal = unit_signal(history.signal[pair, start:stop])
         positions = np.where(column, signal[:, :3], 0.0)
         sign = np.where(history.flipped[pair, start:stop], -1.0, 1.0)[:, None]
         units = signal[:, 3:]

@@ -153,150 +153,213 @@ def sequence_score(unary: FloatArray, transition: FloatArray, labels: IntArray) 
 # --------------------------------------------------------------------------- online inference
 
 
-# Fixed-lag smoothing needs, for the decided frame s = t - L, the backward message
-#     beta_s = M_{s+1} M_{s+2} ... M_{s+L} 1,   M_k[i, j] = exp(W[i, j]) exp(u_k[j])
-# (probability space, each product rescaled: only beta's direction matters). A sliding window
-# product of L matrices costs O(L) per frame done naively; cut time into blocks of L frames
-# instead. The window (s, s+L] is then a suffix of one block times a prefix of the next, so it
-# takes one running prefix product per frame plus, once per block, the L suffix products of the
-# block just completed: O(1) amortised per frame, live (`OnlineFilter`, vectorised over the
-# pairs) and offline (`filter_and_smooth`, the same recursion pair by pair, compiled) with the
-# same blocks.
+# The filter runs in probability space: alpha_t ~ alpha_{t-1} M_t, normalised every frame, with
+#     M_t[i, j] = weights[i, j] psi_t[j],  weights = exp(W - max W),  psi_t = exp([0, u_t])
+# rescaled to a largest entry 1 (so no exp overflows), and no transition into frame 0.
 #
-# Layout: 2x2 matrices as arrays m[i, j, ...] and vectors as v[i, ...], the entry axes first,
-# so that each entry is one contiguous array and a product of millions of stacked 2x2
-# matrices is a handful of vectorised operations (numpy's matmul / einsum run a generic
-# inner loop per tiny matrix, an order of magnitude slower here).
+# Fixed-lag smoothing needs, for the decided frame s = t - L, the backward message
+#     beta_s = M_{s+1} M_{s+2} ... M_{s+L} 1
+# (each product rescaled: only beta's direction matters). A sliding window product of L
+# matrices costs O(L) per frame done naively; cut time into blocks of L frames instead. The
+# window (s, s+L] is then a suffix of one block times a prefix of the next, so it takes one
+# running prefix product per frame plus, once per block, the L suffix products of the block
+# just completed: O(1) amortised per frame.
+#
+# One compiled step (`_filter_step`, one pair, one frame) does all of it; the live filter
+# (`OnlineFilter`) calls it for every pair of a frame in one compiled call, the offline one
+# (`filter_and_smooth`) in a compiled loop over each pair's frames: the same machine code from
+# the same state, so the two agree bit for bit (tested). The exact posteriors
+# (`posterior_rows`) share its forward step.
 
 
-def _state_potentials(score: FloatArray) -> FloatArray:
-    """exp of the unary log-potentials [0, score] as (2, ...), rescaled to a largest entry 1."""
-    smaller = np.exp(-np.abs(score))
-    positive = score > 0
-    return np.stack([np.where(positive, smaller, 1.0), np.where(positive, 1.0, smaller)])
+@compiled
+def _potentials(value: float) -> tuple[float, float]:
+    """psi = exp([0, value]) rescaled to a largest entry 1."""
+    smaller = np.exp(-abs(value))
+    if value > 0:
+        return smaller, 1.0
+    return 1.0, smaller
 
 
-def transfer_matrices(score: FloatArray, transition: FloatArray) -> FloatArray:
-    """M_t as (2, 2, *score.shape) for unary scores of state 1 (rescaled per frame)."""
-    weights = np.exp(transition - transition.max())
-    psi = _state_potentials(score)
-    out = np.empty((2, 2, *np.shape(score)))
+@compiled
+def _forward(
+    alpha_0: float, alpha_1: float, psi_0: float, psi_1: float, weights: FloatArray, first: bool
+) -> tuple[float, float]:
+    """The normalised forward message of a frame from the previous one (none into frame 0)."""
+    if first:
+        next_0, next_1 = alpha_0 * psi_0, alpha_1 * psi_1
+    else:
+        next_0 = (alpha_0 * weights[0, 0] + alpha_1 * weights[1, 0]) * psi_0
+        next_1 = (alpha_0 * weights[0, 1] + alpha_1 * weights[1, 1]) * psi_1
+    total = next_0 + next_1
+    return next_0 / total, next_1 / total
+
+
+@compiled
+def _rescaled_product(a: FloatArray, b: FloatArray, out: FloatArray) -> None:
+    """out = a @ b (2 x 2), rescaled to entries summing to 1 (out is not a or b)."""
     for i in range(2):
         for j in range(2):
-            np.multiply(psi[j], weights[i, j], out=out[i, j])
-    return out
-
-
-def _matmul(a: FloatArray, b: FloatArray, out: FloatArray | None = None) -> FloatArray:
-    """a @ b for matrices in the (2, 2, ...) layout, rescaled to entries summing to 1 (into
-    `out` when given; it must not be a or b)."""
-    shape = np.broadcast_shapes(a.shape, b.shape)
-    out = np.empty(shape) if out is None else out
+            out[i, j] = a[i, 0] * b[0, j] + a[i, 1] * b[1, j]
+    total = out[0, 0] + out[0, 1] + out[1, 0] + out[1, 1]
     for i in range(2):
         for j in range(2):
-            np.multiply(a[i, 0], b[0, j], out=out[i, j])
-            out[i, j] += a[i, 1] * b[1, j]
-    total = out[0, 0] + out[0, 1]
-    total += out[1, 0]
-    total += out[1, 1]
-    out /= total
-    return out
+            out[i, j] /= total
 
 
-def _matvec(a: FloatArray, v: FloatArray, out: FloatArray | None = None) -> FloatArray:
-    """a @ v, matrices (2, 2, ...) and vectors (2, ...) (into `out` when given; not v)."""
-    out = np.empty((2, *np.broadcast_shapes(a.shape[2:], v.shape[1:]))) if out is None else out
-    for i in range(2):
-        np.multiply(a[i, 0], v[0], out=out[i])
-        out[i] += a[i, 1] * v[1]
-    return out
+@compiled
+def _set_identity(out: FloatArray) -> None:
+    out[0, 0], out[0, 1], out[1, 0], out[1, 1] = 1.0, 0.0, 0.0, 1.0
 
 
-def _identity(shape: tuple[int, ...]) -> FloatArray:
-    out = np.zeros((2, 2, *shape))
-    out[0, 0] = out[1, 1] = 1.0
-    return out
+@dataclass
+class FilterState:
+    """The filter's state for P pairs (plain arrays, one row per pair; see above)."""
+
+    alpha: FloatArray  # (P, 2) filtered p(x_t) of the newest frame
+    alphas: FloatArray  # (P, L + 1, 2) the same for the last L + 1 frames (a ring)
+    matrices: FloatArray  # (P, B, 2, 2) M of the current block's frames (B = max(L, 1))
+    suffixes: FloatArray  # (P, B + 1, 2, 2) S[r] = M_r ... M_{B-1} of the last full block
+    prefix: FloatArray  # (P, 2, 2) the current block's product so far
+    early: FloatArray  # (P, 2, 2) M_1 ... M_t while t < L (frame 0's message so far)
+    scratch: FloatArray  # (2, 2)
+
+    @classmethod
+    def empty(cls, n_pairs: int, lag: int) -> FilterState:
+        block = max(lag, 1)
+        identity = np.eye(2)
+        return cls(
+            alpha=np.full((n_pairs, 2), 0.5),
+            alphas=np.zeros((n_pairs, lag + 1, 2)),
+            matrices=np.zeros((n_pairs, block, 2, 2)),
+            suffixes=np.tile(identity, (n_pairs, block + 1, 1, 1)),
+            prefix=np.tile(identity, (n_pairs, 1, 1)),
+            early=np.tile(identity, (n_pairs, 1, 1)),
+            scratch=np.zeros((2, 2)),
+        )
 
 
-def _suffix_products(block: FloatArray) -> FloatArray:
-    """S[r] = M_r M_{r+1} ... M_{B-1} for r = 0..B (S[B] = I): block (2, 2, B, ...) ->
-    (2, 2, B + 1, ...)."""
-    n = block.shape[2]
-    out = np.empty((2, 2, n + 1, *block.shape[3:]))
-    out[:, :, n] = _identity(block.shape[3:])
-    for r in range(n - 1, -1, -1):
-        out[:, :, r] = _matmul(block[:, :, r], out[:, :, r + 1])
-    return out
+@compiled
+def _filter_step(
+    p: int,
+    t: int,
+    value: float,
+    weights: FloatArray,
+    lag: int,
+    alpha: FloatArray,
+    alphas: FloatArray,
+    matrices: FloatArray,
+    suffixes: FloatArray,
+    prefix: FloatArray,
+    early: FloatArray,
+    product: FloatArray,
+) -> tuple[float, float]:
+    """Frame t (unary score `value` of state 1) of pair p: returns the filtered p(x_t = 1) and
+    the smoothed p(x_{t-L} = 1 | y_1..t) (for t < L: of frame 0; for L = 0 the filtered)."""
+    psi_0, psi_1 = _potentials(value)
+    alpha_0, alpha_1 = _forward(alpha[p, 0], alpha[p, 1], psi_0, psi_1, weights, t == 0)
+    alpha[p, 0], alpha[p, 1] = alpha_0, alpha_1
+    if lag == 0:
+        return alpha_1, alpha_1
+    ring = lag + 1
+    alphas[p, t % ring, 0], alphas[p, t % ring, 1] = alpha_0, alpha_1
+    position = t % lag
+    matrix = matrices[p, position]
+    matrix[0, 0], matrix[0, 1] = weights[0, 0] * psi_0, weights[0, 1] * psi_1
+    matrix[1, 0], matrix[1, 1] = weights[1, 0] * psi_0, weights[1, 1] * psi_1
+    if 0 < t < lag:
+        _rescaled_product(early[p], matrix, product)
+        early[p] = product
+    _rescaled_product(prefix[p], matrix, product)
+    prefix[p] = product
+    if position == lag - 1:  # the block is complete: the window is exactly this block
+        for r in range(lag - 1, -1, -1):
+            _rescaled_product(matrices[p, r], suffixes[p, r + 1], suffixes[p, r])
+        first = suffixes[p, 0]
+        beta_0, beta_1 = first[0, 0] + first[0, 1], first[1, 0] + first[1, 1]
+        _set_identity(prefix[p])
+    else:  # the window: a suffix of the last full block, then this block's prefix
+        head_0, head_1 = prefix[p, 0, 0] + prefix[p, 0, 1], prefix[p, 1, 0] + prefix[p, 1, 1]
+        suffix = suffixes[p, position + 1]
+        beta_0 = suffix[0, 0] * head_0 + suffix[0, 1] * head_1
+        beta_1 = suffix[1, 0] * head_0 + suffix[1, 1] * head_1
+    if t < lag:  # frame 0 with the frames so far
+        beta_0, beta_1 = early[p, 0, 0] + early[p, 0, 1], early[p, 1, 0] + early[p, 1, 1]
+        decided = alphas[p, 0]
+    else:
+        decided = alphas[p, (t - lag) % ring]
+    one = decided[1] * beta_1
+    return alpha_1, one / (decided[0] * beta_0 + one)
 
 
-def _posterior_one(alpha: FloatArray, beta: FloatArray) -> FloatArray:
-    """p(x = 1) from filtered probabilities and backward messages, both (2, ...)."""
-    one = alpha[1] * beta[1]
-    return np.asarray(one / (alpha[0] * beta[0] + one))
+@compiled
+def _filter_frame(
+    t: int,
+    score: FloatArray,
+    weights: FloatArray,
+    lag: int,
+    alpha: FloatArray,
+    alphas: FloatArray,
+    matrices: FloatArray,
+    suffixes: FloatArray,
+    prefix: FloatArray,
+    early: FloatArray,
+    product: FloatArray,
+    filtered: FloatArray,
+    smoothed: FloatArray,
+) -> None:
+    """Frame t of every pair (scores (P,)) into filtered / smoothed (P,)."""
+    for p in range(score.shape[0]):
+        filtered[p], smoothed[p] = _filter_step(
+            p, t, score[p], weights, lag, alpha, alphas, matrices, suffixes, prefix, early, product
+        )
 
 
 class OnlineFilter:
     """p(x_t | y_1..t) for many pairs at once, one frame per `step`, in O(pairs) per frame.
 
     With `lag` = L > 0 it also gives the fixed-lag smoothed p(x_{t-L} | y_1..t) (`smoothed`),
-    O(pairs) per frame amortised (blocks of L frames, see above): once every L frames a step
-    also computes the L suffix products of the block just completed.
+    O(pairs) per frame amortised (blocks of L frames, see above). One compiled call per frame
+    (`_filter_frame`); `filter_and_smooth` runs the same step over whole recordings.
     """
 
     def __init__(self, n_pairs: int, transition: FloatArray, lag: int = 0):
         if lag < 0:
             raise ValueError(f"lag must be >= 0, got {lag}")
-        self.transition = np.asarray(transition, dtype=np.float64)
+        transition = np.asarray(transition, dtype=np.float64)
+        self.transition = transition
+        self.weights = np.exp(transition - transition.max())
         self.lag = lag
         self.n_pairs = n_pairs
-        self.log_alpha = np.zeros((n_pairs, N_STATES))  # normalised (log-probabilities)
         self.frames = 0
-        block = max(lag, 1)
-        self.history_alpha = np.zeros((lag + 1, 2, n_pairs))  # filtered probabilities
-        self._block = np.zeros((2, 2, block, n_pairs))  # M of the current block's frames
-        self._prefix = _identity((n_pairs,))  # their product so far
-        self._previous_suffixes = _identity((block + 1, n_pairs))
-        self._beta = np.ones((2, n_pairs))
-        self._early = _identity((n_pairs,))  # M_1 ... M_t while t < lag
+        self.state = FilterState.empty(n_pairs, lag)
+        self._filtered = np.zeros(n_pairs)
+        self._smoothed = np.zeros(n_pairs)
 
-    def step(self, unary: FloatArray) -> FloatArray:
-        """Add one frame of unary log-potentials (P, 2); returns the filtered p(x_t = 1) (P,)."""
-        if self.frames == 0:
-            log_alpha = unary.copy()
-        else:
-            log_alpha = unary + logsumexp(self.log_alpha[:, :, None] + self.transition, axis=1)
-        self.log_alpha = log_alpha - logsumexp(log_alpha, axis=1, keepdims=True)
-        filtered = np.exp(self.log_alpha)
-        if self.lag:
-            self.history_alpha[self.frames % (self.lag + 1)] = filtered.T
-            self._advance_window(unary[:, 1] - unary[:, 0])
+    def step(self, score: FloatArray) -> FloatArray:
+        """Add one frame of unary scores of state 1 (P,); returns the filtered p(x_t = 1)."""
+        s = self.state
+        _filter_frame(
+            self.frames,
+            np.ascontiguousarray(score, dtype=np.float64),
+            self.weights,
+            self.lag,
+            s.alpha,
+            s.alphas,
+            s.matrices,
+            s.suffixes,
+            s.prefix,
+            s.early,
+            s.scratch,
+            self._filtered,
+            self._smoothed,
+        )
         self.frames += 1
-        return np.asarray(filtered[:, 1])
-
-    def _advance_window(self, score: FloatArray) -> None:
-        lag, position = self.lag, self.frames % self.lag
-        matrix = transfer_matrices(score, self.transition)
-        self._block[:, :, position] = matrix
-        if 0 < self.frames < lag:
-            self._early = _matmul(self._early, matrix)
-        # The window (t - L, t] = positions position+1.. of the previous block, then 0..position.
-        self._prefix = _matmul(self._prefix, matrix)
-        if position == lag - 1:  # the block is complete: the window is exactly this block
-            self._previous_suffixes = _suffix_products(self._block)
-            self._beta = self._previous_suffixes[:, :, 0].sum(axis=1)
-            self._prefix = _identity((self.n_pairs,))
-        else:
-            head = self._prefix.sum(axis=1)  # the prefix product applied to 1
-            self._beta = _matvec(self._previous_suffixes[:, :, position + 1], head)
+        return self._filtered.copy()
 
     def smoothed(self) -> FloatArray:
         """p(x_{t-L} = 1 | y_1..t) for the newest frame t and L = min(lag, t)."""
-        if not self.lag:
-            return np.asarray(np.exp(self.log_alpha[:, 1]))
-        if self.frames <= self.lag:  # fewer than L frames after frame 0
-            return _posterior_one(self.history_alpha[0], self._early.sum(axis=1))
-        target = self.history_alpha[(self.frames - 1 - self.lag) % (self.lag + 1)]
-        return _posterior_one(target, self._beta)
+        return self._smoothed.copy()
 
 
 def filter_and_smooth(
@@ -304,10 +367,9 @@ def filter_and_smooth(
 ) -> tuple[FloatArray, FloatArray]:
     """Filtered p(x_t = 1 | y_1..t) and fixed-lag p(x_s = 1 | y_1..s+lag) for scores (P, T).
 
-    What `OnlineFilter` gives frame by frame, for whole sequences at once: its recursion, pair
-    by pair in a compiled loop (`_filter_rows`) with the same blocks of `lag` frames for the
-    smoother. Frames without `lag` successors are undecided (0). Equal to the exact
-    log-space posteriors to rounding (tested)."""
+    What `OnlineFilter` gives frame by frame, for whole sequences at once: the same step
+    (`_filter_step`), pair by pair in a compiled loop. Frames without `lag` successors are
+    undecided (0). Equal to the exact log-space posteriors to rounding (tested)."""
     if lag < 0:
         raise ValueError(f"lag must be >= 0, got {lag}")
     n_pairs, n_frames = score.shape
@@ -315,7 +377,21 @@ def filter_and_smooth(
     smoothed = np.zeros((n_pairs, n_frames))
     transition = np.asarray(transition, dtype=np.float64)
     weights = np.exp(transition - transition.max())
-    _filter_rows(np.ascontiguousarray(score, dtype=np.float64), weights, lag, filtered, smoothed)
+    state = FilterState.empty(1, lag)
+    _filter_rows(
+        np.ascontiguousarray(score, dtype=np.float64),
+        weights,
+        lag,
+        state.alpha,
+        state.alphas,
+        state.matrices,
+        state.suffixes,
+        state.prefix,
+        state.early,
+        state.scratch,
+        filtered,
+        smoothed,
+    )
     if lag == 0:
         return filtered, filtered.copy()
     return filtered, smoothed
@@ -323,75 +399,46 @@ def filter_and_smooth(
 
 @compiled
 def _filter_rows(
-    score: FloatArray, weights: FloatArray, lag: int, filtered: FloatArray, smoothed: FloatArray
+    score: FloatArray,
+    weights: FloatArray,
+    lag: int,
+    alpha: FloatArray,
+    alphas: FloatArray,
+    matrices: FloatArray,
+    suffixes: FloatArray,
+    prefix: FloatArray,
+    early: FloatArray,
+    product: FloatArray,
+    filtered: FloatArray,
+    smoothed: FloatArray,
 ) -> None:
-    """`OnlineFilter` over every frame of every row of score (P, T), into filtered and (lag > 0)
-    smoothed: the forward recursion alpha_t ~ alpha_{t-1} M_t in probability space, normalised
-    each frame, with M_t[i, j] = weights[i, j] psi_t[j] (psi = exp([0, score]) rescaled to a
-    largest entry 1) and no transition into frame 0; the backward message of the window
-    (t - L, t] from the suffix products of the last complete block of L frames and the prefix
-    product of the current one (see above), every product rescaled to entries summing to 1."""
-
-    def rescaled_product(a: FloatArray, b: FloatArray, out: FloatArray) -> None:
-        """out = a @ b (2 x 2), rescaled to entries summing to 1 (out is not a or b)."""
-        for i in range(2):
-            for j in range(2):
-                out[i, j] = a[i, 0] * b[0, j] + a[i, 1] * b[1, j]
-        total = out[0, 0] + out[0, 1] + out[1, 0] + out[1, 1]
-        for i in range(2):
-            for j in range(2):
-                out[i, j] /= total
-
+    """`_filter_step` over every frame of every row of score (P, T), into filtered and
+    (lag > 0) smoothed, from a fresh one-pair state (alpha 1/2, identity products) per row."""
     n_pairs, n_frames = score.shape
-    block = max(lag, 1)
-    alphas = np.empty((lag + 1, 2))  # the filtered probabilities of the last lag + 1 frames
-    matrices = np.empty((block, 2, 2))  # M of the current block's frames
-    suffixes = np.empty((block + 1, 2, 2))  # S[r] = M_r ... M_{L-1} of the last full block
-    identity = np.eye(2)
-    prefix = np.empty((2, 2))
-    product = np.empty((2, 2))
     for p in range(n_pairs):
-        alpha_0, alpha_1 = 0.5, 0.5
-        prefix[:] = identity
-        for r in range(block + 1):
-            suffixes[r] = identity
+        alpha[0, 0], alpha[0, 1] = 0.5, 0.5
+        _set_identity(prefix[0])
+        _set_identity(early[0])
+        for r in range(suffixes.shape[1]):
+            _set_identity(suffixes[0, r])
         for t in range(n_frames):
-            value = score[p, t]
-            smaller = np.exp(-abs(value))
-            psi_0 = smaller if value > 0 else 1.0
-            psi_1 = 1.0 if value > 0 else smaller
-            if t == 0:
-                next_0, next_1 = alpha_0 * psi_0, alpha_1 * psi_1
-            else:
-                next_0 = (alpha_0 * weights[0, 0] + alpha_1 * weights[1, 0]) * psi_0
-                next_1 = (alpha_0 * weights[0, 1] + alpha_1 * weights[1, 1]) * psi_1
-            total = next_0 + next_1
-            alpha_0, alpha_1 = next_0 / total, next_1 / total
-            filtered[p, t] = alpha_1
-            if lag == 0:
-                continue
-            alphas[t % (lag + 1), 0], alphas[t % (lag + 1), 1] = alpha_0, alpha_1
-            position = t % lag
-            matrix = matrices[position]
-            matrix[0, 0], matrix[0, 1] = weights[0, 0] * psi_0, weights[0, 1] * psi_1
-            matrix[1, 0], matrix[1, 1] = weights[1, 0] * psi_0, weights[1, 1] * psi_1
-            rescaled_product(prefix, matrix, product)
-            prefix[:] = product
-            if position == lag - 1:  # the block is complete: the window is exactly this block
-                for r in range(lag - 1, -1, -1):
-                    rescaled_product(matrices[r], suffixes[r + 1], suffixes[r])
-                first = suffixes[0]
-                beta_0, beta_1 = first[0, 0] + first[0, 1], first[1, 0] + first[1, 1]
-                prefix[:] = identity
-            else:  # the window: a suffix of the last full block, then this block's prefix
-                head_0, head_1 = prefix[0, 0] + prefix[0, 1], prefix[1, 0] + prefix[1, 1]
-                suffix = suffixes[position + 1]
-                beta_0 = suffix[0, 0] * head_0 + suffix[0, 1] * head_1
-                beta_1 = suffix[1, 0] * head_0 + suffix[1, 1] * head_1
-            if t >= lag:
-                decided = alphas[(t - lag) % (lag + 1)]
-                one = decided[1] * beta_1
-                smoothed[p, t - lag] = one / (decided[0] * beta_0 + one)
+            now, decided = _filter_step(
+                0,
+                t,
+                score[p, t],
+                weights,
+                lag,
+                alpha,
+                alphas,
+                matrices,
+                suffixes,
+                prefix,
+                early,
+                product,
+            )
+            filtered[p, t] = now
+            if lag and t >= lag:
+                smoothed[p, t - lag] = decided
 
 
 # --------------------------------------------------------------------------- MAP decoding
@@ -545,36 +592,33 @@ def posterior_rows(score: FloatArray, transition: FloatArray) -> FloatArray:
 
 @compiled
 def _posterior_rows(score: FloatArray, weights: FloatArray, out: FloatArray) -> None:
-    """Forward-backward over each row of score (P, T) into out (P, T): alpha_t as
-    `_filter_rows` (no transition into frame 0), beta_T = 1 and beta_t[i] =
+    """Forward-backward over each row of score (P, T) into out (P, T): alpha_t by the
+    filter's forward step (`_forward`), beta_T = 1 and beta_t[i] =
     sum_j weights[i, j] psi_{t+1}[j] beta_{t+1}[j], both normalised to sum 1."""
     n_pairs, n_frames = score.shape
     alpha = np.empty((n_frames, 2))
     for p in range(n_pairs):
         alpha_0, alpha_1 = 0.5, 0.5
         for t in range(n_frames):
-            value = score[p, t]
-            smaller = np.exp(-abs(value))
-            psi_0 = smaller if value > 0 else 1.0
-            psi_1 = 1.0 if value > 0 else smaller
-            if t == 0:
-                next_0, next_1 = alpha_0 * psi_0, alpha_1 * psi_1
-            else:
-                next_0 = (alpha_0 * weights[0, 0] + alpha_1 * weights[1, 0]) * psi_0
-                next_1 = (alpha_0 * weights[0, 1] + alpha_1 * weights[1, 1]) * psi_1
-            total = next_0 + next_1
-            alpha_0, alpha_1 = next_0 / total, next_1 / total
+            psi_0, psi_1 = _potentials(score[p, t])
+            alpha_0, alpha_1 = _forward(alpha_0, alpha_1, psi_0, psi_1, weights, t == 0)
             alpha[t, 0], alpha[t, 1] = alpha_0, alpha_1
         beta_0, beta_1 = 0.5, 0.5
         for t in range(n_frames - 1, -1, -1):
             one = alpha[t, 1] * beta_1
             out[p, t] = one / (alpha[t, 0] * beta_0 + one)
-            value = score[p, t]
-            smaller = np.exp(-abs(value))
-            psi_0 = smaller if value > 0 else 1.0
-            psi_1 = 1.0 if value > 0 else smaller
+            psi_0, psi_1 = _potentials(score[p, t])
             carried_0, carried_1 = psi_0 * beta_0, psi_1 * beta_1
             next_0 = weights[0, 0] * carried_0 + weights[0, 1] * carried_1
             next_1 = weights[1, 0] * carried_0 + weights[1, 1] * carried_1
             total = next_0 + next_1
             beta_0, beta_1 = next_0 / total, next_1 / total
+
+
+def warm_up() -> None:
+    """Compile, or load from numba's cache, the live filter and MAP steps (one frame of one
+    pair each), so that a node that builds its tracker before it subscribes never delays its
+    first frame."""
+    transition = np.zeros((2, 2))
+    OnlineFilter(1, transition, lag=1).step(np.zeros(1))
+    FixedLagViterbi(1, transition, lag=1).step(np.zeros(1))

@@ -32,7 +32,7 @@ Format (version 1)
 Windows and the smoothing lag are in seconds, so a model works at any frame rate; features
 are divided by ``scale`` and then transformed (``sqrt``: sqrt(1 + x) - 1) before the CRF.
 ``object_phases`` picks the object-object detector: ``crf`` (the object_object CRF) or
-``rigid`` (`phases.constraints.RigidAttachmentTracker` with the ``attachment`` settings).
+``rigid`` (`phases.attachment.RigidAttachmentTracker` with the ``attachment`` settings).
 ``decoder`` (optional; absent: ``threshold``) decides the CRF pairs by the threshold and
 release on the decided marginal; by ``marginal``, each frame's more probable state (the
 posterior of the whole recording offline, the fixed-lag one live); or by ``viterbi``, the MAP

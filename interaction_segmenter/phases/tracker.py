@@ -24,11 +24,9 @@ from interaction_segmenter.common.types import (
     Results,
     Scene,
 )
-from interaction_segmenter.phases.constraints import (
-    ConstraintAccumulator,
-    RigidAttachmentTracker,
-    assembly_order,
-)
+from interaction_segmenter.phases import attachment, crf
+from interaction_segmenter.phases.attachment import RigidAttachmentTracker
+from interaction_segmenter.phases.constraints import ConstraintAccumulator, assembly_order
 from interaction_segmenter.phases.crf import MORE_PROBABLE, FixedLagViterbi, OnlineFilter
 from interaction_segmenter.phases.features import window_samples
 from interaction_segmenter.phases.layout import PairLayout
@@ -84,6 +82,9 @@ class InteractionTracker:
         self.rate_hz = float(rate_hz if rate_hz is not None else scene.rate_hz)
         self.layout = PairLayout.for_scene(scene)
         layout = self.layout
+        crf.warm_up()  # the compiled steps, before a node subscribes (features: below)
+        if model.object_phases == "rigid":
+            attachment.warm_up()
         n_pairs = len(layout.pair_a)
         self.features = StreamingPairFeatures(
             len(layout.bodies),
@@ -183,12 +184,8 @@ class InteractionTracker:
                 if pairs.size == 0:
                     continue
                 score = self.model.frame_score(raw[pairs], weights)
-                unary = np.stack([np.zeros_like(score), score], axis=1)
-                self.probabilities[pairs] = online.step(unary)
-                if online.lag:
-                    self.decided_probabilities[pairs] = online.smoothed()
-                else:
-                    self.decided_probabilities[pairs] = self.probabilities[pairs]
+                self.probabilities[pairs] = online.step(score)
+                self.decided_probabilities[pairs] = online.smoothed()
                 if self._map_decoders is not None:
                     decoder = self._map_decoders[kind]
                     self._decisions[pairs] = decoder.step(score)

@@ -13,14 +13,10 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from interaction_segmenter.phases.attachment_batch import (
-    AttachmentSettingsFrames,
-    NearToleranceError,
-    attachment_history,
-    publication_updates,
-)
+from interaction_segmenter.phases.attachment import AttachmentSettingsFrames, RigidAttachmentTracker
+from interaction_segmenter.phases.attachment_batch import attachment_history, publication_updates
 from interaction_segmenter.phases.constraint_timeline import PublicationSchedule
-from interaction_segmenter.phases.constraints import RigidAttachmentTracker, assembly_order
+from interaction_segmenter.phases.constraints import assembly_order
 
 RATE = 120.0
 SETTINGS = AttachmentSettingsFrames(
@@ -156,11 +152,3 @@ def test_bulk_attachments_equal_the_tracker_frame_by_frame(seed: int) -> None:
         assert order == their_order
         assert_same_estimates(estimates, theirs)
     assert_same_estimates(ours[-1][1], tracker.estimates())
-
-
-def test_a_test_too_close_to_call_is_refused() -> None:
-    """With a margin wider than the spread of the angle tests the bulk tracker cannot decide
-    and says so (the analysis then feeds the tracker frame by frame)."""
-    t, positions, body_a, body_b, seen, signal = recording(0, n_frames=600)
-    with pytest.raises(NearToleranceError):
-        attachment_history(seen, signal, positions, body_a, body_b, t, SETTINGS, margin=0.5)

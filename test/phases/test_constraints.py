@@ -93,7 +93,7 @@ def rigid_scenario(seed: int):
 
 
 def test_rigid_attachment_starts_at_the_placement_and_ignores_resting_neighbours() -> None:
-    from interaction_segmenter.phases.constraints import RigidAttachmentTracker
+    from interaction_segmenter.phases.attachment import RigidAttachmentTracker
 
     times, (pos_a, pos_b, pos_c), quats = rigid_scenario(seed=3)
     tracker = RigidAttachmentTracker(["A", "A"], ["B", "C"], patience=5)

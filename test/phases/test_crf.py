@@ -164,7 +164,7 @@ def test_filtered_marginal_equals_batch_forward_marginal() -> None:
     features = rng.normal(0, 1.5, (4, 50, 3))  # 4 pairs
     unary = params.unary(features)
     online = OnlineFilter(4, params.transition)
-    filtered = np.stack([online.step(unary[:, t]) for t in range(50)], axis=1)
+    filtered = np.stack([online.step(unary[:, t, 1]) for t in range(50)], axis=1)
     for t in (0, 1, 17, 49):
         # p(x_t | y_1..t) is the last marginal of the forward-backward on the prefix.
         prefix = forward_backward(unary[:, : t + 1], params.transition)
@@ -181,7 +181,7 @@ def test_fixed_lag_smoothing_equals_prefix_posterior(lag: int) -> None:
     unary = params.unary(rng.normal(0, 1.5, (3, 30, 2)))
     online = OnlineFilter(3, params.transition, lag=lag)
     for t in range(30):
-        online.step(unary[:, t])
+        online.step(unary[:, t, 1])
         smoothed = online.smoothed()
         depth = min(lag, t)
         prefix = forward_backward(unary[:, : t + 1], params.transition)
@@ -253,12 +253,12 @@ def test_batch_filter_and_smooth_equals_prefix_posteriors(lag: int, n_frames: in
                 smoothed[:, t - lag], prefix.marginals[:, t - lag, 1], atol=1e-12
             )
     assert np.all(smoothed[:, max(n_frames - lag, 0) :] == 0) or lag == 0
-    # The online filter (blocks of the same length) gives the same, frame by frame.
+    # The online filter (the same compiled step) gives the same bits, frame by frame.
     online = OnlineFilter(3, params.transition, lag=lag)
     for t in range(n_frames):
-        online.step(unary[:, t])
+        np.testing.assert_array_equal(online.step(unary[:, t, 1]), filtered[:, t])
         if t >= lag:
-            np.testing.assert_allclose(online.smoothed(), smoothed[:, t - lag], atol=1e-12)
+            np.testing.assert_array_equal(online.smoothed(), smoothed[:, t - lag])
 
 
 def test_compiled_posterior_rows_equal_brute_force() -> None:

@@ -152,7 +152,8 @@ def test_tracker_equals_batch_analysis(
     batch, trace = analyze_tracks(tracks, SCENE, model, constraint_period_s=0.3, exact=False)
     _, live, live_probabilities, live_states, published = run_tracker(tracks, model, 0.3)
 
-    np.testing.assert_allclose(live_probabilities, trace.probabilities, atol=1e-9)
+    # The same compiled filter step from the same scores: the same bits.
+    np.testing.assert_array_equal(live_probabilities, trace.probabilities)
     assert trace.states.any() and not trace.states.all()  # a non-trivial case
     # Every decided frame's states (object pairs too) describe the same frame as offline.
     np.testing.assert_array_equal(live_states, trace.states[:, : live_states.shape[1]])
@@ -274,32 +275,6 @@ def test_two_processes_give_exactly_the_results_of_one(
     assert pickle.dumps(two_trace.constraint_updates) == pickle.dumps(one_trace.constraint_updates)
     for name in ("probabilities", "decided_probabilities", "states", "hand_states"):
         np.testing.assert_array_equal(getattr(two_trace, name), getattr(one_trace, name))
-
-
-def test_a_rigid_pass_too_close_to_call_falls_back_to_the_tracker_with_the_same_results(
-    monkeypatch: pytest.MonkeyPatch,
-) -> None:
-    """When the compiled rigid pass cannot decide a tolerance test, the analysis feeds the
-    tracker frame by frame: the same phases, constraints and publications either way."""
-    import interaction_segmenter.phases.analysis as analysis
-    from interaction_segmenter.phases.attachment_batch import NearToleranceError
-
-    tracks = synthetic_tracks()
-    model = random_model(0.25, 1, object_phases="rigid")
-    bulk, bulk_trace = analyze_tracks(tracks, SCENE, model, constraint_period_s=0.3)
-
-    refused: list[bool] = []
-
-    def too_close(*args: object, **kwargs: object) -> None:
-        refused.append(True)
-        raise NearToleranceError
-
-    monkeypatch.setattr(analysis, "attachment_history", too_close)
-    fed, fed_trace = analyze_tracks(tracks, SCENE, model, constraint_period_s=0.3)
-    assert refused and bulk.constraints and bulk_trace.constraint_updates
-    assert pickle.dumps(fed) == pickle.dumps(bulk)
-    assert pickle.dumps(fed_trace.constraint_updates) == pickle.dumps(bulk_trace.constraint_updates)
-    np.testing.assert_array_equal(fed_trace.states, bulk_trace.states)
 
 
 def test_a_pairs_scores_do_not_depend_on_the_pairs_scored_with_it() -> None:

@@ -20,9 +20,13 @@ where L is the model's smoothing lag: the decision for frame d is taken at frame
 lag's look-ahead is used and a normal grasp (the part lifts within a second) is reported from
 its first frame. A hand resting next to a part it released is never confirmed; a phase whose
 object stays still for longer than `still_release_s` ends (dated to the last motion plus that
-time, at most). Both are causal at the decision frame, so the live tracker and the offline
-analysis give the same states (`StillnessGate` frame by frame, `gate_still_phases` for a
-whole recording; tested equal).
+time, at most). Both are causal at the decision frame.
+
+The gate has one implementation, `_gate_step` (one frame, every pair, compiled by numba), with
+its state in plain arrays (`_GateState`): the live tracker calls it once per frame
+(`StillnessGate`), the offline analysis in a compiled loop over the frames of a recording
+(`gate_still_phases`), so the two give the same states (tested, and against a vectorised
+form of the rules above).
 """
 
 from __future__ import annotations
@@ -31,6 +35,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from interaction_segmenter.common.compiled import compiled
 from interaction_segmenter.common.types import BoolArray, FloatArray
 
 
@@ -64,19 +69,207 @@ class GateFrames:
         )
 
 
-def moving_frames(positions: FloatArray, valid: BoolArray, window: int, step_m: float) -> BoolArray:
-    """(Q, T): the object moved more than step_m since `window` frames earlier (both seen)."""
-    moving = np.zeros(valid.shape, dtype=bool)
-    if valid.shape[1] > window:
-        moved = np.linalg.norm(positions[:, window:] - positions[:, :-window], axis=-1)
-        moving[:, window:] = (moved > step_m) & valid[:, window:] & valid[:, :-window]
-    return moving
+@dataclass
+class _GateState:
+    """The gate's state: the objects' last frames (a ring of `depth`), the frame each object
+    last moved, and per pair its CRF phase's origin, farthest distance from it and whether
+    another finger held the object in a reported phase since it began."""
+
+    positions: FloatArray  # (depth, Q, 3)
+    valid: BoolArray  # (depth, Q)
+    last_moving: np.ndarray  # (Q,) int64
+    in_phase: BoolArray  # (P,)
+    origin: FloatArray  # (P, 3) NaN: not seen since the phase began
+    farthest: FloatArray  # (P,)
+    held_by_other: BoolArray  # (P,)
+    moved_on_object: np.ndarray  # (Q,) int64 scratch
+
+    @classmethod
+    def empty(cls, n_pairs: int, n_objects: int, frames: GateFrames) -> _GateState:
+        depth = max(frames.lag, frames.motion_window) + 1
+        return cls(
+            positions=np.zeros((depth, n_objects, 3)),
+            valid=np.zeros((depth, n_objects), dtype=np.bool_),
+            last_moving=np.full(n_objects, -(10**12), dtype=np.int64),
+            in_phase=np.zeros(n_pairs, dtype=np.bool_),
+            origin=np.full((n_pairs, 3), np.nan),
+            farthest=np.zeros(n_pairs),
+            held_by_other=np.zeros(n_pairs, dtype=np.bool_),
+            moved_on_object=np.zeros(n_objects, dtype=np.int64),
+        )
 
 
-def other_hand_pairs(object_of_pair: np.ndarray, hand_of_pair: np.ndarray) -> BoolArray:
-    """(P, P): pair p' has the same object as p and another finger (of any hand)."""
-    same_object = object_of_pair[:, None] == object_of_pair[None, :]
-    return np.asarray(same_object & ~np.eye(len(object_of_pair), dtype=bool))
+@compiled
+def _distance(a: FloatArray, b: FloatArray) -> float:
+    dx, dy, dz = a[0] - b[0], a[1] - b[1], a[2] - b[2]
+    return float(np.sqrt(dx * dx + dy * dy + dz * dz))
+
+
+@compiled
+def _add_frame(
+    t: int,
+    positions: FloatArray,
+    valid: BoolArray,
+    window: int,
+    step_m: float,
+    ring_positions: FloatArray,
+    ring_valid: BoolArray,
+    last_moving: np.ndarray,
+) -> None:
+    """Frame t of the objects (Q, 3) / (Q,) into the ring, and which of them moved more than
+    step_m since `window` frames earlier (both seen)."""
+    depth = ring_valid.shape[0]
+    slot = t % depth
+    for q in range(valid.shape[0]):
+        for i in range(3):
+            ring_positions[slot, q, i] = positions[q, i]
+        ring_valid[slot, q] = valid[q]
+    if t < window:
+        return
+    old = (t - window) % depth
+    for q in range(valid.shape[0]):
+        seen = valid[q] and ring_valid[old, q]
+        if seen and _distance(ring_positions[slot, q], ring_positions[old, q]) > step_m:
+            last_moving[q] = t
+
+
+@compiled
+def _gate_step(
+    decided: BoolArray,
+    d: int,
+    newest: int,
+    extend: bool,
+    object_of_pair: np.ndarray,
+    still_release: int,
+    confirm_m: float,
+    ring_positions: FloatArray,
+    ring_valid: BoolArray,
+    last_moving: np.ndarray,
+    in_phase: BoolArray,
+    origin: FloatArray,
+    farthest: FloatArray,
+    held_by_other: BoolArray,
+    moved_on_object: np.ndarray,
+    out: BoolArray,
+) -> None:
+    """The gated states of frame d from the CRF decisions of frame d (P,), with the objects'
+    frames up to `newest` in the ring (`extend`: frame `newest` is new since the previous
+    decision, and continuing phases take it into their farthest distance)."""
+    depth = ring_valid.shape[0]
+    n_pairs = decided.shape[0]
+    for p in range(n_pairs):
+        q = object_of_pair[p]
+        if decided[p] and not in_phase[p]:
+            # A new CRF phase at d: its origin is the object's first seen position in
+            # [d, newest], its farthest distance from there since.
+            held_by_other[p] = False
+            farthest[p] = 0.0
+            origin[p, 0] = np.nan
+            for frame in range(d, newest + 1):
+                slot = frame % depth
+                if not ring_valid[slot, q]:
+                    continue
+                if np.isnan(origin[p, 0]):
+                    for i in range(3):
+                        origin[p, i] = ring_positions[slot, q, i]
+                farthest[p] = max(farthest[p], _distance(ring_positions[slot, q], origin[p]))
+        elif decided[p] and extend:
+            slot = newest % depth
+            if ring_valid[slot, q]:
+                if np.isnan(origin[p, 0]):
+                    for i in range(3):
+                        origin[p, i] = ring_positions[slot, q, i]
+                else:
+                    farthest[p] = max(farthest[p], _distance(ring_positions[slot, q], origin[p]))
+        in_phase[p] = decided[p]
+    # Held by another finger (of any hand) of the same object in a reported phase.
+    moved_on_object[:] = 0
+    for p in range(n_pairs):
+        q = object_of_pair[p]
+        recent = last_moving[q] >= d - still_release
+        out[p] = recent  # kept for the vote below
+        if in_phase[p] and farthest[p] > confirm_m and recent:
+            moved_on_object[q] += 1
+    for p in range(n_pairs):
+        q = object_of_pair[p]
+        confirmed = farthest[p] > confirm_m
+        moved = in_phase[p] and confirmed and out[p]
+        if in_phase[p] and moved_on_object[q] - (1 if moved else 0) > 0:
+            held_by_other[p] = True
+        out[p] = in_phase[p] and out[p] and (confirmed or held_by_other[p])
+
+
+@compiled
+def _gate_frames(
+    decided: BoolArray,
+    positions: FloatArray,
+    valid: BoolArray,
+    object_of_pair: np.ndarray,
+    lag: int,
+    window: int,
+    step_m: float,
+    still_release: int,
+    confirm_m: float,
+    ring_positions: FloatArray,
+    ring_valid: BoolArray,
+    last_moving: np.ndarray,
+    in_phase: BoolArray,
+    origin: FloatArray,
+    farthest: FloatArray,
+    held_by_other: BoolArray,
+    moved_on_object: np.ndarray,
+    gated: BoolArray,
+) -> None:
+    """The step over a recording: frame t added, frame t - lag decided; then the last lag
+    frames decided with the frames there are."""
+    n_frames = decided.shape[1]
+    out = np.zeros(decided.shape[0], dtype=np.bool_)
+    for t in range(n_frames):
+        _add_frame(
+            t, positions[:, t], valid[:, t], window, step_m, ring_positions, ring_valid, last_moving
+        )
+        d = t - lag
+        if d < 0:
+            continue
+        _gate_step(
+            decided[:, d],
+            d,
+            t,
+            True,
+            object_of_pair,
+            still_release,
+            confirm_m,
+            ring_positions,
+            ring_valid,
+            last_moving,
+            in_phase,
+            origin,
+            farthest,
+            held_by_other,
+            moved_on_object,
+            out,
+        )
+        gated[:, d] = out
+    for d in range(max(n_frames - lag, 0), n_frames):
+        _gate_step(
+            decided[:, d],
+            d,
+            n_frames - 1,
+            False,
+            object_of_pair,
+            still_release,
+            confirm_m,
+            ring_positions,
+            ring_valid,
+            last_moving,
+            in_phase,
+            origin,
+            farthest,
+            held_by_other,
+            moved_on_object,
+            out,
+        )
+        gated[:, d] = out
 
 
 def gate_still_phases(
@@ -89,64 +282,40 @@ def gate_still_phases(
 ) -> BoolArray:
     """Gated states (P, T) of CRF decisions (P, T) (decision of frame d, known at d + lag) for
     pairs whose object is row object_of_pair[p] of positions (Q, T, 3) / valid (Q, T) and
-    whose finger belongs to hand hand_of_pair[p]."""
+    whose finger belongs to hand hand_of_pair[p] (a finger of any other hand, or another
+    finger of the same one, holding the object counts as another finger)."""
     n_pairs, n_frames = decided.shape
+    gated = np.zeros((n_pairs, n_frames), dtype=np.bool_)
     if n_frames == 0:
-        return np.zeros_like(decided)
-    confirmed, recent = _confirmed_and_recent(decided, object_of_pair, positions, valid, frames)
-    moved = decided & confirmed & recent
-    # Hand-overs: held by another hand in a reported phase, since the CRF phase began.
-    # (A float product: BLAS, exact for these 0/1 sums; an integer one is 10x slower.)
-    others = other_hand_pairs(object_of_pair, hand_of_pair).astype(np.float64)
-    held_by_other = (others @ moved.astype(np.float64)) > 0.5
-    index = np.arange(n_frames)
-    rising = decided & ~np.concatenate([np.zeros((n_pairs, 1), bool), decided[:, :-1]], axis=1)
-    segment_start = np.maximum.accumulate(np.where(rising, index, -1), axis=1)
-    last_held = np.maximum.accumulate(np.where(held_by_other & decided, index, -1), axis=1)
-    held_since_start = last_held >= segment_start
-    return np.asarray(decided & recent & (confirmed | held_since_start))
-
-
-def _confirmed_and_recent(
-    decided: BoolArray,
-    object_of_pair: np.ndarray,
-    positions: FloatArray,
-    valid: BoolArray,
-    frames: GateFrames,
-) -> tuple[BoolArray, BoolArray]:
-    """Per pair and frame (P, T): the CRF phase is confirmed / its object recently moving."""
-    n_pairs, n_frames = decided.shape
-    out = np.zeros_like(decided)
-    moving = moving_frames(positions, valid, frames.motion_window, frames.motion_step_m)
-    index = np.arange(n_frames)
-    last_moving = np.maximum.accumulate(np.where(moving, index, -(10**12)), axis=1)
-    seen_to = np.minimum(index + frames.lag, n_frames - 1)  # the newest frame known at d
-    recent = last_moving[:, seen_to] >= index - frames.still_release  # (Q, T)
-    object_of_pair = np.asarray(object_of_pair, dtype=np.int64)
-    pad = np.zeros((n_pairs, 1), dtype=np.int8)
-    edges = np.diff(np.concatenate([pad, decided.astype(np.int8), pad], axis=1), axis=1)
-    for p in range(n_pairs):
-        q = int(object_of_pair[p])
-        starts = np.flatnonzero(edges[p] == 1)
-        ends = np.flatnonzero(edges[p] == -1) - 1
-        for s, e in zip(starts, ends, strict=True):
-            last = min(e + frames.lag, n_frames - 1)
-            seen = np.flatnonzero(valid[q, s : last + 1])
-            if seen.size == 0:
-                continue
-            first = s + int(seen[0])
-            distance = np.linalg.norm(positions[q, s : last + 1] - positions[q, first], axis=-1)
-            distance[~valid[q, s : last + 1]] = 0.0
-            farthest = np.maximum.accumulate(distance)  # over [s, s + k]
-            known = seen_to[s : e + 1] - s
-            out[p, s : e + 1] = farthest[known] > frames.confirm_motion_m
-    return out, recent[object_of_pair]
+        return gated
+    state = _GateState.empty(n_pairs, positions.shape[0], frames)
+    _gate_frames(
+        np.ascontiguousarray(decided, dtype=np.bool_),
+        np.ascontiguousarray(positions, dtype=np.float64),
+        np.ascontiguousarray(valid, dtype=np.bool_),
+        np.asarray(object_of_pair, dtype=np.int64),
+        frames.lag,
+        frames.motion_window,
+        frames.motion_step_m,
+        frames.still_release,
+        frames.confirm_motion_m,
+        state.positions,
+        state.valid,
+        state.last_moving,
+        state.in_phase,
+        state.origin,
+        state.farthest,
+        state.held_by_other,
+        state.moved_on_object,
+        gated,
+    )
+    return gated
 
 
 class StillnessGate:
-    """`gate_still_phases` one frame at a time: call `update` once per frame t with the CRF
-    decisions of frame t - lag (None before the first decided frame) and the objects'
-    positions / valid flags of frame t; returns the gated states of frame t - lag."""
+    """The gate one frame at a time: call `update` once per frame t with the CRF decisions of
+    frame t - lag (None before the first decided frame) and the objects' positions / valid
+    flags of frame t; returns the gated states of frame t - lag."""
 
     def __init__(
         self,
@@ -156,75 +325,53 @@ class StillnessGate:
         frames: GateFrames,
     ):
         self.object_of_pair = np.asarray(object_of_pair, dtype=np.int64)
-        self._others = other_hand_pairs(self.object_of_pair, np.asarray(hand_of_pair))
-        self._others_float = self._others.astype(np.float64)  # BLAS product, exact for 0/1
         self.frames = frames
-        depth = max(frames.lag, frames.motion_window) + 1
-        self._depth = depth
-        self._positions = np.zeros((depth, n_objects, 3))
-        self._valid = np.zeros((depth, n_objects), dtype=bool)
-        self._last_moving = np.full(n_objects, -(10**12), dtype=np.int64)
-        n_pairs = len(self.object_of_pair)
-        self._in_phase = np.zeros(n_pairs, dtype=bool)
-        self._origin = np.full((n_pairs, 3), np.nan)
-        self._farthest = np.zeros(n_pairs)
-        self._held_by_other = np.zeros(n_pairs, dtype=bool)
+        self.state = _GateState.empty(len(self.object_of_pair), n_objects, frames)
+        self._out = np.zeros(len(self.object_of_pair), dtype=np.bool_)
         self.t = 0
 
     def update(
         self, decided: BoolArray | None, positions: FloatArray, valid: BoolArray
     ) -> BoolArray:
-        t, frames, depth = self.t, self.frames, self._depth
-        slot = t % depth
-        self._positions[slot] = positions
-        self._valid[slot] = valid
-        if t >= frames.motion_window:
-            old = (t - frames.motion_window) % depth
-            moved = np.linalg.norm(positions - self._positions[old], axis=-1)
-            moving = (moved > frames.motion_step_m) & valid & self._valid[old]
-            self._last_moving[moving] = t
+        t, frames, s = self.t, self.frames, self.state
+        _add_frame(
+            t,
+            np.ascontiguousarray(positions, dtype=np.float64),
+            np.ascontiguousarray(valid, dtype=np.bool_),
+            frames.motion_window,
+            frames.motion_step_m,
+            s.positions,
+            s.valid,
+            s.last_moving,
+        )
         self.t += 1
-        n_pairs = len(self.object_of_pair)
         if decided is None:
-            return np.zeros(n_pairs, dtype=bool)
-        d = t - frames.lag
-        q = self.object_of_pair
-        starting = decided & ~self._in_phase
-        if starting.any():
-            slots = np.arange(d, t + 1) % depth
-            for p in np.flatnonzero(starting):
-                self._start(int(p), slots)
-        for p in np.flatnonzero(decided & self._in_phase):
-            self._extend(int(p), slot)
-        self._in_phase = np.asarray(decided, dtype=bool).copy()
-        confirmed = self._farthest > frames.confirm_motion_m
-        recent = self._last_moving[q] >= d - frames.still_release
-        moved = self._in_phase & confirmed & recent
-        held = (self._others_float @ moved.astype(np.float64)) > 0.5
-        self._held_by_other |= self._in_phase & held
-        return np.asarray(self._in_phase & recent & (confirmed | self._held_by_other))
+            return np.zeros(len(self.object_of_pair), dtype=bool)
+        _gate_step(
+            np.ascontiguousarray(decided, dtype=np.bool_),
+            t - frames.lag,
+            t,
+            True,
+            self.object_of_pair,
+            frames.still_release,
+            frames.confirm_motion_m,
+            s.positions,
+            s.valid,
+            s.last_moving,
+            s.in_phase,
+            s.origin,
+            s.farthest,
+            s.held_by_other,
+            s.moved_on_object,
+            self._out,
+        )
+        return self._out.copy()
 
-    def _start(self, p: int, slots: np.ndarray) -> None:
-        """A new CRF phase at d: its origin is the object's first seen position in [d, t]
-        (ring `slots`), and the farthest it has been from there since."""
-        q = self.object_of_pair[p]
-        self._held_by_other[p] = False
-        self._farthest[p] = 0.0
-        seen = slots[self._valid[slots, q]]
-        if seen.size == 0:
-            self._origin[p] = np.nan
-            return
-        self._origin[p] = self._positions[seen[0], q]
-        distances = np.linalg.norm(self._positions[seen, q] - self._origin[p], axis=-1)
-        self._farthest[p] = float(distances.max())
 
-    def _extend(self, p: int, ring_slot: int) -> None:
-        q = self.object_of_pair[p]
-        if not self._valid[ring_slot, q]:
-            return
-        position = self._positions[ring_slot, q]
-        if np.isnan(self._origin[p, 0]):
-            self._origin[p] = position
-            return
-        distance = float(np.linalg.norm(position - self._origin[p]))
-        self._farthest[p] = max(self._farthest[p], distance)
+def warm_up() -> None:
+    """Compile, or load from numba's cache, the live steps (one frame of one pair)."""
+    frames = GateFrames(
+        lag=0, motion_window=1, still_release=1, motion_step_m=0.1, confirm_motion_m=0.1
+    )
+    gate = StillnessGate(np.zeros(1, np.int64), np.zeros(1, np.int64), 1, frames)
+    gate.update(np.ones(1, bool), np.zeros((1, 3)), np.ones(1, bool))

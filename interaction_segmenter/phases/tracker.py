@@ -24,7 +24,7 @@ from interaction_segmenter.common.types import (
     Results,
     Scene,
 )
-from interaction_segmenter.phases import attachment, crf
+from interaction_segmenter.phases import attachment, crf, stillness, voting
 from interaction_segmenter.phases.attachment import RigidAttachmentTracker
 from interaction_segmenter.phases.constraints import ConstraintAccumulator, assembly_order
 from interaction_segmenter.phases.crf import MORE_PROBABLE, FixedLagViterbi, OnlineFilter
@@ -82,9 +82,13 @@ class InteractionTracker:
         self.rate_hz = float(rate_hz if rate_hz is not None else scene.rate_hz)
         self.layout = PairLayout.for_scene(scene)
         layout = self.layout
-        crf.warm_up()  # the compiled steps, before a node subscribes (features: below)
+        # The compiled steps, before a node subscribes (the features': below).
+        crf.warm_up()
+        voting.warm_up()
         if model.object_phases == "rigid":
             attachment.warm_up()
+        if model.stillness is not None:
+            stillness.warm_up()
         n_pairs = len(layout.pair_a)
         self.features = StreamingPairFeatures(
             len(layout.bodies),

@@ -11,6 +11,7 @@ from typing import Literal, get_args
 
 import numpy as np
 
+from interaction_segmenter.common.compiled import compiled
 from interaction_segmenter.common.types import BoolArray, FloatArray
 
 VoteRule = Literal["majority", "any", "all"]
@@ -38,6 +39,32 @@ def vote(finger_states: BoolArray, rule: VoteRule = "majority", axis: int = 0) -
     raise ValueError(f"unknown vote rule {rule!r}; expected one of {', '.join(VOTE_RULES)}")
 
 
+@compiled
+def _hysteresis(previous: bool, probability: float, on: float, off: float) -> bool:
+    """The state after one frame: a phase starts when p > on and ends when p < off (off <=
+    on); in between the previous state holds."""
+    return probability > on or (previous and probability >= off)
+
+
+@compiled
+def _hysteresis_rows(probabilities: FloatArray, on: float, off: float, out: BoolArray) -> None:
+    """`_hysteresis` along each row of probabilities (N, T), from False, into out (N, T)."""
+    for row in range(probabilities.shape[0]):
+        state = False
+        for t in range(probabilities.shape[1]):
+            state = _hysteresis(state, probabilities[row, t], on, off)
+            out[row, t] = state
+
+
+@compiled
+def _hysteresis_frame(
+    previous: BoolArray, probabilities: FloatArray, on: float, off: float, out: BoolArray
+) -> None:
+    """`_hysteresis` for one frame of every pair (N,)."""
+    for p in range(probabilities.shape[0]):
+        out[p] = _hysteresis(previous[p], probabilities[p], on, off)
+
+
 def hysteresis(probabilities: FloatArray, on: float, off: float) -> BoolArray:
     """Decisions (..., T) with hysteresis: a phase starts when p > on and ends when p < off
     (off <= on); in between the previous state holds (False before any decision).
@@ -46,20 +73,26 @@ def hysteresis(probabilities: FloatArray, on: float, off: float) -> BoolArray:
     falls far, so a lower release threshold keeps one phase from being split in two.
     """
     p = np.asarray(probabilities, dtype=np.float64)
-    decided = (p > on) | (p < off)
-    n_frames = p.shape[-1]
-    # The last frame at or before t with a decision, then its decision (forward fill).
-    last = np.where(decided, np.arange(n_frames), -1)
-    last = np.maximum.accumulate(last, axis=-1)
-    state = np.take_along_axis(p > on, np.maximum(last, 0), axis=-1)
-    return np.asarray(state & (last >= 0))
+    rows = np.ascontiguousarray(p.reshape(-1, p.shape[-1]) if p.ndim else p.reshape(1, 1))
+    out = np.zeros(rows.shape, dtype=np.bool_)
+    if rows.size:
+        _hysteresis_rows(rows, float(on), float(off), out)
+    return out.reshape(p.shape)
 
 
 def hysteresis_step(
     previous: BoolArray, probabilities: FloatArray, on: float, off: float
 ) -> BoolArray:
-    """One frame of `hysteresis`: the new states from the previous ones."""
-    return np.asarray((probabilities > on) | (previous & (probabilities >= off)))
+    """One frame of `hysteresis` for every pair: the new states from the previous ones."""
+    p = np.ascontiguousarray(probabilities, dtype=np.float64)
+    out = np.zeros(p.shape, dtype=np.bool_)
+    _hysteresis_frame(np.ascontiguousarray(previous, dtype=np.bool_), p, float(on), float(off), out)
+    return out
+
+
+def warm_up() -> None:
+    """Compile, or load from numba's cache, the live step."""
+    hysteresis_step(np.zeros(1, bool), np.zeros(1), 0.5, 0.5)
 
 
 def hand_probability(finger_probabilities: FloatArray, axis: int = 0) -> FloatArray:

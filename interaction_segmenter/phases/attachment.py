@@ -34,6 +34,8 @@ from interaction_segmenter.phases.constraints import ConstraintAccumulator
 
 IntArray = NDArray[np.int64]
 PHASE_STARTS, PHASE_ENDS = 1, -1  # phase change codes of a frame
+KernelSettings = tuple[float, float, int, float]  # `AttachmentSettingsFrames.kernel_arguments`
+AttachmentArrays = tuple[np.ndarray, ...]  # `AttachmentState.arrays()`
 
 
 @dataclass
@@ -62,6 +64,19 @@ class AttachmentState:
             quat=np.zeros(4),
         )
 
+    def arrays(self) -> AttachmentArrays:
+        """The arrays in the compiled step's order."""
+        return (
+            self.count,
+            self.strikes,
+            self.in_phase,
+            self.total,
+            self.mean,
+            self.start_a,
+            self.start_b,
+            self.quat,
+        )
+
 
 @dataclass(frozen=True)
 class AttachmentSettingsFrames:
@@ -72,7 +87,7 @@ class AttachmentSettingsFrames:
     patience: int
     joint_motion_m: float
 
-    def kernel_arguments(self) -> tuple[float, float, int, float]:
+    def kernel_arguments(self) -> KernelSettings:
         """(tolerance^2, cos(angle tolerance / 2), patience, joint motion^2)."""
         return (
             self.position_tolerance_m**2,
@@ -89,22 +104,14 @@ def _attachment_step(
     signal: FloatArray,
     position_a: FloatArray,
     position_b: FloatArray,
-    tolerance_sq: float,
-    cos_tolerance: float,
-    patience: int,
-    motion_sq: float,
-    count: IntArray,
-    strikes: IntArray,
-    in_phase: BoolArray,
-    total: FloatArray,
-    mean: FloatArray,
-    start_a: FloatArray,
-    start_b: FloatArray,
-    quat: FloatArray,
+    settings: KernelSettings,
+    state: AttachmentArrays,
 ) -> tuple[bool, bool, bool, int]:
     """One frame of pair k: relative pose signal (7,) [position, quaternion], the bodies'
     positions (3,). Returns (a run restarted, the sample is inside the run, it was added
     flipped (q -> -q), the phase change: PHASE_STARTS, PHASE_ENDS or 0)."""
+    tolerance_sq, cos_tolerance, patience, motion_sq = settings
+    count, strikes, in_phase, total, mean, start_a, start_b, quat = state
     outside = False
     restart = False
     change = 0
@@ -176,18 +183,8 @@ def _attachment_frame(
     signal: FloatArray,
     positions_a: FloatArray,
     positions_b: FloatArray,
-    tolerance_sq: float,
-    cos_tolerance: float,
-    patience: int,
-    motion_sq: float,
-    count: IntArray,
-    strikes: IntArray,
-    in_phase: BoolArray,
-    total: FloatArray,
-    mean: FloatArray,
-    start_a: FloatArray,
-    start_b: FloatArray,
-    quat: FloatArray,
+    settings: KernelSettings,
+    state: AttachmentArrays,
     restart: BoolArray,
     inside: BoolArray,
     flipped: BoolArray,
@@ -202,18 +199,8 @@ def _attachment_frame(
             signal[k],
             positions_a[k],
             positions_b[k],
-            tolerance_sq,
-            cos_tolerance,
-            patience,
-            motion_sq,
-            count,
-            strikes,
-            in_phase,
-            total,
-            mean,
-            start_a,
-            start_b,
-            quat,
+            settings,
+            state,
         )
 
 
@@ -224,18 +211,8 @@ def track_pairs(
     body_positions: FloatArray,
     body_a: IntArray,
     body_b: IntArray,
-    tolerance_sq: float,
-    cos_tolerance: float,
-    patience: int,
-    motion_sq: float,
-    count: IntArray,
-    strikes: IntArray,
-    in_phase: BoolArray,
-    total: FloatArray,
-    mean: FloatArray,
-    start_a: FloatArray,
-    start_b: FloatArray,
-    quat: FloatArray,
+    settings: KernelSettings,
+    state: AttachmentArrays,
     inside: BoolArray,
     flipped: BoolArray,
     run_begins: BoolArray,
@@ -255,18 +232,8 @@ def track_pairs(
                 signal[k, t],
                 body_positions[a, t],
                 body_positions[b, t],
-                tolerance_sq,
-                cos_tolerance,
-                patience,
-                motion_sq,
-                count,
-                strikes,
-                in_phase,
-                total,
-                mean,
-                start_a,
-                start_b,
-                quat,
+                settings,
+                state,
             )
             inside[k, t] = now_inside
             flipped[k, t] = now_flipped
@@ -327,7 +294,7 @@ class RigidAttachmentTracker:
         stamp: float,
     ) -> tuple[BoolArray, BoolArray]:
         """One frame; returns (phases started this frame, pairs whose run got a sample)."""
-        signal, s = self._signal, self.state
+        signal = self._signal
         signal[:, :3] = relative_positions
         signal[:, 3:] = relative_quaternions
         _attachment_frame(
@@ -335,15 +302,8 @@ class RigidAttachmentTracker:
             signal,
             np.ascontiguousarray(positions_a, dtype=np.float64),
             np.ascontiguousarray(positions_b, dtype=np.float64),
-            *self._arguments,
-            s.count,
-            s.strikes,
-            s.in_phase,
-            s.total,
-            s.mean,
-            s.start_a,
-            s.start_b,
-            s.quat,
+            self._arguments,
+            self.state.arrays(),
             self._restart,
             self._inside,
             self._flipped,

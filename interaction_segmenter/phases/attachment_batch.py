@@ -67,22 +67,14 @@ def attachment_history(
     flipped = np.zeros((n_pairs, n_frames), dtype=bool)
     run_begins = np.zeros((n_pairs, n_frames), dtype=bool)
     phase_change = np.zeros((n_pairs, n_frames), dtype=np.int8)
-    state = AttachmentState.empty(n_pairs)
     track_pairs(
         np.ascontiguousarray(seen, dtype=np.bool_),
         np.ascontiguousarray(relative_signal, dtype=np.float64),
         np.ascontiguousarray(body_positions, dtype=np.float64),
         np.asarray(body_a, dtype=np.int64),
         np.asarray(body_b, dtype=np.int64),
-        *settings.kernel_arguments(),
-        state.count,
-        state.strikes,
-        state.in_phase,
-        state.total,
-        state.mean,
-        state.start_a,
-        state.start_b,
-        state.quat,
+        settings.kernel_arguments(),
+        AttachmentState.empty(n_pairs).arrays(),
         inside,
         flipped,
         run_begins,

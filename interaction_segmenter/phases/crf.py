@@ -28,6 +28,7 @@ from interaction_segmenter.common.compiled import compiled
 from interaction_segmenter.common.types import BoolArray, FloatArray
 
 IntArray = NDArray[np.int64]
+FilterArrays = tuple[FloatArray, ...]  # `FilterState.arrays()`
 N_STATES = 2
 # The 'marginal' decision: a frame is in a phase when that is its more probable state.
 MORE_PROBABLE = 0.5
@@ -238,6 +239,18 @@ class FilterState:
             scratch=np.zeros((2, 2)),
         )
 
+    def arrays(self) -> FilterArrays:
+        """The arrays in the compiled step's order."""
+        return (
+            self.alpha,
+            self.alphas,
+            self.matrices,
+            self.suffixes,
+            self.prefix,
+            self.early,
+            self.scratch,
+        )
+
 
 @compiled
 def _filter_step(
@@ -246,16 +259,11 @@ def _filter_step(
     value: float,
     weights: FloatArray,
     lag: int,
-    alpha: FloatArray,
-    alphas: FloatArray,
-    matrices: FloatArray,
-    suffixes: FloatArray,
-    prefix: FloatArray,
-    early: FloatArray,
-    product: FloatArray,
+    state: FilterArrays,
 ) -> tuple[float, float]:
     """Frame t (unary score `value` of state 1) of pair p: returns the filtered p(x_t = 1) and
     the smoothed p(x_{t-L} = 1 | y_1..t) (for t < L: of frame 0; for L = 0 the filtered)."""
+    alpha, alphas, matrices, suffixes, prefix, early, product = state
     psi_0, psi_1 = _potentials(value)
     alpha_0, alpha_1 = _forward(alpha[p, 0], alpha[p, 1], psi_0, psi_1, weights, t == 0)
     alpha[p, 0], alpha[p, 1] = alpha_0, alpha_1
@@ -298,21 +306,13 @@ def _filter_frame(
     score: FloatArray,
     weights: FloatArray,
     lag: int,
-    alpha: FloatArray,
-    alphas: FloatArray,
-    matrices: FloatArray,
-    suffixes: FloatArray,
-    prefix: FloatArray,
-    early: FloatArray,
-    product: FloatArray,
+    state: FilterArrays,
     filtered: FloatArray,
     smoothed: FloatArray,
 ) -> None:
     """Frame t of every pair (scores (P,)) into filtered / smoothed (P,)."""
     for p in range(score.shape[0]):
-        filtered[p], smoothed[p] = _filter_step(
-            p, t, score[p], weights, lag, alpha, alphas, matrices, suffixes, prefix, early, product
-        )
+        filtered[p], smoothed[p] = _filter_step(p, t, score[p], weights, lag, state)
 
 
 class OnlineFilter:
@@ -338,19 +338,12 @@ class OnlineFilter:
 
     def step(self, score: FloatArray) -> FloatArray:
         """Add one frame of unary scores of state 1 (P,); returns the filtered p(x_t = 1)."""
-        s = self.state
         _filter_frame(
             self.frames,
             np.ascontiguousarray(score, dtype=np.float64),
             self.weights,
             self.lag,
-            s.alpha,
-            s.alphas,
-            s.matrices,
-            s.suffixes,
-            s.prefix,
-            s.early,
-            s.scratch,
+            self.state.arrays(),
             self._filtered,
             self._smoothed,
         )
@@ -382,13 +375,7 @@ def filter_and_smooth(
         np.ascontiguousarray(score, dtype=np.float64),
         weights,
         lag,
-        state.alpha,
-        state.alphas,
-        state.matrices,
-        state.suffixes,
-        state.prefix,
-        state.early,
-        state.scratch,
+        state.arrays(),
         filtered,
         smoothed,
     )
@@ -402,18 +389,13 @@ def _filter_rows(
     score: FloatArray,
     weights: FloatArray,
     lag: int,
-    alpha: FloatArray,
-    alphas: FloatArray,
-    matrices: FloatArray,
-    suffixes: FloatArray,
-    prefix: FloatArray,
-    early: FloatArray,
-    product: FloatArray,
+    state: FilterArrays,
     filtered: FloatArray,
     smoothed: FloatArray,
 ) -> None:
     """`_filter_step` over every frame of every row of score (P, T), into filtered and
     (lag > 0) smoothed, from a fresh one-pair state (alpha 1/2, identity products) per row."""
+    alpha, _, _, suffixes, prefix, early, _ = state
     n_pairs, n_frames = score.shape
     for p in range(n_pairs):
         alpha[0, 0], alpha[0, 1] = 0.5, 0.5
@@ -422,20 +404,7 @@ def _filter_rows(
         for r in range(suffixes.shape[1]):
             _set_identity(suffixes[0, r])
         for t in range(n_frames):
-            now, decided = _filter_step(
-                0,
-                t,
-                score[p, t],
-                weights,
-                lag,
-                alpha,
-                alphas,
-                matrices,
-                suffixes,
-                prefix,
-                early,
-                product,
-            )
+            now, decided = _filter_step(0, t, score[p, t], weights, lag, state)
             filtered[p, t] = now
             if lag and t >= lag:
                 smoothed[p, t - lag] = decided

@@ -38,6 +38,9 @@ import numpy as np
 from interaction_segmenter.common.compiled import compiled
 from interaction_segmenter.common.types import BoolArray, FloatArray
 
+KernelSettings = tuple[int, int, float, int, float]  # `GateFrames.kernel_arguments()`
+GateArrays = tuple[np.ndarray, ...]  # `_GateState.arrays()`
+
 
 @dataclass(frozen=True)
 class StillnessSettings:
@@ -66,6 +69,16 @@ class GateFrames:
             still_release=max(0, round(settings.still_release_s * rate_hz)),
             motion_step_m=settings.motion_speed_m_s * window / rate_hz,
             confirm_motion_m=settings.confirm_motion_m,
+        )
+
+    def kernel_arguments(self) -> KernelSettings:
+        """(lag, motion window, motion step, still release, confirm motion) for the steps."""
+        return (
+            int(self.lag),
+            int(self.motion_window),
+            float(self.motion_step_m),
+            int(self.still_release),
+            float(self.confirm_motion_m),
         )
 
 
@@ -98,6 +111,19 @@ class _GateState:
             moved_on_object=np.zeros(n_objects, dtype=np.int64),
         )
 
+    def arrays(self) -> GateArrays:
+        """The arrays in the compiled steps' order."""
+        return (
+            self.positions,
+            self.valid,
+            self.last_moving,
+            self.in_phase,
+            self.origin,
+            self.farthest,
+            self.held_by_other,
+            self.moved_on_object,
+        )
+
 
 @compiled
 def _distance(a: FloatArray, b: FloatArray) -> float:
@@ -110,14 +136,13 @@ def _add_frame(
     t: int,
     positions: FloatArray,
     valid: BoolArray,
-    window: int,
-    step_m: float,
-    ring_positions: FloatArray,
-    ring_valid: BoolArray,
-    last_moving: np.ndarray,
+    settings: KernelSettings,
+    state: GateArrays,
 ) -> None:
     """Frame t of the objects (Q, 3) / (Q,) into the ring, and which of them moved more than
-    step_m since `window` frames earlier (both seen)."""
+    the motion step since `window` frames earlier (both seen)."""
+    _, window, step_m, _, _ = settings
+    ring_positions, ring_valid, last_moving = state[0], state[1], state[2]
     depth = ring_valid.shape[0]
     slot = t % depth
     for q in range(valid.shape[0]):
@@ -140,21 +165,16 @@ def _gate_step(
     newest: int,
     extend: bool,
     object_of_pair: np.ndarray,
-    still_release: int,
-    confirm_m: float,
-    ring_positions: FloatArray,
-    ring_valid: BoolArray,
-    last_moving: np.ndarray,
-    in_phase: BoolArray,
-    origin: FloatArray,
-    farthest: FloatArray,
-    held_by_other: BoolArray,
-    moved_on_object: np.ndarray,
+    settings: KernelSettings,
+    state: GateArrays,
     out: BoolArray,
 ) -> None:
     """The gated states of frame d from the CRF decisions of frame d (P,), with the objects'
     frames up to `newest` in the ring (`extend`: frame `newest` is new since the previous
     decision, and continuing phases take it into their farthest distance)."""
+    _, _, _, still_release, confirm_m = settings
+    ring_positions, ring_valid, last_moving, in_phase = state[0], state[1], state[2], state[3]
+    origin, farthest, held_by_other, moved_on_object = state[4], state[5], state[6], state[7]
     depth = ring_valid.shape[0]
     n_pairs = decided.shape[0]
     for p in range(n_pairs):
@@ -205,70 +225,24 @@ def _gate_frames(
     positions: FloatArray,
     valid: BoolArray,
     object_of_pair: np.ndarray,
-    lag: int,
-    window: int,
-    step_m: float,
-    still_release: int,
-    confirm_m: float,
-    ring_positions: FloatArray,
-    ring_valid: BoolArray,
-    last_moving: np.ndarray,
-    in_phase: BoolArray,
-    origin: FloatArray,
-    farthest: FloatArray,
-    held_by_other: BoolArray,
-    moved_on_object: np.ndarray,
+    settings: KernelSettings,
+    state: GateArrays,
     gated: BoolArray,
 ) -> None:
     """The step over a recording: frame t added, frame t - lag decided; then the last lag
     frames decided with the frames there are."""
+    lag = settings[0]
     n_frames = decided.shape[1]
     out = np.zeros(decided.shape[0], dtype=np.bool_)
     for t in range(n_frames):
-        _add_frame(
-            t, positions[:, t], valid[:, t], window, step_m, ring_positions, ring_valid, last_moving
-        )
+        _add_frame(t, positions[:, t], valid[:, t], settings, state)
         d = t - lag
         if d < 0:
             continue
-        _gate_step(
-            decided[:, d],
-            d,
-            t,
-            True,
-            object_of_pair,
-            still_release,
-            confirm_m,
-            ring_positions,
-            ring_valid,
-            last_moving,
-            in_phase,
-            origin,
-            farthest,
-            held_by_other,
-            moved_on_object,
-            out,
-        )
+        _gate_step(decided[:, d], d, t, True, object_of_pair, settings, state, out)
         gated[:, d] = out
     for d in range(max(n_frames - lag, 0), n_frames):
-        _gate_step(
-            decided[:, d],
-            d,
-            n_frames - 1,
-            False,
-            object_of_pair,
-            still_release,
-            confirm_m,
-            ring_positions,
-            ring_valid,
-            last_moving,
-            in_phase,
-            origin,
-            farthest,
-            held_by_other,
-            moved_on_object,
-            out,
-        )
+        _gate_step(decided[:, d], d, n_frames - 1, False, object_of_pair, settings, state, out)
         gated[:, d] = out
 
 
@@ -288,25 +262,13 @@ def gate_still_phases(
     gated = np.zeros((n_pairs, n_frames), dtype=np.bool_)
     if n_frames == 0:
         return gated
-    state = _GateState.empty(n_pairs, positions.shape[0], frames)
     _gate_frames(
         np.ascontiguousarray(decided, dtype=np.bool_),
         np.ascontiguousarray(positions, dtype=np.float64),
         np.ascontiguousarray(valid, dtype=np.bool_),
         np.asarray(object_of_pair, dtype=np.int64),
-        frames.lag,
-        frames.motion_window,
-        frames.motion_step_m,
-        frames.still_release,
-        frames.confirm_motion_m,
-        state.positions,
-        state.valid,
-        state.last_moving,
-        state.in_phase,
-        state.origin,
-        state.farthest,
-        state.held_by_other,
-        state.moved_on_object,
+        frames.kernel_arguments(),
+        _GateState.empty(n_pairs, positions.shape[0], frames).arrays(),
         gated,
     )
     return gated
@@ -327,22 +289,21 @@ class StillnessGate:
         self.object_of_pair = np.asarray(object_of_pair, dtype=np.int64)
         self.frames = frames
         self.state = _GateState.empty(len(self.object_of_pair), n_objects, frames)
+        self._settings = frames.kernel_arguments()
+        self._arrays = self.state.arrays()
         self._out = np.zeros(len(self.object_of_pair), dtype=np.bool_)
         self.t = 0
 
     def update(
         self, decided: BoolArray | None, positions: FloatArray, valid: BoolArray
     ) -> BoolArray:
-        t, frames, s = self.t, self.frames, self.state
+        t, frames = self.t, self.frames
         _add_frame(
             t,
             np.ascontiguousarray(positions, dtype=np.float64),
             np.ascontiguousarray(valid, dtype=np.bool_),
-            frames.motion_window,
-            frames.motion_step_m,
-            s.positions,
-            s.valid,
-            s.last_moving,
+            self._settings,
+            self._arrays,
         )
         self.t += 1
         if decided is None:
@@ -353,16 +314,8 @@ class StillnessGate:
             t,
             True,
             self.object_of_pair,
-            frames.still_release,
-            frames.confirm_motion_m,
-            s.positions,
-            s.valid,
-            s.last_moving,
-            s.in_phase,
-            s.origin,
-            s.farthest,
-            s.held_by_other,
-            s.moved_on_object,
+            self._settings,
+            self._arrays,
             self._out,
         )
         return self._out.copy()

@@ -319,11 +319,14 @@ class RigidAttachmentTracker:
                 )
             self.run_start[restart] = stamp
             acc.reset(restart)
-        if inside.any():
-            units = unit_signal(signal)
-            aligned = np.where(self._flipped, -1.0, 1.0)[:, None] * units[:, 3:]
-            acc.add_masked(inside, units[:, :3], np.where(inside[:, None], aligned, 0.0))
-            self.last_in_run[inside] = stamp
+        rows = np.flatnonzero(inside)
+        if rows.size:
+            # Only the inside samples are summed (the offline sums add exact zeros for the
+            # others, which leave every sum's bits as they are).
+            units = unit_signal(signal[rows])
+            units[:, 3:] *= np.where(self._flipped[rows], -1.0, 1.0)[:, None]
+            acc.add_rows(rows, units[:, :3], units[:, 3:])
+            self.last_in_run[rows] = stamp
         started = change == PHASE_STARTS
         if started.any():
             acc.time_established[started] = self.run_start[started]

@@ -187,8 +187,9 @@ def _run_sums(
     needed: list[int],
 ) -> list[FloatArray]:
     """[count, sum p (3), sum |p|^2, sum q q^T (16)] over the run's inside frames up to each
-    frame of `needed`, added frame by frame in order as `ConstraintAccumulator.add_masked`
-    does (a frame outside adds zeros), so the numbers are the tracker's."""
+    frame of `needed`, added frame by frame in order as the tracker's
+    `ConstraintAccumulator.add_rows` does (a frame outside adds exact zeros here, nothing
+    there: the same bits), so the numbers are the tracker's."""
     carry = np.zeros(21)
     out = []
     at = 0

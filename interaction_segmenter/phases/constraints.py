@@ -98,21 +98,16 @@ class ConstraintAccumulator:
         self.time_established[established] = stamp
         return established, updated
 
-    def add_masked(
-        self, mask: BoolArray, relative_positions: FloatArray, unit_quaternions: FloatArray
+    def add_rows(
+        self, rows: np.ndarray, relative_positions: FloatArray, unit_quaternions: FloatArray
     ) -> None:
-        """Add one frame's samples of the pairs in `mask` (Q,) with masked sums over all pairs:
-        cheaper than `add`'s fancy indexing on a dozen pairs, for the per-frame hot loop of
-        `phases.attachment.RigidAttachmentTracker`. Quaternions must be unit and already on
-        one side (q ~ -q); samples outside the mask (possibly NaN) never enter.
-        Establishment times are the caller's."""
-        column = mask[:, None]
-        positions = np.where(column, relative_positions, 0.0)
-        quats = np.where(column, unit_quaternions, 0.0)
-        self.count += mask
-        self.sum_translation += positions
-        self.sum_squared_norm += np.einsum("ij,ij->i", positions, positions)
-        self.sum_outer += quats[:, :, None] * quats[:, None, :]
+        """Add one frame's samples (N, 3) / (N, 4) of the pairs `rows` (N distinct indices),
+        for the per-frame loop of `phases.attachment.RigidAttachmentTracker`. Quaternions must
+        be unit and already on one side (q ~ -q). Establishment times are the caller's."""
+        self.count[rows] += 1
+        self.sum_translation[rows] += relative_positions
+        self.sum_squared_norm[rows] += np.einsum("ij,ij->i", relative_positions, relative_positions)
+        self.sum_outer[rows] += unit_quaternions[:, :, None] * unit_quaternions[:, None, :]
 
     def add_recording(
         self,

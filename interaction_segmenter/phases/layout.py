@@ -89,6 +89,14 @@ class PairLayout:
             out[rows] = vote(states[fingers], rule, axis=1)
         return out
 
+    def hand_observed(self, pair_observed: BoolArray) -> BoolArray:
+        """(P, ...) -> (H, ...): a hand-object pair is observed when one of its finger pairs
+        is (one numpy call per finger count, not one per hand: this runs twice a frame)."""
+        out = np.zeros((len(self.hand_pairs), *pair_observed.shape[1:]), dtype=bool)
+        for rows, fingers in self._finger_groups:
+            out[rows] = pair_observed[fingers].any(axis=1)
+        return out
+
     def hand_probabilities(self, probabilities: FloatArray) -> FloatArray:
         out = np.zeros((len(self.hand_pairs), *probabilities.shape[1:]))
         for rows, fingers in self._finger_groups:

@@ -66,11 +66,7 @@ def hand_pair_specs(layout: PairLayout) -> list[PairSpec]:
 
 def hand_pairs_observed(layout: PairLayout, pair_observed: NDArray[np.bool_]) -> NDArray[np.bool_]:
     """(P, ...) -> (H, ...): a hand-object pair is observed when one of its finger pairs is."""
-    observed = np.zeros((len(layout.hand_pairs), *pair_observed.shape[1:]), dtype=bool)
-    for h in range(len(layout.hand_pairs)):
-        fingers = layout.hand_fingers[h, : layout.hand_finger_count[h]]
-        observed[h] = pair_observed[fingers].any(axis=0)
-    return observed
+    return layout.hand_observed(pair_observed)
 
 
 def _stamp_parts(stamps_s: NDArray[np.float64]) -> tuple[NDArray[np.int32], NDArray[np.uint32]]:
@@ -113,14 +109,16 @@ class PhaseArrayEncoder:
             if not (changed.reshape(count, width) - starts[:, None] == _ranges(width)).all():
                 raise RuntimeError(f"phase array layout: field {name} is not contiguous")
             self._offsets[name] = starts
-        # The byte columns of every field's occurrences, in the order `encode_many` lays the
-        # values out.
-        self._columns = np.concatenate(
-            [
-                (self._offsets[name][:, None] + _ranges(width)).ravel()
-                for name, (_, width, _) in marks.items()
-            ]
-        )
+        # Per field, the byte columns of its occurrences (occurrence-major), where
+        # `encode_many` writes the field's little-endian bytes.
+        self._columns = {
+            name: (self._offsets[name][:, None] + _ranges(width)).ravel()
+            for name, (_, width, _) in marks.items()
+        }
+        self._phase_columns = {  # (pairs, width): one row of byte columns per pair
+            name: self._columns[name].reshape(n, marks[name][1])
+            for name in ("phase_sec", "phase_nanosec")
+        }
 
     def _message(
         self,
@@ -200,18 +198,19 @@ class PhaseArrayEncoder:
         state_sec, state_nanosec = (
             (sec, nanosec) if state_stamps_s is None else _stamp_parts(state_stamps_s)
         )
-        fields = [  # the order of `marks` in __init__, as little-endian bytes per frame
-            _bytes(sec[:, None], "<i4"),
-            _bytes(nanosec[:, None], "<u4"),
-            _bytes(np.asarray(frame_indices)[:, None], "<u8"),
-            _bytes(np.broadcast_to(state_sec[:, None], (n_frames, n_pairs)), "<i4"),
-            _bytes(np.broadcast_to(state_nanosec[:, None], (n_frames, n_pairs)), "<u4"),
-            _bytes(active, "u1"),
-            _bytes(probability, "<f8"),
-            _bytes(observed, "u1"),
-        ]
         out = np.tile(self._template, (n_frames, 1))
-        out[:, self._columns] = np.concatenate(fields, axis=1)
+        columns = self._columns
+        out[:, columns["sec"]] = _bytes(sec[:, None], "<i4")
+        out[:, columns["nanosec"]] = _bytes(nanosec[:, None], "<u4")
+        out[:, columns["frame_index"]] = _bytes(np.asarray(frame_indices)[:, None], "<u8")
+        # Every phase of a frame has the same stamp: its bytes broadcast to every pair.
+        out[:, self._phase_columns["phase_sec"]] = _bytes(state_sec[:, None], "<i4")[:, None]
+        out[:, self._phase_columns["phase_nanosec"]] = _bytes(state_nanosec[:, None], "<u4")[
+            :, None
+        ]
+        out[:, columns["active"]] = _bytes(active, "u1")
+        out[:, columns["probability"]] = _bytes(probability, "<f8")
+        out[:, columns["observed"]] = _bytes(observed, "u1")
         return out
 
 

@@ -122,3 +122,25 @@ def test_an_empty_pair_list_encodes_like_rosbags() -> None:
         np.zeros((1, 0), bool),
     )
     assert bytes(rows[0]) == expected
+
+
+def test_hand_pairs_are_observed_when_one_of_their_finger_pairs_is() -> None:
+    """Against the definition, hand by hand, for hands of different finger counts."""
+    from interaction_segmenter.common.types import Scene
+    from interaction_segmenter.phases.layout import PairLayout
+    from interaction_segmenter.phases.messages import hand_pairs_observed
+
+    scene = Scene(
+        rate_hz=100.0,
+        pose_topic="/{body}",
+        hands={"left": ("l1", "l2"), "right": ("r1", "r2", "r3"), "one": ("o1",)},
+        objects=("cup", "box", "lid"),
+    )
+    layout = PairLayout.for_scene(scene)
+    pair_of = {name: p for p, name in enumerate(layout.names)}
+    observed = np.random.default_rng(3).random((len(layout.names), 40)) < 0.3
+    got = hand_pairs_observed(layout, observed)
+    for h, (hand, obj) in enumerate(layout.hand_pairs):
+        fingers = [pair_of[finger, obj] for finger in scene.hands[hand]]
+        np.testing.assert_array_equal(got[h], observed[fingers].any(axis=0))
+    assert got.any() and not got.all()

@@ -199,19 +199,26 @@ class PhaseArrayEncoder:
             (sec, nanosec) if state_stamps_s is None else _stamp_parts(state_stamps_s)
         )
         out = np.tile(self._template, (n_frames, 1))
-        columns = self._columns
-        out[:, columns["sec"]] = _bytes(sec[:, None], "<i4")
-        out[:, columns["nanosec"]] = _bytes(nanosec[:, None], "<u4")
-        out[:, columns["frame_index"]] = _bytes(np.asarray(frame_indices)[:, None], "<u8")
+        columns, phase_columns = self._columns, self._phase_columns
+        _put(out, columns["sec"], _bytes(sec[:, None], "<i4"))
+        _put(out, columns["nanosec"], _bytes(nanosec[:, None], "<u4"))
+        _put(out, columns["frame_index"], _bytes(np.asarray(frame_indices)[:, None], "<u8"))
         # Every phase of a frame has the same stamp: its bytes broadcast to every pair.
-        out[:, self._phase_columns["phase_sec"]] = _bytes(state_sec[:, None], "<i4")[:, None]
-        out[:, self._phase_columns["phase_nanosec"]] = _bytes(state_nanosec[:, None], "<u4")[
-            :, None
-        ]
-        out[:, columns["active"]] = _bytes(active, "u1")
-        out[:, columns["probability"]] = _bytes(probability, "<f8")
-        out[:, columns["observed"]] = _bytes(observed, "u1")
+        _put(out, phase_columns["phase_sec"], _bytes(state_sec[:, None], "<i4")[:, None])
+        _put(out, phase_columns["phase_nanosec"], _bytes(state_nanosec[:, None], "<u4")[:, None])
+        _put(out, columns["active"], _bytes(active, "u1"))
+        _put(out, columns["probability"], _bytes(probability, "<f8"))
+        _put(out, columns["observed"], _bytes(observed, "u1"))
         return out
+
+
+def _put(out: NDArray[np.uint8], columns: NDArray[np.intp], values: NDArray[np.uint8]) -> None:
+    """out[:, columns] = values; for one frame (the live node's case) on the row itself,
+    which numpy scatters three times faster than through a two-axis index."""
+    if out.shape[0] == 1:
+        out[0][columns] = values[0]
+    else:
+        out[:, columns] = values
 
 
 def _bytes(values: Any, dtype: str) -> NDArray[np.uint8]:

@@ -178,9 +178,10 @@ class InteractionTracker:
         objects = self.layout.object_pairs
         slot = self.frames % (self.lag + 1)
         self._ring_stamp[slot] = stamp
-        self._ring_position[slot] = self.features.last_relative_positions[objects]
-        self._ring_quaternion[slot] = self.features.last_relative_quaternions[objects]
-        self._ring_valid[slot] = self.features.last_pair_valid[objects]
+        if self.attachments is None:  # the constraints of the decided frame need its poses
+            self._ring_position[slot] = self.features.last_relative_positions[objects]
+            self._ring_quaternion[slot] = self.features.last_relative_quaternions[objects]
+            self._ring_valid[slot] = self.features.last_pair_valid[objects]
         if self.frames % self.model.decimation == 0:
             for kind, (pairs, weights, online) in enumerate(
                 zip(self._kind_pairs, self._weights, self._filters, strict=True)

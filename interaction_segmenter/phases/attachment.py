@@ -46,6 +46,8 @@ class AttachmentState:
     strikes: IntArray  # (Q,) consecutive seen frames outside the tolerance
     in_phase: BoolArray  # (Q,)
     total: FloatArray  # (Q, 3) sum of the run's relative positions
+    squared: FloatArray  # (Q,) sum of their squared norms
+    outer: FloatArray  # (Q, 4, 4) sum of q q^T of the run's unit quaternions (on one side)
     mean: FloatArray  # (Q, 4) the run's unit mean quaternion
     start_a: FloatArray  # (Q, 3) the bodies' positions at the run's first frame
     start_b: FloatArray  # (Q, 3)
@@ -58,6 +60,8 @@ class AttachmentState:
             strikes=np.zeros(n_pairs, dtype=np.int64),
             in_phase=np.zeros(n_pairs, dtype=np.bool_),
             total=np.zeros((n_pairs, 3)),
+            squared=np.zeros(n_pairs),
+            outer=np.zeros((n_pairs, 4, 4)),
             mean=np.tile([0.0, 0.0, 0.0, 1.0], (n_pairs, 1)),
             start_a=np.zeros((n_pairs, 3)),
             start_b=np.zeros((n_pairs, 3)),
@@ -71,6 +75,8 @@ class AttachmentState:
             self.strikes,
             self.in_phase,
             self.total,
+            self.squared,
+            self.outer,
             self.mean,
             self.start_a,
             self.start_b,
@@ -98,6 +104,34 @@ class AttachmentSettingsFrames:
 
 
 @compiled
+def _unit_quaternion(signal: FloatArray, quat: FloatArray) -> None:
+    """The unit quaternion (4,) of a relative pose signal [position, quaternion] (7,)."""
+    x, y, z, w = signal[3], signal[4], signal[5], signal[6]
+    norm = np.sqrt((x * x + z * z) + (y * y + w * w))
+    quat[0], quat[1], quat[2], quat[3] = x / norm, y / norm, z / norm, w / norm
+
+
+@compiled
+def _add_sample(
+    signal: FloatArray,
+    quat: FloatArray,
+    sign: float,
+    total: FloatArray,
+    squared: FloatArray,
+    outer: FloatArray,
+) -> None:
+    """A run's constraint sums (`ConstraintAccumulator`'s) take one inside sample: its relative
+    position into total (3,) and squared[0], sign * quat's outer product into outer (4, 4)."""
+    px, py, pz = signal[0], signal[1], signal[2]
+    for i in range(3):
+        total[i] += signal[i]
+    squared[0] += (px * px + pz * pz) + py * py
+    for i in range(4):
+        for j in range(4):
+            outer[i, j] += (sign * quat[i]) * (sign * quat[j])
+
+
+@compiled
 def _attachment_step(
     k: int,
     visible: bool,
@@ -111,15 +145,13 @@ def _attachment_step(
     positions (3,). Returns (a run restarted, the sample is inside the run, it was added
     flipped (q -> -q), the phase change: PHASE_STARTS, PHASE_ENDS or 0)."""
     tolerance_sq, cos_tolerance, patience, motion_sq = settings
-    count, strikes, in_phase, total, mean, start_a, start_b, quat = state
+    count, strikes, in_phase, total, squared, outer, mean, start_a, start_b, quat = state
     outside = False
     restart = False
     change = 0
     dot = 1.0
     if visible:
-        x, y, z, w = signal[3], signal[4], signal[5], signal[6]
-        norm = np.sqrt(x * x + y * y + z * z + w * w)
-        quat[0], quat[1], quat[2], quat[3] = x / norm, y / norm, z / norm, w / norm
+        _unit_quaternion(signal, quat)
         n = count[k]
         if n > 0:
             dx = signal[0] - total[k, 0] / n
@@ -141,6 +173,8 @@ def _attachment_step(
             in_phase[k] = False
             strikes[k] = 0
             count[k] = 0
+            squared[k] = 0.0
+            outer[k] = 0.0
             for i in range(3):
                 total[k, i] = 0.0
                 start_a[k, i] = position_a[i]
@@ -153,8 +187,7 @@ def _attachment_step(
         sign = -1.0 if dot < 0 else 1.0
         count[k] += 1
         n = count[k]
-        for i in range(3):
-            total[k, i] += signal[i]
+        _add_sample(signal, quat, sign, total[k], squared[k:], outer[k])
         for i in range(4):
             mean[k, i] = mean[k, i] * (n - 1) + sign * quat[i]
     else:
@@ -241,16 +274,36 @@ def track_pairs(
             phase_change[k, t] = change
 
 
-def unit_signal(signal: FloatArray) -> FloatArray:
-    """[position, unit quaternion] (..., 7) of [position, quaternion] (..., 7), for the
-    constraint sums: q / sqrt(q . q) with einsum, the same bits live and offline."""
-    out = np.empty_like(signal)
-    out[..., :3] = signal[..., :3]
-    quats = signal[..., 3:]
-    with np.errstate(invalid="ignore", divide="ignore"):
-        norms = np.sqrt(np.einsum("...i,...i->...", quats, quats))
-        np.divide(quats, norms[..., None], out=out[..., 3:])
-    return out
+@compiled
+def run_sums(
+    signal: FloatArray,
+    inside: BoolArray,
+    flipped: BoolArray,
+    first: int,
+    needed: IntArray,
+    out: FloatArray,
+) -> None:
+    """The constraint sums [count, sum p (3), sum |p|^2, sum q q^T (16)] (as the live tracker
+    adds them, `_add_sample`) of one pair's run from frame `first` over its inside frames
+    (signal (T, 7), inside and flipped (T,)) up to each frame of `needed` (increasing), into
+    out (len(needed), 21)."""
+    total = np.zeros(3)
+    squared = np.zeros(1)
+    outer = np.zeros((4, 4))
+    quat = np.zeros(4)
+    count = 0
+    at = 0
+    for frame in range(first, needed[needed.shape[0] - 1] + 1):
+        if inside[frame]:
+            count += 1
+            _unit_quaternion(signal[frame], quat)
+            _add_sample(signal[frame], quat, -1.0 if flipped[frame] else 1.0, total, squared, outer)
+        while at < needed.shape[0] and needed[at] == frame:
+            out[at, 0] = count
+            out[at, 1:4] = total
+            out[at, 4] = squared[0]
+            out[at, 5:] = outer.ravel()
+            at += 1
 
 
 class RigidAttachmentTracker:
@@ -273,6 +326,10 @@ class RigidAttachmentTracker:
         )
         self._arguments = self.settings.kernel_arguments()
         self.state = AttachmentState.empty(n_pairs)
+        # The step keeps each run's constraint sums: the accumulator reads them.
+        acc = self.accumulator
+        acc.count, acc.sum_translation = self.state.count, self.state.total
+        acc.sum_squared_norm, acc.sum_outer = self.state.squared, self.state.outer
         self.in_phase = self.state.in_phase  # a view of the state, updated by every frame
         self.run_start = np.full(n_pairs, np.nan)
         self.last_in_run = np.full(n_pairs, np.nan)
@@ -318,15 +375,9 @@ class RigidAttachmentTracker:
                     (float(self.run_start[pair]), float(self.last_in_run[pair]))
                 )
             self.run_start[restart] = stamp
-            acc.reset(restart)
-        rows = np.flatnonzero(inside)
-        if rows.size:
-            # Only the inside samples are summed (the offline sums add exact zeros for the
-            # others, which leave every sum's bits as they are).
-            units = unit_signal(signal[rows])
-            units[:, 3:] *= np.where(self._flipped[rows], -1.0, 1.0)[:, None]
-            acc.add_rows(rows, units[:, :3], units[:, 3:])
-            self.last_in_run[rows] = stamp
+            acc.time_established[restart] = np.nan
+        if inside.any():
+            self.last_in_run[inside] = stamp
         started = change == PHASE_STARTS
         if started.any():
             acc.time_established[started] = self.run_start[started]

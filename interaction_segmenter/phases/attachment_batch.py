@@ -24,14 +24,12 @@ from interaction_segmenter.phases.attachment import (
     PHASE_STARTS,
     AttachmentSettingsFrames,
     AttachmentState,
+    run_sums,
     track_pairs,
-    unit_signal,
 )
 from interaction_segmenter.phases.constraints import ConstraintAccumulator, assembly_order
 
 IntArray = NDArray[np.int64]
-
-_SUM_CHUNK = 8192  # frames per block of the in-order sums of the constraint snapshots
 
 
 @dataclass
@@ -187,36 +185,18 @@ def _run_sums(
     needed: list[int],
 ) -> list[FloatArray]:
     """[count, sum p (3), sum |p|^2, sum q q^T (16)] over the run's inside frames up to each
-    frame of `needed`, added frame by frame in order as the tracker's
-    `ConstraintAccumulator.add_rows` does (a frame outside adds exact zeros here, nothing
-    there: the same bits), so the numbers are the tracker's."""
-    carry = np.zeros(21)
-    out = []
-    at = 0
-    start = first
-    stop_all = needed[-1] + 1
-    while start < stop_all and at < len(needed):
-        stop = min(start + _SUM_CHUNK, stop_all)
-        inside = history.inside[pair, start:stop]
-        column = inside[:, None]
-        signal = unit_signal(history.signal[pair, start:stop])
-        positions = np.where(column, signal[:, :3], 0.0)
-        sign = np.where(history.flipped[pair, start:stop], -1.0, 1.0)[:, None]
-        units = signal[:, 3:]
-        quats = np.where(column, sign * units, 0.0)
-        block = np.empty((stop - start + 1, 21))
-        block[0] = carry
-        block[1:, 0] = inside
-        block[1:, 1:4] = positions
-        block[1:, 4] = np.einsum("ij,ij->i", positions, positions)
-        block[1:, 5:] = (quats[:, :, None] * quats[:, None, :]).reshape(-1, 16)
-        running = np.cumsum(block, axis=0)
-        while at < len(needed) and needed[at] < stop:
-            out.append(running[needed[at] - start + 1].copy())
-            at += 1
-        carry = running[-1]
-        start = stop
-    return out
+    frame of `needed`, added frame by frame by the tracker's own code (`run_sums`), so the
+    numbers are the tracker's."""
+    out = np.zeros((len(needed), 21))
+    run_sums(
+        history.signal[pair],
+        history.inside[pair],
+        history.flipped[pair],
+        first,
+        np.asarray(needed, dtype=np.int64),
+        out,
+    )
+    return list(out)
 
 
 def publication_updates(

@@ -80,7 +80,7 @@ from interaction_segmenter.common.health import (
     assess,
 )
 from interaction_segmenter.common.params import ParameterError
-from interaction_segmenter.common.stamps import NS_PER_S, stamp_seconds
+from interaction_segmenter.common.stamps import NS_PER_S
 from interaction_segmenter.io.cdr import DecodedPose
 from interaction_segmenter.io.scene import load_scene
 from interaction_segmenter.phases.constraint_messages import constraint_array_bytes
@@ -285,10 +285,13 @@ class InteractionNode(Node):
         try:
             yield arrival
         except Exception as error:
-            self.callback_errors += 1
-            self.get_logger().error(f"dropped {what()}: {error!r}"[:300], throttle_duration_sec=5.0)
+            self._callback_failed(what(), error)
         finally:
             self.callback_ms.append((time.perf_counter() - arrival) * 1e3)
+
+    def _callback_failed(self, what: str, error: Exception) -> None:
+        self.callback_errors += 1
+        self.get_logger().error(f"dropped {what}: {error!r}"[:300], throttle_duration_sec=5.0)
 
     @staticmethod
     def _sent_s(info: dict[str, Any]) -> float:
@@ -323,7 +326,11 @@ class InteractionNode(Node):
             self.on_one_pose(index, message, message_info)
 
     def on_one_pose(self, body_index: int, raw: bytes, info: dict[str, Any]) -> None:
-        with self._input_callback(lambda: f"a pose of {self.bodies[body_index]}") as arrival:
+        # `_input_callback`'s guard written out: this runs for every sample (7 680 a second
+        # at 32 bodies and 240 Hz), where a context manager's generator costs a few percent of
+        # a core.
+        arrival = time.perf_counter()
+        try:
             self.last_arrival[body_index] = time.monotonic()
             self.inputs.received(body_index, info.get("publication_sequence_number"))
             pose = self.decode_pose(raw)
@@ -331,6 +338,10 @@ class InteractionNode(Node):
                 self.undecodable[body_index] += 1
                 return
             self.on_sample(body_index, pose, arrival, info)
+        except Exception as error:
+            self._callback_failed(f"a pose of {self.bodies[body_index]}", error)
+        finally:
+            self.callback_ms.append((time.perf_counter() - arrival) * 1e3)
 
     def on_tf(self, message: Any, info: dict[str, Any]) -> None:
         """`tf2_msgs/TFMessage` input (scene `tf_topic`): each transform whose child frame is a
@@ -359,7 +370,9 @@ class InteractionNode(Node):
             if pose.nanosec >= NS_PER_S:  # not a valid builtin_interfaces/Time: as the reader
                 self.assembler.stats.dropped_invalid[body_index] += 1
                 return
-            stamp_s = float(stamp_seconds(pose.sec, pose.nanosec))
+            # `stamp_seconds` on Python numbers (the same IEEE operations), without numpy's
+            # per-call cost on a single sample.
+            stamp_s = float(pose.sec) + float(pose.nanosec) * 1e-9
         else:
             stamp_s = self.get_clock().now().nanoseconds * 1e-9
         frames = self.assembler.push(

@@ -98,21 +98,16 @@ class ConstraintAccumulator:
         self.time_established[established] = stamp
         return established, updated
 
-    def add_masked(
-        self, mask: BoolArray, relative_positions: FloatArray, unit_quaternions: FloatArray
+    def add_rows(
+        self, rows: np.ndarray, relative_positions: FloatArray, unit_quaternions: FloatArray
     ) -> None:
-        """Add one frame's samples of the pairs in `mask` (Q,) with masked sums over all pairs:
-        cheaper than `add`'s fancy indexing on a dozen pairs, for the per-frame hot loop of
-        `RigidAttachmentTracker`. Quaternions must be unit and already on one side (q ~ -q);
-        samples outside the mask (possibly NaN) never enter. Establishment times are the
-        caller's."""
-        column = mask[:, None]
-        positions = np.where(column, relative_positions, 0.0)
-        quats = np.where(column, unit_quaternions, 0.0)
-        self.count += mask
-        self.sum_translation += positions
-        self.sum_squared_norm += np.einsum("ij,ij->i", positions, positions)
-        self.sum_outer += quats[:, :, None] * quats[:, None, :]
+        """Add one frame's samples (N, 3) / (N, 4) of the pairs `rows` (N distinct indices),
+        for the per-frame loop of `phases.attachment.RigidAttachmentTracker`. Quaternions must
+        be unit and already on one side (q ~ -q). Establishment times are the caller's."""
+        self.count[rows] += 1
+        self.sum_translation[rows] += relative_positions
+        self.sum_squared_norm[rows] += np.einsum("ij,ij->i", relative_positions, relative_positions)
+        self.sum_outer[rows] += unit_quaternions[:, :, None] * unit_quaternions[:, None, :]
 
     def add_recording(
         self,
@@ -187,148 +182,3 @@ def assembly_order(
     rank = {name: index for index, name in enumerate(objects)}
     involved = [name for name in objects if np.isfinite(earliest[name])]
     return sorted(involved, key=lambda name: (earliest[name], rank[name]))
-
-
-class RigidAttachmentTracker:
-    """Object-object phases from the forward-window cue, causally and with retroactive starts.
-
-    Two attached parts keep their relative pose from the attachment on: the relative pose over
-    the window [s, now] is constant. Per pair this keeps the run since the last time the
-    relative pose left the run's mean by more than `position_tolerance_m` / `angle_tolerance_rad`
-    for `patience` consecutive seen frames (out-of-tolerance samples are not averaged in). A run
-    becomes a phase, starting at its first frame s, once the pair has *moved together*: either
-    body displaced by more than `joint_motion_m` since s while the run held. Resting side by
-    side is therefore never a phase; a part placed on the assembly is one from its placement as
-    soon as the assembly moves (a carry, a hand-over, the final inspection). A phase ends when
-    its run breaks (a part taken off). All pairs are vectorised; O(1) per frame. The running
-    sums of each run are the constraint's statistics (as in `ConstraintAccumulator`).
-    """
-
-    def __init__(
-        self,
-        parents: Sequence[str],
-        children: Sequence[str],
-        position_tolerance_m: float = 0.004,
-        angle_tolerance_rad: float = 0.05,
-        patience: int = 3,
-        joint_motion_m: float = 0.03,
-    ):
-        self.accumulator = ConstraintAccumulator(parents, children)
-        n_pairs = len(self.accumulator.parents)
-        self.position_tolerance_m = position_tolerance_m
-        self.angle_tolerance_rad = angle_tolerance_rad
-        self.patience = patience
-        self.joint_motion_m = joint_motion_m
-        self._position_tolerance_sq = position_tolerance_m**2
-        self._cos_half_tolerance = float(np.cos(angle_tolerance_rad / 2.0))  # angle > tol
-        self._joint_motion_sq = joint_motion_m**2
-        self.run_start = np.full(n_pairs, np.nan)
-        self.last_in_run = np.full(n_pairs, np.nan)
-        self.strikes = np.zeros(n_pairs, dtype=np.int64)
-        self.start_a = np.zeros((n_pairs, 3))
-        self.start_b = np.zeros((n_pairs, 3))
-        self.mean_quaternion = np.tile([0.0, 0.0, 0.0, 1.0], (n_pairs, 1))
-        self.in_phase = np.zeros(n_pairs, dtype=bool)
-        self.intervals: list[list[tuple[float, float]]] = [[] for _ in range(n_pairs)]
-        self.first_phase = np.full(n_pairs, np.nan)
-
-    def update(
-        self,
-        seen: BoolArray,
-        relative_positions: FloatArray,
-        relative_quaternions: FloatArray,
-        positions_a: FloatArray,
-        positions_b: FloatArray,
-        stamp: float,
-    ) -> tuple[BoolArray, BoolArray]:
-        """One frame; returns (phases started this frame, pairs whose run got a sample)."""
-        # Runs once per frame over a whole recording offline, so it is written for few array
-        # operations: tests in squared distances and cosines (no sqrt / arccos), row dot
-        # products as single einsum calls, and the rarely needed parts (restarts, ends of
-        # phases, starts) only when some pair needs them.
-        acc = self.accumulator
-        rows = "ij,ij->i"
-        quats = (
-            relative_quaternions
-            / np.sqrt(np.einsum(rows, relative_quaternions, relative_quaternions))[:, None]
-        )
-        has_run = acc.count > 0
-        offset = relative_positions - acc.sum_translation / np.maximum(acc.count, 1)[:, None]
-        dots = np.einsum(rows, quats, self.mean_quaternion)
-        outside = (
-            seen
-            & has_run
-            & (
-                (np.einsum(rows, offset, offset) > self._position_tolerance_sq)
-                | (np.abs(dots) < self._cos_half_tolerance)
-            )
-        )
-        self.strikes = np.where(outside, self.strikes + 1, np.where(seen, 0, self.strikes))
-        restart = seen & (~has_run | (self.strikes >= self.patience))
-        if restart.any():
-            self._restart(restart, quats, positions_a, positions_b, stamp)
-            dots[restart] = 1.0  # the run's mean is now this very sample
-        inside = seen & ~outside
-        # Masked sums over all pairs (cheaper than fancy indexing on a dozen pairs); np.where,
-        # not a 0/1 weight, so that the samples of unseen pairs (possibly NaN) never enter.
-        # Samples are kept on the run mean's side (q and -q are one rotation) before summing;
-        # pairs without a sample add the mean itself, which renormalises to the mean again.
-        inside_column = inside[:, None]
-        aligned = np.where(inside_column, np.where(dots < 0, -1.0, 1.0)[:, None] * quats, 0.0)
-        acc.add_masked(inside, relative_positions, aligned)
-        summed = self.mean_quaternion * np.where(inside, acc.count - 1, 1)[:, None]
-        summed += np.where(inside_column, aligned, self.mean_quaternion)
-        self.mean_quaternion = summed / np.sqrt(np.einsum(rows, summed, summed))[:, None]
-        self.last_in_run = np.where(inside, stamp, self.last_in_run)
-        waiting = inside & ~self.in_phase
-        if not waiting.any():
-            return waiting, inside & self.in_phase
-        moved_a = positions_a - self.start_a
-        moved_b = positions_b - self.start_b
-        limit = self._joint_motion_sq
-        started = waiting & (
-            (np.einsum(rows, moved_a, moved_a) > limit)
-            | (np.einsum(rows, moved_b, moved_b) > limit)
-        )
-        if started.any():
-            self.in_phase |= started
-            acc.time_established[started] = self.run_start[started]
-            first = started & np.isnan(self.first_phase)
-            self.first_phase[first] = self.run_start[first]
-        return started, inside & self.in_phase
-
-    def _restart(
-        self,
-        restart: BoolArray,
-        quats: FloatArray,
-        positions_a: FloatArray,
-        positions_b: FloatArray,
-        stamp: float,
-    ) -> None:
-        """Begin a new run at this frame for the pairs in `restart`."""
-        acc = self.accumulator
-        # A phase whose run breaks ends at the run's last in-tolerance frame.
-        for pair in np.flatnonzero(restart & self.in_phase):
-            self.intervals[pair].append(
-                (float(self.run_start[pair]), float(self.last_in_run[pair]))
-            )
-        self.in_phase[restart] = False
-        self.strikes[restart] = 0
-        self.run_start[restart] = stamp
-        self.start_a[restart] = positions_a[restart]
-        self.start_b[restart] = positions_b[restart]
-        acc.reset(restart)
-        self.mean_quaternion[restart] = quats[restart]
-
-    def phase_intervals(self, pair: int) -> list[tuple[float, float]]:
-        """Finished phases plus the ongoing one (ending at its last in-tolerance frame)."""
-        out = list(self.intervals[pair])
-        if self.in_phase[pair]:
-            out.append((float(self.run_start[pair]), float(self.last_in_run[pair])))
-        return out
-
-    def estimates(self) -> list[ConstraintEstimate]:
-        """Constraints of the pairs in a phase now, in order of establishment."""
-        current = np.flatnonzero(self.in_phase)
-        order = current[np.argsort(self.run_start[current], kind="stable")]
-        return [self.accumulator.estimate(int(pair)) for pair in order]

@@ -21,6 +21,9 @@ action_node:
     idle_flush: 1.0
     # Input QoS: best_effort (sensor data; most drivers) or reliable.
     reliability: best_effort
+    # reliable: the depth of the input queues. A node that falls behind loses what overflows
+    # them; a deeper queue loses nothing, but its backlog is old data.
+    reliable_queue_depth: 100
     # Time of a sample: the header stamp ("header") or its arrival time ("receive").
     stamp_source: header
     # Seconds between /diagnostics reports.

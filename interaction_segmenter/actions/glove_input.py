@@ -12,7 +12,9 @@
   the first second have, a change confirmed by 30 messages in a row switches it (rows are summed,
   so offline zero-padding and a live sum agree).
 
-Every sample not used is counted by cause in ``dropped``.
+Every sample not used is counted by cause in ``dropped``; ``handed`` counts the samples given
+to the features and ``held`` the ones the gates hold back now, so that every sample offered is
+one of the three (`counts`).
 """
 
 from __future__ import annotations
@@ -46,6 +48,7 @@ class GloveInput:
         self.features = FeatureStream(objects, max_gap)
         self.max_jump_s = max_jump_s
         self.dropped: Counter[str] = Counter()
+        self.handed: Counter[str] = Counter()  # "glove", "poses": given to the features
         self.glove_jumps = 0
         self.pose_jumps = 0
         self._glove_gate: StampGate[GloveSample] = StampGate(max_jump_s)
@@ -55,6 +58,21 @@ class GloveInput:
     @property
     def total_dropped(self) -> int:
         return sum(self.dropped.values()) + self.features.dropped
+
+    @property
+    def held(self) -> int:
+        """Samples the stamp and layout gates hold back now (neither used nor dropped yet)."""
+        return self._glove_gate.held + self._pose_gate.held + self._layout.held
+
+    def counts(self) -> Counter[str]:
+        """Every sample offered so far by what became of it: ``handed_glove`` and
+        ``handed_poses`` (of which the features dropped ``dropped_out_of_order_or_invalid``),
+        ``dropped_<cause>`` of the gates; with `held`, they add up to the samples offered."""
+        counts = Counter({f"dropped_{cause}": n for cause, n in self.dropped.items()})
+        counts["dropped_out_of_order_or_invalid"] = self.features.dropped
+        counts["handed_glove"] = self.handed["glove"]
+        counts["handed_poses"] = self.handed["poses"]
+        return counts
 
     def push_glove(
         self, stamp: float, names: Sequence[str], angles: np.ndarray
@@ -84,6 +102,7 @@ class GloveInput:
         decided = self._layout.offer(sample[0], sample[2], sample)
         self.dropped["layout"] += len(decided.dropped)
         for stamp, values, _ in decided.accepted:
+            self.handed["glove"] += 1
             self.features.push_glove(stamp, values)
 
     def push_pose(self, body: int, stamp: float, position: np.ndarray) -> None:
@@ -94,11 +113,13 @@ class GloveInput:
         verdict = self._pose_gate.offer(stamp, (body, stamp, values))
         self.dropped["stamp_outlier"] += len(verdict.dropped)
         if verdict.kind == "accept":
+            self.handed["poses"] += 1
             self.features.push_pose(body, stamp, values)
         elif verdict.kind == "jump":
             self.pose_jumps += 1
             self.features.reset_poses()
             for held_body, held_stamp, held_values in verdict.segment:
+                self.handed["poses"] += 1
                 self.features.push_pose(held_body, held_stamp, held_values)
 
     def pop_ready(self) -> ActionFeatures:
@@ -111,5 +132,6 @@ class GloveInput:
         end = self._layout.flush()
         self.dropped["layout"] += len(end.dropped)
         for stamp, values, _ in end.accepted:
+            self.handed["glove"] += 1
             self.features.push_glove(stamp, values)
         return concatenate([self.features.pop_ready(), self.features.flush()])

@@ -16,14 +16,16 @@ a recording). A jump back of the clock (a looped replay) starts afresh. The inpu
 bag reader's gates (`actions.glove_input`: a stamp gate for the glove, one for the poses, and
 the glove layout decided by a vote over the first second), so one bad stamp or a changed joint
 count never stops the output and live and offline use the same samples. A bad message is
-dropped and counted by cause; it never stops the node.
+dropped and counted by cause; it never stops the node. Every message received is accounted
+for in /diagnostics: ``received_glove`` + ``received_poses`` = ``samples_accepted`` + the
+``dropped_*`` causes + ``held`` (by the gates, not yet decided) + ``callback_errors``.
 """
 
 from __future__ import annotations
 
 import sys
 import time
-from collections import deque
+from collections import Counter, deque
 from collections.abc import Sequence
 from functools import partial
 from typing import Any
@@ -31,7 +33,7 @@ from typing import Any
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from interaction_segmenter_msgs.msg import ActionSegment, ActionSegmentArray
-from rclpy.clock import JumpThreshold, TimeJump
+from rclpy.clock import Clock, ClockType, JumpThreshold, TimeJump
 from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
@@ -64,7 +66,9 @@ class ActionNode(Node):
         self.bodies = glove_bodies(self.scene)
         model_file = self.config["model_file"] or str(paths.config_path("default_clm_model.json"))
         self.model = load_model(model_file)
-        self.dropped = 0
+        self.received: Counter[str] = Counter()  # "glove", "poses"
+        # Counts of the inputs before the last reset, and drops before the inputs' gates.
+        self.carried: Counter[str] = Counter()
         self.callback_errors = 0
         self.updates_ms: deque[float] = deque(maxlen=WINDOW)
         self.frames = 0
@@ -79,7 +83,9 @@ class ActionNode(Node):
         qos = (
             qos_profile_sensor_data
             if self.config["reliability"] == "best_effort"
-            else QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+            else QoSProfile(
+                depth=self.config["reliable_queue_depth"], reliability=ReliabilityPolicy.RELIABLE
+            )
         )
         self.create_subscription(JointState, self.bodies.joint_state_topic, self.on_glove, qos)
         self.decode_pose = pose_decoder(self.scene, lambda: self.get_clock().now().nanoseconds)
@@ -91,9 +97,14 @@ class ActionNode(Node):
                 qos,
                 raw=True,
             )
-        self.create_timer(self.config["diagnostics_period"], self.publish_diagnostics)
+        # Steady clock, not /clock: a replay that stops or dies must still be reported, and
+        # flushed (idle_flush counts wall seconds).
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(self.config["diagnostics_period"], self.publish_diagnostics, clock=steady)
         if self.config["idle_flush"] > 0:
-            self.create_timer(min(0.25, self.config["idle_flush"]), self.flush_if_idle)
+            self.create_timer(
+                min(0.25, self.config["idle_flush"]), self.flush_if_idle, clock=steady
+            )
         self._jump = self.get_clock().create_jump_callback(
             JumpThreshold(min_forward=None, min_backward=Duration(seconds=-1.0)),
             post_callback=self._on_time_jump,
@@ -106,8 +117,9 @@ class ActionNode(Node):
 
     def reset(self) -> None:
         previous: GloveInput | None = getattr(self, "inputs", None)
-        if previous is not None:  # the drops so far stay counted
-            self.dropped += previous.total_dropped
+        if previous is not None:  # the counts so far stay; what the gates held is given up
+            self.carried.update(previous.counts())
+            self.carried["dropped_on_reset"] += previous.held
         self.inputs = GloveInput(self.bodies.objects, self.config["max_gap"])
         self.restart_segmenter()
 
@@ -129,6 +141,7 @@ class ActionNode(Node):
     # --- input ---------------------------------------------------------------------
 
     def on_glove(self, msg: JointState) -> None:
+        self.received["glove"] += 1
         try:
             if self.reset_pending:
                 self.reset_pending = False
@@ -136,7 +149,7 @@ class ActionNode(Node):
                 self.reset()
             stamp = self._stamp(msg.header.stamp.sec, msg.header.stamp.nanosec)
             if stamp is None:
-                self.dropped += 1
+                self.carried["dropped_bad_stamp"] += 1
                 return
             tail = self.inputs.push_glove(stamp, msg.name, np.asarray(msg.position, dtype=float))
             if tail is not None:  # the glove clock jumped: finish the old stream, start afresh
@@ -150,11 +163,15 @@ class ActionNode(Node):
             self.get_logger().error(f"dropped a glove message: {error!r}", throttle_duration_sec=5)
 
     def on_pose(self, body: int, raw: bytes) -> None:
+        self.received["poses"] += 1
         try:
             pose = self.decode_pose(raw)
-            stamp = None if pose is None else self._stamp(pose.sec, pose.nanosec)
-            if pose is None or stamp is None:  # not a pose message, or a bad stamp
-                self.dropped += 1
+            if pose is None:  # not a pose message
+                self.carried["dropped_undecodable"] += 1
+                return
+            stamp = self._stamp(pose.sec, pose.nanosec)
+            if stamp is None:
+                self.carried["dropped_bad_stamp"] += 1
                 return
             self.inputs.push_pose(body, stamp, np.asarray(pose.position, dtype=float))
         except Exception as error:
@@ -200,12 +217,20 @@ class ActionNode(Node):
     # --- health -------------------------------------------------------------------
 
     def publish_diagnostics(self) -> None:
-        dropped = self.dropped + self.inputs.total_dropped
+        counts = Counter(self.carried)
+        counts.update(self.inputs.counts())
+        causes = {k: n for k, n in sorted(counts.items()) if k.startswith("dropped_")}
+        dropped = sum(causes.values())
+        handed = counts["handed_glove"] + counts["handed_poses"]
+        accepted = handed - counts["dropped_out_of_order_or_invalid"]
         values = {
             "frames": str(self.frames),
+            "received_glove": str(self.received["glove"]),
+            "received_poses": str(self.received["poses"]),
+            "samples_accepted": str(accepted),
+            "held": str(self.inputs.held),
             "dropped": str(dropped),
-            **{f"dropped_{cause}": str(n) for cause, n in sorted(self.inputs.dropped.items())},
-            "dropped_out_of_order_or_invalid": str(self.inputs.features.dropped),
+            **{cause: str(n) for cause, n in causes.items()},
             "glove_stamp_jumps": str(self.inputs.glove_jumps),
             "pose_stamp_jumps": str(self.inputs.pose_jumps),
             "callback_errors": str(self.callback_errors),

@@ -31,6 +31,13 @@ PARAMETERS = (
         at_least(0.0),
     ),
     Param("reliability", "best_effort", "input QoS", one_of("best_effort", "reliable")),
+    Param(
+        "reliable_queue_depth",
+        100,
+        "reliability reliable: the input queues' depth (a deeper queue loses nothing to a "
+        "node that falls behind, but its backlog is old data); [1, 100000]",
+        lambda v: None if 1 <= v <= 100_000 else "must be in [1, 100000]",
+    ),
     Param("stamp_source", "header", "sample time", one_of("header", "receive")),
     Param("diagnostics_period", 1.0, "s between /diagnostics reports", positive),
 )

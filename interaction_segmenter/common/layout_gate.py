@@ -51,6 +51,11 @@ class LayoutGate(Generic[Item]):
         self._other: list[Item] = []
         self._other_layout: Hashable | None = None
 
+    @property
+    def held(self) -> int:
+        """Items held back now (the open vote, or a layout change not yet confirmed)."""
+        return len(self._votes) + len(self._other)
+
     def offer(self, stamp: float, layout: Hashable, item: Item) -> LayoutVerdict[Item]:
         if self.layout is None:
             if self._first_stamp is None:

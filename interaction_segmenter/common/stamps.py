@@ -98,6 +98,11 @@ class StampGate(Generic[Item]):
         self.last_jump: tuple[float, float, float | None] | None = None
         self._held: list[tuple[float, Item]] = []
 
+    @property
+    def held(self) -> int:
+        """Items held back now (outliers, or the start of a jump not yet confirmed)."""
+        return len(self._held)
+
     def _coherent(self, stamp: float, received: float | None) -> bool:
         assert self.newest is not None
         step = stamp - self.newest

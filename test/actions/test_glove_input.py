@@ -59,7 +59,9 @@ def _live(bag: Path) -> tuple[ActionFeatures, GloveInput]:
     index = {SCENE.topic_of(b): i for i, b in enumerate([bodies.hand, *bodies.objects])}
     inputs = GloveInput(bodies.objects)
     blocks = []
+    offered = 0
     for topic, _, message in bag_messages(bag):
+        offered += topic == bodies.joint_state_topic or topic in index
         stamp = message.header.stamp.sec + message.header.stamp.nanosec * 1e-9
         if topic == bodies.joint_state_topic:
             tail = inputs.push_glove(stamp, list(message.name), np.asarray(message.position))
@@ -70,6 +72,12 @@ def _live(bag: Path) -> tuple[ActionFeatures, GloveInput]:
             p = message.pose.position
             inputs.push_pose(index[topic], stamp, np.array([p.x, p.y, p.z]))
     blocks.append(inputs.flush())
+    # Every sample offered was given to the features, dropped by cause, or is still held.
+    counts = inputs.counts()
+    handed = counts["handed_glove"] + counts["handed_poses"]
+    gate_drops = sum(v for k, v in counts.items() if k.startswith("dropped_"))
+    gate_drops -= counts["dropped_out_of_order_or_invalid"]  # those were handed first
+    assert offered == handed + gate_drops + inputs.held
     return concatenate(blocks), inputs
 
 

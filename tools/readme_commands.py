@@ -12,7 +12,9 @@ tests cover them). ``make``, ``colcon``, ``ros2`` and ``pip`` lines are for othe
 Inputs the README assumes a user has are made first, in the scratch copy: ``corpus/`` (two
 shipped assembly bags with scenes and labels beside them, the layout `simulate` writes) and
 ``take.csv`` (a Motive CSV export, format 1.24 layout, of ``bags/assembly_s5_brisk`` whose
-``base_plate`` is called "Base Plate", as a Motive asset name would be).
+``base_plate`` is called "Base Plate", as a Motive asset name would be), and ``glove_take.csv``
+with ``glove.csv`` (the hand and objects of ``bags/glove_s2`` as a Motive CSV, its glove
+joint angles as a CSV: `support.mocap_exports.write_glove_take`).
 
 Checks: exit status 0, its ``--out`` exists afterwards, and so does every ``out/...`` path
 named in the comment lines after the command (``#  out/demo/results.json ...``; later names of
@@ -111,7 +113,7 @@ def _prepare(root: Path) -> None:
             shutil.copy(REPO / "bags" / f"{name}{suffix}", corpus / f"{name}{suffix}")
     sys.path.insert(0, str(REPO / "test"))
     sys.path.insert(0, str(REPO))
-    from support.mocap_exports import write_motive_csv
+    from support.mocap_exports import write_glove_take, write_motive_csv
 
     from interaction_segmenter.io.bag_reader import read_tracks
     from interaction_segmenter.io.scene import load_scene
@@ -128,6 +130,10 @@ def _prepare(root: Path) -> None:
         tracks.valid,
         rate_hz=120.0,
         version="1.24",
+    )
+    glove = REPO / "bags" / "glove_s2"
+    write_glove_take(
+        glove, glove.with_suffix(".scene.yaml"), root / "glove_take.csv", root / "glove.csv"
     )
 
 

@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
-from support.mocap_exports import write_c3d_markers, write_motive_csv
+from support.mocap_exports import write_c3d_markers, write_glove_take, write_motive_csv
 
 from interaction_segmenter.cli import main
 from interaction_segmenter.common import paths
@@ -98,3 +98,40 @@ def test_c3d_import_of_marker_clusters_then_analyze(tmp_path: Path, original: di
     # and the positions float32 mm: the same phases, their ends within 0.25 s (the finger
     # phases' timing spread against the labels is 0.23 s on this bag).
     _assert_same_phases(found, original, tolerance_s=0.25)
+
+
+GLOVE = paths.bags_dir() / "glove_s2"
+
+
+def _segments(out: Path) -> tuple[np.ndarray, list[str]]:
+    data = json.loads((out / "segments.json").read_text())
+    return np.asarray(data["times"]), data["labels"]
+
+
+def test_motive_csv_with_a_glove_csv_import_then_segment(tmp_path: Path, capsys) -> None:
+    """A mocap export holds no glove stream: `import --glove` adds one from the glove's CSV,
+    and `segment` on the result finds the actions it finds on the original bag."""
+    scene_file = GLOVE.with_suffix(".scene.yaml")
+    take, glove_csv = tmp_path / "take.csv", tmp_path / "glove.csv"
+    start = write_glove_take(GLOVE, scene_file, take, glove_csv)
+    glove_samples = len(glove_csv.read_text().splitlines()) - 1
+    bag = tmp_path / "take"
+    args = ["import", str(take), "--out", str(bag), "--glove", str(glove_csv)]
+    assert main([*args, "--start-time", repr(start)]) == 2  # which body wears it?
+    assert "--glove needs --glove-body" in capsys.readouterr().err
+    assert main([*args, "--glove-body", "hand", "--start-time", repr(start)]) == 0
+    assert f"{glove_samples} samples of 22 joints" in capsys.readouterr().out
+    assert load_scene(tmp_path / "take.scene.yaml") == load_scene(scene_file)
+    labels = GLOVE.with_suffix(".labels.json")
+    found, truth = tmp_path / "imported", tmp_path / "original"
+    for source, out in ((bag, found), (GLOVE, truth)):
+        segment = ["segment", "--bag", str(source), "--labels", str(labels), "--out", str(out)]
+        assert main([*segment, "--scene", str(tmp_path / "take.scene.yaml")]) == 0
+    times, ours = _segments(found)
+    truth_times, theirs = _segments(truth)
+    np.testing.assert_allclose(times, truth_times, atol=1e-6)  # the glove clock, kept
+    # The poses went through a 30 Hz frame clock and Motive's mm: the actions may differ at
+    # a boundary frame or two, not more.
+    agree = np.mean(np.asarray(ours) == np.asarray(theirs))
+    assert agree >= 0.98, agree
+    print(f"imported take: {agree:.4f} of the glove frames have the original's action")

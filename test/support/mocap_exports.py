@@ -7,6 +7,8 @@
   asked; a gap is an empty cell.
 * `write_c3d_markers`: a C3D written with ezc3d's writer (another library than the `c3d`
   package the import reads with): markers in mm, a gap is an invalid point (residual -1).
+* `write_glove_take`: a glove recording as a lab holds it: the tracked bodies as a Motive CSV
+  and the glove's joint angles as a CSV written with the csv module (as a spreadsheet would).
 """
 
 from __future__ import annotations
@@ -112,3 +114,42 @@ def write_c3d_markers(path: Path, labels: list[str], points_m: np.ndarray, rate_
     data[:3] = np.transpose(points_m * 1000.0, (2, 1, 0))  # NaN: ezc3d marks the point invalid
     c3d_file["data"]["points"] = data
     c3d_file.write(str(path))
+
+
+def write_glove_take(bag: Path, scene_file: Path, take_csv: Path, glove_csv: Path) -> float:
+    """The poses of a glove bag's hand and objects as a Motive CSV (1.24) and its JointState
+    stream as a glove CSV (time since the take's first frame); returns that first frame's
+    stamp (the `--start-time` that keeps the bag's clock)."""
+    import csv
+    import dataclasses
+
+    from interaction_segmenter.io.bag_reader import read_recording, read_tracks
+    from interaction_segmenter.io.scene import load_scene
+
+    scene = load_scene(scene_file)
+    tracked = dataclasses.replace(
+        scene,
+        objects=(str(scene.glove_body), *scene.objects),
+        glove_body=None,
+        joint_state_topic=None,
+    )
+    tracks, _ = read_tracks(bag, tracked)
+    write_motive_csv(
+        take_csv,
+        list(tracks.bodies),
+        tracks.times,
+        tracks.positions,
+        tracks.quaternions,
+        tracks.valid,
+        rate_hz=scene.rate_hz,
+        version="1.24",
+    )
+    recording, _ = read_recording(bag, scene, warn=False)
+    glove = recording.streams[str(scene.joint_state_topic)]
+    start = float(tracks.times[0])
+    with glove_csv.open("w", newline="") as stream:
+        writer = csv.writer(stream)
+        writer.writerow(["time", *glove.names])
+        for stamp, row in zip(glove.stamps, glove.values, strict=True):
+            writer.writerow([repr(float(stamp) - start), *(repr(float(v)) for v in row)])
+    return start

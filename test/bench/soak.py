@@ -291,7 +291,15 @@ def accounting(graph: Graph, values: dict[str, str], delivered: Counter[str]) ->
         parts = {k: _int(values, k) for k in CONTROLLER_CAUSES}
         extra = {"pose_reanchored (within poses)": _int(values, "pose_reanchored")}
     unaccounted = received - sum(parts.values())
-    return {"received": received, "parts": parts, "unaccounted": unaccounted, **extra}
+    sent = _int(values, "samples_sent") if graph.name == "interaction" else sum(delivered.values())
+    passes = round(sent / graph.data.messages, 2)
+    return {
+        "received": received,
+        "parts": parts,
+        "unaccounted": unaccounted,
+        "passes": passes,
+        **extra,
+    }
 
 
 def settle(graph_list: list[Graph], timeout_s: float = 40.0) -> None:

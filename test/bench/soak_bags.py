@@ -46,11 +46,13 @@ class SoakBag:
     bag: Path
     scene: Path
     injected: Counter[str]  # per pass of the bag
+    messages: int  # input messages per pass
     controller: Path | None = None
 
 
-def rewrite(clean: Path, out: Path, fault: Fault, keep: Callable[[str], bool] = bool) -> None:
-    """Copy `clean` into `out` through `fault`, keeping the topics `keep` accepts."""
+def rewrite(clean: Path, out: Path, fault: Fault, keep: Callable[[str], bool] = bool) -> int:
+    """Copy `clean` into `out` through `fault`, keeping the topics `keep` accepts; the number
+    of messages written."""
     store = project_typestore()
     with Reader(clean) as reader, Writer(out, version=9) as writer:
         connections = {
@@ -76,6 +78,7 @@ def rewrite(clean: Path, out: Path, fault: Fault, keep: Callable[[str], bool] = 
             index[connection.topic] += 1
         for at, connection_id, raw in sorted(rows, key=lambda r: r[0]):
             writer.write(connections[connection_id], at, raw)
+    return len(rows)
 
 
 def _every(index: int, every: int, kinds: tuple[str, ...]) -> str | None:
@@ -113,10 +116,10 @@ def interaction_bag(folder: Path, bodies: int = 32, seconds: float = 60.0) -> So
         return [(ns, message)]
 
     out = folder / "interaction"
-    rewrite(clean, out, fault)
+    messages = rewrite(clean, out, fault)
     add_markers(out)
     injected["stamp_jump_back_30s"] = 1
-    return SoakBag(out, scene_file, injected)
+    return SoakBag(out, scene_file, injected, messages)
 
 
 def glove_bag(folder: Path, seed: int = 5) -> SoakBag:
@@ -167,10 +170,10 @@ def glove_bag(folder: Path, seed: int = 5) -> SoakBag:
         return [(ns, message)]
 
     out = folder / "glove"
-    rewrite(files.bag, out, fault)
+    messages = rewrite(files.bag, out, fault)
     add_markers(out)
     injected["stamp_jump_back_10s"] = 1
-    return SoakBag(out, files.scene, injected)
+    return SoakBag(out, files.scene, injected, messages)
 
 
 def controller_bag(folder: Path, seed: int = 31, n_learn: int = 4) -> SoakBag:
@@ -248,10 +251,10 @@ def controller_bag(folder: Path, seed: int = 31, n_learn: int = 4) -> SoakBag:
 
     keep = {ee_topic, wrench_topic, scene.tactile_topic}
     out = folder / "controller"
-    rewrite(clean, out, fault, keep=lambda topic: topic in keep)
+    messages = rewrite(clean, out, fault, keep=lambda topic: topic in keep)
     add_markers(out, silence_after_s=6.0)
     injected["silence_6s"] = 1
-    return SoakBag(out, scene_file, injected, controller)
+    return SoakBag(out, scene_file, injected, messages, controller)
 
 
 def _without_objects(demonstration: Any) -> Any:

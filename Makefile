@@ -45,7 +45,8 @@ bench: $(STAMP)
 	$(PY) -m pip install --quiet python-crfsuite==0.9.12 tslearn==0.10.0
 	$(PY) -m pytest test/bench -s -p no:cacheprovider -o addopts="--import-mode=importlib"
 
-# The long run with injected faults (15 min; SOAK_MINUTES=2 for a short one): not in make test.
+# The three live nodes at once with injected faults (15 min; SOAK_MINUTES=2 for a short one);
+# its 30 s form (test/ros/test_soak.py) is part of make test.
 SOAK_MINUTES ?= 15
 soak: $(STAMP)
 	$(PY) test/bench/soak.py --minutes $(SOAK_MINUTES)

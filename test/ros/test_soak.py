@@ -9,7 +9,9 @@ from pathlib import Path
 import pytest
 from bench.soak import run_soak
 
-pytestmark = [pytest.mark.ros, pytest.mark.slow]
+# Three nodes, their numba caches cold on a fresh clone, on a loaded machine: more than the
+# suite's 300 s per test may pass (about 100-140 s at load 6-10).
+pytestmark = [pytest.mark.ros, pytest.mark.slow, pytest.mark.timeout(600)]
 
 
 def test_three_nodes_survive_the_faults_and_account_for_every_sample(tmp_path: Path) -> None:

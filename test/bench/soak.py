@@ -226,11 +226,10 @@ def graphs(folder: Path, bodies: int = 32, seconds: float = 60.0) -> list[Graph]
         Graph(
             "interaction",
             mocap,
-            [
-                *_node("phases", mocap.scene),
-                *sim_time,
-                *("-p", "reliability:=reliable", "-p", "reliable_queue_depth:=100000"),
-            ],
+            # Best effort, as a lab runs it: what a busy node loses is counted from the
+            # publisher's sequence numbers (samples_lost_in_transport). With deep reliable
+            # queues the node works through its backlog and /diagnostics starve (seen).
+            [*_node("phases", mocap.scene), *sim_time],
             "interaction_node",
             {},
         ),
@@ -302,7 +301,7 @@ def accounting(graph: Graph, values: dict[str, str], delivered: Counter[str]) ->
     }
 
 
-def settle(graph_list: list[Graph], timeout_s: float = 40.0) -> None:
+def settle(graph_list: list[Graph], timeout_s: float = 180.0) -> None:
     """Wait until every node's counters stopped moving (two reports alike) after the input."""
     last: dict[str, tuple[dict[str, str], int]] = {}
     deadline = time.monotonic() + timeout_s

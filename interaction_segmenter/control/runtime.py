@@ -8,9 +8,12 @@ features of `learn.AlignmentFeatures`, steps the `ProgressTracker` at the contro
 on the end-effector samples' own clock (their stamps, as the offline resampling does) and
 turns progress into setpoints: the segment's stiffness in its reference frame, rotated into the
 compliance frame (`control.frames`), through the `SetpointGuard` (finite, clamped,
-rate-limited). Inputs older than ``stale_timeout_s`` (no end-effector pose, or no wrench while
-the controller uses force) make the setpoint the safe stiffness; so does the warm-up before the
-bias is known, and a missing orientation of the frames the stiffness is rotated between. A
+rate-limited); and the segment's targets (`control.targets`): a target wrench on its force axes
+from the GMR force model, in the compliance frame, and a target pose, each through its guard.
+Inputs older than ``stale_timeout_s`` (no end-effector pose, or no wrench while the controller
+uses force) make the setpoint the safe one (stiffness; zero wrench; the measured pose); so do
+the warm-up before the bias is known and a missing orientation of the frames it is rotated
+between. A
 wrench sample that repeats the previous one exactly (a stalled driver) does not count as fresh;
 `control.inputs` drops pose glitches and out-of-range wrenches before they reach the tracker.
 No end-effector pose for ``auto_reset_s``: the next run starts from the beginning (`reset`).
@@ -29,12 +32,24 @@ from numpy.typing import NDArray
 
 from interaction_segmenter.control.demo import DemoInput, resample_demo
 from interaction_segmenter.control.dtw import band_frames, dtw_path
-from interaction_segmenter.control.frames import IDENTITY, relative_rotation, rotate_stiffness
+from interaction_segmenter.control.frames import (
+    IDENTITY,
+    quaternion_matrix,
+    relative_rotation,
+    rotate_stiffness,
+)
 from interaction_segmenter.control.guard import Limits, SetpointGuard
 from interaction_segmenter.control.inputs import PoseGate, WrenchGate
 from interaction_segmenter.control.learn import map_segments
 from interaction_segmenter.control.model_file import ControllerModel
 from interaction_segmenter.control.segmentation import Segment
+from interaction_segmenter.control.targets import (
+    PoseGuard,
+    TargetLimits,
+    WrenchGuard,
+    target_force,
+    target_position,
+)
 from interaction_segmenter.control.tracker import ProgressTracker, SegmentSchedule
 
 FloatArray = NDArray[np.float64]
@@ -65,6 +80,10 @@ class Setpoint:
     stale: bool
     fault: str | None = None  # the guard replaced the proposal by the safe stiffness: why
     off_diagonal: float = 0.0  # share of R K R^T dropped by sending its diagonal
+    wrench: FloatArray = field(default_factory=lambda: np.zeros(6))  # compliance frame, guarded
+    target_position: FloatArray | None = None  # world, guarded; None: no end-effector pose yet
+    target_orientation: FloatArray | None = None  # world quaternion (x, y, z, w)
+    target_fault: str | None = None  # a target guard replaced the proposal by the safe one
 
 
 @dataclass
@@ -82,6 +101,7 @@ class ControllerRuntime:
         limits: Limits,
         stale_timeout_s: float | None = None,
         options: RuntimeOptions | None = None,
+        target_limits: TargetLimits | None = None,
     ) -> None:
         self.model = model
         self.limits = limits
@@ -98,6 +118,10 @@ class ControllerRuntime:
         self.tracker = ProgressTracker(model.reference_features, cost_cap=self.options.cost_cap)
         self.schedule = SegmentSchedule(model.segments)
         self.guard = SetpointGuard(limits)
+        self.target_limits = target_limits or TargetLimits()
+        self.wrench_guard = WrenchGuard(self.target_limits)
+        self.pose_guard = PoseGuard(self.target_limits)
+        self.force_models = {m.segment_index: m for m in model.force_models}
         self.step_period = 1.0 / model.settings.rate_hz
         self.objects = model.features.objects
         o = self.options
@@ -133,12 +157,15 @@ class ControllerRuntime:
         self.first_wrench_time: float | None = None
         self.last_step_time: float | None = None
         self.last_step_position: FloatArray | None = None
+        self.velocity = np.zeros(3)  # world, from the last two tracker steps
+        self.latched: tuple[int, FloatArray] | None = None  # segment, orientation at its start
         self.counts["resets"] += 1
 
     @property
     def all_counts(self) -> dict[str, int]:
         gates = {**self.pose_gate.counts, **self.wrench_gate.counts}
-        return {**self.counts, **gates, **self.guard.counts}
+        targets = {**self.wrench_guard.counts, **self.pose_guard.counts}
+        return {**self.counts, **gates, **self.guard.counts, **targets}
 
     # --- inputs ---------------------------------------------------------------------
 
@@ -252,6 +279,7 @@ class ControllerRuntime:
             dt = sample_time - self.last_step_time
             if dt > 0:
                 velocity = (position - self.last_step_position) / dt
+        self.velocity = velocity
         objects = {
             name: (pose[1][None, :], np.zeros((1, 4))) for name, pose in self.object_poses.items()
         }
@@ -265,6 +293,25 @@ class ControllerRuntime:
             return None if self.ee is None else self.ee[2]
         pose = self.object_poses.get(frame)
         return None if pose is None else pose[2]
+
+    def origin(self, frame: str) -> FloatArray:
+        pose = self.object_poses.get(frame)
+        return np.zeros(3) if pose is None else pose[1]
+
+    def targets(
+        self, index: int, segment: Segment, reference: FloatArray, compliance: FloatArray
+    ) -> tuple[FloatArray | None, FloatArray | None]:
+        """Proposed (force in the compliance frame, world position) of segment `index`."""
+        model = self.force_models.get(index)
+        if model is None or self.ee is None:
+            return None, None
+        rotation = quaternion_matrix(reference)
+        force = target_force(model, segment.modes, rotation.T @ self.velocity)
+        force_compliance = quaternion_matrix(compliance).T @ rotation @ force
+        origin = self.origin(segment.reference)
+        return force_compliance, target_position(
+            model, segment.modes, self.ee[1], origin, reference
+        )
 
     def update(self, now: float) -> RuntimeStatus:
         if self.ee is not None and now - self.ee[0] > self.options.auto_reset_s:
@@ -280,6 +327,7 @@ class ControllerRuntime:
         if reference is None or compliance is None:
             reasons.append("no orientation of the reference or the compliance frame")
         off_diagonal = 0.0
+        force, position = None, None
         if reasons:
             proposed = self.limits.safe_stiffness
         else:
@@ -287,11 +335,29 @@ class ControllerRuntime:
             proposed, off_diagonal = rotate_stiffness(
                 self.schedule.stiffness(index), relative_rotation(reference, compliance)
             )
+            force, position = self.targets(index, segment, reference, compliance)
         guarded = self.guard.apply(proposed, now)
+        wrench, wrench_fault = self.wrench_guard.apply(force, now)
+        measured = None if self.ee is None else self.ee[1]
+        target, pose_fault = self.pose_guard.apply(position, measured, now)
         setpoint = Setpoint(
             guarded.stiffness, index, segment, bool(reasons), guarded.fault, off_diagonal
         )
+        setpoint.wrench = wrench
+        setpoint.target_position = target
+        setpoint.target_orientation = self.target_orientation(index, bool(reasons))
+        setpoint.target_fault = wrench_fault or pose_fault
         return RuntimeStatus(setpoint, progress, reference_time, reasons)
+
+    def target_orientation(self, index: int, stale: bool) -> FloatArray | None:
+        """The end effector's orientation when segment `index` began (the present one while
+        inputs are stale: the safe target holds the measured pose)."""
+        if self.ee is None:
+            self.latched = None
+            return None
+        if stale or self.latched is None or self.latched[0] != index:
+            self.latched = (index, self.ee[2].copy())
+        return self.latched[1].copy()
 
 
 def rotate(quaternion: FloatArray, vector: FloatArray) -> FloatArray:

@@ -57,6 +57,18 @@ controller_node:
     auto_reset_s: 5.0
     # frame_id of setpoints whose reference is the world.
     world_frame: world
+    # Targets beside the stiffness (empty topic: not published). target_wrench_topic: the force
+    # the robot should apply on the segment's force axes (the negated GMR of the learned force
+    # at the current surface speed), geometry_msgs/WrenchStamped in the compliance frame, zero
+    # when safe. target_pose_topic: geometry_msgs/PoseStamped in world_frame, the segment's
+    # attractor on its position axes and the measured position on its force axes, orientation
+    # held from the segment's start; the measured pose when safe.
+    target_wrench_topic: target_wrench
+    target_pose_topic: target_pose
+    max_target_force_n: 30.0       # rated: the force norm never exceeds it (N), (0, 1000]
+    max_target_force_rate: 100.0   # N/s, (0, 1e5]
+    max_target_offset_m: 0.05      # target position within this of the measured one, (0, 1]
+    max_target_speed_mps: 0.25     # the target position moves at most this fast, (0, 5]
     # The wrench's frame_id (the F/T sensor frame, aligned with the end effector: the wrench is
     # rotated into the world with the end-effector orientation). Others are dropped and counted.
     # Empty: the frame of more than half of the messages over the first
@@ -67,7 +79,10 @@ controller_node:
     # stiffness.rot_z of the FZI cartesian_compliance_controller, atomically, through its
     # set_parameters_atomically; every answer is read (a refusal, no answer within
     # bridge_timeout_s or no service is an ERROR in /diagnostics). damping_ratio is not sent
-    # (FZI has no counterpart).
+    # (FZI has no counterpart). The targets also go to FZI's <fzi_controller>/target_wrench
+    # (read in the end-effector frame with FZI's hand_frame_control: true, so keep
+    # compliance_frame: end_effector; in the robot base with false: compliance_frame world) and
+    # <fzi_controller>/target_frame (world_frame must be FZI's robot_base_link).
     bridge: topic
     fzi_controller: /cartesian_compliance_controller
     bridge_rate_hz: 10.0      # (0, 100]

@@ -17,6 +17,13 @@ stiffness when inputs are stale. Publishes
   most `rate_hz` times a second; a timer keeps the rate while the wrench is silent (then with
   the safe stiffness). header.frame_id is the compliance frame (the end effector's body name,
   `world_frame`, or an object), stiffness the diagonal of R K R^T in it;
+* `target_wrench` (geometry_msgs/WrenchStamped, compliance frame; `target_wrench_topic`): the
+  force the robot should apply on the segment's force axes, the negated GMR of the learned
+  force at the current surface speed (`control.targets`), rated and ramped; zero when safe;
+* `target_pose` (geometry_msgs/PoseStamped, `world_frame`; `target_pose_topic`): the segment's
+  attractor on its position axes, the measured position on its force axes, speed- and
+  offset-limited; the measured pose when safe. With the fzi bridge both also go to
+  `<fzi_controller>/target_wrench` and `<fzi_controller>/target_frame`;
 * `/diagnostics`: segment, progress, stale inputs, guard faults and bridge problems (ERROR),
   the dropped off-diagonal share, counts, update time.
 
@@ -42,8 +49,8 @@ from typing import Any
 
 import numpy as np
 import rclpy
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from geometry_msgs.msg import WrenchStamped
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from geometry_msgs.msg import PoseStamped, WrenchStamped
 from interaction_segmenter_msgs.msg import CartesianStiffness
 from rclpy.clock import Clock, ClockType
 from rclpy.executors import SingleThreadedExecutor
@@ -58,6 +65,7 @@ from interaction_segmenter.common.params import ParameterError
 from interaction_segmenter.control.guard import Limits
 from interaction_segmenter.control.inputs import FrameVote
 from interaction_segmenter.control.model_file import load_controller, scene_mismatch
+from interaction_segmenter.control.node_report import controller_diagnostics
 from interaction_segmenter.control.node_settings import FZI_PARAMETERS, NODE_NAME, PARAMETERS
 from interaction_segmenter.control.recording import reference_objects
 from interaction_segmenter.control.runtime import (
@@ -67,6 +75,7 @@ from interaction_segmenter.control.runtime import (
     RuntimeOptions,
     RuntimeStatus,
 )
+from interaction_segmenter.control.targets import TargetLimits
 from interaction_segmenter.io.scene import load_scene
 from interaction_segmenter.ros.fzi_bridge import ParameterBridge
 from interaction_segmenter.ros.parameters import declare_all
@@ -96,6 +105,7 @@ class ControllerNode(LifecycleNode):
         self.clamp_warnings: list[str] = []
         self.configure_error = ""
         self.stiffness_pub = self.create_publisher(CartesianStiffness, "stiffness", 10)
+        self.target_pubs: list[tuple[Any, Any]] = []  # (wrench publisher or None, pose or None)
         self.diagnostics_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self.create_service(Trigger, "~/reset", self.on_reset)
         self._lock = threading.RLock()  # callbacks here, transitions from main() too
@@ -154,7 +164,15 @@ class ControllerNode(LifecycleNode):
                 auto_reset_s=max(c["auto_reset_s"], c["stale_timeout_s"]),
                 cost_cap=c["tracker_cost_cap"] or None,
             )
-            self.runtime = ControllerRuntime(self.model, self.limits, options=options)
+            targets = TargetLimits(
+                c["max_target_force_n"],
+                c["max_target_force_rate"],
+                c["max_target_offset_m"],
+                c["max_target_speed_mps"],
+            )
+            self.runtime = ControllerRuntime(
+                self.model, self.limits, options=options, target_limits=targets
+            )
         except ValueError as error:
             raise ParameterError(f"{NODE_NAME}: {error}") from error
         self.clamp_warnings = self.clamped_segments()
@@ -200,6 +218,7 @@ class ControllerNode(LifecycleNode):
         self.update_timer: Any = self.create_timer(
             self.period, self.on_timer, clock=Clock(clock_type=ClockType.STEADY_TIME)
         )
+        self.make_target_publishers()
         if c["bridge"] == "fzi":
             self.bridge = ParameterBridge(
                 self.link,
@@ -214,6 +233,22 @@ class ControllerNode(LifecycleNode):
             f"{self.scene.topic_of(ee)}, wrench on {self.scene.wrench_topic}; stiffness in "
             f"{self.compliance_frame_id()}; bridge {c['bridge']}"
         )
+
+    def make_target_publishers(self) -> None:
+        """Our own target topics, and with the fzi bridge FZI's (target_wrench, target_frame
+        under the controller's name)."""
+        c = self.config
+        topics = [(c["target_wrench_topic"], c["target_pose_topic"])]
+        if c["bridge"] == "fzi":
+            base = c["fzi_controller"].rstrip("/")
+            topics.append((f"{base}/target_wrench", f"{base}/target_frame"))
+        for wrench, pose in topics:
+            self.target_pubs.append(
+                (
+                    self.create_publisher(WrenchStamped, wrench, 10) if wrench else None,
+                    self.create_publisher(PoseStamped, pose, 10) if pose else None,
+                )
+            )
 
     def clamped_segments(self) -> list[str]:
         """The segments whose learned stiffness the clamps change (a warning at configure)."""
@@ -271,6 +306,9 @@ class ControllerNode(LifecycleNode):
             for subscription in getattr(self, "subscriptions_made", []):
                 self.destroy_subscription(subscription)
             self.subscriptions_made = []
+            for publisher in (p for pair in self.target_pubs for p in pair if p is not None):
+                self.destroy_publisher(publisher)
+            self.target_pubs = []
             if getattr(self, "update_timer", None) is not None:
                 self.destroy_timer(self.update_timer)
                 self.update_timer = None
@@ -289,8 +327,13 @@ class ControllerNode(LifecycleNode):
             safe = self.runtime.guard.jump_to_safe(time.monotonic())
             status = self.runtime.update(time.monotonic())
             status.setpoint.stiffness = safe
+            status.setpoint.wrench = np.zeros(6)  # safe targets: no force, hold where it is
+            if self.runtime.ee is not None:
+                status.setpoint.target_position = self.runtime.ee[1].copy()
+                status.setpoint.target_orientation = self.runtime.ee[2].copy()
             self.last_status = status
             self.stiffness_pub.publish(self.message(status))
+            self.publish_targets(status)
             bridge = self.bridge
         problem = None
         if bridge is not None:
@@ -391,6 +434,7 @@ class ControllerNode(LifecycleNode):
             if status.setpoint.fault is not None:
                 self.last_fault = status.setpoint.fault
             self.stiffness_pub.publish(self.message(status, stamp))
+            self.publish_targets(status, stamp)
             self.update_ms.append((time.perf_counter() - start) * 1e3)
             if self.bridge is not None:
                 self.bridge.push(status.setpoint.stiffness)
@@ -432,6 +476,30 @@ class ControllerNode(LifecycleNode):
         msg.segment_index = setpoint.segment_index
         return msg
 
+    def publish_targets(self, status: RuntimeStatus, stamp: Any = None) -> None:
+        """The guarded target wrench (compliance frame) and target pose (world_frame); no pose
+        before the first end-effector pose."""
+        setpoint = status.setpoint
+        stamp = self.get_clock().now().to_msg() if stamp is None else stamp
+        wrench = WrenchStamped()
+        wrench.header.stamp, wrench.header.frame_id = stamp, self.compliance_frame_id()
+        f, t = (float(v) for v in setpoint.wrench[:3]), (float(v) for v in setpoint.wrench[3:])
+        force, torque = wrench.wrench.force, wrench.wrench.torque
+        force.x, force.y, force.z = f
+        torque.x, torque.y, torque.z = t
+        pose = None
+        if setpoint.target_position is not None and setpoint.target_orientation is not None:
+            pose = PoseStamped()
+            pose.header.stamp, pose.header.frame_id = stamp, self.config["world_frame"]
+            p, q = pose.pose.position, pose.pose.orientation
+            p.x, p.y, p.z = (float(v) for v in setpoint.target_position)
+            q.x, q.y, q.z, q.w = (float(v) for v in setpoint.target_orientation)
+        for wrench_pub, pose_pub in self.target_pubs:
+            if wrench_pub is not None:
+                wrench_pub.publish(wrench)
+            if pose_pub is not None and pose is not None:
+                pose_pub.publish(pose)
+
     def publish_diagnostics(self) -> None:
         with self._lock:
             report = self.diagnostics()
@@ -440,72 +508,7 @@ class ControllerNode(LifecycleNode):
         self.diagnostics_pub.publish(array)
 
     def diagnostics(self) -> DiagnosticStatus:
-        status = self.last_status
-        runtime = self.runtime
-        values: dict[str, str] = {}
-        if runtime is not None:
-            values.update({k: str(v) for k, v in runtime.all_counts.items()})
-        values["callback_errors"] = str(self.callback_errors)
-        values["wrench_foreign_frame"] = str(self.wrench_foreign_frame)
-        values["wrench_held_while_voting_frame"] = str(self.wrench_voting)
-        values["undecodable_poses"] = str(self.undecodable_poses)
-        values["bridge"] = self.config["bridge"]
-        values["active"] = str(self.active)
-        values["compliance_frame"] = self.compliance_frame_id() if runtime else ""
-        if self.clamp_warnings:
-            values["clamped_segments"] = " | ".join(self.clamp_warnings)
-        bridge_problem = None
-        if self.bridge is not None:
-            values.update({k: str(v) for k, v in self.bridge.counts.items()})
-            values["bridge_not_sent"] = "damping_ratio (FZI has no counterpart)"
-            bridge_problem = self.bridge.problem()
-        if self.update_ms:
-            samples = np.asarray(self.update_ms)
-            values["update_ms_mean"] = f"{samples.mean():.3f}"
-            values["update_ms_p99"] = f"{np.percentile(samples, 99):.3f}"
-        level, message = DiagnosticStatus.STALE, "no input yet"
-        silent = None if self.last_input_wall is None else time.monotonic() - self.last_input_wall
-        if silent is not None:
-            values["input_silent_s"] = f"{silent:.3f}"
-        if status is not None:
-            setpoint = status.setpoint
-            values["segment"] = str(setpoint.segment_index)
-            values["reference_object"] = setpoint.segment.reference
-            values["progress"] = f"{status.progress}/{len(self.model.times) - 1}"
-            values["reference_time"] = f"{status.reference_time:.3f}"
-            values["stiffness"] = " ".join(f"{v:.1f}" for v in setpoint.stiffness)
-            values["off_diagonal_dropped"] = f"{setpoint.off_diagonal:.4f}"
-            values["stale"] = "; ".join(status.stale_reasons)
-            if status.stale_reasons:
-                level = DiagnosticStatus.WARN
-                message = "stale inputs, safe stiffness: " + "; ".join(status.stale_reasons)
-            else:
-                level = DiagnosticStatus.OK
-                message = f"segment {setpoint.segment_index} ({setpoint.segment.reference})"
-        if silent is None:
-            level, message = DiagnosticStatus.STALE, "no input yet: the safe stiffness"
-        elif silent > self.config["stale_timeout_s"]:
-            level = DiagnosticStatus.WARN
-            message = f"no end-effector pose for {silent:.1f} s (steady clock); " + message
-        if runtime is None:
-            level, message = DiagnosticStatus.WARN, "not configured: nothing is sent"
-        elif not self.active:
-            level, message = DiagnosticStatus.WARN, "inactive: the safe stiffness was sent"
-        if self.last_fault is not None:
-            level = DiagnosticStatus.ERROR
-            message = f"setpoint guard: {self.last_fault}: the safe stiffness; " + message
-            values["guard_fault"] = self.last_fault
-            self.last_fault = None  # reported once per fault burst
-        if bridge_problem is not None:
-            level, message = DiagnosticStatus.ERROR, f"{bridge_problem}; " + message
-            values["bridge_problem"] = bridge_problem
-        return DiagnosticStatus(
-            name=f"{self.get_fully_qualified_name()}: controller",
-            hardware_id="robot",
-            level=level,
-            message=message,
-            values=[KeyValue(key=k, value=v) for k, v in values.items()],
-        )
+        return controller_diagnostics(self)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -145,6 +145,45 @@ PARAMETERS = (
     ),
     Param("world_frame", "world", "frame_id of setpoints referenced to the world"),
     Param(
+        "target_wrench_topic",
+        "target_wrench",
+        "geometry_msgs/WrenchStamped: the force the robot should apply on the segment's force "
+        "axes (-GMR of the force model), in the compliance frame; zero when safe. Empty: not "
+        "published",
+    ),
+    Param(
+        "target_pose_topic",
+        "target_pose",
+        "geometry_msgs/PoseStamped in world_frame: the segment's attractor on its position "
+        "axes, the measured position on its force axes; the measured pose when safe. Empty: "
+        "not published",
+    ),
+    Param(
+        "max_target_force_n",
+        30.0,
+        "rated target force: the target wrench's force norm never exceeds it (N); (0, 1000]",
+        positive_up_to(1000.0),
+    ),
+    Param(
+        "max_target_force_rate",
+        100.0,
+        "target force ramp, N per second (steady clock); (0, 1e5]",
+        positive_up_to(1e5),
+    ),
+    Param(
+        "max_target_offset_m",
+        0.05,
+        "the target position stays within this of the measured one (m): a stiff axis pulls "
+        "with at most k_max_translation times it; (0, 1]",
+        positive_up_to(1.0),
+    ),
+    Param(
+        "max_target_speed_mps",
+        0.25,
+        "the target position moves at most this fast (m/s); (0, 5]",
+        positive_up_to(5.0),
+    ),
+    Param(
         "wrench_frame_id",
         "",
         "frame_id the wrench must come in (the F/T sensor frame, aligned with the end "
@@ -161,7 +200,8 @@ PARAMETERS = (
         "bridge",
         "topic",
         "topic (CartesianStiffness only) or fzi (also set the FZI "
-        "cartesian_compliance_controller's stiffness parameters)",
+        "cartesian_compliance_controller's stiffness parameters and publish the targets on "
+        "its <fzi_controller>/target_wrench and <fzi_controller>/target_frame)",
         one_of(*BRIDGES),
     ),
     Param(

@@ -42,6 +42,7 @@ BRIDGE_HZ = 5.0
 # then 90 deg about z: exactly axis-aligned with the (level) objects and the world.
 SENT = Rotation.from_euler("xz", [180, 90], degrees=True)
 GLITCH_M, GLITCH_S = 0.10, 0.03
+MAX_FORCE = 20.0  # rated target force
 
 
 def test_node_follows_a_demo_bridges_to_fzi_and_falls_back_when_stale(tmp_path: Path) -> None:
@@ -68,6 +69,7 @@ def test_node_follows_a_demo_bridges_to_fzi_and_falls_back_when_stale(tmp_path: 
         # nothing lost to a stalled node on a loaded machine: it lags instead, and the test
         # waits for it
         "reliable_queue_depth": 5000,
+        "max_target_force_n": MAX_FORCE,
     }.items():
         command += ["-p", f"{name}:={value}"]
     node = subprocess.Popen(command, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
@@ -113,6 +115,7 @@ def test_node_follows_a_demo_bridges_to_fzi_and_falls_back_when_stale(tmp_path: 
         glitch_start = 0.5 * (offline[0] + offline[1])  # the middle of the force segment
         start_wall, start_demo = time.monotonic(), events[0][0]
         glitched = 0
+        last_ee = np.full(3, np.nan)  # the last end-effector position sent
         ee_rotations = Rotation.from_quat(demo.end_effector.quaternions)
         for t, kind, i in events:
             delay = start_wall + (t - start_demo) / SPEED - time.monotonic()
@@ -146,6 +149,8 @@ def test_node_follows_a_demo_bridges_to_fzi_and_falls_back_when_stale(tmp_path: 
             o = pose.pose.orientation
             o.x, o.y, o.z, o.w = map(float, q)
             poses[kind].publish(pose)
+            if kind == "ee":
+                last_ee = p
         end_wall = time.monotonic()
 
         def settled_safe() -> bool:  # inputs stop: stale after 0.2 s, the ramp to the safe
@@ -178,6 +183,15 @@ def test_node_follows_a_demo_bridges_to_fzi_and_falls_back_when_stale(tmp_path: 
         stale_report = report()
         last_level = diagnostics[-1].status[0].level
         levels = [d.status[0].level for d in diagnostics]
+        deadline = time.monotonic() + 30  # the targets of the safe setpoint have arrived
+        while not (
+            stand_in.target_wrenches
+            and stand_in.target_frames
+            and np.allclose(_position(stand_in.target_frames[-1]), last_ee, atol=1e-9)
+            and not np.any(_wrench(stand_in.target_wrenches[-1]))
+        ):
+            assert time.monotonic() < deadline, "the safe targets never arrived"
+            time.sleep(0.05)
     finally:
         executor.shutdown(timeout_sec=2)
         context.try_shutdown()
@@ -268,3 +282,31 @@ def test_node_follows_a_demo_bridges_to_fzi_and_falls_back_when_stale(tmp_path: 
     # (two requests sent 0.2 s apart were seen arriving 9 ms apart).
     assert len(times) <= (times[-1] - times[0]) * BRIDGE_HZ + 2
     assert sets[-1][1]["stiffness.trans_x"] == pytest.approx(SAFE_T)
+    # The targets, as FZI's controller reads them (<its name>/target_wrench, target_frame): in
+    # the end effector's frame, finite, within the rated force; in the force segment the
+    # end effector's z (tool down, the grater level) carries the pressing force, the held-out
+    # demonstration's own (simulator truth) to within 1 N, x and y nothing (R is exact);
+    # after the inputs stopped: zero, and the pose held where the end effector was last.
+    wrenches = np.array([_wrench(m) for m in stand_in.target_wrenches])
+    assert {m.header.frame_id for m in stand_in.target_wrenches} == {setup.sim.scene.end_effector}
+    assert np.isfinite(wrenches).all() and (wrenches[:, 3:] == 0).all()
+    assert (np.linalg.norm(wrenches[:, :3], axis=1) <= MAX_FORCE + 1e-9).all()
+    pressing = wrenches[wrenches[:, 2] > 1.0]
+    assert len(pressing) > 50
+    assert np.abs(np.median(pressing[:, 2]) - setup.held_out.normal_force_n) < 1.0
+    assert np.abs(pressing[:, :2]).max() < 1e-6 * np.abs(pressing[:, 2]).max()
+    assert not np.any(wrenches[-1])
+    assert {m.header.frame_id for m in stand_in.target_frames} == {"world"}
+    frames = np.array([_position(m) for m in stand_in.target_frames])
+    assert np.isfinite(frames).all()
+    np.testing.assert_allclose(frames[-1], last_ee, atol=1e-9)
+
+
+def _wrench(msg: WrenchStamped) -> np.ndarray:
+    f, t = msg.wrench.force, msg.wrench.torque
+    return np.array([f.x, f.y, f.z, t.x, t.y, t.z])
+
+
+def _position(msg: PoseStamped) -> np.ndarray:
+    p = msg.pose.position
+    return np.array([p.x, p.y, p.z])

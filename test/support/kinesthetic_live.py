@@ -7,8 +7,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from geometry_msgs.msg import PoseStamped, WrenchStamped
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
 
 from interaction_segmenter.control.learn import learn
 from interaction_segmenter.control.model_file import (
@@ -57,10 +59,21 @@ def learned_setup(root: Path, seed: int = 31, n_learn: int = 6) -> LearnedSetup:
 class StandInCompliance(Node):
     """Declares the FZI controller's stiffness parameters (doubles, or integers with
     `integer=True`: a set of doubles is then refused) and records every accepted set: one
-    entry per parameter callback, which is one per request for set_parameters_atomically."""
+    entry per parameter callback, which is one per request for set_parameters_atomically. Like
+    FZI's controller it reads `<its name>/target_wrench` and `<its name>/target_frame`, and
+    records them."""
 
     def __init__(self, name: str, integer: bool = False, **kwargs: Any) -> None:
         super().__init__(name, **kwargs)
+        self.target_wrenches: list[WrenchStamped] = []
+        self.target_frames: list[PoseStamped] = []
+        reliable = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+        self.create_subscription(
+            WrenchStamped, f"{name}/target_wrench", self.target_wrenches.append, reliable
+        )
+        self.create_subscription(
+            PoseStamped, f"{name}/target_frame", self.target_frames.append, reliable
+        )
         for parameter in FZI_PARAMETERS:
             self.declare_parameter(parameter, 0 if integer else 0.0)
         self.sets: list[tuple[float, dict[str, float]]] = []

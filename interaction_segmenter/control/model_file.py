@@ -11,7 +11,8 @@
      "stiffness_profile": [[kx, ky, kz, krx, kry, krz], ...],  # (T, 6) on the aligned clock
      "damping_ratio": 0.7,
      "force_models": [{"segment_index", "reference", "attractor", "force_axes": {...}}, ...],
-     "scene": {"end_effector", "objects", "wrench_topic", "tactile_topic", "topics"}}  # optional
+     "scene": {"end_effector", "objects", "wrench_topic", "tactile_topic", "topics"},  # optional
+     "reaching": [{"segment_index", ...SedsModel...}, ...]}  # optional: SEDS per reaching segment
 
 Segment times are on the aligned clock (the reference demonstration's own bag clock). Loading
 validates every field and raises FileFormatError naming the file and the field: sizes are
@@ -19,12 +20,15 @@ bounded before anything is allocated (n_frames <= MAX_FRAMES, the arrays' length
 the parsed lists), segments must be in order (t_start <= t_end, each starting where or after
 the previous one ends) and their stiffness in (0, 1e5] N/m, (0, 1e4] Nm/rad. `scene` binds
 the file to the scene it was learned with (bodies and topics; `scene_mismatch` compares).
+`reaching` (optional, still version 1: a reader without it falls back to the attractor, the
+target it had before) holds the SEDS fields of the reaching segments (`control.reaching`),
+each validated by `SedsModel.from_dict` (shapes, finite, A_k + A_k' negative definite).
 """
 
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -35,6 +39,7 @@ from interaction_segmenter.common.errors import FileFormatError, field_error, re
 from interaction_segmenter.common.types import Scene
 from interaction_segmenter.control.force_model import ForceModel
 from interaction_segmenter.control.learn import AlignmentFeatures, Learned
+from interaction_segmenter.control.seds import SedsError, SedsModel
 from interaction_segmenter.control.segmentation import ALL_AXES, Segment
 from interaction_segmenter.control.settings import ControlSettings
 from interaction_segmenter.io.outputs import write_text_atomic
@@ -60,6 +65,7 @@ class ControllerModel:
     stiffness_profile: FloatArray  # (T, 6)
     force_models: list[ForceModel]
     scene: dict[str, Any] | None = None  # what it was learned with (`scene_record`)
+    reaching: dict[int, SedsModel] = field(default_factory=dict)  # segment -> SEDS field
 
     @property
     def damping_ratio(self) -> float:
@@ -101,6 +107,16 @@ class ControllerModel:
             "damping_ratio": self.damping_ratio,
             "force_models": [m.to_dict() for m in self.force_models],
             **({"scene": self.scene} if self.scene is not None else {}),
+            **(
+                {
+                    "reaching": [
+                        {"segment_index": i, **m.to_dict()}
+                        for i, m in sorted(self.reaching.items())
+                    ]
+                }
+                if self.reaching
+                else {}
+            ),
         }
 
 
@@ -141,7 +157,10 @@ def scene_mismatch(model: ControllerModel, scene: Scene) -> tuple[list[str], lis
 
 
 def model_from_learned(
-    learned: Learned, reference_name: str, scene: Scene | None = None
+    learned: Learned,
+    reference_name: str,
+    scene: Scene | None = None,
+    reaching: dict[int, SedsModel] | None = None,
 ) -> ControllerModel:
     return ControllerModel(
         settings=learned.settings,
@@ -154,6 +173,7 @@ def model_from_learned(
         stiffness_profile=learned.stiffness,
         force_models=learned.force_models,
         scene=scene_record(scene) if scene is not None else None,
+        reaching=dict(reaching or {}),
     )
 
 
@@ -288,6 +308,16 @@ def controller_from_dict(data: Any, source: str = "controller.json") -> Controll
         and isinstance(scene.get("topics"), dict)
     ):
         raise field_error(source, "scene", "expected end_effector, objects, streams and topics")
+    reaching: dict[int, SedsModel] = {}
+    for i, raw in enumerate(sequence(data.get("reaching", []), "reaching", None, MAX_SEGMENTS)):
+        where = f"reaching[{i}]"
+        index = number(need(raw, "segment_index", where), where + ".segment_index")
+        if index != int(index) or not 0 <= index < len(segments) or int(index) in reaching:
+            raise field_error(source, where, f"segment_index {index}: no such segment, or twice")
+        try:
+            reaching[int(index)] = SedsModel.from_dict(raw)
+        except SedsError as error:
+            raise field_error(source, where, str(error)) from None
     return ControllerModel(
         settings=settings,
         references=references,
@@ -299,6 +329,7 @@ def controller_from_dict(data: Any, source: str = "controller.json") -> Controll
         stiffness_profile=profile,
         force_models=force_models,
         scene=scene,
+        reaching=reaching,
     )
 
 

@@ -69,6 +69,9 @@ controller_node:
     max_target_force_rate: 100.0   # N/s, (0, 1e5]
     max_target_offset_m: 0.05      # target position within this of the measured one, (0, 1]
     max_target_speed_mps: 0.25     # the target position moves at most this fast, (0, 5]
+    # Reaching segments with a SEDS field in the controller file: the target position is the
+    # measured one plus the field's velocity (clipped to max_target_speed_mps) times this (s).
+    reach_horizon_s: 0.1           # (0, 2]
     # The wrench's frame_id (the F/T sensor frame, aligned with the end effector: the wrench is
     # rotated into the world with the end-effector orientation). Others are dropped and counted.
     # Empty: the frame of more than half of the messages over the first

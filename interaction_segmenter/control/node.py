@@ -169,6 +169,7 @@ class ControllerNode(LifecycleNode):
                 c["max_target_force_rate"],
                 c["max_target_offset_m"],
                 c["max_target_speed_mps"],
+                c["reach_horizon_s"],
             )
             self.runtime = ControllerRuntime(
                 self.model, self.limits, options=options, target_limits=targets

@@ -184,6 +184,12 @@ PARAMETERS = (
         positive_up_to(5.0),
     ),
     Param(
+        "reach_horizon_s",
+        0.1,
+        "reaching segments with a SEDS field: the target is p + clip(v) * this (s); (0, 2]",
+        positive_up_to(2.0),
+    ),
+    Param(
         "wrench_frame_id",
         "",
         "frame_id the wrench must come in (the F/T sensor frame, aligned with the end "

@@ -42,6 +42,7 @@ from interaction_segmenter.control.guard import Limits, SetpointGuard
 from interaction_segmenter.control.inputs import PoseGate, WrenchGate
 from interaction_segmenter.control.learn import map_segments
 from interaction_segmenter.control.model_file import ControllerModel
+from interaction_segmenter.control.reaching import reach_target
 from interaction_segmenter.control.segmentation import Segment
 from interaction_segmenter.control.targets import (
     PoseGuard,
@@ -309,6 +310,12 @@ class ControllerRuntime:
         force = target_force(model, segment.modes, rotation.T @ self.velocity)
         force_compliance = quaternion_matrix(compliance).T @ rotation @ force
         origin = self.origin(segment.reference)
+        field = self.model.reaching.get(index)
+        if field is not None:
+            limits = self.target_limits
+            return force_compliance, reach_target(
+                field, self.ee[1], origin, reference, limits.max_speed_mps, limits.reach_horizon_s
+            )
         return force_compliance, target_position(
             model, segment.modes, self.ee[1], origin, reference
         )

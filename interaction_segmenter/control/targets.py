@@ -9,7 +9,9 @@ Per segment (`force_model.ForceModel`):
   reference frame o, rotated into the compliance frame c (R_c^T R_o, as the stiffness). This is
   FZI's convention: its compliance controller drives K e + w_sensor + w_target to zero, so at
   rest w_sensor = -w_target. Torques are not learned: zero.
-* **target pose** — position: the segment's attractor (its mean end point in o) on the position
+* **target pose** — position, in a reaching segment with a SEDS field (`control.reaching`):
+  p + clip(f(p)) h, the field's velocity at the measured position over the horizon h; else the
+  segment's attractor (its mean end point in o) on the position
   axes; on the force axes the measured position (the spring does not fight the force target
   there); into the world through o's tracked pose. Orientation: the end effector's, latched when
   the segment began (held through the segment). The position moves towards the attractor at most
@@ -42,9 +44,11 @@ class TargetLimits:
     max_force_rate: float = 100.0  # N per second
     max_offset_m: float = 0.05  # target position from the measured one, m
     max_speed_mps: float = 0.25  # how fast the target position may move, m/s
+    reach_horizon_s: float = 0.1  # reaching segments with SEDS: target p + clip(v) * this
 
     def __post_init__(self) -> None:
-        for name in ("max_force_n", "max_force_rate", "max_offset_m", "max_speed_mps"):
+        names = ("max_force_n", "max_force_rate", "max_offset_m", "max_speed_mps")
+        for name in (*names, "reach_horizon_s"):
             value = float(getattr(self, name))
             if not (math.isfinite(value) and value > 0):
                 raise ValueError(f"{name} must be finite and > 0, got {value!r}")

@@ -51,6 +51,8 @@ def test_controller_file_round_trip(learned_dir: tuple[Path, list[str], list]) -
     again = controller_from_dict(json.loads(json.dumps(model.to_dict())))
     assert [s.t_end for s in again.segments] == [s.t_end for s in model.segments]
     assert again.force_models[1].regressions.keys() == {"z"}
+    # a SEDS field per reaching segment (the two without contact), kept by the round trip
+    assert sorted(model.reaching) == sorted(again.reaching) == [0, 2]
     np.testing.assert_allclose(again.reference_features, model.reference_features, atol=1e-6)
 
 

@@ -15,7 +15,6 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -24,11 +23,11 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 from support.kinesthetic_live import LearnedSetup, learned_setup
-from support.kinesthetic_scoring import demo_input
+from support.runtime_replay import replay
 
 from interaction_segmenter.control.force_model import surface_speed
 from interaction_segmenter.control.guard import Limits
-from interaction_segmenter.control.runtime import ControllerRuntime, RuntimeStatus
+from interaction_segmenter.control.runtime import ControllerRuntime
 from interaction_segmenter.control.targets import PoseGuard, TargetLimits, WrenchGuard
 
 anything = st.floats(allow_nan=True, allow_infinity=True, width=64)
@@ -112,45 +111,7 @@ def test_the_target_limits_refuse_nonsense() -> None:
 
 @pytest.fixture(scope="module")
 def setup(tmp_path_factory: pytest.TempPathFactory) -> LearnedSetup:
-    return learned_setup(tmp_path_factory.mktemp("targets"), n_learn=6)
-
-
-@dataclass
-class State:
-    """What the runtime held at an update: its velocity and the frames' orientations."""
-
-    velocity: np.ndarray
-    ee: np.ndarray
-    objects: dict[str, np.ndarray]
-
-
-def replay(
-    runtime: ControllerRuntime, setup: LearnedSetup
-) -> list[tuple[float, RuntimeStatus, State]]:
-    """The held-out demonstration's samples in stamp order, an update after each wrench (as the
-    node does), the steady clock being the stamps."""
-    demo = demo_input(setup.held_out)
-    events = [(t, 0, i) for i, t in enumerate(demo.end_effector.stamps)]
-    events += [(t, 1, i) for i, t in enumerate(demo.wrench.stamps)]
-    names = sorted(demo.objects)
-    for k, name in enumerate(names):
-        events += [(t, 2 + k, i) for i, t in enumerate(demo.objects[name].stamps)]
-    events.sort()
-    out = []
-    for t, kind, i in events:
-        if kind == 0:
-            s = demo.end_effector
-            runtime.on_end_effector(t, s.positions[i], s.quaternions[i], t)
-        elif kind == 1:
-            if runtime.on_wrench(t, demo.wrench.values[i]):
-                status = runtime.update(t)
-                ee = runtime.ee[2].copy() if runtime.ee is not None else np.full(4, np.nan)
-                objects = {k: v[2].copy() for k, v in runtime.object_poses.items()}
-                out.append((t, status, State(runtime.velocity.copy(), ee, objects)))
-        else:
-            s = demo.objects[names[kind - 2]]
-            runtime.on_object(names[kind - 2], t, s.positions[i], s.quaternions[i])
-    return out
+    return learned_setup(tmp_path_factory.mktemp("targets"), n_learn=6, reaching=False)
 
 
 def test_the_target_wrench_is_the_gmr_of_the_force_model_in_the_end_effector_frame(

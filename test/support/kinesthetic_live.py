@@ -19,6 +19,7 @@ from interaction_segmenter.control.model_file import (
     save_controller,
 )
 from interaction_segmenter.control.node_settings import FZI_PARAMETERS
+from interaction_segmenter.control.reaching import fit_reaching
 from interaction_segmenter.io.scene import save_scene
 from interaction_segmenter.sim.bags import write_kinesthetic
 from interaction_segmenter.sim.kinesthetic import (
@@ -40,12 +41,16 @@ class LearnedSetup:
     held_out_bag: Path
 
 
-def learned_setup(root: Path, seed: int = 31, n_learn: int = 6) -> LearnedSetup:
-    """Learn on the first `n_learn` demonstrations; the last one is held out (and written as
-    a bag with its scene)."""
+def learned_setup(
+    root: Path, seed: int = 31, n_learn: int = 6, reaching: bool = True
+) -> LearnedSetup:
+    """Learn on the first `n_learn` demonstrations (with SEDS fields of the reaching segments,
+    as learn-controller does, unless `reaching` is False); the last one is held out (and
+    written as a bag with its scene)."""
     sim = simulate_kinesthetic(seed, kinesthetic_style("grating", n_demonstrations=n_learn + 1))
     learned = learn([demo_input(d) for d in sim.demonstrations[:n_learn]])
-    model = model_from_learned(learned, "demo0", sim.scene)
+    fields = fit_reaching(learned) if reaching else None
+    model = model_from_learned(learned, "demo0", sim.scene, fields)
     controller_file = save_controller(model, root / "controller.json")
     scene_file = root / "scene.yaml"
     save_scene(sim.scene, scene_file)

@@ -12,7 +12,8 @@
      "damping_ratio": 0.7,
      "force_models": [{"segment_index", "reference", "attractor", "force_axes": {...}}, ...],
      "scene": {"end_effector", "objects", "wrench_topic", "tactile_topic", "topics"},  # optional
-     "reaching": [{"segment_index", ...SedsModel...}, ...]}  # optional: SEDS per reaching segment
+     "reaching": [{"segment_index", ...SedsModel...}, ...],  # optional: SEDS per reaching segment
+     "reference_path": [[x, y, z], ...]}  # optional (T, 3): mean path in each frame's reference
 
 Segment times are on the aligned clock (the reference demonstration's own bag clock). Loading
 validates every field and raises FileFormatError naming the file and the field: sizes are
@@ -22,7 +23,8 @@ the previous one ends) and their stiffness in (0, 1e5] N/m, (0, 1e4] Nm/rad. `sc
 the file to the scene it was learned with (bodies and topics; `scene_mismatch` compares).
 `reaching` (optional, still version 1: a reader without it falls back to the attractor, the
 target it had before) holds the SEDS fields of the reaching segments (`control.reaching`),
-each validated by `SedsModel.from_dict` (shapes, finite, A_k + A_k' negative definite).
+each validated by `SedsModel.from_dict` (shapes, finite, A_k + A_k' negative definite);
+`reference_path` (optional too) the mean path the live target follows by progress.
 """
 
 from __future__ import annotations
@@ -66,6 +68,7 @@ class ControllerModel:
     force_models: list[ForceModel]
     scene: dict[str, Any] | None = None  # what it was learned with (`scene_record`)
     reaching: dict[int, SedsModel] = field(default_factory=dict)  # segment -> SEDS field
+    reference_path: FloatArray | None = None  # (T, 3) in the reference frame of each frame
 
     @property
     def damping_ratio(self) -> float:
@@ -117,6 +120,11 @@ class ControllerModel:
                 if self.reaching
                 else {}
             ),
+            **(
+                {"reference_path": np.round(self.reference_path, 6).tolist()}
+                if self.reference_path is not None
+                else {}
+            ),
         }
 
 
@@ -161,6 +169,7 @@ def model_from_learned(
     reference_name: str,
     scene: Scene | None = None,
     reaching: dict[int, SedsModel] | None = None,
+    reference_path: FloatArray | None = None,
 ) -> ControllerModel:
     return ControllerModel(
         settings=learned.settings,
@@ -174,6 +183,7 @@ def model_from_learned(
         force_models=learned.force_models,
         scene=scene_record(scene) if scene is not None else None,
         reaching=dict(reaching or {}),
+        reference_path=reference_path,
     )
 
 
@@ -318,6 +328,10 @@ def controller_from_dict(data: Any, source: str = "controller.json") -> Controll
             reaching[int(index)] = SedsModel.from_dict(raw)
         except SedsError as error:
             raise field_error(source, where, str(error)) from None
+    path = None
+    if "reference_path" in data:
+        path_raw = sequence(data["reference_path"], "reference_path", n)
+        path = array(path_raw, "reference_path", (3,))
     return ControllerModel(
         settings=settings,
         references=references,
@@ -330,6 +344,7 @@ def controller_from_dict(data: Any, source: str = "controller.json") -> Controll
         force_models=force_models,
         scene=scene,
         reaching=reaching,
+        reference_path=path,
     )
 
 

@@ -7,7 +7,8 @@ Without --scene, each bag's scene is the one next to it (NAME.scene.yaml), as fo
 
 Writes into DIR:
   controller.json   what controller_node runs (format in control/model_file.py), with a
-                    SEDS field per reaching segment (control/reaching.py)
+                    SEDS field per reaching segment and the mean reference path
+                    (control/reaching.py)
   segments.json     per --bag (as given) its segments on its own bag clock, and metadata
                     (schema_version, t0 per bag, the reference demonstration)
   controller.mcap   one MCAP file for Foxglove: per bag (topics prefixed /NAME/) its end-
@@ -40,7 +41,7 @@ from interaction_segmenter.control.model_file import (
     save_controller,
     segments_file,
 )
-from interaction_segmenter.control.reaching import fit_reaching
+from interaction_segmenter.control.reaching import fit_reaching, reference_path
 from interaction_segmenter.control.recording import demo_from_recording
 from interaction_segmenter.control.segmentation import Segment
 from interaction_segmenter.control.settings import EXTENSIONS, ControlSettings
@@ -147,7 +148,9 @@ def run(args: argparse.Namespace) -> int:
 
     reference_scene = load_scene(per_bag_scenes[learned.reference_source])
     reaching = fit_reaching(learned, settings.seed)
-    model = model_from_learned(learned, bags[learned.reference_source], reference_scene, reaching)
+    model = model_from_learned(
+        learned, bags[learned.reference_source], reference_scene, reaching, reference_path(learned)
+    )
     per_demo = {bag: learned.demo_segments(i) for i, bag in enumerate(bags)}
     segments = segments_file(per_demo)
     t0 = float(learned.times[0])

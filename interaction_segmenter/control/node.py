@@ -170,6 +170,7 @@ class ControllerNode(LifecycleNode):
                 c["max_target_offset_m"],
                 c["max_target_speed_mps"],
                 c["reach_horizon_s"],
+                c["path_lookahead_s"],
             )
             self.runtime = ControllerRuntime(
                 self.model, self.limits, options=options, target_limits=targets

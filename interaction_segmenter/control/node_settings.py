@@ -190,6 +190,13 @@ PARAMETERS = (
         positive_up_to(2.0),
     ),
     Param(
+        "path_lookahead_s",
+        0.2,
+        "other segments: the target follows the reference path this far ahead of the tracked "
+        "progress (s); (0, 5]",
+        positive_up_to(5.0),
+    ),
+    Param(
         "wrench_frame_id",
         "",
         "frame_id the wrench must come in (the F/T sensor frame, aligned with the end "

@@ -70,6 +70,18 @@ def fit_reaching(learned: Learned, seed: int = 0) -> dict[int, SedsModel]:
     return out
 
 
+def reference_path(learned: Learned) -> FloatArray:
+    """(T, 3): per aligned frame the demonstrations' mean end-effector position in the reference
+    frame of the segment that frame lies in (the path the live target follows by progress)."""
+    times = learned.times
+    segments = learned.segmentation.segments
+    ends = [s.t_end for s in segments[:-1]]
+    index = np.searchsorted(ends, times, side="right")
+    columns = np.array([learned.references.index(segments[i].reference) for i in index])
+    frames = np.arange(len(times))
+    return np.asarray(learned.aligned[:, frames, columns, 1:4].mean(axis=0))
+
+
 def reach_target(
     model: SedsModel,
     ee_position: FloatArray,

@@ -71,6 +71,9 @@ class RuntimeOptions:
     max_torque_nm: float = 20.0
     auto_reset_s: float = 5.0
     cost_cap: float | None = 4.0  # per feature, z-scored units; None: off
+    # False: no target wrench, and the target pose follows the path on the force axes too (the
+    # fixed controllers of the closed-loop comparison: position control along the same path)
+    force_targets: bool = True
 
 
 @dataclass
@@ -307,7 +310,9 @@ class ControllerRuntime:
         if model is None or self.ee is None:
             return None, None
         rotation = quaternion_matrix(reference)
-        force = target_force(model, segment.modes, rotation.T @ self.velocity)
+        force = np.zeros(3)
+        if self.options.force_targets:
+            force = target_force(model, segment.modes, rotation.T @ self.velocity)
         force_compliance = quaternion_matrix(compliance).T @ rotation @ force
         origin = self.origin(segment.reference)
         field = self.model.reaching.get(index)
@@ -316,8 +321,14 @@ class ControllerRuntime:
             return force_compliance, reach_target(
                 field, self.ee[1], origin, reference, limits.max_speed_mps, limits.reach_horizon_s
             )
+        goal = model.attractor
+        path = self.model.reference_path
+        if path is not None:
+            ahead = round(self.target_limits.path_lookahead_s * self.model.settings.rate_hz)
+            goal = path[min(self.tracker.progress + ahead, len(path) - 1)]
+        follow = self.options.force_targets
         return force_compliance, target_position(
-            model, segment.modes, self.ee[1], origin, reference
+            goal, segment.modes, self.ee[1], origin, reference, follow
         )
 
     def update(self, now: float) -> RuntimeStatus:

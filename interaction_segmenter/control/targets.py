@@ -10,13 +10,14 @@ Per segment (`force_model.ForceModel`):
   FZI's convention: its compliance controller drives K e + w_sensor + w_target to zero, so at
   rest w_sensor = -w_target. Torques are not learned: zero.
 * **target pose** — position, in a reaching segment with a SEDS field (`control.reaching`):
-  p + clip(f(p)) h, the field's velocity at the measured position over the horizon h; else the
-  segment's attractor (its mean end point in o) on the position
-  axes; on the force axes the measured position (the spring does not fight the force target
-  there); into the world through o's tracked pose. Orientation: the end effector's, latched when
-  the segment began (held through the segment). The position moves towards the attractor at most
-  ``max_speed_mps`` and stays within ``max_offset_m`` of the measured position, so the spring
-  force a stiff axis can build is bounded by k_max * max_offset_m.
+  p + clip(f(p)) h, the field's velocity at the measured position over the horizon h; else, on
+  the position axes, the reference path (the demonstrations' mean, in o) ``path_lookahead_s``
+  ahead of the tracked progress, or the segment's attractor (its mean end point in o) for a
+  file without a path; on the force axes the measured position (the spring does not fight the
+  force target there); into the world through o's tracked pose. Orientation: the end
+  effector's, latched when the segment began (held through the segment). The position moves at
+  most ``max_speed_mps`` and stays within ``max_offset_m`` of the measured position, so the
+  spring force a stiff axis can build is bounded by k_max * max_offset_m.
 
 `WrenchGuard` and `PoseGuard` are the last steps before a target reaches a robot, as
 `guard.SetpointGuard` is for the stiffness: finite or a fault, clamped to the rated force
@@ -45,10 +46,11 @@ class TargetLimits:
     max_offset_m: float = 0.05  # target position from the measured one, m
     max_speed_mps: float = 0.25  # how fast the target position may move, m/s
     reach_horizon_s: float = 0.1  # reaching segments with SEDS: target p + clip(v) * this
+    path_lookahead_s: float = 0.2  # other segments: the reference path this far ahead
 
     def __post_init__(self) -> None:
         names = ("max_force_n", "max_force_rate", "max_offset_m", "max_speed_mps")
-        for name in (*names, "reach_horizon_s"):
+        for name in (*names, "reach_horizon_s", "path_lookahead_s"):
             value = float(getattr(self, name))
             if not (math.isfinite(value) and value > 0):
                 raise ValueError(f"{name} must be finite and > 0, got {value!r}")
@@ -159,20 +161,18 @@ def target_force(model: ForceModel, modes: dict[str, str], velocity_ref: FloatAr
 
 
 def target_position(
-    model: ForceModel,
+    goal: FloatArray,
     modes: dict[str, str],
     ee_position: FloatArray,
     origin: FloatArray,
     reference_quaternion: FloatArray,
+    follow_force_axes: bool = True,
 ) -> FloatArray:
-    """(3,) world target position: the attractor on position axes, the measured position on
-    force axes (both in the reference frame), into the world."""
+    """(3,) world target position: `goal` (reference frame) on position axes, the measured
+    position on force axes (unless `follow_force_axes` is False: the goal there too), into the
+    world."""
     rotation = quaternion_matrix(reference_quaternion)
     local = rotation.T @ (ee_position - origin)
-    goal = np.array(
-        [
-            local[a] if modes.get(axis) == "force" else model.attractor[a]
-            for a, axis in enumerate(AXES)
-        ]
-    )
+    follow = [follow_force_axes and modes.get(axis) == "force" for axis in AXES]
+    goal = np.where(follow, local, goal)
     return np.asarray(origin + rotation @ goal)

@@ -53,6 +53,8 @@ def test_controller_file_round_trip(learned_dir: tuple[Path, list[str], list]) -
     assert again.force_models[1].regressions.keys() == {"z"}
     # a SEDS field per reaching segment (the two without contact), kept by the round trip
     assert sorted(model.reaching) == sorted(again.reaching) == [0, 2]
+    assert model.reference_path is not None and again.reference_path is not None
+    np.testing.assert_allclose(again.reference_path, model.reference_path, atol=1e-6)
     np.testing.assert_allclose(again.reference_features, model.reference_features, atol=1e-6)
 
 

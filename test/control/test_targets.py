@@ -152,24 +152,36 @@ def test_the_target_wrench_is_the_gmr_of_the_force_model_in_the_end_effector_fra
     print(f"\nmedian target force {middle:.2f} N, held-out demonstration pressed {truth:.2f} N")
 
 
-def test_the_target_position_is_the_attractor_in_the_tracked_frame(setup: LearnedSetup) -> None:
+def test_the_target_position_follows_the_path_by_progress_in_the_tracked_frame(
+    setup: LearnedSetup,
+) -> None:
     limits = Limits((50.0, 5.0), (1500.0, 60.0), (1e6, 1e5), (300.0, 20.0))
     target_limits = TargetLimits(30.0, 1e6, max_offset_m=10.0, max_speed_mps=100.0)
     runtime = ControllerRuntime(setup.model, limits, target_limits=target_limits)
-    statuses = replay(runtime, setup)
-    last = len(setup.model.segments) - 1
-    final = [s for _, s, _ in statuses if s.setpoint.segment_index == last and not s.setpoint.stale]
-    assert final
-    setpoint = final[-1].setpoint
-    model = runtime.force_models[last]
-    reference = setup.model.segments[last].reference
-    _, origin, quaternion = runtime.object_poses[reference]
-    expected = origin + Rotation.from_quat(quaternion).apply(model.attractor)
-    assert setpoint.target_position is not None
-    np.testing.assert_allclose(setpoint.target_position, expected, atol=1e-9)
-    # and the demonstration itself ended there (the attractor is where reaches end)
-    end = setup.held_out.ee_positions[-1]
-    assert np.linalg.norm(end - expected) < 0.03, np.linalg.norm(end - expected)
+    path = setup.model.reference_path
+    assert path is not None
+    ahead = round(target_limits.path_lookahead_s * setup.model.settings.rate_hz)
+    checked = 0
+    for _, status, state in replay(runtime, setup):
+        setpoint = status.setpoint
+        if setpoint.stale:
+            continue
+        segment = setup.model.segments[setpoint.segment_index]
+        frame = Rotation.from_quat(state.objects[segment.reference])
+        origin = state.origins[segment.reference]
+        goal = path[min(status.progress + ahead, len(path) - 1)].copy()
+        if segment.modes["z"] == "force":  # the measured height there
+            goal[2] = frame.inv().apply(state.position - origin)[2]
+        assert setpoint.target_position is not None
+        np.testing.assert_allclose(setpoint.target_position, origin + frame.apply(goal), atol=1e-9)
+        checked += 1
+    assert checked > 500
+    # the path ends where the held-out demonstration ended its reach into the bowl (simulator
+    # truth; a demonstration not learned from), within the tool-length spread
+    bowl, quaternion = setup.held_out.object_poses["bowl"]
+    end = Rotation.from_quat(quaternion).inv().apply(setup.held_out.ee_positions[-1] - bowl)
+    assert np.linalg.norm(end[:2] - path[-1, :2]) < 0.01
+    assert abs(end[2] - path[-1, 2]) < 0.035
 
 
 def test_a_stale_input_makes_the_targets_safe(setup: LearnedSetup, tmp_path: Path) -> None:

@@ -19,7 +19,7 @@ from interaction_segmenter.control.model_file import (
     save_controller,
 )
 from interaction_segmenter.control.node_settings import FZI_PARAMETERS
-from interaction_segmenter.control.reaching import fit_reaching
+from interaction_segmenter.control.reaching import fit_reaching, reference_path
 from interaction_segmenter.io.scene import save_scene
 from interaction_segmenter.sim.bags import write_kinesthetic
 from interaction_segmenter.sim.kinesthetic import (
@@ -50,7 +50,7 @@ def learned_setup(
     sim = simulate_kinesthetic(seed, kinesthetic_style("grating", n_demonstrations=n_learn + 1))
     learned = learn([demo_input(d) for d in sim.demonstrations[:n_learn]])
     fields = fit_reaching(learned) if reaching else None
-    model = model_from_learned(learned, "demo0", sim.scene, fields)
+    model = model_from_learned(learned, "demo0", sim.scene, fields, reference_path(learned))
     controller_file = save_controller(model, root / "controller.json")
     scene_file = root / "scene.yaml"
     save_scene(sim.scene, scene_file)

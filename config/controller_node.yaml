@@ -72,8 +72,10 @@ controller_node:
     # Reaching segments with a SEDS field in the controller file: the target position is the
     # measured one plus the field's velocity (clipped to max_target_speed_mps) times this (s).
     reach_horizon_s: 0.1           # (0, 2]
-    # Other segments: the target position follows the reference path (the demonstrations'
-    # mean) this far ahead of the tracked progress (s). (0, 5]
+    # The targets come from the segment this far ahead of the tracked progress (s): they lead,
+    # so that at the end of a reach the coming contact's force target already presses. Outside
+    # SEDS reaches the target position follows the reference path (the demonstrations' mean)
+    # at the demonstrated pace from when the targets entered the segment. (0, 5]
     path_lookahead_s: 0.2
     # The wrench's frame_id (the F/T sensor frame, aligned with the end effector: the wrench is
     # rotated into the world with the end-effector orientation). Others are dropped and counted.

@@ -192,8 +192,8 @@ PARAMETERS = (
     Param(
         "path_lookahead_s",
         0.2,
-        "other segments: the target follows the reference path this far ahead of the tracked "
-        "progress (s); (0, 5]",
+        "the targets come from the segment this far ahead of the tracked progress (they "
+        "lead: the coming contact's force target presses at the end of a reach) (s); (0, 5]",
         positive_up_to(5.0),
     ),
     Param(

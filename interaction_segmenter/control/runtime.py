@@ -88,6 +88,7 @@ class Setpoint:
     target_position: FloatArray | None = None  # world, guarded; None: no end-effector pose yet
     target_orientation: FloatArray | None = None  # world quaternion (x, y, z, w)
     target_fault: str | None = None  # a target guard replaced the proposal by the safe one
+    target_segment: int = 0  # the segment the targets came from (path_lookahead_s ahead)
 
 
 @dataclass
@@ -163,6 +164,7 @@ class ControllerRuntime:
         self.last_step_position: FloatArray | None = None
         self.velocity = np.zeros(3)  # world, from the last two tracker steps
         self.latched: tuple[int, FloatArray] | None = None  # segment, orientation at its start
+        self.entered: tuple[int, float] | None = None  # target segment, when the targets entered
         self.counts["resets"] += 1
 
     @property
@@ -302,8 +304,28 @@ class ControllerRuntime:
         pose = self.object_poses.get(frame)
         return np.zeros(3) if pose is None else pose[1]
 
+    def path_frame(self, index: int, now: float) -> int:
+        """The frame of segment `index`'s reference path to aim at: its first frame plus the time
+        since the targets entered the segment at the demonstrated pace, held at its last frame.
+        The demonstrations' pace, not the tracked progress: a target that led the progress would
+        make the robot lead the demonstration, the tracker follow it and the target lead further
+        (seen in the closed loop: the strokes ran 1.6 times too fast, or stalled)."""
+        if self.entered is None or self.entered[0] != index:
+            self.entered = (index, now)
+        segment = self.schedule.segments[index]
+        times = self.model.times
+        first = int(np.searchsorted(times, segment.t_start))
+        last = max(first, int(np.searchsorted(times, segment.t_end, side="right")) - 1)
+        frame = first + round((now - self.entered[1]) * self.model.settings.rate_hz)
+        return int(np.clip(frame, first, min(last, len(times) - 1)))
+
     def targets(
-        self, index: int, segment: Segment, reference: FloatArray, compliance: FloatArray
+        self,
+        index: int,
+        segment: Segment,
+        reference: FloatArray,
+        compliance: FloatArray,
+        now: float,
     ) -> tuple[FloatArray | None, FloatArray | None]:
         """Proposed (force in the compliance frame, world position) of segment `index`."""
         model = self.force_models.get(index)
@@ -324,8 +346,7 @@ class ControllerRuntime:
         goal = model.attractor
         path = self.model.reference_path
         if path is not None:
-            ahead = round(self.target_limits.path_lookahead_s * self.model.settings.rate_hz)
-            goal = path[min(self.tracker.progress + ahead, len(path) - 1)]
+            goal = path[self.path_frame(index, now)]
         follow = self.options.force_targets
         return force_compliance, target_position(
             goal, segment.modes, self.ee[1], origin, reference, follow
@@ -353,7 +374,12 @@ class ControllerRuntime:
             proposed, off_diagonal = rotate_stiffness(
                 self.schedule.stiffness(index), relative_rotation(reference, compliance)
             )
-            force, position = self.targets(index, segment, reference, compliance)
+            ahead = self.target_segment(progress)
+            ahead_reference = self.orientation(self.schedule.segments[ahead].reference)
+            if ahead_reference is not None:
+                force, position = self.targets(
+                    ahead, self.schedule.segments[ahead], ahead_reference, compliance, now
+                )
         guarded = self.guard.apply(proposed, now)
         wrench, wrench_fault = self.wrench_guard.apply(force, now)
         measured = None if self.ee is None else self.ee[1]
@@ -365,7 +391,17 @@ class ControllerRuntime:
         setpoint.target_position = target
         setpoint.target_orientation = self.target_orientation(index, bool(reasons))
         setpoint.target_fault = wrench_fault or pose_fault
+        setpoint.target_segment = self.target_segment(progress)
         return RuntimeStatus(setpoint, progress, reference_time, reasons)
+
+    def target_segment(self, progress: int) -> int:
+        """The segment the targets come from: the one ``path_lookahead_s`` ahead of the progress
+        (the targets lead, as a teacher's hand does: at the end of a reach onto a surface the
+        coming contact segment's force target already presses, so a surface lower than in the
+        demonstrations is still found)."""
+        ahead = round(self.target_limits.path_lookahead_s * self.model.settings.rate_hz)
+        frame = min(progress + ahead, len(self.model.times) - 1)
+        return self.schedule.index(float(self.model.times[frame]))
 
     def target_orientation(self, index: int, stale: bool) -> FloatArray | None:
         """The end effector's orientation when segment `index` began (the present one while

@@ -1,6 +1,8 @@
 """Targets beside the stiffness: a target wrench on the force axes and a target pose.
 
-Per segment (`force_model.ForceModel`):
+Per segment (`force_model.ForceModel`), the segment ``path_lookahead_s`` ahead of the tracked
+progress (the targets lead: at the end of a reach the contact segment's force target presses
+already, so a surface lower than in the demonstrations is still found):
 
 * **target wrench** — on every force axis a of the segment, the GMR of the learned force given
   the current speed along the surface (the plane orthogonal to a, in the segment's reference
@@ -11,13 +13,14 @@ Per segment (`force_model.ForceModel`):
   rest w_sensor = -w_target. Torques are not learned: zero.
 * **target pose** — position, in a reaching segment with a SEDS field (`control.reaching`):
   p + clip(f(p)) h, the field's velocity at the measured position over the horizon h; else, on
-  the position axes, the reference path (the demonstrations' mean, in o) ``path_lookahead_s``
-  ahead of the tracked progress, or the segment's attractor (its mean end point in o) for a
-  file without a path; on the force axes the measured position (the spring does not fight the
-  force target there); into the world through o's tracked pose. Orientation: the end
-  effector's, latched when the segment began (held through the segment). The position moves at
-  most ``max_speed_mps`` and stays within ``max_offset_m`` of the measured position, so the
-  spring force a stiff axis can build is bounded by k_max * max_offset_m.
+  the position axes, the reference path (the demonstrations' mean, in o) at the demonstrated
+  pace from when the targets entered the segment (`runtime.ControllerRuntime.path_frame`), or
+  the segment's attractor (its mean end point in o) for a file without a path; on the force
+  axes the measured position (the spring does not fight the force target there); into the
+  world through o's tracked pose. Orientation: the end effector's, latched when the segment
+  began (held through it). The position moves at most ``max_speed_mps`` and stays within
+  ``max_offset_m`` of the measured position, so the spring force a stiff axis can build is
+  bounded by k_max * max_offset_m.
 
 `WrenchGuard` and `PoseGuard` are the last steps before a target reaches a robot, as
 `guard.SetpointGuard` is for the stiffness: finite or a fault, clamped to the rated force
@@ -46,7 +49,7 @@ class TargetLimits:
     max_offset_m: float = 0.05  # target position from the measured one, m
     max_speed_mps: float = 0.25  # how fast the target position may move, m/s
     reach_horizon_s: float = 0.1  # reaching segments with SEDS: target p + clip(v) * this
-    path_lookahead_s: float = 0.2  # other segments: the reference path this far ahead
+    path_lookahead_s: float = 0.2  # the targets come from the segment this far ahead
 
     def __post_init__(self) -> None:
         names = ("max_force_n", "max_force_rate", "max_offset_m", "max_speed_mps")

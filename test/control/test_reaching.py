@@ -113,7 +113,7 @@ def test_the_runtime_sends_the_field_target_in_reaching_segments(setup: LearnedS
     slow = replace(targets, max_speed_mps=0.2)
     for _, status, state in replay(runtime, setup):
         setpoint = status.setpoint
-        index = setpoint.segment_index
+        index = setpoint.target_segment  # the targets' segment (0.2 s ahead)
         if setpoint.stale or index not in setup.model.reaching:
             continue
         field = setup.model.reaching[index]

@@ -8,8 +8,9 @@
   grater's z rotated into the end effector's frame (the rotation by scipy, the speed from the
   runtime's own velocity: an independent recomputation); its size is the held-out
   demonstration's own pressing force (simulator truth, a demonstration not learned from) to
-  within the learned spread; outside contact it is zero; the target position of the last
-  (position) segment is the bowl attractor in the bowl's tracked frame.
+  within the learned spread; outside contact it is zero; the target position is the reference
+  path at the demonstrated pace in the segment 0.2 s ahead, in its tracked frame, and the path
+  ends where the held-out demonstration ended.
 """
 
 from __future__ import annotations
@@ -132,7 +133,7 @@ def test_the_target_wrench_is_the_gmr_of_the_force_model_in_the_end_effector_fra
         if setpoint.stale:
             assert (setpoint.wrench == 0).all()
             continue
-        if setpoint.segment_index != index:
+        if setpoint.target_segment != index:  # the targets lead the progress by 0.2 s
             assert np.abs(setpoint.wrench).max() < 1e-9
             continue
         # recompute: the runtime's velocity into the grater frame, the GMR, back to the ee
@@ -152,7 +153,7 @@ def test_the_target_wrench_is_the_gmr_of_the_force_model_in_the_end_effector_fra
     print(f"\nmedian target force {middle:.2f} N, held-out demonstration pressed {truth:.2f} N")
 
 
-def test_the_target_position_follows_the_path_by_progress_in_the_tracked_frame(
+def test_the_target_position_follows_the_path_at_the_demonstrated_pace_in_the_tracked_frame(
     setup: LearnedSetup,
 ) -> None:
     limits = Limits((50.0, 5.0), (1500.0, 60.0), (1e6, 1e5), (300.0, 20.0))
@@ -160,16 +161,27 @@ def test_the_target_position_follows_the_path_by_progress_in_the_tracked_frame(
     runtime = ControllerRuntime(setup.model, limits, target_limits=target_limits)
     path = setup.model.reference_path
     assert path is not None
-    ahead = round(target_limits.path_lookahead_s * setup.model.settings.rate_hz)
-    checked = 0
-    for _, status, state in replay(runtime, setup):
+    times, rate = setup.model.times, setup.model.settings.rate_hz
+    ahead = round(target_limits.path_lookahead_s * rate)
+    checked, entered = 0, (-1, 0.0)
+    for t, status, state in replay(runtime, setup):
         setpoint = status.setpoint
         if setpoint.stale:
             continue
-        segment = setup.model.segments[setpoint.segment_index]
+        # the targets' segment: the one 0.2 s ahead of the progress; the path at the
+        # demonstrated pace from when they entered it
+        index = setpoint.target_segment
+        frame_ahead = min(status.progress + ahead, len(times) - 1)
+        assert setup.model.segment_at(float(times[frame_ahead])) == index
+        if entered[0] != index:
+            entered = (index, t)
+        segment = setup.model.segments[index]
+        first = int(np.searchsorted(times, segment.t_start))
+        last = int(np.searchsorted(times, segment.t_end, side="right")) - 1
+        at = int(np.clip(first + round((t - entered[1]) * rate), first, last))
         frame = Rotation.from_quat(state.objects[segment.reference])
         origin = state.origins[segment.reference]
-        goal = path[min(status.progress + ahead, len(path) - 1)].copy()
+        goal = path[at].copy()
         if segment.modes["z"] == "force":  # the measured height there
             goal[2] = frame.inv().apply(state.position - origin)[2]
         assert setpoint.target_position is not None

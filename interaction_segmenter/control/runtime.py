@@ -74,6 +74,8 @@ class RuntimeOptions:
     # False: no target wrench, and the target pose follows the path on the force axes too (the
     # fixed controllers of the closed-loop comparison: position control along the same path)
     force_targets: bool = True
+    # the targets' segment ends after its demonstrated duration if the tracker has not left it
+    segment_clock: bool = False
 
 
 @dataclass
@@ -165,6 +167,7 @@ class ControllerRuntime:
         self.velocity = np.zeros(3)  # world, from the last two tracker steps
         self.latched: tuple[int, FloatArray] | None = None  # segment, orientation at its start
         self.entered: tuple[int, float] | None = None  # target segment, when the targets entered
+        self.tracked: tuple[int, float] | None = None  # the tracker's segment, since when
         self.counts["resets"] += 1
 
     @property
@@ -306,17 +309,18 @@ class ControllerRuntime:
 
     def path_frame(self, index: int, now: float) -> int:
         """The frame of segment `index`'s reference path to aim at: its first frame plus the time
-        since the targets entered the segment at the demonstrated pace, held at its last frame.
+        since the tracker entered the segment, at the demonstrated pace (the first frame while
+        the targets lead into it, the last one once run through).
         The demonstrations' pace, not the tracked progress: a target that led the progress would
         make the robot lead the demonstration, the tracker follow it and the target lead further
         (seen in the closed loop: the strokes ran 1.6 times too fast, or stalled)."""
-        if self.entered is None or self.entered[0] != index:
-            self.entered = (index, now)
+        tracked = self.tracked is not None and self.tracked[0] == index
+        since = self.tracked[1] if tracked and self.tracked is not None else now
         segment = self.schedule.segments[index]
         times = self.model.times
         first = int(np.searchsorted(times, segment.t_start))
         last = max(first, int(np.searchsorted(times, segment.t_end, side="right")) - 1)
-        frame = first + round((now - self.entered[1]) * self.model.settings.rate_hz)
+        frame = first + round((now - since) * self.model.settings.rate_hz)
         return int(np.clip(frame, first, min(last, len(times) - 1)))
 
     def targets(
@@ -374,7 +378,11 @@ class ControllerRuntime:
             proposed, off_diagonal = rotate_stiffness(
                 self.schedule.stiffness(index), relative_rotation(reference, compliance)
             )
-            ahead = self.target_segment(progress)
+            ahead = self.clocked(self.target_segment(progress), now)
+            if self.entered is None or self.entered[0] != ahead:
+                self.entered = (ahead, now)
+            if self.tracked is None or self.tracked[0] != index:
+                self.tracked = (index, now)
             ahead_reference = self.orientation(self.schedule.segments[ahead].reference)
             if ahead_reference is not None:
                 force, position = self.targets(
@@ -391,8 +399,28 @@ class ControllerRuntime:
         setpoint.target_position = target
         setpoint.target_orientation = self.target_orientation(index, bool(reasons))
         setpoint.target_fault = wrench_fault or pose_fault
-        setpoint.target_segment = self.target_segment(progress)
+        setpoint.target_segment = self.entered[0] if self.entered else self.target_segment(progress)
         return RuntimeStatus(setpoint, progress, reference_time, reasons)
+
+    def clocked(self, ahead: int, now: float) -> int:
+        """With ``segment_clock``: the targets never go back to an earlier segment, and a segment
+        that is not a SEDS reach hands them to the next one once the tracker has been in it as
+        long as the demonstration was, if it has not moved on by then (a robot holding still
+        at the end of its strokes looks like many reference frames, and the tracker may wait
+        there for good: seen in the closed loop)."""
+        if not self.options.segment_clock or self.entered is None:
+            return ahead
+        current = self.entered[0]
+        if ahead > current:
+            return ahead
+        if self.tracked is None or self.tracked[0] != current:
+            return current  # the tracker is not in it yet: its clock has not started
+        segment = self.schedule.segments[current]
+        last = len(self.schedule.segments) - 1
+        timed = current < last and current not in self.model.reaching
+        if timed and now - self.tracked[1] >= segment.t_end - segment.t_start:
+            return current + 1
+        return current
 
     def target_segment(self, progress: int) -> int:
         """The segment the targets come from: the one ``path_lookahead_s`` ahead of the progress

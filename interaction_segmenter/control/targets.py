@@ -14,7 +14,7 @@ already, so a surface lower than in the demonstrations is still found):
 * **target pose** — position, in a reaching segment with a SEDS field (`control.reaching`):
   p + clip(f(p)) h, the field's velocity at the measured position over the horizon h; else, on
   the position axes, the reference path (the demonstrations' mean, in o) at the demonstrated
-  pace from when the targets entered the segment (`runtime.ControllerRuntime.path_frame`), or
+  pace from when the tracker entered the segment (`runtime.ControllerRuntime.path_frame`), or
   the segment's attractor (its mean end point in o) for a file without a path; on the force
   axes the measured position (the spring does not fight the force target there); into the
   world through o's tracked pose. Orientation: the end effector's, latched when the segment

@@ -163,22 +163,23 @@ def test_the_target_position_follows_the_path_at_the_demonstrated_pace_in_the_tr
     assert path is not None
     times, rate = setup.model.times, setup.model.settings.rate_hz
     ahead = round(target_limits.path_lookahead_s * rate)
-    checked, entered = 0, (-1, 0.0)
+    checked, tracked = 0, (-1, 0.0)
     for t, status, state in replay(runtime, setup):
         setpoint = status.setpoint
         if setpoint.stale:
             continue
         # the targets' segment: the one 0.2 s ahead of the progress; the path at the
-        # demonstrated pace from when they entered it
+        # demonstrated pace from when the tracker entered it (its first frame until then)
         index = setpoint.target_segment
         frame_ahead = min(status.progress + ahead, len(times) - 1)
         assert setup.model.segment_at(float(times[frame_ahead])) == index
-        if entered[0] != index:
-            entered = (index, t)
+        if tracked[0] != setpoint.segment_index:
+            tracked = (setpoint.segment_index, t)
         segment = setup.model.segments[index]
         first = int(np.searchsorted(times, segment.t_start))
         last = int(np.searchsorted(times, segment.t_end, side="right")) - 1
-        at = int(np.clip(first + round((t - entered[1]) * rate), first, last))
+        since = tracked[1] if tracked[0] == index else t
+        at = int(np.clip(first + round((t - since) * rate), first, last))
         frame = Rotation.from_quat(state.objects[segment.reference])
         origin = state.origins[segment.reference]
         goal = path[at].copy()

@@ -77,6 +77,10 @@ controller_node:
     # SEDS reaches the target position follows the reference path (the demonstrations' mean)
     # at the demonstrated pace from when the targets entered the segment. (0, 5]
     path_lookahead_s: 0.2
+    # The targets leave a segment that is not a SEDS reach once the tracker has been in it as
+    # long as the demonstration was, if it has not moved on by then (docs/control.md, the
+    # closed loop: without it the tracker waited for good in some runs).
+    segment_clock: false
     # The wrench's frame_id (the F/T sensor frame, aligned with the end effector: the wrench is
     # rotated into the world with the end-effector orientation). Others are dropped and counted.
     # Empty: the frame of more than half of the messages over the first

@@ -12,6 +12,12 @@ shipped config/ file, then `params_file` (which overrides only what it sets), th
 and `use_sim_time` when given. With
 `bag`, the bag is replayed by `interaction-segmenter replay` once the nodes subscribe, the
 scene defaults to the one next to the bag and use_sim_time to true.
+
+controller_node is a lifecycle node: it is started as a launch_ros LifecycleNode with
+``autostart: false`` and the launch file drives it, configure at start and activate once the
+configure transition has ended in inactive (`controller_lifecycle`); deactivate / shutdown stay
+with the integrator (``ros2 lifecycle set /controller_node deactivate``), and Ctrl-C of the
+launch shuts the node down through its own shutdown transition (the safe stiffness first).
 """
 
 from __future__ import annotations
@@ -66,6 +72,36 @@ def parse_remappings(text: str) -> list[tuple[str, str]]:
     return pairs
 
 
+def controller_lifecycle(options: dict) -> list:
+    """controller_node as a LifecycleNode driven by the launch: its own autostart off, configure
+    emitted at start, activate when the configure transition (configuring -> inactive) ends. A
+    later deactivate -> inactive does not re-activate it (the start state is configuring)."""
+    from launch.actions import EmitEvent, RegisterEventHandler
+    from launch.events import matches_action
+    from launch_ros.actions import LifecycleNode
+    from launch_ros.event_handlers import OnStateTransition
+    from launch_ros.events.lifecycle import ChangeState
+    from lifecycle_msgs.msg import Transition
+
+    parameters = [*options["parameters"], {"autostart": False}]
+    node = LifecycleNode(**dict(options, parameters=parameters))
+
+    def change(transition: int) -> EmitEvent:
+        return EmitEvent(
+            event=ChangeState(lifecycle_node_matcher=matches_action(node), transition_id=transition)
+        )
+
+    activate = RegisterEventHandler(
+        OnStateTransition(
+            target_lifecycle_node=node,
+            start_state="configuring",
+            goal_state="inactive",
+            entities=[change(Transition.TRANSITION_ACTIVATE)],
+        )
+    )
+    return [node, activate, change(Transition.TRANSITION_CONFIGURE)]
+
+
 def launch_setup(context: LaunchContext) -> list:
     config_dir = os.path.join(get_package_share_directory(PACKAGE), "config")
     scene_file = LaunchConfiguration("scene_file").perform(context)
@@ -102,18 +138,20 @@ def launch_setup(context: LaunchContext) -> list:
         parameters.append(
             dict(overrides, controller_file=controller) if node is CONTROLLER_NODE else overrides
         )
-        actions.append(
-            Node(
-                package=PACKAGE,
-                executable=node.executable,
-                name=node.name,
-                namespace=namespace,
-                parameters=parameters,
-                remappings=remappings,
-                arguments=["--ros-args", "--log-level", log_level],
-                output="screen",
-            )
+        options = dict(
+            package=PACKAGE,
+            executable=node.executable,
+            name=node.name,
+            namespace=namespace,
+            parameters=parameters,
+            remappings=remappings,
+            arguments=["--ros-args", "--log-level", log_level],
+            output="screen",
         )
+        if node is CONTROLLER_NODE:
+            actions.extend(controller_lifecycle(options))
+        else:
+            actions.append(Node(**options))
     if bag:
         replay = [package_executable("interaction-segmenter"), "replay", os.path.abspath(bag)]
         replay += ["--rate", rate]

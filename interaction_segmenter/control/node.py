@@ -163,6 +163,7 @@ class ControllerNode(LifecycleNode):
                 max_torque_nm=c["max_torque_nm"],
                 auto_reset_s=max(c["auto_reset_s"], c["stale_timeout_s"]),
                 cost_cap=c["tracker_cost_cap"] or None,
+                segment_clock=c["segment_clock"],
             )
             targets = TargetLimits(
                 c["max_target_force_n"],

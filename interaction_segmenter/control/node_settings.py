@@ -190,6 +190,13 @@ PARAMETERS = (
         positive_up_to(2.0),
     ),
     Param(
+        "segment_clock",
+        False,
+        "the targets leave a segment (not a SEDS reach) once the tracker has been in it as long "
+        "as the demonstration was, if it has not moved on (a robot holding still at the end of "
+        "its strokes can keep the tracker waiting); the closed-loop table ablates it",
+    ),
+    Param(
         "path_lookahead_s",
         0.2,
         "the targets come from the segment this far ahead of the tracked progress (they "

@@ -423,11 +423,22 @@ def load_launch_file(monkeypatch: pytest.MonkeyPatch, share: Path) -> types.Modu
         "launch": {"LaunchContext": dict, "LaunchDescription": _Recorded},
         "launch.actions": {
             name: _Recorded
-            for name in ("DeclareLaunchArgument", "ExecuteProcess", "OpaqueFunction")
+            for name in (
+                "DeclareLaunchArgument",
+                "ExecuteProcess",
+                "OpaqueFunction",
+                "EmitEvent",
+                "RegisterEventHandler",
+            )
         },
+        "launch.events": {"matches_action": lambda action: action},
         "launch.substitutions": {"LaunchConfiguration": _LaunchConfiguration},
         "launch_ros": {},
-        "launch_ros.actions": {"Node": _Recorded},
+        "launch_ros.actions": {"Node": _Recorded, "LifecycleNode": _Recorded},
+        # controller_node's lifecycle wiring (checked in test/control/test_launch_lifecycle.py)
+        "launch_ros.event_handlers": {"OnStateTransition": _Recorded},
+        "launch_ros.events": {},
+        "launch_ros.events.lifecycle": {"ChangeState": _Recorded},
         "ament_index_python.packages": {"get_package_share_directory": lambda _pkg: str(share)},
     }
     for module_name, attributes in stubs.items():
@@ -694,7 +705,8 @@ def test_launch_file_starts_the_nodes_run_starts_for_every_kind_of_scene(
             "remappings": "",
             "controller_file": str(controller or ""),
         }
-        *nodes, replay = launch_file.launch_setup(context)
+        *actions, replay = launch_file.launch_setup(context)
+        nodes = [a for a in actions if "executable" in a.kwargs]  # not the lifecycle events
         assert [n.kwargs["name"] for n in nodes] == [c.name for c in expected[:-1]], bag
         for node, child in zip(nodes, expected[:-1], strict=True):
             suite_node = next(
@@ -705,9 +717,14 @@ def test_launch_file_starts_the_nodes_run_starts_for_every_kind_of_scene(
             assert files == [
                 child.command[i + 1] for i, a in enumerate(child.command) if a == "--params-file"
             ]
-            overrides = node.kwargs["parameters"][-1]
+            # the dictionaries in order (controller_node's ends with autostart: false, the
+            # launch drives its lifecycle)
+            overrides = {
+                k: v for p in node.kwargs["parameters"] if isinstance(p, dict) for k, v in p.items()
+            }
             if child.name == "controller_node":
                 assert overrides["controller_file"] == str(controller)
+                assert overrides["autostart"] is False
                 assert f"controller_file:={controller}" in child.command
         launch_wait = replay.kwargs["cmd"][replay.kwargs["cmd"].index("--wait-topics") + 1 :]
         assert launch_wait == _wait_topics(expected), bag  # every one is in these bags

@@ -3,7 +3,8 @@
 
 * numeric parameters that are not finite or out of bounds: one line, exit 2, nothing sent;
 * configure / activate / deactivate driven by lifecycle_msgs/ChangeState; deactivate in the
-  middle of the force segment sends the safe stiffness at once (topic and robot controller,
+  middle of the force segment (the stand-in reading a pressing target wrench) sends the safe
+  stiffness and a zero target wrench at once (topic and robot controller,
   waited for); a set of a read-only parameter is refused; ~/reset answers;
 * Ctrl-C while the robot controller holds another stiffness: the safe one is set before exit;
 * a robot controller that refuses the set (integer parameters) or is absent: ERROR with the
@@ -249,6 +250,9 @@ def test_lifecycle_deactivate_and_ctrl_c_send_the_safe_stiffness_first(
         assert pressing.segment_index == 1 and not np.allclose(pressing.stiffness, SAFE)
         stand_in_before = graph.stand_in.current()
         assert not np.allclose(list(stand_in_before.values()), SAFE)
+        # the FZI stand-in reads a target wrench that presses (the end effector's z)
+        graph.wait(lambda: bool(graph.stand_in.target_wrenches), "a target wrench")
+        assert graph.stand_in.target_wrenches[-1].wrench.force.z > 1.0
         asked = time.time()
         assert graph.transition(Transition.TRANSITION_DEACTIVATE)
         answered = time.time()
@@ -263,6 +267,12 @@ def test_lifecycle_deactivate_and_ctrl_c_send_the_safe_stiffness_first(
         assert not np.allclose(before.stiffness, SAFE)  # pressing, then safe: one step
         stamp = last.header.stamp.sec + 1e-9 * last.header.stamp.nanosec
         assert asked - 0.01 <= stamp <= answered + 0.01
+        # and the safe targets: a zero wrench
+        graph.wait(
+            lambda: graph.stand_in.target_wrenches[-1].wrench.force.z == 0.0,
+            "the safe target wrench",
+            5.0,
+        )
         count = len(graph.received)
         time.sleep(0.3)
         assert len(graph.received) == count  # inactive: nothing more

@@ -145,7 +145,7 @@ class PoseGuard:
         start = measured if self.current is None else self.current
         moved = start + clip_norm(target - start, self.limits.max_speed_mps * dt)
         held = measured + clip_norm(moved - measured, self.limits.max_offset_m)
-        if not np.allclose(held, target):
+        if float(np.abs(held - target).max()) > 1e-9:
             self.counts["pose_target_limited"] += 1
         self.current = held
         return held.copy(), None

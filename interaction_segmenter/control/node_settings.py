@@ -145,6 +145,65 @@ PARAMETERS = (
     ),
     Param("world_frame", "world", "frame_id of setpoints referenced to the world"),
     Param(
+        "target_wrench_topic",
+        "target_wrench",
+        "geometry_msgs/WrenchStamped: the force the robot should apply on the segment's force "
+        "axes (-GMR of the force model), in the compliance frame; zero when safe. Empty: not "
+        "published",
+    ),
+    Param(
+        "target_pose_topic",
+        "target_pose",
+        "geometry_msgs/PoseStamped in world_frame: the segment's attractor on its position "
+        "axes, the measured position on its force axes; the measured pose when safe. Empty: "
+        "not published",
+    ),
+    Param(
+        "max_target_force_n",
+        30.0,
+        "rated target force: the target wrench's force norm never exceeds it (N); (0, 1000]",
+        positive_up_to(1000.0),
+    ),
+    Param(
+        "max_target_force_rate",
+        100.0,
+        "target force ramp, N per second (steady clock); (0, 1e5]",
+        positive_up_to(1e5),
+    ),
+    Param(
+        "max_target_offset_m",
+        0.05,
+        "the target position stays within this of the measured one (m): a stiff axis pulls "
+        "with at most k_max_translation times it; (0, 1]",
+        positive_up_to(1.0),
+    ),
+    Param(
+        "max_target_speed_mps",
+        0.25,
+        "the target position moves at most this fast (m/s); (0, 5]",
+        positive_up_to(5.0),
+    ),
+    Param(
+        "reach_horizon_s",
+        0.1,
+        "reaching segments with a SEDS field: the target is p + clip(v) * this (s); (0, 2]",
+        positive_up_to(2.0),
+    ),
+    Param(
+        "segment_clock",
+        False,
+        "the targets leave a segment (not a SEDS reach) once the tracker has been in it as long "
+        "as the demonstration was, if it has not moved on (a robot holding still at the end of "
+        "its strokes can keep the tracker waiting); the closed-loop table ablates it",
+    ),
+    Param(
+        "path_lookahead_s",
+        0.2,
+        "the targets come from the segment this far ahead of the tracked progress (they "
+        "lead: the coming contact's force target presses at the end of a reach) (s); (0, 5]",
+        positive_up_to(5.0),
+    ),
+    Param(
         "wrench_frame_id",
         "",
         "frame_id the wrench must come in (the F/T sensor frame, aligned with the end "
@@ -161,7 +220,8 @@ PARAMETERS = (
         "bridge",
         "topic",
         "topic (CartesianStiffness only) or fzi (also set the FZI "
-        "cartesian_compliance_controller's stiffness parameters)",
+        "cartesian_compliance_controller's stiffness parameters and publish the targets on "
+        "its <fzi_controller>/target_wrench and <fzi_controller>/target_frame)",
         one_of(*BRIDGES),
     ),
     Param(

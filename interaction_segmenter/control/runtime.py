@@ -8,9 +8,12 @@ features of `learn.AlignmentFeatures`, steps the `ProgressTracker` at the contro
 on the end-effector samples' own clock (their stamps, as the offline resampling does) and
 turns progress into setpoints: the segment's stiffness in its reference frame, rotated into the
 compliance frame (`control.frames`), through the `SetpointGuard` (finite, clamped,
-rate-limited). Inputs older than ``stale_timeout_s`` (no end-effector pose, or no wrench while
-the controller uses force) make the setpoint the safe stiffness; so does the warm-up before the
-bias is known, and a missing orientation of the frames the stiffness is rotated between. A
+rate-limited); and the segment's targets (`control.targets`): a target wrench on its force axes
+from the GMR force model, in the compliance frame, and a target pose, each through its guard.
+Inputs older than ``stale_timeout_s`` (no end-effector pose, or no wrench while the controller
+uses force) make the setpoint the safe one (stiffness; zero wrench; the measured pose); so do
+the warm-up before the bias is known and a missing orientation of the frames it is rotated
+between. A
 wrench sample that repeats the previous one exactly (a stalled driver) does not count as fresh;
 `control.inputs` drops pose glitches and out-of-range wrenches before they reach the tracker.
 No end-effector pose for ``auto_reset_s``: the next run starts from the beginning (`reset`).
@@ -29,12 +32,25 @@ from numpy.typing import NDArray
 
 from interaction_segmenter.control.demo import DemoInput, resample_demo
 from interaction_segmenter.control.dtw import band_frames, dtw_path
-from interaction_segmenter.control.frames import IDENTITY, relative_rotation, rotate_stiffness
+from interaction_segmenter.control.frames import (
+    IDENTITY,
+    quaternion_matrix,
+    relative_rotation,
+    rotate_stiffness,
+)
 from interaction_segmenter.control.guard import Limits, SetpointGuard
 from interaction_segmenter.control.inputs import PoseGate, WrenchGate
 from interaction_segmenter.control.learn import map_segments
 from interaction_segmenter.control.model_file import ControllerModel
+from interaction_segmenter.control.reaching import reach_target
 from interaction_segmenter.control.segmentation import Segment
+from interaction_segmenter.control.targets import (
+    PoseGuard,
+    TargetLimits,
+    WrenchGuard,
+    target_force,
+    target_position,
+)
 from interaction_segmenter.control.tracker import ProgressTracker, SegmentSchedule
 
 FloatArray = NDArray[np.float64]
@@ -55,6 +71,11 @@ class RuntimeOptions:
     max_torque_nm: float = 20.0
     auto_reset_s: float = 5.0
     cost_cap: float | None = 4.0  # per feature, z-scored units; None: off
+    # False: no target wrench, and the target pose follows the path on the force axes too (the
+    # fixed controllers of the closed-loop comparison: position control along the same path)
+    force_targets: bool = True
+    # the targets' segment ends after its demonstrated duration if the tracker has not left it
+    segment_clock: bool = False
 
 
 @dataclass
@@ -65,6 +86,11 @@ class Setpoint:
     stale: bool
     fault: str | None = None  # the guard replaced the proposal by the safe stiffness: why
     off_diagonal: float = 0.0  # share of R K R^T dropped by sending its diagonal
+    wrench: FloatArray = field(default_factory=lambda: np.zeros(6))  # compliance frame, guarded
+    target_position: FloatArray | None = None  # world, guarded; None: no end-effector pose yet
+    target_orientation: FloatArray | None = None  # world quaternion (x, y, z, w)
+    target_fault: str | None = None  # a target guard replaced the proposal by the safe one
+    target_segment: int = 0  # the segment the targets came from (path_lookahead_s ahead)
 
 
 @dataclass
@@ -82,6 +108,7 @@ class ControllerRuntime:
         limits: Limits,
         stale_timeout_s: float | None = None,
         options: RuntimeOptions | None = None,
+        target_limits: TargetLimits | None = None,
     ) -> None:
         self.model = model
         self.limits = limits
@@ -98,6 +125,10 @@ class ControllerRuntime:
         self.tracker = ProgressTracker(model.reference_features, cost_cap=self.options.cost_cap)
         self.schedule = SegmentSchedule(model.segments)
         self.guard = SetpointGuard(limits)
+        self.target_limits = target_limits or TargetLimits()
+        self.wrench_guard = WrenchGuard(self.target_limits)
+        self.pose_guard = PoseGuard(self.target_limits)
+        self.force_models = {m.segment_index: m for m in model.force_models}
         self.step_period = 1.0 / model.settings.rate_hz
         self.objects = model.features.objects
         o = self.options
@@ -133,12 +164,17 @@ class ControllerRuntime:
         self.first_wrench_time: float | None = None
         self.last_step_time: float | None = None
         self.last_step_position: FloatArray | None = None
+        self.velocity = np.zeros(3)  # world, from the last two tracker steps
+        self.latched: tuple[int, FloatArray] | None = None  # segment, orientation at its start
+        self.entered: tuple[int, float] | None = None  # target segment, when the targets entered
+        self.tracked: tuple[int, float] | None = None  # the tracker's segment, since when
         self.counts["resets"] += 1
 
     @property
     def all_counts(self) -> dict[str, int]:
         gates = {**self.pose_gate.counts, **self.wrench_gate.counts}
-        return {**self.counts, **gates, **self.guard.counts}
+        targets = {**self.wrench_guard.counts, **self.pose_guard.counts}
+        return {**self.counts, **gates, **self.guard.counts, **targets}
 
     # --- inputs ---------------------------------------------------------------------
 
@@ -252,6 +288,7 @@ class ControllerRuntime:
             dt = sample_time - self.last_step_time
             if dt > 0:
                 velocity = (position - self.last_step_position) / dt
+        self.velocity = velocity
         objects = {
             name: (pose[1][None, :], np.zeros((1, 4))) for name, pose in self.object_poses.items()
         }
@@ -265,6 +302,59 @@ class ControllerRuntime:
             return None if self.ee is None else self.ee[2]
         pose = self.object_poses.get(frame)
         return None if pose is None else pose[2]
+
+    def origin(self, frame: str) -> FloatArray:
+        pose = self.object_poses.get(frame)
+        return np.zeros(3) if pose is None else pose[1]
+
+    def path_frame(self, index: int, now: float) -> int:
+        """The frame of segment `index`'s reference path to aim at: its first frame plus the time
+        since the tracker entered the segment, at the demonstrated pace (the first frame while
+        the targets lead into it, the last one once run through).
+        The demonstrations' pace, not the tracked progress: a target that led the progress would
+        make the robot lead the demonstration, the tracker follow it and the target lead further
+        (seen in the closed loop: the strokes ran 1.6 times too fast, or stalled)."""
+        tracked = self.tracked is not None and self.tracked[0] == index
+        since = self.tracked[1] if tracked and self.tracked is not None else now
+        segment = self.schedule.segments[index]
+        times = self.model.times
+        first = int(np.searchsorted(times, segment.t_start))
+        last = max(first, int(np.searchsorted(times, segment.t_end, side="right")) - 1)
+        frame = first + round((now - since) * self.model.settings.rate_hz)
+        return int(np.clip(frame, first, min(last, len(times) - 1)))
+
+    def targets(
+        self,
+        index: int,
+        segment: Segment,
+        reference: FloatArray,
+        compliance: FloatArray,
+        now: float,
+    ) -> tuple[FloatArray | None, FloatArray | None]:
+        """Proposed (force in the compliance frame, world position) of segment `index`."""
+        model = self.force_models.get(index)
+        if model is None or self.ee is None:
+            return None, None
+        rotation = quaternion_matrix(reference)
+        force = np.zeros(3)
+        if self.options.force_targets:
+            force = target_force(model, segment.modes, rotation.T @ self.velocity)
+        force_compliance = quaternion_matrix(compliance).T @ rotation @ force
+        origin = self.origin(segment.reference)
+        field = self.model.reaching.get(index)
+        if field is not None:
+            limits = self.target_limits
+            return force_compliance, reach_target(
+                field, self.ee[1], origin, reference, limits.max_speed_mps, limits.reach_horizon_s
+            )
+        goal = model.attractor
+        path = self.model.reference_path
+        if path is not None:
+            goal = path[self.path_frame(index, now)]
+        follow = self.options.force_targets
+        return force_compliance, target_position(
+            goal, segment.modes, self.ee[1], origin, reference, follow
+        )
 
     def update(self, now: float) -> RuntimeStatus:
         if self.ee is not None and now - self.ee[0] > self.options.auto_reset_s:
@@ -280,6 +370,7 @@ class ControllerRuntime:
         if reference is None or compliance is None:
             reasons.append("no orientation of the reference or the compliance frame")
         off_diagonal = 0.0
+        force, position = None, None
         if reasons:
             proposed = self.limits.safe_stiffness
         else:
@@ -287,11 +378,68 @@ class ControllerRuntime:
             proposed, off_diagonal = rotate_stiffness(
                 self.schedule.stiffness(index), relative_rotation(reference, compliance)
             )
+            ahead = self.clocked(self.target_segment(progress), now)
+            if self.entered is None or self.entered[0] != ahead:
+                self.entered = (ahead, now)
+            if self.tracked is None or self.tracked[0] != index:
+                self.tracked = (index, now)
+            ahead_reference = self.orientation(self.schedule.segments[ahead].reference)
+            if ahead_reference is not None:
+                force, position = self.targets(
+                    ahead, self.schedule.segments[ahead], ahead_reference, compliance, now
+                )
         guarded = self.guard.apply(proposed, now)
+        wrench, wrench_fault = self.wrench_guard.apply(force, now)
+        measured = None if self.ee is None else self.ee[1]
+        target, pose_fault = self.pose_guard.apply(position, measured, now)
         setpoint = Setpoint(
             guarded.stiffness, index, segment, bool(reasons), guarded.fault, off_diagonal
         )
+        setpoint.wrench = wrench
+        setpoint.target_position = target
+        setpoint.target_orientation = self.target_orientation(index, bool(reasons))
+        setpoint.target_fault = wrench_fault or pose_fault
+        setpoint.target_segment = self.entered[0] if self.entered else self.target_segment(progress)
         return RuntimeStatus(setpoint, progress, reference_time, reasons)
+
+    def clocked(self, ahead: int, now: float) -> int:
+        """With ``segment_clock``: the targets never go back to an earlier segment, and a segment
+        that is not a SEDS reach hands them to the next one once the tracker has been in it as
+        long as the demonstration was, if it has not moved on by then (a robot holding still
+        at the end of its strokes looks like many reference frames, and the tracker may wait
+        there for good: seen in the closed loop)."""
+        if not self.options.segment_clock or self.entered is None:
+            return ahead
+        current = self.entered[0]
+        if ahead > current:
+            return ahead
+        if self.tracked is None or self.tracked[0] != current:
+            return current  # the tracker is not in it yet: its clock has not started
+        segment = self.schedule.segments[current]
+        last = len(self.schedule.segments) - 1
+        timed = current < last and current not in self.model.reaching
+        if timed and now - self.tracked[1] >= segment.t_end - segment.t_start:
+            return current + 1
+        return current
+
+    def target_segment(self, progress: int) -> int:
+        """The segment the targets come from: the one ``path_lookahead_s`` ahead of the progress
+        (the targets lead, as a teacher's hand does: at the end of a reach onto a surface the
+        coming contact segment's force target already presses, so a surface lower than in the
+        demonstrations is still found)."""
+        ahead = round(self.target_limits.path_lookahead_s * self.model.settings.rate_hz)
+        frame = min(progress + ahead, len(self.model.times) - 1)
+        return self.schedule.index(float(self.model.times[frame]))
+
+    def target_orientation(self, index: int, stale: bool) -> FloatArray | None:
+        """The end effector's orientation when segment `index` began (the present one while
+        inputs are stale: the safe target holds the measured pose)."""
+        if self.ee is None:
+            self.latched = None
+            return None
+        if stale or self.latched is None or self.latched[0] != index:
+            self.latched = (index, self.ee[2].copy())
+        return self.latched[1].copy()
 
 
 def rotate(quaternion: FloatArray, vector: FloatArray) -> FloatArray:

@@ -40,6 +40,12 @@ class ControlSettings:
     # auto: demonstrations with differing numbers of contacts (>= 2 each) are cut into one
     # contact each, and the repetitions are the trials (control/repetition.py); off: whole.
     repetitions: str = "auto"
+    # tool_frame: the end effector's own frame is a frame for force where no reference frame has
+    # a force that repeats at a contact (a tool held the other way round); off: world and objects.
+    tool_frame: bool = True
+    # contact_edges (repetitions only): unit: a repetition's force segment has its own
+    # contact's edges; mapped: the template repetition's edges through the warping path.
+    contact_edges: str = "unit"
     contact_force_n: float = 1.5
     contact_speed_mps: float = 0.03
     extensions: tuple[str, ...] = ()
@@ -93,6 +99,10 @@ class ControlSettings:
             )
         if self.frame_choice not in ("trace", "axes"):
             raise ValueError(f"frame_choice must be 'trace' or 'axes', got {self.frame_choice!r}")
+        if self.contact_edges not in ("unit", "mapped"):
+            raise ValueError(
+                f"contact_edges must be 'unit' or 'mapped', got {self.contact_edges!r}"
+            )
         if self.repetitions not in ("auto", "off"):
             raise ValueError(f"repetitions must be 'auto' or 'off', got {self.repetitions!r}")
         unknown = set(self.extensions) - set(EXTENSIONS)

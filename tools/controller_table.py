@@ -88,16 +88,26 @@ def real_table(real: Path, out_png: Path | None) -> None:
             if labels.exists():
                 segments = json.loads(labels.read_text())["segments"]
                 changes.append([float(s["t_start"]) for s in segments[1:]])
-        for repetitions in ("auto", "off"):
-            learned = learn(demos, ControlSettings(repetitions=repetitions))
+        peers: dict[int, tuple[float, float]] = {}  # the peer's agreement, once per demo
+        for name, options in VARIANTS:
+            learned = learn(demos, replace(ControlSettings(), **options))
             print(
-                f"{task}, repetitions {repetitions}: reference demonstration "
+                f"{task}, {name}: reference demonstration "
                 f"{folders[learned.reference_source].name}, "
                 f"{len(learned.units or [])} repetitions as trials"
             )
-            real_rows(learned, folders, changes)
-            if changes and out_png is not None and repetitions == "auto":
+            real_rows(learned, folders, changes, peers)
+            if changes and out_png is not None and not options:
                 plot_against_labels(learned, changes, folders, out_png)
+
+
+# The default and each of its layers switched off alone (an ablation on the real recordings).
+VARIANTS: tuple[tuple[str, dict[str, object]], ...] = (
+    ("defaults", {}),
+    ("tool_frame off", {"tool_frame": False}),
+    ("contact_edges mapped", {"contact_edges": "mapped"}),
+    ("repetitions off", {"repetitions": "off"}),
+)
 
 
 def coarse(frames):  # type: ignore[no-untyped-def]
@@ -118,7 +128,7 @@ def coarse(frames):  # type: ignore[no-untyped-def]
     )
 
 
-def real_rows(learned, folders, changes) -> None:  # type: ignore[no-untyped-def]
+def real_rows(learned, folders, changes, peers) -> None:  # type: ignore[no-untyped-def]
     from support.kinesthetic_scoring import binseg_boundaries
 
     sources = learned.sources or learned.demos
@@ -136,7 +146,10 @@ def real_rows(learned, folders, changes) -> None:  # type: ignore[no-untyped-def
         )
         if changes:
             mine = agreement(estimated, changes[i])
-            peer = agreement(binseg_boundaries(coarse(sources[i]), len(changes[i])), changes[i])
+            if i not in peers:
+                estimate = binseg_boundaries(coarse(sources[i]), len(changes[i]))
+                peers[i] = agreement(estimate, changes[i])
+            peer = peers[i]
             print(
                 f"| {folder.name} | {len(estimated)} | {len(changes[i])} "
                 f"| {mine[0]:.2f} / {mine[1]:.2f} | {peer[0]:.2f} / {peer[1]:.2f} "

@@ -67,11 +67,47 @@ def variance_criterion(
 ) -> Criterion:
     """``separate``: each variance min-max normalised over time on its own (the paper's
     criterion); ``shared``: both on the same per-parameter scale (see docs/control.md)."""
-    var_trial = trial_variance(aligned)
-    var_win = window_variance(aligned, window)
+    return combine(trial_variance(aligned), window_variance(aligned, window), normalisation)
+
+
+def combine(var_trial: FloatArray, var_win: FloatArray, normalisation: str) -> Criterion:
     if normalisation == "separate":
         return Criterion(var_trial, var_win, min_max(var_win) - min_max(var_trial))
     if normalisation == "shared":
         win, trial = shared_scale(var_win, var_trial)
         return Criterion(var_trial, var_win, win - trial)
     raise ValueError(f"unknown normalisation {normalisation!r}; known: {NORMALISATIONS}")
+
+
+def known_variances(
+    values: FloatArray, known: NDArray[np.bool_], window: int
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Mean, trial variance and window variance (as above) of `values` (N, T, ...) over the
+    demonstrations whose reading is known at each t (`known` (N, T)): a stale sensor stretch
+    takes no part. Where fewer than 2 demonstrations are known nothing repeats or varies
+    measurably: the mean is 0, the trial variance the largest found elsewhere, the window
+    variance 0 (C at its least)."""
+    w = known.reshape(known.shape + (1,) * (values.ndim - 2)).astype(np.float64)
+    count = w.sum(axis=0)
+    enough = count >= 2
+    safe = np.maximum(count, 1.0)
+    mean = (w * values).sum(axis=0) / safe
+    var_trial = (w * (values - mean) ** 2).sum(axis=0) / safe
+    # per demonstration, the window variance over its known frames of the window
+    inside = uniform_filter1d(w, size=window, axis=1, mode="nearest")
+    m1 = uniform_filter1d(w * values, size=window, axis=1, mode="nearest")
+    m2 = uniform_filter1d(w * values**2, size=window, axis=1, mode="nearest")
+    filled = inside > 0.5
+    local = np.where(
+        filled,
+        np.maximum(m2 / np.maximum(inside, 1e-12) - (m1 / np.maximum(inside, 1e-12)) ** 2, 0.0),
+        0.0,
+    )
+    usable = w * filled
+    var_win = (usable * local).sum(axis=0) / np.maximum(usable.sum(axis=0), 1.0)
+    enough = np.broadcast_to(enough, var_trial.shape)
+    worst = np.where(enough, var_trial, 0.0).max(axis=0, keepdims=True)
+    mean = np.where(enough, mean, 0.0)
+    var_trial = np.where(enough, var_trial, worst)
+    var_win = np.where(enough, var_win, 0.0)
+    return np.asarray(mean), np.asarray(var_trial), np.asarray(var_win)

@@ -71,6 +71,10 @@ class DemoFrames:
     bias: FloatArray  # (6,) the subtracted sensor-frame bias
     dropped: dict[str, int]  # reason -> count of input samples not used
     name: str = ""
+    # False where the wrench is unknown: inside a gap of the wrench stream longer than both
+    # STALE_PERIODS of its own median sample period and `stale_gap_s` (a stalled driver whose
+    # held values were dropped); None: known throughout (or no wrench at all).
+    force_known: NDArray[np.bool_] | None = None
 
     @property
     def n_frames(self) -> int:
@@ -115,7 +119,9 @@ def clean_vector_stream(
     return VectorStream(stamps, values)
 
 
-def resample_demo(demo: DemoInput, rate_hz: float, bias_window_s: float = 0.3) -> DemoFrames:
+def resample_demo(
+    demo: DemoInput, rate_hz: float, bias_window_s: float = 0.3, stale_gap_s: float = 0.6
+) -> DemoFrames:
     """Every stream of `demo` on one clock at `rate_hz` (see the module docstring)."""
     dropped: dict[str, int] = {}
     ee = clean_pose_stream(demo.end_effector, dropped, "end effector")
@@ -142,6 +148,7 @@ def resample_demo(demo: DemoInput, rate_hz: float, bias_window_s: float = 0.3) -
     force = np.zeros((len(times), 3))
     torque = np.zeros((len(times), 3))
     bias = np.zeros(6)
+    force_known: NDArray[np.bool_] | None = None
     if wrench is not None:
         head = wrench.stamps <= wrench.stamps[0] + bias_window_s
         bias = np.median(wrench.values[head], axis=0) if bias_window_s > 0 else bias
@@ -152,6 +159,10 @@ def resample_demo(demo: DemoInput, rate_hz: float, bias_window_s: float = 0.3) -
         )
         resampled = _interpolate(wrench.stamps, world, times)
         force, torque = resampled[:, :3], resampled[:, 3:]
+        force_known = stale_mask(wrench.stamps, times, stale_gap_s)
+        _count(dropped, "wrench: frames inside stale gaps", int((~force_known).sum()))
+        if force_known.all():
+            force_known = None
 
     tactile = np.zeros((len(times), 0))
     if demo.tactile is not None:
@@ -176,7 +187,26 @@ def resample_demo(demo: DemoInput, rate_hz: float, bias_window_s: float = 0.3) -
         bias=bias,
         dropped=dropped,
         name=demo.name,
+        force_known=force_known,
     )
+
+
+STALE_PERIODS = 10.0  # a wrench gap this many median sample periods long: the sensor is stale
+
+
+def stale_mask(stamps: FloatArray, times: FloatArray, longest_s: float = 0.0) -> NDArray[np.bool_]:
+    """(T,) False for the clock frames inside a gap of the stream longer than STALE_PERIODS
+    of its median period and than `longest_s` (what lies between its two samples is
+    interpolation, not a reading; learning passes the variance window: a shorter gap leaves
+    most of every window measured). A frame within one period of a sample is known."""
+    known = np.ones(len(times), dtype=bool)
+    if len(stamps) < 2:
+        return known
+    gaps = np.diff(stamps)
+    period = float(np.median(gaps))
+    for i in np.flatnonzero(gaps > max(STALE_PERIODS * period, longest_s)):
+        known &= ~((times > stamps[i] + period) & (times < stamps[i + 1] - period))
+    return known
 
 
 def _resample_pose(stream: PoseStream, times: FloatArray) -> tuple[FloatArray, FloatArray]:

@@ -15,7 +15,12 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from interaction_segmenter.control.criterion import Criterion, variance_criterion
+from interaction_segmenter.control.criterion import (
+    Criterion,
+    combine,
+    known_variances,
+    variance_criterion,
+)
 from interaction_segmenter.control.demo import DemoFrames, DemoInput, DemoInputError, resample_demo
 from interaction_segmenter.control.dtw import (
     band_frames,
@@ -26,6 +31,7 @@ from interaction_segmenter.control.dtw import (
 )
 from interaction_segmenter.control.force_model import ForceModel, fit_force_models
 from interaction_segmenter.control.parameters import (
+    TOOL,
     WORLD,
     frame_parameters,
     nominal_orientations,
@@ -99,9 +105,10 @@ def rest_noise(frames: Sequence[DemoFrames], rest_s: float) -> tuple[float, floa
     force, velocity = [], []
     for f in frames:
         n = max(2, round(float(rest_s / (f.times[1] - f.times[0]))) + 1) if f.n_frames > 1 else 1
-        force.append(f.force[:n].var(axis=0).mean())
         velocity.append(frame_velocity(f)[:n].var(axis=0).mean())
-    return float(np.mean(force)), float(np.mean(velocity))
+        if f.force_known is None or f.force_known[:n].all():  # interpolation is no noise
+            force.append(f.force[:n].var(axis=0).mean())
+    return float(np.mean(force)) if force else 0.0, float(np.mean(velocity))
 
 
 def evidence_of(
@@ -126,6 +133,36 @@ def evidence_of(
     )
 
 
+def without_stale(
+    aligned: FloatArray,
+    known: list[NDArray[np.bool_]],
+    paths: list[IntArray],
+    criterion: Criterion,
+    evidence: Evidence,
+    settings: ControlSettings,
+) -> tuple[Criterion, Evidence]:
+    """The force and torque statistics over the demonstrations whose wrench is known at each
+    frame of the reference clock (a frame is known where most frames matched to it are): a
+    stale sensor stretch (interpolated across) neither repeats nor varies."""
+    n_ref = aligned.shape[1]
+    warped = np.stack(
+        [
+            warp_onto_reference(k.astype(np.float64)[:, None], p, n_ref)[:, 0] > 0.5
+            for k, p in zip(known, paths, strict=True)
+        ]
+    )
+    var_trial, var_win = criterion.var_trial.copy(), criterion.var_win.copy()
+    window = settings.frames(settings.variance_window_s)
+    means = {}
+    for columns in (slice(4, 7), slice(10, 13)):  # F, T
+        mean, trial, win = known_variances(aligned[..., columns], warped, window)
+        var_trial[..., columns], var_win[..., columns] = trial, win
+        means[columns.start] = (mean, trial)
+    evidence.mean_force, evidence.var_force = means[4]
+    evidence.var_win, evidence.var_trial = var_win, var_trial
+    return combine(var_trial, var_win, settings.normalisation), evidence
+
+
 @dataclass
 class Learned:
     settings: ControlSettings
@@ -145,6 +182,7 @@ class Learned:
     nominal: dict[str, FloatArray]
     sources: list[DemoFrames] | None = None  # the input demonstrations, resampled
     units: list[Unit] | None = None  # per trial (demonstration, first, end frame) if cut
+    unit_contacts: list[tuple[int, int]] | None = None  # per trial: its contact (first, end)
 
     @property
     def times(self) -> FloatArray:
@@ -156,9 +194,14 @@ class Learned:
         return self.units[self.reference_demo][0] if self.units else self.reference_demo
 
     def trial_segments(self, trial: int) -> list[Segment]:
-        return map_segments(
+        mapped = map_segments(
             self.segmentation.segments, self.paths[trial], self.times, self.demos[trial].times
         )
+        if self.unit_contacts is not None:
+            first, end = self.unit_contacts[trial]
+            times = self.demos[trial].times
+            snap_force_edges(mapped, times[first], times[min(end, len(times) - 1)])
+        return mapped
 
     def demo_segments(self, index: int) -> list[Segment]:
         """The segments with their times on input demonstration `index`'s own clock (its
@@ -177,6 +220,26 @@ class Learned:
                     joined[-1].t_end = s.t_start  # the cut: one frame's gap closed
                 joined.append(s)
         return joined
+
+
+def snap_force_edges(segments: list[Segment], start: float, end: float) -> None:
+    """A repetition's force segment from its own contact: the edges of the stretch of segments
+    with a force axis moved onto the contact's [start, end) (found in this repetition's force by
+    the same half-plateau rule), where that keeps every segment's order. A warping path maps the
+    template's edges only as well as the two contacts' shapes match (a slower press in one
+    repetition, a plateau that sags in another); the contact is measured directly."""
+    forced = [i for i, s in enumerate(segments) if "force" in s.modes.values()]
+    if not forced:
+        return
+    a, b = forced[0], forced[-1]
+    if not segments[a].t_start < end or not start < segments[b].t_end:
+        return  # the mapped force stretch does not overlap this contact
+    low = segments[a - 1].t_start if a > 0 else -np.inf
+    high = segments[b + 1].t_end if b + 1 < len(segments) else np.inf
+    if a > 0 and low < start < segments[a].t_end:
+        segments[a].t_start = segments[a - 1].t_end = start
+    if b + 1 < len(segments) and segments[b].t_start < end < high:
+        segments[b].t_end = segments[b + 1].t_start = end
 
 
 def map_segments(
@@ -202,7 +265,11 @@ def learn(
         raise DemoInputError("learning a controller needs at least 2 demonstrations")
     frames = []
     for demo in demos:
-        frames.append(resample_demo(demo, settings.rate_hz, settings.bias_window_s))
+        frames.append(
+            resample_demo(
+                demo, settings.rate_hz, settings.bias_window_s, settings.variance_window_s
+            )
+        )
         step(f"resampled {demo.name}")
     objects = tuple(sorted(frames[0].objects))
     for f in frames[1:]:
@@ -211,22 +278,29 @@ def learn(
                 f"{f.name}: objects {sorted(f.objects)} differ from {frames[0].name}'s "
                 f"{list(objects)}"
             )
-    references = (WORLD, *objects)
+    if TOOL in objects:
+        raise DemoInputError(f"an object may not be named {TOOL!r}: the tool frame's name")
+    references = (WORLD, *objects, *((TOOL,) if settings.tool_frame else ()))
     noise = rest_noise(frames, settings.bias_window_s)  # on the whole demonstrations: at rest
     sources = frames
-    units = None
+    units, unit_contacts = None, None
     if settings.repetitions == "auto":
-        units = units_of(frames, noise[0], settings.frames(settings.mode_window_s))
+        repetitive = units_of(frames, noise[0], settings.frames(settings.mode_window_s))
+        if repetitive is not None:
+            units, unit_contacts = repetitive
     if units is not None:
         frames = [cut(sources[d], a, b, k) for k, (d, a, b) in enumerate(units)]
 
     raw = [
         raw_features(f.ee_positions, frame_velocity(f), f.force, f.objects, objects) for f in frames
     ]
-    pooled = np.concatenate(raw)
+    known = [np.ones(f.n_frames, bool) if f.force_known is None else f.force_known for f in frames]
+    pooled = np.concatenate([r[k] for r, k in zip(raw, known, strict=True)])
     scale = pooled.std(axis=0)
     features = AlignmentFeatures(objects, pooled.mean(axis=0), np.where(scale > 1e-9, scale, 1.0))
     rows = [features(f) for f in frames]
+    for r, k in zip(rows, known, strict=True):
+        r[~k, 0] = 0.0  # |F| unknown (stale): the pooled mean, neither contact nor rest
     reference, _ = medoid(rows, settings.dtw_band)
     step(f"reference demonstration: {frames[reference].name}")
     n_ref = frames[reference].n_frames
@@ -243,12 +317,14 @@ def learn(
             for f, p in zip(frames, paths, strict=True)
         ]
     )
-    criterion = variance_criterion(
-        aligned, settings.frames(settings.variance_window_s), settings.normalisation
-    )
-    mean_force = aligned[..., 4:7].mean(axis=0)  # (T, R, 3) F in every frame
+    window = settings.frames(settings.variance_window_s)
+    criterion = variance_criterion(aligned, window, settings.normalisation)
     times = frames[reference].times
     evidence = evidence_of(aligned, criterion, noise, settings)
+    if any(f.force_known is not None for f in frames):
+        criterion, evidence = without_stale(aligned, known, paths, criterion, evidence, settings)
+    mean_force = evidence.mean_force  # (T, R, 3) F in every frame
+    evidence.tool = references.index(TOOL) if TOOL in references else None
     segmentation = segment(
         times,
         criterion.criterion,
@@ -275,6 +351,7 @@ def learn(
         demos=frames,
         sources=sources,
         units=units,
+        unit_contacts=unit_contacts if settings.contact_edges == "unit" else None,
         features=features,
         reference_features=rows[reference],
         paths=paths,

@@ -1,7 +1,8 @@
 """Parameters per reference frame and per frame of a resampled demonstration.
 
-For each reference o_i (``world`` and every object): the distance D_i from o_i's origin to the
-end effector, the end-effector position P_x,y,z and the force F_x,y,z expressed in o_i's frame;
+For each reference o_i (``world``, every object, and the held tool's own frame ``end_effector``):
+the distance D_i from o_i's origin to the end effector, the end-effector position P_x,y,z and the
+force F_x,y,z expressed in o_i's frame;
 extensions: the orientation O (rotation vector of the end effector relative to o_i, measured
 from the demonstrations' mean relative orientation so it stays away from the +-pi wrap), the
 torque T in o_i's frame, the end-effector velocity V relative to o_i in o_i's frame, and the
@@ -22,6 +23,10 @@ from interaction_segmenter.control.demo import DemoFrames
 FloatArray = NDArray[np.float64]
 
 WORLD = "world"
+# The held tool's own frame (the end effector's orientation, the world's origin): the frame of
+# a force sensor on the flange. A frame for force only (segmentation.py); the live node knows
+# its orientation from the end-effector pose.
+TOOL = "end_effector"
 AXES = ("x", "y", "z")
 VARIABLES = (
     "D",
@@ -44,6 +49,8 @@ def reference_rotation(frames: DemoFrames, reference: str) -> tuple[FloatArray, 
     n = frames.n_frames
     if reference == WORLD:
         return np.zeros((n, 3)), Rotation.from_quat(np.tile([0.0, 0.0, 0.0, 1.0], (n, 1)))
+    if reference == TOOL:
+        return np.zeros((n, 3)), Rotation.from_quat(frames.ee_quaternions)
     positions, quaternions = frames.objects[reference]
     return positions, Rotation.from_quat(quaternions)
 

@@ -88,7 +88,7 @@ def pressing(
     above half the episode's median (its plateau) and above `floor`: the edges sit in the
     middle of the force's rise and fall, whatever the contact force."""
     magnitude = np.abs(mean_force)
-    structure = np.ones(max(1, window), dtype=bool)
+    structure = np.ones(max(1, window // 2), dtype=bool)
     steady = binary_opening(candidate, structure=structure) & candidate
     labels, n_regions = label(steady)
     out = np.zeros_like(steady)
@@ -96,7 +96,9 @@ def pressing(
         inside = labels == region
         plateau = float(np.median(magnitude[inside]))
         half = magnitude > max(floor, 0.5 * plateau)
-        out |= binary_propagation(inside & half, mask=half)
+        episode = binary_propagation(inside & half, mask=half)
+        if episode.sum() >= window:
+            out |= episode
     return np.asarray(out)
 
 
@@ -125,6 +127,7 @@ class Evidence:
     prior: tuple[float, float] | None = None  # (force N, speed m/s): the old gate, off
     per_episode: bool = True  # force vs position decided once per pressing episode (below)
     frame_trace: bool = True  # reference frame from the trace over x, y, z (below)
+    tool: int | None = None  # index of the held tool's own frame among the frames: force only
 
 
 def episode_prefers_force(
@@ -217,50 +220,19 @@ def merge_points(points: list[float], tolerance: float) -> list[float]:
     return [float(np.mean(group)) for group in merged]
 
 
-def segment(
-    times: FloatArray,
+def _translational(
     criterion: FloatArray,
-    references: tuple[str, ...],
+    reference_index: IntArray,
     evidence: Evidence,
-    *,
-    reference_window: int,
+    names: tuple[str, ...],
     mode_window: int,
-    merge_tolerance_s: float,
-    min_segment_s: float,
     extensions: tuple[str, ...],
-    open_ends: bool = False,
-) -> Segmentation:
-    n = len(times)
-    # Reference frame: the three translational axes vote for the frame with the largest C(P).
-    position = np.stack([criterion[:, :, VARIABLE_INDEX["P" + a]] for a in AXES], axis=2)
-    votes = np.zeros((n, len(references)))
-    best = np.argmax(position, axis=1)  # (T, 3)
-    ordered = np.sort(position, axis=1)
-    # Each axis votes with its margin over the runner-up: an axis along which the frames do not
-    # differ (z of objects lying on the same table) must not decide by the order of the names.
-    margin = ordered[:, -1, :] - ordered[:, -2, :] if len(references) > 1 else np.ones((n, 3))
-    if evidence.frame_trace:
-        # Rotation-invariant: the trace of the position's trial covariance in each frame (the
-        # window variance's trace is the same in every frame of a static object), so the frame
-        # in which the motion repeats best wins whatever the objects' orientation.
-        p = [VARIABLE_INDEX["P" + a] for a in AXES]
-        trace = evidence.var_trial[:, :, p].sum(axis=2)
-        votes = -trace / np.maximum(evidence.var_win[:, :, p].sum(axis=2).max(), 1e-300)
-        position = np.repeat(votes[:, :, None], 3, axis=2)
-    else:
-        for a in range(len(AXES)):
-            votes[np.arange(n), best[:, a]] += margin[:, a]
-    reference_index = window_votes(votes, reference_window)
-    psi1_index = []
-    for k in changes(reference_index):
-        old, new = reference_index[k - 1], reference_index[k]
-        gain = (position[:, new, :] - position[:, old, :]).sum(axis=1)
-        psi1_index.append(refine_change(gain, int(k), reference_window // 2))
-    reference_index = _relabel(reference_index, psi1_index)
-
-    names = candidates(extensions)
-    modes: dict[str, list[str]] = {}
-    psi2_index: list[int] = []
+) -> tuple[dict[str, IntArray], NDArray[np.bool_], dict[str, FloatArray]]:
+    """Per translational axis of the frames `reference_index` (T,): the variable of interest per
+    frame (index into `names`), where force is a candidate (T, 3), and C(V) - C(P) where the
+    tool moves consistently along the axis (NaN elsewhere)."""
+    n = len(reference_index)
+    out: dict[str, IntArray] = {}
     frames_t = np.arange(n)
     force_allowed = np.zeros((n, 3), dtype=bool)
 
@@ -323,9 +295,91 @@ def segment(
                 continue
             gain = scores[:, labels[k]] - scores[:, labels[k - 1]]
             refined.append(refine_change(gain, int(k), mode_window // 2))
-        labels = _relabel(labels, refined)
-        psi2_index.extend(refined)
-        modes[axis] = [names[i] for i in labels]
+        out[axis] = _relabel(labels, refined)
+    for axis in AXES:
+        velocity_scores.setdefault(axis, np.full(n, np.nan))
+    return out, force_allowed, velocity_scores
+
+
+def segment(
+    times: FloatArray,
+    criterion: FloatArray,
+    references: tuple[str, ...],
+    evidence: Evidence,
+    *,
+    reference_window: int,
+    mode_window: int,
+    merge_tolerance_s: float,
+    min_segment_s: float,
+    extensions: tuple[str, ...],
+    open_ends: bool = False,
+) -> Segmentation:
+    n = len(times)
+    # Reference frame: the three translational axes vote for the frame with the largest C(P).
+    position = np.stack([criterion[:, :, VARIABLE_INDEX["P" + a]] for a in AXES], axis=2)
+    if evidence.tool is not None:
+        position[:, evidence.tool, :] = GATED
+    votes = np.zeros((n, len(references)))
+    best = np.argmax(position, axis=1)  # (T, 3)
+    ordered = np.sort(position, axis=1)
+    # Each axis votes with its margin over the runner-up: an axis along which the frames do not
+    # differ (z of objects lying on the same table) must not decide by the order of the names.
+    margin = ordered[:, -1, :] - ordered[:, -2, :] if len(references) > 1 else np.ones((n, 3))
+    if evidence.frame_trace:
+        # Rotation-invariant: the trace of the position's trial covariance in each frame (the
+        # window variance's trace is the same in every frame of a static object), so the frame
+        # in which the motion repeats best wins whatever the objects' orientation.
+        p = [VARIABLE_INDEX["P" + a] for a in AXES]
+        trace = evidence.var_trial[:, :, p].sum(axis=2)
+        votes = -trace / np.maximum(evidence.var_win[:, :, p].sum(axis=2).max(), 1e-300)
+        position = np.repeat(votes[:, :, None], 3, axis=2)
+    else:
+        for a in range(len(AXES)):
+            votes[np.arange(n), best[:, a]] += margin[:, a]
+    if evidence.tool is not None:
+        # The tool frame turns with the tool: no frame to place a position in, whatever its
+        # variance says (it is a frame for the force a held tool feels).
+        votes[:, evidence.tool] = votes.min() - 1.0
+    reference_index = window_votes(votes, reference_window)
+    psi1_index = []
+    for k in changes(reference_index):
+        old, new = reference_index[k - 1], reference_index[k]
+        gain = (position[:, new, :] - position[:, old, :]).sum(axis=1)
+        psi1_index.append(refine_change(gain, int(k), reference_window // 2))
+    reference_index = _relabel(reference_index, psi1_index)
+
+    names = candidates(extensions)
+    labels, force_allowed, velocity_scores = _translational(
+        criterion, reference_index, evidence, names, mode_window, extensions
+    )
+    if evidence.tool is not None:
+        # The held tool's own frame, for force only (its position is always zero): a contact
+        # where no reference frame has a force that repeats across the demonstrations but the
+        # tool frame has (a tool held the other way round in another demonstration: the force
+        # repeats only in the sensor's frame) is controlled in the tool frame.
+        tool_labels, tool_allowed, tool_velocity = _translational(
+            criterion,
+            np.full(n, evidence.tool, dtype=np.intp),
+            evidence,
+            names,
+            mode_window,
+            extensions,
+        )
+        force_label = names.index("force")
+        in_reference = np.asarray(np.stack([labels[a] == force_label for a in AXES]).any(axis=0))
+        in_tool = np.asarray(np.stack([tool_labels[a] == force_label for a in AXES]).any(axis=0))
+        contacts, n_contacts = label(in_reference | in_tool)
+        for c in range(1, n_contacts + 1):
+            inside = contacts == c
+            if in_reference[inside].any():
+                continue  # the reference frame speaks for this contact
+            reference_index[inside] = evidence.tool
+            force_allowed[inside] = tool_allowed[inside]
+            for axis in AXES:
+                labels[axis][inside] = tool_labels[axis][inside]
+                velocity_scores[axis][inside] = tool_velocity[axis][inside]
+    modes = {axis: [names[i] for i in labels[axis]] for axis in AXES}
+    psi2_index = [int(k) for axis in AXES for k in changes(labels[axis])]
     rotation_names = ("position", "force") if "torque" in extensions else ("position",)
     for axis in AXES:
         scores = np.stack(
@@ -337,8 +391,8 @@ def segment(
         )
         if len(rotation_names) > 1:  # torque competes where some axis is pressed
             scores[~force_allowed.any(axis=1), 1] = GATED
-        labels = window_majority(np.argmax(scores, axis=1), len(rotation_names), mode_window)
-        modes["r" + axis] = [rotation_names[i] for i in labels]
+        rotation = window_majority(np.argmax(scores, axis=1), len(rotation_names), mode_window)
+        modes["r" + axis] = [rotation_names[i] for i in rotation]
 
     psi1 = [float(times[k]) for k in psi1_index]
     psi2 = [float(times[k]) for k in psi2_index]

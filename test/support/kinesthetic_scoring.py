@@ -112,7 +112,7 @@ class TaskScore:
 def score_task(learned: Learned, sim: SimulatedKinesthetic) -> TaskScore:
     scores = [score_demo(learned, i, d) for i, d in enumerate(sim.demonstrations)]
     peer = []
-    for frames, demo in zip(learned.demos, sim.demonstrations, strict=True):
+    for frames, demo in zip(learned.sources or learned.demos, sim.demonstrations, strict=True):
         estimate = binseg_boundaries(frames, len(demo.boundaries))
         peer.extend(boundary_errors(estimate, demo.boundaries, demo.duration))
     return TaskScore(

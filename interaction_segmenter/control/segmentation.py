@@ -9,8 +9,9 @@ raw variances, without task constants (docs/control.md, "Segmentation"):
   (Option: the old per-axis votes on C(P) with the runner-up's margin.)
 * force candidates per axis of the chosen frame: where every demonstration pushes the same way
   (`consistent`: the mean beyond 3 standard errors and the measured noise floor) on the largest
-  component of the mean force; stretches of at least w2 are pressing episodes, extended to half
-  their plateau (`pressing`). (Option: the old task prior, 1.5 N and 0.03 m/s.)
+  component of the mean force; from a core of w2/2, extended to half its plateau, an episode
+  of at least w2 (`pressing`). (Option: the old task prior, 1.5 N and 0.03 m/s.) Also in the
+  held tool's own frame, for a contact where the chosen frame has no force (`Evidence.tool`).
 * force or position once per episode (`episode_prefers_force`); its edges are psi2. Velocity
   (extension) per segment, tactile (extension) inside an episode's decision: neither makes a
   point. (Option: per-frame argmax, window majority and episode majority, refined.)
@@ -83,10 +84,12 @@ def pressing(
     floor: float,
     window: int,
 ) -> NDArray[np.bool_]:
-    """Episodes where force is a candidate: `candidate` for at least `window` frames (a
+    """Episodes where force is a candidate: `candidate` for at least `window` // 2 frames (a
     morphological opening), each extended over the connected stretch where |mean force| is
-    above half the episode's median (its plateau) and above `floor`: the edges sit in the
-    middle of the force's rise and fall, whatever the contact force."""
+    above half that stretch's median (its plateau) and above `floor`, kept when the extended
+    stretch lasts at least `window` frames: the edges sit in the middle of the force's rise and
+    fall, whatever the contact force. (The consistent core of a short stroke whose edges vary
+    between repetitions is shorter than the stroke: docs/control.md.)"""
     magnitude = np.abs(mean_force)
     structure = np.ones(max(1, window // 2), dtype=bool)
     steady = binary_opening(candidate, structure=structure) & candidate

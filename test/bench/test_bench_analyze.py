@@ -34,14 +34,14 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.rosbag2.enums import CompressionFormat, CompressionMode
 from support.bench_data import write_benchmark_bag
 
-from interaction_segmenter.commands.analyze import (
+from interaction_segmenter.io.typestore import project_typestore
+from interaction_segmenter.phases.batch import processes_per_bag
+from interaction_segmenter.phases.pipeline import (
     analyze_bag,
     plot_outputs,
-    processes_per_bag,
     write_outputs,
     write_results_mcap,
 )
-from interaction_segmenter.io.typestore import project_typestore
 
 BODIES = 16
 DURATION_S = float(os.environ.get("BENCH_ANALYZE_SECONDS", "600"))

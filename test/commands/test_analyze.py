@@ -130,7 +130,7 @@ def test_two_processes_write_the_files_of_one(
 
 
 def test_processes_per_bag_leaves_cores_to_the_workers() -> None:
-    from interaction_segmenter.commands.analyze import processes_per_bag
+    from interaction_segmenter.phases.batch import processes_per_bag
 
     cores = len(os.sched_getaffinity(0))
     assert processes_per_bag(None, 1, cluster=False) == (2 if cores >= 2 else 1)
@@ -140,8 +140,8 @@ def test_processes_per_bag_leaves_cores_to_the_workers() -> None:
 
 
 def test_the_paper_decoder_writes_the_paper_preset_s_results(tmp_path: Path) -> None:
-    from interaction_segmenter.commands.analyze import analyze_bag
     from interaction_segmenter.phases.analysis import analyze_tracks
+    from interaction_segmenter.phases.pipeline import analyze_bag
     from interaction_segmenter.phases.settings import decoder_preset
 
     out = tmp_path / "paper"

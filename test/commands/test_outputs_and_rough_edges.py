@@ -15,10 +15,10 @@ from rosbags.highlevel import AnyReader
 from support.bags import damaged_copy
 
 from interaction_segmenter.cli import main
-from interaction_segmenter.commands import analyze as analyze_command
 from interaction_segmenter.common import paths
 from interaction_segmenter.io.outputs import out_lock
 from interaction_segmenter.io.scene import load_scene
+from interaction_segmenter.phases import batch, pipeline
 
 BAGS = paths.bags_dir()
 ASSEMBLY = BAGS / "assembly_s5_brisk"
@@ -51,7 +51,7 @@ def test_a_full_disk_leaves_the_previous_results_whole(
         # The plots come after results.json and results.mcap: the disk fills up there.
         raise OSError(errno.ENOSPC, "No space left on device", str(out / "phases.png"))
 
-    monkeypatch.setattr(analyze_command, "plot_outputs", disk_full)
+    monkeypatch.setattr(pipeline, "plot_outputs", disk_full)
     assert main([*args, "--force"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "No space left on device" in err and "Traceback" not in err
@@ -171,7 +171,7 @@ def test_results_carry_detection_times_and_the_summaries_name_their_rule(
             assert times == pytest.approx([s + lag for s in starts])
     # The printed table's maximum is the same figure as the file's.
     assert f"max {max(object_latencies):.2f}" in printed
-    assert "at most 1 s apart" in analyze_command.batch_table([])[0]
+    assert "at most 1 s apart" in batch.batch_table([])[0]
 
 
 def test_segmentation_plot_legend_names_every_mode_it_draws(

@@ -10,11 +10,11 @@ from typing import Any
 
 from rosbags.highlevel import AnyReader
 
-from interaction_segmenter.commands.analyze import analyze_bag, write_outputs
 from interaction_segmenter.common import paths
 from interaction_segmenter.io.scene import load_scene
 from interaction_segmenter.io.typestore import project_typestore
 from interaction_segmenter.phases.foxglove_layout import foxglove_layout_json
+from interaction_segmenter.phases.pipeline import analyze_bag, write_outputs
 
 DEMO = paths.bags_dir() / "assembly_demo"
 DEMO_SCENE = paths.bags_dir() / "assembly_demo.scene.yaml"

@@ -19,7 +19,6 @@ import yaml
 from scipy.spatial.transform import Rotation
 from support.ros_env import isolated_ros_env
 
-from interaction_segmenter.commands.analyze import analyze_bag
 from interaction_segmenter.commands.demo import bag_companions, record_live_run
 from interaction_segmenter.common import paths
 from interaction_segmenter.phases.analysis import analyze_tracks
@@ -29,6 +28,7 @@ from interaction_segmenter.phases.live_results import (
     decode_transitions,
     live_results,
 )
+from interaction_segmenter.phases.pipeline import analyze_bag
 from interaction_segmenter.phases.scoring import score_transitions
 from interaction_segmenter.phases.settings import NODE_NAME, decoder_preset
 

@@ -18,7 +18,6 @@ import numpy as np
 import pytest
 from rosbags.highlevel import AnyReader
 
-from interaction_segmenter.commands.analyze import Analysis, analyze_bag, write_outputs
 from interaction_segmenter.common import paths
 from interaction_segmenter.common.stamps import seconds_to_nanoseconds
 from interaction_segmenter.common.types import BodySamples, Scene
@@ -27,6 +26,7 @@ from interaction_segmenter.io.bag_writer import write_bag
 from interaction_segmenter.io.scene import save_scene
 from interaction_segmenter.io.typestore import project_typestore
 from interaction_segmenter.phases.live_results import decode_constraint_array, decode_phase_arrays
+from interaction_segmenter.phases.pipeline import Analysis, analyze_bag, write_outputs
 from interaction_segmenter.phases.results_bag import results_topics
 from interaction_segmenter.phases.visualization import constraint_frame
 
@@ -399,7 +399,7 @@ def test_input_poses_keep_the_scenes_pose_type(
     topics, so that the file replays into a node with the same scene."""
     import dataclasses
 
-    from interaction_segmenter.commands.analyze import results_content
+    from interaction_segmenter.phases.pipeline import results_content
     from interaction_segmenter.phases.results_bag import write_results_file
 
     written, samples = on_the_grid
@@ -437,8 +437,8 @@ def test_written_by_two_processes_the_file_is_the_same_byte_for_byte(
     import os
 
     import interaction_segmenter.phases.results_bag as results_bag
-    from interaction_segmenter.commands.analyze import results_content
     from interaction_segmenter.common.forked import can_fork
+    from interaction_segmenter.phases.pipeline import results_content
 
     assert can_fork()  # else this would test the one-process fallback only
     monkeypatch.setattr(results_bag, "CHUNK_FRAMES", 256)  # many batches

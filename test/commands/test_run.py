@@ -1,16 +1,15 @@
-"""`interaction-segmenter run`: process supervision, replay wiring and the launch file.
+"""`interaction-segmenter run`: process supervision and replay wiring, with real processes.
 
 The supervision tests run the real `run` command with its node list replaced by small test
 nodes (support/tiny_node.py through support/run_harness.py): they check what the nodes saw
 (parameters, replayed messages, /clock), how each ended, and that no child outlives `run`.
+The command lines `run` builds are tested in test_run_options.py, the launch file in
+test_launch_file.py.
 """
 
 from __future__ import annotations
 
-import argparse
-import ast
 import contextlib
-import importlib.util
 import json
 import os
 import re
@@ -19,15 +18,20 @@ import subprocess
 import sys
 import threading
 import time
-import types
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
-from xml.etree import ElementTree
 
 import pytest
 from support.bags import write_bag
 from support.ros_env import REPO, VENV_PYTHON, isolated_ros_env, joined_context
+from support.run_cases import (
+    NS,
+    SCENE,
+    START_NS,
+    parse_run,
+    wait_topics,
+)
 
 from interaction_segmenter.commands import run
 from interaction_segmenter.common import paths
@@ -35,11 +39,10 @@ from interaction_segmenter.common.errors import UserFacingError
 
 pytestmark = pytest.mark.ros
 
+
 HARNESS = str(REPO / "test" / "support" / "run_harness.py")
-LAUNCH_FILE = REPO / "launch" / "interaction_segmenter.launch.py"
-NS = 1_000_000_000
-START_NS = 1_700_000_000 * NS
-SCENE = 'rate_hz: 50\npose_topic: "/mocap/{body}/pose"\nobjects: [cup, plate]\n'
+
+
 TEST_NODES_CONFIG = """\
 alpha:
   ros__parameters:
@@ -290,290 +293,6 @@ def test_run_drives_the_real_interaction_node_from_a_bag_and_stops_after_the_rep
     assert "Traceback" not in output
 
 
-# -- the command lines `run` builds (no processes) ---------------------------------------------
-
-
-def parse_run(*argv: str) -> argparse.Namespace:
-    parser = argparse.ArgumentParser()
-    run.configure(parser)
-    return parser.parse_args(argv)
-
-
-def test_the_real_suite_runs_the_interaction_node_with_its_config_and_the_replay(
-    tmp_path: Path,
-) -> None:
-    (tmp_path / "scene.yaml").write_text(SCENE)
-    write_bag(tmp_path / "bag", ["/mocap/cup/pose", "/other"], [START_NS])
-    params = tmp_path / "mine.yaml"
-    params.write_text("interaction_node:\n  ros__parameters:\n    vote_rule: any\n")
-    children = run.build_children(
-        parse_run("--bag", str(tmp_path / "bag"), "--rate", "0.5", "--params-file", str(params))
-    )
-    node, replay = children
-    assert node.name == "interaction_node" and not node.is_replay
-    assert node.command == (
-        sys.executable,
-        *("-m", "interaction_segmenter.phases.node", "--ros-args"),
-        *("-r", "__node:=interaction_node"),
-        *("--params-file", str(paths.config_path("interaction_node.yaml"))),
-        *("--params-file", str(params)),
-        *("-p", f"scene_file:={tmp_path / 'scene.yaml'}"),
-        *("-p", "use_sim_time:=true"),
-    )
-    assert replay.is_replay
-    assert replay.command == (
-        sys.executable,
-        *("-m", "interaction_segmenter.cli", "replay", str(tmp_path / "bag")),
-        *("--rate", "0.5", "--wait-for-subscribers", repr(run.REPLAY_WAIT_S)),
-        *("--wait-topics", "/mocap/cup/pose"),  # the scene's topics that the bag has
-    )
-
-
-def test_without_a_bag_the_nodes_run_on_wall_time_with_the_given_scene(tmp_path: Path) -> None:
-    (tmp_path / "scene.yaml").write_text(SCENE)
-    (node,) = run.build_children(parse_run("--scene", str(tmp_path / "scene.yaml")))
-    assert node.command[-2:] == ("-p", f"scene_file:={tmp_path / 'scene.yaml'}")
-    assert "use_sim_time:=true" not in node.command
-
-
-def test_without_scene_or_bag_the_node_keeps_the_scene_of_its_parameter_file() -> None:
-    (node,) = run.build_children(parse_run())
-    assert node.command[-2:] == ("--params-file", str(paths.config_path("interaction_node.yaml")))
-
-
-def test_loop_is_passed_on_to_the_replay(tmp_path: Path) -> None:
-    (tmp_path / "scene.yaml").write_text(SCENE)
-    write_bag(tmp_path / "bag", ["/mocap/cup/pose"], [START_NS])
-    _node, replay = run.build_children(parse_run("--bag", str(tmp_path / "bag"), "--loop"))
-    assert replay.command[-1] == "--loop" and "--rate" in replay.command
-
-
-@pytest.mark.parametrize(
-    ("make", "argv", "message"),
-    [
-        ("bag", ["--bag", "{tmp}/bag"], "no scene file next to the bag"),
-        ("bag+scene", ["--bag", "{tmp}/bag", "--scene", "{tmp}/nope.yaml"], "no such scene file"),
-        (
-            "scene",
-            ["--scene", "{tmp}/scene.yaml", "--params-file", "{tmp}/x.yaml"],
-            "no such parameter file",
-        ),
-        ("bag+scene", ["--bag", "{tmp}/missing"], "no such bag"),
-        ("other-bag+scene", ["--bag", "{tmp}/bag"], "none of the scene's topics"),
-        ("bag+scene", ["--bag", "{tmp}/bag", "--rate", "0"], "--rate must be > 0"),
-    ],
-)
-def test_bad_run_options_are_clear_errors_before_anything_starts(
-    tmp_path: Path, make: str, argv: list[str], message: str
-) -> None:
-    if "scene" in make:
-        (tmp_path / "scene.yaml").write_text(SCENE)
-    if make.startswith("bag"):
-        write_bag(tmp_path / "bag", ["/mocap/cup/pose"], [START_NS])
-    if make.startswith("other-bag"):
-        write_bag(tmp_path / "bag", ["/elsewhere"], [START_NS])
-    args = parse_run(*(a.format(tmp=tmp_path) for a in argv))
-    with pytest.raises(UserFacingError, match=re.escape(message)):
-        run.build_children(args)
-
-
-@pytest.mark.parametrize(
-    ("present", "found"),
-    [
-        (["demo.scene.yaml", "demo/scene.yaml", "scene.yaml"], "demo.scene.yaml"),
-        (["demo/scene.yaml", "scene.yaml"], "demo/scene.yaml"),
-        (["scene.yaml", "other.scene.yaml"], "scene.yaml"),
-    ],
-)
-def test_the_scene_next_to_the_bag_is_found_in_order(
-    tmp_path: Path, present: list[str], found: str
-) -> None:
-    write_bag(tmp_path / "demo", ["/mocap/cup/pose"], [START_NS])
-    for name in present:
-        (tmp_path / name).write_text(SCENE)
-    assert run.default_scene_for(tmp_path / "demo") == tmp_path / found
-
-
-@pytest.mark.parametrize("option", [["--rate", "2"], ["--loop"], ["--stop-after-replay"]])
-def test_replay_options_without_a_bag_are_an_error(tmp_path: Path, option: list[str]) -> None:
-    (tmp_path / "scene.yaml").write_text(SCENE)
-    with pytest.raises(UserFacingError, match=f"{option[0]} only apply with --bag"):
-        run.build_children(parse_run("--scene", str(tmp_path / "scene.yaml"), *option))
-
-
-# -- the launch file (launch_ros is not installed here: parse it, run it on recording stubs) --
-
-
-class _Recorded:
-    def __init__(self, *args: Any, **kwargs: Any) -> None:
-        self.args, self.kwargs = args, kwargs
-
-
-class _LaunchConfiguration:
-    def __init__(self, name: str) -> None:
-        self.name = name
-
-    def perform(self, context: dict[str, str]) -> str:
-        return context[self.name]
-
-
-def load_launch_file(monkeypatch: pytest.MonkeyPatch, share: Path) -> types.ModuleType:
-    """Import the launch file with launch / launch_ros replaced by recording stand-ins."""
-    stubs = {
-        "launch": {"LaunchContext": dict, "LaunchDescription": _Recorded},
-        "launch.actions": {
-            name: _Recorded
-            for name in ("DeclareLaunchArgument", "ExecuteProcess", "OpaqueFunction")
-        },
-        "launch.substitutions": {"LaunchConfiguration": _LaunchConfiguration},
-        "launch_ros": {},
-        "launch_ros.actions": {"Node": _Recorded},
-        "ament_index_python.packages": {"get_package_share_directory": lambda _pkg: str(share)},
-    }
-    for module_name, attributes in stubs.items():
-        module = types.ModuleType(module_name)
-        for attribute, value in attributes.items():
-            setattr(module, attribute, value)
-        monkeypatch.setitem(sys.modules, module_name, module)
-    spec = importlib.util.spec_from_file_location("interaction_segmenter_launch", LAUNCH_FILE)
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
-def test_launch_file_starts_the_suite_with_the_same_config_as_run(
-    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
-) -> None:
-    launch_file = load_launch_file(monkeypatch, share=paths.share_dir())
-    description = launch_file.generate_launch_description()
-    declared = [a.args[0] for a in description.args[0] if a.args]
-    assert declared[:5] == ["scene_file", "params_file", "use_sim_time", "bag", "rate"]
-    assert declared[5:] == ["namespace", "log_level", "remappings", "controller_file"]
-
-    (tmp_path / "scene.yaml").write_text(SCENE)
-    write_bag(tmp_path / "bag", ["/mocap/cup/pose"], [START_NS])
-    params = tmp_path / "mine.yaml"
-    params.write_text("{}\n")
-    context = {
-        "scene_file": "",
-        "params_file": str(params),
-        "use_sim_time": "auto",
-        "bag": str(tmp_path / "bag"),
-        "rate": "2.0",
-        "namespace": "",
-        "log_level": "info",
-        "remappings": "",
-        "controller_file": "",
-    }
-    node, replay = launch_file.launch_setup(context)
-    expected, _replay = run.build_children(
-        parse_run("--bag", str(tmp_path / "bag"), "--params-file", str(params))
-    )
-    assert node.kwargs["package"] == "interaction_segmenter"
-    assert node.kwargs["name"] == expected.name == run.SUITE[0].name
-    assert node.kwargs["executable"] == run.SUITE[0].executable
-    # The same parameter sources in the same order as `run`'s command line.
-    files = [p for p in node.kwargs["parameters"] if isinstance(p, str)]
-    assert files == [
-        expected.command[i + 1] for i, a in enumerate(expected.command) if a == "--params-file"
-    ]
-    overrides = node.kwargs["parameters"][-1]
-    assert overrides == {"use_sim_time": True, "scene_file": str(tmp_path / "scene.yaml")}
-    assert Path(replay.kwargs["cmd"][0]).name == "interaction-segmenter"
-    assert replay.kwargs["cmd"][1:5] == [
-        "replay",
-        str(tmp_path / "bag"),
-        "--rate",
-        "2.0",
-    ]
-    wait_topics = replay.kwargs["cmd"][replay.kwargs["cmd"].index("--wait-topics") + 1 :]
-    assert wait_topics == ["/mocap/cup/pose", "/mocap/plate/pose"]  # the scene's topics
-
-    live = launch_file.launch_setup(dict(context, bag="", params_file=""))
-    assert len(live) == len(run.SUITE)
-    assert live[0].kwargs["parameters"][-1] == {"use_sim_time": False}
-
-
-def test_launch_file_takes_namespace_remaps_log_level_and_the_install_scripts(
-    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
-) -> None:
-    launch_file = load_launch_file(monkeypatch, share=paths.share_dir())
-    # A colcon install puts console scripts in <prefix>/lib/<package>, not on PATH.
-    script = tmp_path / "lib" / "interaction_segmenter" / "interaction-segmenter"
-    script.parent.mkdir(parents=True)
-    script.write_text("#!/bin/sh\n")
-    script.chmod(0o755)
-    monkeypatch.setattr(
-        sys.modules["ament_index_python.packages"],
-        "get_package_prefix",
-        lambda _pkg: str(tmp_path),
-        raising=False,
-    )
-    assert launch_file.package_executable("interaction-segmenter") == str(script)
-    (tmp_path / "scene.yaml").write_text(SCENE)
-    context = {
-        "scene_file": str(tmp_path / "scene.yaml"),
-        "params_file": "",
-        "use_sim_time": "false",
-        "bag": "",
-        "rate": "1.0",
-        "namespace": "lab1",
-        "log_level": "debug",
-        "remappings": "/mocap/cup/pose:=/vrpn/cup/pose, /diagnostics:=/lab1/diagnostics",
-        "controller_file": "",
-    }
-    (node,) = launch_file.launch_setup(context)
-    assert node.kwargs["namespace"] == "lab1"
-    assert node.kwargs["remappings"] == [
-        ("/mocap/cup/pose", "/vrpn/cup/pose"),
-        ("/diagnostics", "/lab1/diagnostics"),
-    ]
-    assert node.kwargs["arguments"] == ["--ros-args", "--log-level", "debug"]
-    with pytest.raises(ValueError, match="not from:=to"):
-        launch_file.launch_setup(dict(context, remappings="/a=/b"))
-
-
-def test_package_xml_lists_every_runtime_dependency_the_code_imports() -> None:
-    """Third-party modules imported by the package, mapped to their rosdep keys."""
-    rosdep_key = {
-        "numpy": "python3-numpy",
-        "scipy": "python3-scipy",
-        "yaml": "python3-yaml",
-        "matplotlib": "python3-matplotlib",
-        "tqdm": "python3-tqdm",
-        "sklearn": "python3-sklearn",
-    }
-    # pip-installed, said in package.xml and the README; threadpoolctl has no rosdep key
-    # (python3-sklearn depends on it); c3d, pympi (pympi-ling) and foxglove (foxglove-sdk)
-    # are imported only by `import`, `labels` and the Foxglove bridge.
-    no_rosdep_key = {"rosbags", "backports", "dtaidistance", "hmmlearn", "numba"}
-    no_rosdep_key |= {"threadpoolctl", "c3d", "pympi", "foxglove"}
-    # The standard library's zstd from Python 3.14 (io/mcap_file.py; backports.zstd before).
-    no_rosdep_key |= {"compression"}
-    # Optional: imported only by `analyze --scheduler` (setup.py extra "cluster").
-    no_rosdep_key |= {"distributed"}
-    tree = ElementTree.parse(REPO / "package.xml")
-    declared = {e.text for e in tree.getroot() if e.tag in ("exec_depend", "depend")}
-    imported: set[str] = set()
-    for source in (REPO / "interaction_segmenter").rglob("*.py"):
-        for node in ast.walk(ast.parse(source.read_text(encoding="utf-8"))):
-            if isinstance(node, ast.Import):
-                imported |= {alias.name.split(".")[0] for alias in node.names}
-            elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
-                imported.add(node.module.split(".")[0])
-    third_party = {
-        name
-        for name in imported - set(sys.stdlib_module_names) - {"interaction_segmenter"}
-        if name not in no_rosdep_key
-    }
-    missing = sorted(name for name in third_party if rosdep_key.get(name, name) not in declared)
-    assert missing == [], f"package.xml lacks exec_depend for: {missing}"
-
-
-# -- which nodes start, and which topics the replay waits for ---------------------------------
-
-
 def _live_subscriptions(children: list[run.ChildSpec], timeout_s: float = 60) -> set[str]:
     """Start the node children (not the replay) and return every topic they subscribe to, as
     the ROS graph reports it (rclpy's own parameter-event and clock topics left out)."""
@@ -622,12 +341,6 @@ def _live_subscriptions(children: list[run.ChildSpec], timeout_s: float = 60) ->
             process.wait(timeout=20)
 
 
-def _wait_topics(children: list[run.ChildSpec]) -> list[str]:
-    replay = children[-1]
-    assert replay.is_replay
-    return list(replay.command[replay.command.index("--wait-topics") + 1 :])
-
-
 def test_the_replay_waits_for_exactly_the_topics_the_started_nodes_subscribe(
     tmp_path: Path,
 ) -> None:
@@ -639,7 +352,7 @@ def test_the_replay_waits_for_exactly_the_topics_the_started_nodes_subscribe(
     kinesthetic = paths.bags_dir() / "kinesthetic_s1_demo0"
     children = run.build_children(parse_run("--bag", str(kinesthetic)))
     assert [c.name for c in children] == ["interaction_node", "replay"]
-    wait = _wait_topics(children)
+    wait = wait_topics(children)
     assert not {"/ft_sensor/wrench", "/tactile/pressure"} & set(wait)
     assert set(wait) == _live_subscriptions(children)
 
@@ -651,63 +364,11 @@ def test_the_replay_waits_for_exactly_the_topics_the_started_nodes_subscribe(
         )
     )
     assert [c.name for c in children] == ["controller_node", "replay"]
-    wait = _wait_topics(children)
+    wait = wait_topics(children)
     assert setup.sim.scene.wrench_topic in wait
     assert set(wait) == _live_subscriptions(children)
 
     glove = paths.bags_dir() / "glove_s1"
     children = run.build_children(parse_run("--bag", str(glove)))
     assert [c.name for c in children] == ["interaction_node", "action_node", "replay"]
-    assert set(_wait_topics(children)) == _live_subscriptions(children)
-
-
-def test_launch_file_starts_the_nodes_run_starts_for_every_kind_of_scene(
-    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
-) -> None:
-    """Assembly, glove and kinesthetic scenes, with and without a controller file: the same
-    node names, executables, parameter files and wait topics as `run`."""
-    from support.kinesthetic_live import learned_setup
-
-    launch_file = load_launch_file(monkeypatch, share=paths.share_dir())
-    setup = learned_setup(tmp_path)
-    bags = paths.bags_dir()
-    cases = [
-        (bags / "assembly_demo", None),
-        (bags / "glove_s1", None),
-        (bags / "kinesthetic_s1_demo0", None),
-        (setup.held_out_bag, setup.controller_file),
-    ]
-    for bag, controller in cases:
-        scene = setup.scene_file if controller else run.default_scene_for(bag)
-        argv = ["--bag", str(bag), "--scene", str(scene)]
-        if controller:
-            argv += ["--controller", str(controller)]
-        expected = run.build_children(parse_run(*argv))
-        context = {
-            "scene_file": str(scene),
-            "params_file": "",
-            "use_sim_time": "auto",
-            "bag": str(bag),
-            "rate": "1.0",
-            "namespace": "",
-            "log_level": "info",
-            "remappings": "",
-            "controller_file": str(controller or ""),
-        }
-        *nodes, replay = launch_file.launch_setup(context)
-        assert [n.kwargs["name"] for n in nodes] == [c.name for c in expected[:-1]], bag
-        for node, child in zip(nodes, expected[:-1], strict=True):
-            suite_node = next(
-                n for n in (*run.SUITE, run.GLOVE_NODE, run.CONTROLLER_NODE) if n.name == child.name
-            )
-            assert node.kwargs["executable"] == suite_node.executable
-            files = [p for p in node.kwargs["parameters"] if isinstance(p, str)]
-            assert files == [
-                child.command[i + 1] for i, a in enumerate(child.command) if a == "--params-file"
-            ]
-            overrides = node.kwargs["parameters"][-1]
-            if child.name == "controller_node":
-                assert overrides["controller_file"] == str(controller)
-                assert f"controller_file:={controller}" in child.command
-        launch_wait = replay.kwargs["cmd"][replay.kwargs["cmd"].index("--wait-topics") + 1 :]
-        assert launch_wait == _wait_topics(expected), bag  # every one is in these bags
+    assert set(wait_topics(children)) == _live_subscriptions(children)

@@ -66,7 +66,7 @@ Warnings are collected in ``report.warnings`` and, with ``warn=True``, also issu
 
 PoseStamped and WrenchStamped are decoded in bulk with numpy (`io.cdr`); rosbags reads the raw
 bytes and decodes the variable-layout types and anything the bulk decoder declines. The raw
-bytes of an indexed MCAP file are read in bulk from its indexes (`io.mcap_bulk`, the same
+bytes of an indexed MCAP file are read in bulk from its indexes (`io.mcap.bulk`, the same
 messages in the same order as rosbags); any other bag is read by rosbags.
 """
 
@@ -105,7 +105,7 @@ from interaction_segmenter.io.cdr import (
     WRENCH_STAMPED_DOUBLES,
     pose_values,
 )
-from interaction_segmenter.io.mcap_bulk import read_bulk
+from interaction_segmenter.io.mcap.bulk import read_bulk
 from interaction_segmenter.io.pose_gate import (
     NDArrayInt,
     body_samples,
@@ -179,7 +179,7 @@ def _read_raw(
                     )
             raw = {topic: RawTopic(msgtype) for topic, msgtype in wanted.items()}
             bulk = read_bulk(reader, connections) if connections else None
-            if bulk is not None:  # an indexed MCAP file: read in bulk (io.mcap_bulk)
+            if bulk is not None:  # an indexed MCAP file: read in bulk (io.mcap.bulk)
                 for connection in connections:  # one connection per topic
                     raw[connection.topic].data = bulk.data[connection.id]
                     raw[connection.topic].receive_ns = bulk.receive_ns[connection.id]

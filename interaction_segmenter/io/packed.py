@@ -1,5 +1,5 @@
 """Raw messages left where they were read: `PackedMessages`, a sequence of bytes whose messages
-stay in the decompressed MCAP chunks they came from (`io.mcap_bulk`).
+stay in the decompressed MCAP chunks they came from (`io.mcap.bulk`).
 
 Why: a 10-minute, 16-body, 120 Hz recording has 1.1 million messages; making a bytes object of
 each and then joining them again for the bulk decoders (`io.cdr`) cost about a second of

@@ -6,7 +6,7 @@ API
     ``bags``: (bag path, topics) pairs whose messages are copied as they are (raw CDR, their
     receive times; glove, poses, wrench); ``extra``: (topic, ROS type, log time ns, CDR bytes)
     of the command's own outputs (segments, stiffness). One file (not a rosbag2 folder), in
-    log-time order, written with `io.mcap_file.McapFile` under a temporary name and renamed:
+    log-time order, written with `io.mcap.writer.McapFile` under a temporary name and renamed:
     Foxglove opens it directly and rosbags / ``ros2 bag play`` read it.
 
 Bags from different recordings keep their own clocks (each demonstration of
@@ -20,7 +20,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from interaction_segmenter.io.bag_source import opened_selection, read_messages
-from interaction_segmenter.io.mcap_file import McapFile, MessageBatch
+from interaction_segmenter.io.mcap.writer import McapFile, MessageBatch
 from interaction_segmenter.io.outputs import atomic_path
 
 Extra = tuple[str, str, int, bytes]  # topic, ROS type, log time ns, CDR

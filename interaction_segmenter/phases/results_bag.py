@@ -1,6 +1,6 @@
 """results.mcap: one MCAP file with what a run saw and found, for Foxglove and for replay.
 
-One regular file (not a rosbag2 folder; written by `io.mcap_file`), readable by
+One regular file (not a rosbag2 folder; written by `io.mcap.writer`), readable by
 Foxglove, rosbags, `ros2 bag play` and `interaction-segmenter replay`. Every message is stamped
 and logged at its frame time, on the time origin of the input bag (the frame clock runs on the
 poses' header stamps, or on the receive times with ``stamp_source: receive``). Topics:
@@ -28,7 +28,7 @@ the node publishes them, so a replay latches them too.
 
 Speed: the fixed-layout messages (poses, tf, markers of one set of active pairs, phase arrays)
 are encoded in numpy batches of `CHUNK_FRAMES` frames and laid out as MCAP records in numpy too
-(`io.mcap_file`: a per-message writer would cost more than all the rest; docs/foxglove.md).
+(`io.mcap.writer`: a per-message writer would cost more than all the rest; docs/foxglove.md).
 """
 
 from __future__ import annotations
@@ -44,7 +44,7 @@ from interaction_segmenter.common.forked import Beside, can_fork
 from interaction_segmenter.common.stamps import seconds_to_nanoseconds, seconds_to_stamp
 from interaction_segmenter.common.types import BoolArray, FloatArray, PoseTracks, Scene
 from interaction_segmenter.io.cdr_template import FixedLayout
-from interaction_segmenter.io.mcap_file import McapFile, McapPart, MessageBatch
+from interaction_segmenter.io.mcap.writer import McapFile, McapPart, MessageBatch
 from interaction_segmenter.io.outputs import atomic_path
 from interaction_segmenter.phases.analysis import PhaseTrace
 from interaction_segmenter.phases.constraint_messages import CONSTRAINT_ARRAY_TYPE
@@ -155,7 +155,7 @@ def write_results_file_beside(
     compress: bool = True,
 ) -> None:
     """`write_results_file` by two processes, byte for byte the same file: a forked child
-    writes the last `child_share` of the frame batches as a part (`io.mcap_file.McapPart`)
+    writes the last `child_share` of the frame batches as a part (`io.mcap.writer.McapPart`)
     while this process runs `meanwhile()` (the other outputs) and then the first batches, and
     appends the part. Where nothing can be forked: `meanwhile()`, then the file in one go."""
     _check_target(path, content)

@@ -12,7 +12,7 @@ Target: analyze / deserialize <= 2.0 (issue 11; the long-term aim is 1.0).
 
 results.mcap (issue 12: input poses, /tf, markers, outputs, /tf_static; 1.4 M messages here)
 is timed on its own against a baseline of the same run: rosbags' Writer writing the same
-messages one call each (what a per-message writer costs; io/mcap_file.py says why).
+messages one call each (what a per-message writer costs; io/mcap/writer.py says why).
 
 Run: ``make bench`` or ``.venv/bin/python -m pytest test/bench/test_bench_analyze.py -s``;
 ``BENCH_ANALYZE_SECONDS=120`` for a shorter bag while iterating (the target is for 600 s).

@@ -130,7 +130,7 @@ def test_package_xml_lists_every_runtime_dependency_the_code_imports() -> None:
     # are imported only by `import`, `labels` and the Foxglove bridge.
     no_rosdep_key = {"rosbags", "backports", "dtaidistance", "hmmlearn", "numba"}
     no_rosdep_key |= {"threadpoolctl", "c3d", "pympi", "foxglove"}
-    # The standard library's zstd from Python 3.14 (io/mcap_file.py; backports.zstd before).
+    # The standard library's zstd from Python 3.14 (io/mcap/; backports.zstd before).
     no_rosdep_key |= {"compression"}
     # Optional: imported only by `analyze --scheduler` (setup.py extra "cluster").
     no_rosdep_key |= {"distributed"}

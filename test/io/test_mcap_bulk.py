@@ -14,14 +14,25 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from mcap.reader import make_reader
+from mcap.records import ChunkIndex
 from rosbags.rosbag2 import Reader, StoragePlugin, Writer
 from rosbags.rosbag2.enums import CompressionFormat, CompressionMode
 
-from interaction_segmenter.io.mcap_bulk import read_bulk
+from interaction_segmenter.io.mcap.bulk import read_bulk
+from interaction_segmenter.io.mcap.writer import McapFile, MessageBatch
 from interaction_segmenter.io.typestore import project_typestore
 
 REPO = Path(__file__).resolve().parents[2]
 SHIPPED = sorted(p for p in (REPO / "bags").iterdir() if (p / "metadata.yaml").is_file())
+
+
+def chunk_indexes(bag: Path) -> list[ChunkIndex]:
+    """The chunk indexes of the bag's MCAP file, as the mcap package reads them."""
+    with next(bag.glob("*.mcap")).open("rb") as file:
+        summary = make_reader(file).get_summary()
+    assert summary is not None
+    return sorted(summary.chunk_indexes, key=lambda c: c.chunk_start_offset)
 
 
 def rosbags_messages(bag: Path) -> dict[int, tuple[list[int], list[bytes]]]:
@@ -73,8 +84,7 @@ def awkward_bag(path: Path, compressed: bool, seed: int = 0) -> Path:
 @pytest.mark.parametrize("compressed", [False, True])
 def test_awkward_bags_read_in_bulk_equal_rosbags(tmp_path: Path, compressed: bool) -> None:
     bag = awkward_bag(tmp_path / "bag", compressed)
-    with Reader(bag) as reader:
-        assert len(reader.storage.storages[0].chunks) > 3  # type: ignore[attr-defined]
+    assert len(chunk_indexes(bag)) > 3
     got = bulk_messages(bag)
     assert got is not None
     want = rosbags_messages(bag)
@@ -87,8 +97,7 @@ def test_a_tampered_message_index_declines(tmp_path: Path) -> None:
     bag = awkward_bag(tmp_path / "bag", compressed=False)
     mcap = next(bag.glob("*.mcap"))
     data = bytearray(mcap.read_bytes())
-    with Reader(bag) as reader:
-        chunk = reader.storage.storages[0].chunks[1]  # type: ignore[attr-defined]
+    chunk = chunk_indexes(bag)[1]
     # The first message index record after the chunk: point its first entry elsewhere.
     at = chunk.chunk_start_offset + chunk.chunk_length
     assert data[at] == 0x07
@@ -105,3 +114,24 @@ def test_sqlite3_bags_decline(tmp_path: Path) -> None:
         connection = w.add_connection("/a", "std_msgs/msg/String", typestore=store)
         w.write(connection, 1, b"\x00\x01\x00\x00\x02\x00\x00\x00a\x00")
     assert bulk_messages(bag) is None
+
+
+def test_a_chunk_that_fails_its_crc_declines(tmp_path: Path) -> None:
+    """A file of `io.mcap.writer` (chunk CRCs written) reads in bulk as rosbags reads it; with
+    one bit flipped in a message the chunk's CRC fails and the bulk path declines."""
+    store = project_typestore()
+    path = tmp_path / "out.mcap"
+    with McapFile(path, compress=False) as out:
+        channel = out.add_channel("/text", "std_msgs/msg/String")
+        batch = MessageBatch()
+        for k in range(50):
+            message = store.types["std_msgs/msg/String"](data=f"message {k:03d}")
+            batch.add_bytes(
+                channel, 1_000 * k, bytes(store.serialize_cdr(message, "std_msgs/msg/String"))
+            )
+        out.write(batch)
+    assert bulk_messages(path) == rosbags_messages(path)
+    data = bytearray(path.read_bytes())
+    data[data.index(b"message 025")] ^= 0x01
+    path.write_bytes(bytes(data))
+    assert bulk_messages(path) is None

@@ -5,36 +5,53 @@ Why this is hand-written: rosbags reads a chunk record by record in Python (a fe
 microseconds per message: 3-4 s of the 1.1 million messages of a 10-minute, 16-body, 120 Hz
 recording, the largest part of `analyze`). An MCAP file that has a summary lists, for every
 chunk, a message index per channel: the log time and the byte offset of each of its messages
-in the decompressed chunk (MCAP specification, "Message Index" and "Chunk Index"). So a
-chunk is decompressed and checked by rosbags' own `decompress` (size and CRC), the
-message headers at the indexed offsets are read with numpy, and the messages stay where they
-are: one `io.packed.PackedMessages` per topic, no bytes object per message.
+in the decompressed chunk (MCAP specification, "Message Index" and "Chunk Index"). So the
+file's own summary is read (`io.mcap.summary`), a chunk is decompressed and checked (size, and
+its CRC where the writer gave one), the message headers at the indexed offsets are read with
+numpy, and the messages stay where they are: one `io.packed.PackedMessages` per topic, no bytes
+object per message. Of rosbags only the public API is used (the bag's path, compression mode
+and connections): its storage files are found from the bag's metadata.yaml.
 
 The order is rosbags': storage file by storage file; within one, by log time, ties by chunk
 (file offset) and then by position in the chunk (rosbags merges the chunks, each sorted
 stably by log time); only messages whose log time lies in their chunk's declared time range.
-Anything else declines (returns None, and the caller reads with rosbags): not MCAP, no chunk
-index or message index, per-message compression, an indexed record that is not the message
-the index says, or message counts that differ from the file's statistics.
+Anything else declines (returns None, and the caller reads with rosbags): not MCAP, a
+compressed bag (per file or per message), no chunk index, message index or statistics, chunks
+compressed other than by zstd, an indexed record that is not the message the index says, or
+message counts that differ from the file's statistics.
 """
 
 from __future__ import annotations
 
+import sys
+import zlib
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
+from pathlib import Path
+from typing import BinaryIO
 
 import numpy as np
+import yaml
 from numpy.typing import NDArray
 from rosbags.interfaces import Connection
 from rosbags.rosbag2 import Reader
 
+from interaction_segmenter.io.mcap.records import (
+    CHUNK_CRC_AT,
+    CHUNK_FIXED,
+    MESSAGE_FIELDS,
+    OP_MESSAGE,
+    OP_MESSAGE_INDEX,
+    RECORD_HEADER,
+    ChunkEntry,
+)
+from interaction_segmenter.io.mcap.summary import Summary, read_summary
 from interaction_segmenter.io.packed import PackedMessages
 
-_MESSAGE = 0x05
-_MESSAGE_INDEX = 0x07
-_RECORD_HEADER = 9  # opcode (1) + record length (8)
-_MESSAGE_HEADER = 22  # channel id (2) + sequence (4) + log time (8) + publish time (8)
+if sys.version_info >= (3, 14):  # pragma: no cover
+    from compression import zstd
+else:
+    from backports import zstd
 
 
 @dataclass
@@ -51,12 +68,13 @@ def read_bulk(reader: Reader, connections: Sequence[Connection]) -> BulkMessages
     if len({c.topic for c in connections}) != len(connections):
         return None  # one topic on several connections: rosbags interleaves them
     try:
-        storages = _mcap_storages(reader)
-        if storages is None:
+        files = _mcap_files(reader)
+        if files is None:
             return None
         parts = []
-        for storage in storages:
-            part = _storage_messages(storage, connections)
+        for path in files:
+            with path.open("rb") as file:
+                part = _file_messages(file, connections)
             if part is None:
                 return None
             parts.append(part)
@@ -73,58 +91,49 @@ def read_bulk(reader: Reader, connections: Sequence[Connection]) -> BulkMessages
     )
 
 
-def _mcap_storages(reader: Reader) -> list[Any] | None:
-    """rosbags' open MCAP storage readers of the bag, or None when it is not (only) MCAP or
-    its messages are compressed one by one."""
-    from rosbags.rosbag2.reader import DirectoryReader
-    from rosbags.rosbag2.storage_mcap import McapReader
-
-    storage = reader.storage
-    storages: list[Any]
-    if isinstance(storage, DirectoryReader):
-        if storage.metadata.compression_mode == "message":
-            return None
-        storages = list(storage.storages)
-    else:
-        storages = [storage]
-    if not storages or not all(isinstance(s, McapReader) for s in storages):
+def _mcap_files(reader: Reader) -> list[Path] | None:
+    """The bag's MCAP storage files, or None when it is not (only) MCAP or is compressed."""
+    if reader.compression_mode:
+        return None  # per file or per message: rosbags decompresses it
+    path = Path(str(reader.path))
+    if not path.is_dir():
+        return [path] if path.suffix == ".mcap" else None
+    info = yaml.safe_load((path / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    if info.get("storage_identifier") != "mcap":
         return None
-    if not all(s.chunks and s.statistics for s in storages):
-        return None  # no chunk index / statistics: rosbags scans the file
-    return storages
+    files = [path / name for name in info.get("relative_file_paths", [])]
+    return files if files and all(f.suffix == ".mcap" for f in files) else None
 
 
-def _storage_messages(
-    storage: Any, connections: Sequence[Connection]
+def _file_messages(
+    file: BinaryIO, connections: Sequence[Connection]
 ) -> dict[int, tuple[list[int], PackedMessages]] | None:
     """One MCAP file: per wanted connection id, its messages in rosbags' order."""
-    from rosbags.rosbag2.storage_mcap import decompress
-
-    # The file's channels that are the wanted connections (rosbags matches them the same way).
+    summary = read_summary(file)
+    if summary is None or not summary.chunks or not summary.has_statistics:
+        return None  # no chunk index / statistics: rosbags scans the file
+    # The file's channels that are the wanted connections (by topic and type).
     wanted: dict[int, int] = {}
-    for own in storage.connections:
+    for own in summary.channels.values():
         for conn in connections:
-            if conn.topic == own.topic and conn.msgtype == own.msgtype and conn.ext == own.ext:
+            if conn.topic == own.topic and conn.msgtype == own.msgtype:
                 wanted[own.id] = conn.id
                 break
     if not wanted:
         return {}
-    bio = storage.bio
     # The decompressed chunks, and per channel chunk by chunk (in file order): log times,
     # the chunk's file offset, the records' offsets, where the messages' bytes are.
     buffers: list[NDArray[np.uint8]] = []
     parts: dict[int, list[_ChunkPart]] = {cid: [] for cid in wanted}
-    for chunk in sorted(storage.chunks, key=lambda c: c.chunk_start_offset):
-        channels = [cid for cid in wanted if chunk.channel_count.get(cid, 0)]
+    for chunk in sorted(summary.chunks, key=lambda c: c.offset):
+        channels = [cid for cid, _ in chunk.message_indexes if cid in wanted]
         if not channels:
             continue
-        bio.seek(chunk.chunk_start_offset + _RECORD_HEADER + 24)
-        crc = int.from_bytes(bio.read(4), "little")
-        bio.seek(chunk.chunk_start_offset + _RECORD_HEADER + 40 + len(chunk.compression))
-        compressed = bio.read(chunk.compressed_size)
-        raw = decompress(compressed, chunk.compression, chunk.uncompressed_size, crc)
-        bio.seek(chunk.chunk_start_offset + chunk.chunk_length)
-        indexes = _message_indexes(bio.read(chunk.message_index_length), set(channels))
+        raw = _chunk_records(file, chunk)
+        if raw is None:
+            return None
+        file.seek(chunk.offset + chunk.length)
+        indexes = _message_indexes(file.read(chunk.message_index_length), set(channels))
         if indexes is None:
             return None
         buffers.append(np.frombuffer(raw, dtype=np.uint8))
@@ -133,7 +142,7 @@ def _storage_messages(
             starts, ends = _checked_records(raw, cid, log_times, offsets)
             if starts is None or ends is None:
                 return None
-            keep = (log_times >= chunk.message_start_time) & (log_times <= chunk.message_end_time)
+            keep = (log_times >= chunk.start) & (log_times <= chunk.end)
             if not keep.all():
                 starts, ends, log_times, offsets = (
                     starts[keep],
@@ -142,18 +151,43 @@ def _storage_messages(
                     offsets[keep],
                 )
             parts[cid].append(
-                _ChunkPart(
-                    log_times, chunk.chunk_start_offset, offsets, len(buffers) - 1, starts, ends
-                )
+                _ChunkPart(log_times, chunk.offset, offsets, len(buffers) - 1, starts, ends)
             )
+    return _ordered(summary, wanted, parts, buffers)
+
+
+def _ordered(
+    summary: Summary,
+    wanted: dict[int, int],
+    parts: dict[int, list[_ChunkPart]],
+    buffers: list[NDArray[np.uint8]],
+) -> dict[int, tuple[list[int], PackedMessages]] | None:
     out: dict[int, tuple[list[int], PackedMessages]] = {}
-    counts = storage.statistics.channel_message_counts
     for cid, conn_id in wanted.items():
         times, data = _in_rosbags_order(parts[cid], buffers)
-        if len(data) != counts.get(cid, 0):
+        if len(data) != summary.message_counts.get(cid, 0):
             return None  # the index and the statistics disagree: let rosbags read it
         out[conn_id] = (times, data)
     return out
+
+
+def _chunk_records(file: BinaryIO, chunk: ChunkEntry) -> bytes | None:
+    """The decompressed records of `chunk`, checked against its size and CRC (None: a
+    compression read here)."""
+    if chunk.compression not in ("", "zstd"):
+        return None
+    file.seek(chunk.offset + CHUNK_CRC_AT)
+    crc = int.from_bytes(file.read(4), "little")
+    file.seek(chunk.offset + CHUNK_FIXED + len(chunk.compression.encode()))
+    data = file.read(chunk.compressed_size)
+    if len(data) != chunk.compressed_size:
+        raise ValueError("chunk cut off")
+    raw = zstd.decompress(data) if chunk.compression else data
+    if len(raw) != chunk.raw_size:
+        raise ValueError("chunk of another size than its index says")
+    if crc and zlib.crc32(raw) != crc:
+        raise ValueError("chunk CRC mismatch")
+    return raw
 
 
 @dataclass(frozen=True)
@@ -193,11 +227,11 @@ def _message_indexes(
     out = {}
     at = 0
     while at < len(block):
-        if block[at] != _MESSAGE_INDEX or at + _RECORD_HEADER > len(block):
+        if block[at] != OP_MESSAGE_INDEX or at + RECORD_HEADER > len(block):
             return None
         length = int.from_bytes(block[at + 1 : at + 9], "little")
-        body = block[at + _RECORD_HEADER : at + _RECORD_HEADER + length]
-        at += _RECORD_HEADER + length
+        body = block[at + RECORD_HEADER : at + RECORD_HEADER + length]
+        at += RECORD_HEADER + length
         if len(body) != length or length < 6:
             return None
         cid = int.from_bytes(body[0:2], "little")
@@ -216,19 +250,19 @@ def _checked_records(
     """Where the messages' bytes are in the decompressed chunk, after checking that each
     indexed offset holds a message record of that channel and log time."""
     buffer = np.frombuffer(raw, dtype=np.uint8)
-    head = _RECORD_HEADER + _MESSAGE_HEADER
+    head = RECORD_HEADER + MESSAGE_FIELDS
     if offsets.size == 0:
         return offsets, offsets
     if offsets.min() < 0 or offsets.max() + head > buffer.size:
         return None, None
-    header = buffer[offsets[:, None] + np.arange(_RECORD_HEADER + 14)]  # to the log time
+    header = buffer[offsets[:, None] + np.arange(RECORD_HEADER + 14)]  # to the log time
     length = np.ascontiguousarray(header[:, 1:9]).view("<u8")[:, 0].astype(np.int64)
     channel = np.ascontiguousarray(header[:, 9:11]).view("<u2")[:, 0]
     log_time = np.ascontiguousarray(header[:, 15:23]).view("<u8")[:, 0].astype(np.int64)
-    ends = offsets + _RECORD_HEADER + length
+    ends = offsets + RECORD_HEADER + length
     good = (
-        (header[:, 0] == _MESSAGE)
-        & (length >= _MESSAGE_HEADER)
+        (header[:, 0] == OP_MESSAGE)
+        & (length >= MESSAGE_FIELDS)
         & (ends <= buffer.size)
         & (channel == cid)
         & (log_time == log_times)

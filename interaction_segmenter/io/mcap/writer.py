@@ -19,12 +19,15 @@ conventions rosbag2 uses, so rosbags, Foxglove and `ros2 bag play FILE.mcap` rea
   of message records (zstd-compressed unless ``compress=False``), each followed by its
   message index records (log time, offset) per channel;
 * a summary section (schemas, channels, chunk indexes, statistics, summary offsets) and the
-  footer, so readers seek by index. CRC fields are 0 ("not computed", allowed by the spec).
+  footer, so readers seek by index. Each chunk carries the CRC-32 of its records and the footer
+  that of the summary; the data section's CRC is 0 ("not computed", allowed by the spec, and the
+  `mcap` package's writer default), as it would need the bytes of both processes' parts.
 
 Messages must be written in non-decreasing log time across batches; within a batch they are
 ordered by (log time, rank, order of adding), so a caller lays out each frame's topics in a
-fixed order. The tests read every file written here back with rosbags' reader (an independent
-implementation) and compare each message.
+fixed order. The tests read every file written here back with rosbags' reader and with the
+`mcap` package's (two independent implementations; the latter checks the CRCs) and compare each
+message.
 
 API
 ---
@@ -42,11 +45,11 @@ same, byte for byte, as one process writing every batch.
 
 from __future__ import annotations
 
-import dataclasses
 import os
 import shutil
 import struct
 import sys
+import zlib
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -60,6 +63,26 @@ from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, Qo
 from rosbags.interfaces import QosTime as _QosTime
 from rosbags.rosbag2.metadata import dump_qos_v9
 
+from interaction_segmenter.io.mcap.records import (
+    INDEX_ENTRY,
+    MAGIC,
+    MESSAGE_HEADER,
+    OP_CHANNEL,
+    OP_CHUNK,
+    OP_CHUNK_INDEX,
+    OP_DATA_END,
+    OP_FOOTER,
+    OP_HEADER,
+    OP_MESSAGE,
+    OP_MESSAGE_INDEX,
+    OP_SCHEMA,
+    OP_STATISTICS,
+    OP_SUMMARY_OFFSET,
+    ChunkEntry,
+    record,
+    string,
+    string_map,
+)
 from interaction_segmenter.io.typestore import project_typestore
 
 if sys.version_info >= (3, 14):  # pragma: no cover
@@ -67,23 +90,12 @@ if sys.version_info >= (3, 14):  # pragma: no cover
 else:  # the backport rosbags itself compresses MCAP chunks with
     from backports import zstd
 
-MAGIC = b"\x89MCAP0\r\n"
 CHUNK_BYTES = 4 << 20  # uncompressed message records per chunk (Foxglove reads ~MB chunks)
 LIBRARY = "interaction_segmenter"
 # Level -1 (zstd's first fast level): on the 837 MB of message records of the analyze
 # benchmark's results.mcap as small as levels 1 and 3 (134.6, 135.3, 134.8 MB) and faster
 # (0.82, 1.00, 1.77-2.07 s); level -2 makes 11 % more bytes for 14 % less time.
 ZSTD_LEVEL = -1
-_OP_HEADER, _OP_FOOTER, _OP_SCHEMA, _OP_CHANNEL = 0x01, 0x02, 0x03, 0x04
-_OP_CHUNK, _OP_MESSAGE_INDEX, _OP_CHUNK_INDEX = 0x06, 0x07, 0x08
-_OP_STATISTICS, _OP_SUMMARY_OFFSET, _OP_DATA_END = 0x0B, 0x0E, 0x0F
-# Message record: opcode, record length, channel id, sequence, log time, publish time, data.
-_MESSAGE_HEADER = np.dtype(
-    [("op", "u1"), ("length", "<u8"), ("channel", "<u2"), ("sequence", "<u4"), ("log", "<u8"),
-     ("publish", "<u8")]
-)  # fmt: skip
-_INDEX_ENTRY = np.dtype([("log", "<u8"), ("offset", "<u8")])
-
 LATCHED_QOS = Qos(  # as the node's latched publishers: /constraints, /tf_static
     QosHistory.KEEP_LAST,
     1,
@@ -95,20 +107,6 @@ LATCHED_QOS = Qos(  # as the node's latched publishers: /constraints, /tf_static
     _QosTime(0, 0),
     False,
 )
-
-
-def _string(text: str) -> bytes:
-    data = text.encode("utf-8")
-    return struct.pack("<I", len(data)) + data
-
-
-def _map(entries: dict[str, str]) -> bytes:
-    body = b"".join(_string(k) + _string(v) for k, v in entries.items())
-    return struct.pack("<I", len(body)) + body
-
-
-def _record(opcode: int, content: bytes) -> bytes:
-    return struct.pack("<BQ", opcode, len(content)) + content
 
 
 @dataclass
@@ -158,37 +156,6 @@ def _copy_file_into(source: Path, target: BinaryIO, at: int) -> None:
 
 
 @dataclass(frozen=True)
-class ChunkEntry:
-    """What a chunk index record says of one chunk; offsets from the start of its file."""
-
-    start: int  # first and last log time in the chunk
-    end: int
-    offset: int  # of the chunk record
-    length: int  # of the chunk record
-    message_indexes: tuple[tuple[int, int], ...]  # (channel, offset of its message index)
-    message_index_length: int
-    compression: str
-    compressed_size: int
-    raw_size: int
-
-    def shifted(self, base: int) -> ChunkEntry:
-        indexes = tuple((channel, offset + base) for channel, offset in self.message_indexes)
-        return dataclasses.replace(self, offset=self.offset + base, message_indexes=indexes)
-
-    def record(self) -> bytes:
-        offsets_map = b"".join(struct.pack("<HQ", c, o) for c, o in self.message_indexes)
-        return _record(
-            _OP_CHUNK_INDEX,
-            struct.pack("<QQQQ", self.start, self.end, self.offset, self.length)
-            + struct.pack("<I", len(offsets_map))
-            + offsets_map
-            + struct.pack("<Q", self.message_index_length)
-            + _string(self.compression)
-            + struct.pack("<QQ", self.compressed_size, self.raw_size),
-        )
-
-
-@dataclass(frozen=True)
 class McapPart:
     """The chunks a `McapFile(..., part=True)` wrote to its own file (no header, schemas or
     summary), with what the whole file's summary needs of them: `McapFile.append` takes it."""
@@ -221,7 +188,7 @@ class McapFile:
         self._last_log = -(2**63)
         self._data_started = False
         if not part:
-            self._file.write(MAGIC + _record(_OP_HEADER, _string("ros2") + _string(LIBRARY)))
+            self._file.write(MAGIC + record(OP_HEADER, string("ros2") + string(LIBRARY)))
 
     def __enter__(self) -> McapFile:
         return self
@@ -250,11 +217,11 @@ class McapFile:
             definition, _ = self._store.generate_msgdef(msgtype, ros_version=2)
             content = (
                 struct.pack("<H", schema_id)
-                + _string(msgtype)
-                + _string("ros2msg")
-                + _string(definition)  # bytes field: u32 length + data, as a string
+                + string(msgtype)
+                + string("ros2msg")
+                + string(definition)  # bytes field: u32 length + data, as a string
             )
-            self._schema_records.append(_record(_OP_SCHEMA, content))
+            self._schema_records.append(record(OP_SCHEMA, content))
         channel_id = len(self._counts) + 1
         qos = yaml.safe_dump(
             dump_qos_v9([LATCHED_QOS] if latched else []), default_flow_style=False
@@ -265,11 +232,11 @@ class McapFile:
         }
         content = (
             struct.pack("<HH", channel_id, self._schemas[msgtype])
-            + _string(topic)
-            + _string("cdr")
-            + _map(metadata)
+            + string(topic)
+            + string("cdr")
+            + string_map(metadata)
         )
-        self._channel_records.append(_record(_OP_CHANNEL, content))
+        self._channel_records.append(record(OP_CHANNEL, content))
         self._counts[channel_id] = 0
         return channel_id
 
@@ -286,13 +253,13 @@ class McapFile:
         position = np.empty_like(order)
         position[order] = np.arange(len(order))  # where each added message goes
         sizes = np.concatenate([np.full(len(r), r.shape[1], dtype=np.int64) for r in batch.rows])
-        record_sizes = sizes[order] + _MESSAGE_HEADER.itemsize
+        record_sizes = sizes[order] + MESSAGE_HEADER.itemsize
         starts = np.concatenate([[0], np.cumsum(record_sizes)])
         ordered_log = log_ns[order]
         if ordered_log[0] < self._last_log:
             raise ValueError("messages must be written in non-decreasing log time")
-        header = np.zeros(len(order), dtype=_MESSAGE_HEADER)
-        header["op"] = 0x05
+        header = np.zeros(len(order), dtype=MESSAGE_HEADER)
+        header["op"] = OP_MESSAGE
         header["length"] = record_sizes - 9  # the record's content after opcode and length
         header["channel"] = channels[order]
         header["log"] = ordered_log
@@ -375,13 +342,13 @@ class McapFile:
         data = zstd.compress(raw, level=ZSTD_LEVEL) if self.compress else raw
         start, end = int(log_ns.min()), int(log_ns.max())
         content = (
-            struct.pack("<QQQI", start, end, len(raw), 0)
-            + _string(compression)
+            struct.pack("<QQQI", start, end, len(raw), zlib.crc32(raw))
+            + string(compression)
             + struct.pack("<Q", len(data))
             + data
         )
         chunk_start = self._file.tell()
-        self._file.write(_record(_OP_CHUNK, content))
+        self._file.write(record(OP_CHUNK, content))
         chunk_length = self._file.tell() - chunk_start
         message_indexes = []
         index_records = []
@@ -391,14 +358,14 @@ class McapFile:
         bounds = [*first.tolist(), len(by_channel)]
         for k, channel in enumerate(ids.tolist()):
             members = by_channel[bounds[k] : bounds[k + 1]]
-            entries = np.empty(len(members), dtype=_INDEX_ENTRY)
+            entries = np.empty(len(members), dtype=INDEX_ENTRY)
             entries["log"] = log_ns[members]
             entries["offset"] = offsets[members]
             body = entries.tobytes()
-            record = _record(_OP_MESSAGE_INDEX, struct.pack("<HI", channel, len(body)) + body)
+            index = record(OP_MESSAGE_INDEX, struct.pack("<HI", channel, len(body)) + body)
             message_indexes.append((channel, position))
-            index_records.append(record)
-            position += len(record)
+            index_records.append(index)
+            position += len(index)
             self._counts[channel] += len(members)
         indexes = b"".join(index_records)
         self._file.write(indexes)
@@ -422,12 +389,12 @@ class McapFile:
         if self.part:
             raise ValueError("a part is closed with close_part")
         self._start_data()
-        self._file.write(_record(_OP_DATA_END, struct.pack("<I", 0)))
+        self._file.write(record(OP_DATA_END, struct.pack("<I", 0)))
         summary_start = self._file.tell()
         groups: list[tuple[int, Sequence[bytes]]] = [
-            (_OP_SCHEMA, self._schema_records),
-            (_OP_CHANNEL, self._channel_records),
-            (_OP_CHUNK_INDEX, [chunk.record() for chunk in self._chunks]),
+            (OP_SCHEMA, self._schema_records),
+            (OP_CHANNEL, self._channel_records),
+            (OP_CHUNK_INDEX, [chunk.record() for chunk in self._chunks]),
         ]
         total = sum(self._counts.values())
         counts = b"".join(struct.pack("<HQ", c, n) for c, n in sorted(self._counts.items()))
@@ -446,23 +413,22 @@ class McapFile:
             + struct.pack("<I", len(counts))
             + counts
         )
-        groups.append((_OP_STATISTICS, [_record(_OP_STATISTICS, statistics)]))
+        groups.append((OP_STATISTICS, [record(OP_STATISTICS, statistics)]))
+        summary: list[bytes] = []
         offsets = []
+        at = summary_start
         for opcode, records in groups:
             if not records:
                 continue
-            group_start = self._file.tell()
-            self._file.write(b"".join(records))
-            offsets.append(
-                _record(
-                    _OP_SUMMARY_OFFSET,
-                    struct.pack("<BQQ", opcode, group_start, self._file.tell() - group_start),
-                )
-            )
-        summary_offset_start = self._file.tell()
-        self._file.write(b"".join(offsets))
-        self._file.write(
-            _record(_OP_FOOTER, struct.pack("<QQI", summary_start, summary_offset_start, 0))
-        )
+            block = b"".join(records)
+            summary.append(block)
+            offsets.append(record(OP_SUMMARY_OFFSET, struct.pack("<BQQ", opcode, at, len(block))))
+            at += len(block)
+        summary_offset_start = at
+        summary.append(b"".join(offsets))
+        # The footer's CRC covers the summary and the footer's own fields before it.
+        footer = struct.pack("<BQQQ", OP_FOOTER, 20, summary_start, summary_offset_start)
+        crc = zlib.crc32(footer, zlib.crc32(b"".join(summary)))
+        self._file.write(b"".join(summary) + footer + struct.pack("<I", crc))
         self._file.write(MAGIC)
         self._file.close()

@@ -1,17 +1,22 @@
-"""The batch MCAP writer, read back with rosbags' reader (an independent implementation)."""
+"""The batch MCAP writer, read back with rosbags' reader and with the `mcap` package's (two
+independent implementations; the latter checks every chunk's CRC)."""
 
 from __future__ import annotations
 
+import zlib
 from pathlib import Path
 
 import numpy as np
 import pytest
+from mcap.reader import make_reader
+from mcap.records import Chunk, Footer
+from mcap.stream_reader import CRCValidationError, StreamReader
 from rosbags.highlevel import AnyReader
 from rosbags.interfaces import QosDurability
 
-import interaction_segmenter.io.mcap_file as mcap_file
+import interaction_segmenter.io.mcap.writer as mcap_file
 from interaction_segmenter.io.bag_source import opened_selection
-from interaction_segmenter.io.mcap_file import McapFile, MessageBatch
+from interaction_segmenter.io.mcap.writer import McapFile, MessageBatch
 from interaction_segmenter.io.typestore import project_typestore
 
 STORE = project_typestore()
@@ -81,6 +86,13 @@ def test_every_message_reads_back_in_order_with_its_topic_time_and_bytes(
         topic: sum(1 for t, _, _ in expected if t == topic)
         for topic in ("/points", "/more_points", "/text")
     }
+    # The mcap package reads the same messages, checking each chunk's CRC as it decompresses.
+    with path.open("rb") as file:
+        reader = make_reader(file, validate_crcs=True)
+        channels = {c.id: c.topic for c in reader.get_summary().channels.values()}
+        peer = [(channels[m.channel_id], m.log_time, m.data) for _, _, m in reader.iter_messages()]
+    assert peer == expected
+    assert_crcs_written_and_right(path)
     assert durability["/text"] == [QosDurability.TRANSIENT_LOCAL]
     assert durability["/points"] == []
     assert decoded[0].x == pytest.approx(float(np.frombuffer(expected[0][2][4:12], "<f8")[0]))
@@ -91,6 +103,39 @@ def test_every_message_reads_back_in_order_with_its_topic_time_and_bytes(
             "/points": False,
             "/text": True,
         }
+
+
+def assert_crcs_written_and_right(path: Path) -> None:
+    """Every chunk has a CRC (not 0), and the mcap package finds it right; the footer's CRC is
+    that of the summary section and the footer's fields before it (MCAP specification)."""
+    data = path.read_bytes()
+    with path.open("rb") as file:
+        records = list(StreamReader(file, emit_chunks=True).records)
+    chunks = [r for r in records if isinstance(r, Chunk)]
+    footer = next(r for r in records if isinstance(r, Footer))
+    assert chunks and all(chunk.uncompressed_crc != 0 for chunk in chunks)
+    with path.open("rb") as file:
+        assert sum(1 for _ in StreamReader(file, validate_crcs=True).records) > len(chunks)
+    footer_at = len(data) - 8 - 29
+    assert footer.summary_crc == zlib.crc32(data[footer.summary_start : footer_at + 25]) != 0
+
+
+def test_a_flipped_byte_in_a_chunk_fails_its_crc(tmp_path: Path) -> None:
+    """The chunk CRC is the one of its records: one flipped bit in a message of an
+    uncompressed chunk is caught by the mcap package's check (and the bulk reader's)."""
+    path = tmp_path / "out.mcap"
+    with McapFile(path, compress=False) as out:
+        channel = out.add_channel("/text", STRING)
+        batch = MessageBatch()
+        for k in range(50):
+            batch.add_bytes(channel, 1_000 * k, string_cdr(f"message {k:03d}"))
+        out.write(batch)
+    data = bytearray(path.read_bytes())
+    at = data.index(b"message 025")
+    data[at] ^= 0x01
+    path.write_bytes(bytes(data))
+    with path.open("rb") as file, pytest.raises(CRCValidationError):
+        list(StreamReader(file, validate_crcs=True).records)
 
 
 def test_time_must_not_go_back_and_channels_come_first(tmp_path: Path) -> None:
@@ -164,6 +209,7 @@ def test_a_file_written_in_two_parts_is_the_file_written_in_one(
         out.append(part)
     joined = (tmp_path / "joined.mcap").read_bytes()
     assert joined == (tmp_path / "whole.mcap").read_bytes()
+    assert_crcs_written_and_right(tmp_path / "joined.mcap")
     with AnyReader([tmp_path / "joined.mcap"], default_typestore=STORE) as reader:
         assert sum(1 for _ in reader.messages()) == sum(len(b.rows) for b in batches) > 0
 

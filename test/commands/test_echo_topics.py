@@ -7,11 +7,14 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
 import yaml
 from rosbags.highlevel import AnyReader
 from support.ros_env import isolated_ros_env
 
 from interaction_segmenter.common import paths
+
+pytestmark = pytest.mark.ros  # joins a DDS graph (a replay, echo and topics)
 
 BAG = paths.bags_dir() / "glove_s2"
 CLI = [sys.executable, "-m", "interaction_segmenter.cli"]

@@ -20,6 +20,8 @@ from support.ros_env import isolated_ros_env
 from interaction_segmenter.common import paths
 from interaction_segmenter.io.typestore import project_typestore
 
+pytestmark = pytest.mark.ros  # joins a DDS graph (a replay and the bridge)
+
 websockets_sync = pytest.importorskip("websockets.sync.client")
 
 BAG = paths.bags_dir() / "glove_s2"

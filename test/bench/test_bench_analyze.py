@@ -12,7 +12,7 @@ Target: analyze / deserialize <= 2.0 (issue 11; the long-term aim is 1.0).
 
 results.mcap (issue 12: input poses, /tf, markers, outputs, /tf_static; 1.4 M messages here)
 is timed on its own against a baseline of the same run: rosbags' Writer writing the same
-messages one call each (what a per-message writer costs; io/mcap_file.py says why).
+messages one call each (what a per-message writer costs; io/mcap/writer.py says why).
 
 Run: ``make bench`` or ``.venv/bin/python -m pytest test/bench/test_bench_analyze.py -s``;
 ``BENCH_ANALYZE_SECONDS=120`` for a shorter bag while iterating (the target is for 600 s).
@@ -34,14 +34,14 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.rosbag2.enums import CompressionFormat, CompressionMode
 from support.bench_data import write_benchmark_bag
 
-from interaction_segmenter.commands.analyze import (
+from interaction_segmenter.io.typestore import project_typestore
+from interaction_segmenter.phases.batch import processes_per_bag
+from interaction_segmenter.phases.pipeline import (
     analyze_bag,
     plot_outputs,
-    processes_per_bag,
     write_outputs,
     write_results_mcap,
 )
-from interaction_segmenter.io.typestore import project_typestore
 
 BODIES = 16
 DURATION_S = float(os.environ.get("BENCH_ANALYZE_SECONDS", "600"))

@@ -13,10 +13,6 @@ SOURCES := requirements.txt constraints.txt setup.py setup.cfg package.xml \
            msg_defs/CMakeLists.txt msg_defs/package.xml $(wildcard msg_defs/msg/*.msg) \
            $(wildcard tools/venv_msgs/tf2_msgs/*.* tools/venv_msgs/tf2_msgs/msg/*.msg)
 LINTED  := interaction_segmenter test tools setup.py $(wildcard launch/*.py)
-# Two lanes (pytest-xdist): the tests that join a DDS graph one after the other in one, every
-# other module whole on either (test/conftest.py); PYTEST_LANES=0 runs everything in this one.
-PYTEST_LANES ?= 2
-PARALLEL := $(if $(filter 0,$(PYTEST_LANES)),,-n $(PYTEST_LANES) --dist loadgroup)
 
 .PHONY: setup test test-fast lint pytest demo bench soak bags lock clean distclean
 
@@ -32,13 +28,13 @@ lint: $(STAMP)
 	$(VENV)/bin/mypy interaction_segmenter
 
 pytest: $(STAMP)
-	$(PY) -m pytest $(PARALLEL)
+	$(PY) -m pytest
 
 test: lint pytest
 
 # No DDS, no processes started by the test itself, nothing marked slow.
 test-fast: $(STAMP)
-	$(PY) -m pytest $(PARALLEL) -m "not ros and not process and not slow"
+	$(PY) -m pytest -m "not ros and not process and not slow"
 
 demo: $(STAMP)
 	$(PY) -m interaction_segmenter.commands.demo

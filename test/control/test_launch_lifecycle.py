@@ -12,86 +12,20 @@ dispatches them is not run here. The transitions themselves (configure, activate
 
 from __future__ import annotations
 
-import importlib.util
-import sys
-import types
 from pathlib import Path
-from typing import Any
 
 import pytest
 from lifecycle_msgs.msg import Transition
+from support.run_cases import SCENE, load_launch_file
 
 from interaction_segmenter.common import paths
 from interaction_segmenter.control.node_settings import PARAMETERS
-
-LAUNCH_FILE = Path(__file__).resolve().parents[2] / "launch" / "interaction_segmenter.launch.py"
-SCENE = 'rate_hz: 50\npose_topic: "/mocap/{body}/pose"\nobjects: [cup, plate]\n'
-
-
-class Recorded:
-    def __init__(self, *args: Any, **kwargs: Any) -> None:
-        self.args, self.kwargs = args, kwargs
-
-
-class Kind(Recorded):
-    kind = ""
-
-
-def recorder(kind: str) -> type:
-    return type(kind, (Kind,), {"kind": kind})
-
-
-class Configuration:
-    def __init__(self, name: str) -> None:
-        self.name = name
-
-    def perform(self, context: dict[str, str]) -> str:
-        return context[self.name]
-
-
-def load(monkeypatch: pytest.MonkeyPatch) -> types.ModuleType:
-    stubs = {
-        "launch": {"LaunchContext": dict, "LaunchDescription": Recorded},
-        "launch.actions": {
-            name: recorder(name)
-            for name in (
-                "DeclareLaunchArgument",
-                "ExecuteProcess",
-                "OpaqueFunction",
-                "EmitEvent",
-                "RegisterEventHandler",
-            )
-        },
-        "launch.events": {"matches_action": lambda action: ("matches", action)},
-        "launch.substitutions": {"LaunchConfiguration": Configuration},
-        "launch_ros": {},
-        "launch_ros.actions": {
-            "Node": recorder("Node"),
-            "LifecycleNode": recorder("LifecycleNode"),
-        },
-        "launch_ros.event_handlers": {"OnStateTransition": recorder("OnStateTransition")},
-        "launch_ros.events": {},
-        "launch_ros.events.lifecycle": {"ChangeState": recorder("ChangeState")},
-        "ament_index_python.packages": {
-            "get_package_share_directory": lambda _pkg: str(paths.share_dir())
-        },
-    }
-    for name, attributes in stubs.items():
-        module = types.ModuleType(name)
-        for attribute, value in attributes.items():
-            setattr(module, attribute, value)
-        monkeypatch.setitem(sys.modules, name, module)
-    spec = importlib.util.spec_from_file_location("launch_under_test", LAUNCH_FILE)
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
 
 
 def test_the_launch_file_configures_then_activates_controller_node(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    launch_file = load(monkeypatch)
+    launch_file = load_launch_file(monkeypatch, paths.share_dir())
     (tmp_path / "scene.yaml").write_text(SCENE)
     context = {
         "scene_file": str(tmp_path / "scene.yaml"),

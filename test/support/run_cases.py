@@ -29,8 +29,16 @@ def parse_run(*argv: str) -> argparse.Namespace:
 
 
 class Recorded:
+    """A stand-in for a launch class: keeps its arguments; `kind` names the class it stands for."""
+
+    kind = ""
+
     def __init__(self, *args: Any, **kwargs: Any) -> None:
         self.args, self.kwargs = args, kwargs
+
+
+def recorder(kind: str) -> type:
+    return type(kind, (Recorded,), {"kind": kind})
 
 
 class LaunchConfiguration:
@@ -46,7 +54,7 @@ def load_launch_file(monkeypatch: pytest.MonkeyPatch, share: Path) -> types.Modu
     stubs = {
         "launch": {"LaunchContext": dict, "LaunchDescription": Recorded},
         "launch.actions": {
-            name: Recorded
+            name: recorder(name)
             for name in (
                 "DeclareLaunchArgument",
                 "ExecuteProcess",
@@ -55,14 +63,17 @@ def load_launch_file(monkeypatch: pytest.MonkeyPatch, share: Path) -> types.Modu
                 "RegisterEventHandler",
             )
         },
-        "launch.events": {"matches_action": lambda action: action},
+        "launch.events": {"matches_action": lambda action: ("matches", action)},
         "launch.substitutions": {"LaunchConfiguration": LaunchConfiguration},
         "launch_ros": {},
-        "launch_ros.actions": {"Node": Recorded, "LifecycleNode": Recorded},
+        "launch_ros.actions": {
+            "Node": recorder("Node"),
+            "LifecycleNode": recorder("LifecycleNode"),
+        },
         # controller_node's lifecycle wiring (checked in test/control/test_launch_lifecycle.py)
-        "launch_ros.event_handlers": {"OnStateTransition": Recorded},
+        "launch_ros.event_handlers": {"OnStateTransition": recorder("OnStateTransition")},
         "launch_ros.events": {},
-        "launch_ros.events.lifecycle": {"ChangeState": Recorded},
+        "launch_ros.events.lifecycle": {"ChangeState": recorder("ChangeState")},
         "ament_index_python.packages": {"get_package_share_directory": lambda _pkg: str(share)},
     }
     for module_name, attributes in stubs.items():

@@ -113,19 +113,7 @@ VARIANTS: tuple[tuple[str, dict[str, object]], ...] = (
 def coarse(frames):  # type: ignore[no-untyped-def]
     """Every 5th frame (10 Hz): the RBF cost of Binseg is quadratic in the length; the peer is
     given the same signal (speed, |F|) at a rate its run time allows."""
-    from dataclasses import replace as swap
-
-    step = slice(None, None, 5)
-    return swap(
-        frames,
-        times=frames.times[step],
-        ee_positions=frames.ee_positions[step],
-        ee_quaternions=frames.ee_quaternions[step],
-        force=frames.force[step],
-        torque=frames.torque[step],
-        tactile=frames.tactile[step],
-        objects={},
-    )
+    return frames.frames(slice(None, None, 5))
 
 
 def real_rows(learned, folders, changes, peers) -> None:  # type: ignore[no-untyped-def]

@@ -20,7 +20,7 @@ Wrench handling, in this order (docs/control.md):
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -79,6 +79,23 @@ class DemoFrames:
     @property
     def n_frames(self) -> int:
         return len(self.times)
+
+    def frames(self, part: slice, name: str | None = None) -> DemoFrames:
+        """The frames `part` of this demonstration (every per-frame array sliced alike) as a
+        demonstration of their own, with nothing dropped from it yet."""
+        return replace(
+            self,
+            times=self.times[part],
+            ee_positions=self.ee_positions[part],
+            ee_quaternions=self.ee_quaternions[part],
+            force=self.force[part],
+            torque=self.torque[part],
+            tactile=self.tactile[part],
+            objects={n: (p[part], q[part]) for n, (p, q) in self.objects.items()},
+            dropped={},
+            name=self.name if name is None else name,
+            force_known=None if self.force_known is None else self.force_known[part],
+        )
 
 
 def clean_pose_stream(stream: PoseStream, dropped: dict[str, int], label: str) -> PoseStream:

@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import itertools
 from collections.abc import Sequence
-from dataclasses import replace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -100,17 +99,4 @@ def units_of(
 
 def cut(frames: DemoFrames, first: int, end: int, index: int) -> DemoFrames:
     """Frames [first, end) of a demonstration as a demonstration of their own."""
-    part = slice(first, end)
-    return replace(
-        frames,
-        times=frames.times[part],
-        ee_positions=frames.ee_positions[part],
-        ee_quaternions=frames.ee_quaternions[part],
-        force=frames.force[part],
-        torque=frames.torque[part],
-        tactile=frames.tactile[part],
-        objects={n: (p[part], q[part]) for n, (p, q) in frames.objects.items()},
-        dropped={},
-        name=f"{frames.name} unit {index}",
-        force_known=None if frames.force_known is None else frames.force_known[part],
-    )
+    return frames.frames(slice(first, end), name=f"{frames.name} unit {index}")

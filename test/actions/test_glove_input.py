@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 import pytest
-from support.glove_features import bag_messages, rewrite_joint_states
+from support.glove_features import bag_messages, rewrite_joint_states, rewrite_messages
 
 from interaction_segmenter.actions.features import ActionFeatures, concatenate
 from interaction_segmenter.actions.glove_input import GloveInput
@@ -134,30 +134,16 @@ def test_live_and_offline_accept_the_same_glove_frames(tmp_path: Path, fault: st
 
 
 def test_one_hand_pose_a_day_ahead_changes_nothing_but_that_sample(tmp_path: Path) -> None:
-    from rosbags.rosbag2 import Reader, StoragePlugin, Writer
-
-    from interaction_segmenter.io.typestore import project_typestore
-
-    store = project_typestore()
     hand_topic = SCENE.topic_of("hand")
-    faulty = tmp_path / "faulty"
-    with (
-        Reader(BAG) as reader,
-        Writer(faulty, version=Writer.VERSION_LATEST, storage_plugin=StoragePlugin.MCAP) as w,
-    ):
-        out = {
-            c.topic: w.add_connection(c.topic, c.msgtype, typestore=store)
-            for c in reader.connections
-        }
-        k = 0
-        for connection, t, raw in reader.messages():
-            if connection.topic == hand_topic:
-                k += 1
-                if k == 90:
-                    message = store.deserialize_cdr(raw, connection.msgtype)
-                    message.header.stamp.sec += DAY_S
-                    raw = bytes(store.serialize_cdr(message, connection.msgtype))
-            w.write(out[connection.topic], t, raw)
+
+    def a_day_ahead(k: int, message: Any) -> Any:
+        if k == 89:  # the 90th hand pose
+            message.header.stamp.sec += DAY_S
+        return message
+
+    faulty = rewrite_messages(
+        BAG, tmp_path / "faulty", lambda c: c.topic == hand_topic, a_day_ahead
+    )
     clean = _offline(BAG)
     live, inputs = _live(faulty)
     offline = _offline(faulty)

@@ -42,6 +42,18 @@ def rewrite_joint_states(
 ) -> Path:
     """A copy of a glove bag whose k-th JointState message is ``edit(k, message)`` (None drops
     it); every other message is copied as it is, in the same order and receive time."""
+    return rewrite_messages(source, target, lambda c: c.msgtype == JOINT_STATE, edit)
+
+
+def rewrite_messages(
+    source: Path,
+    target: Path,
+    chosen: Callable[[Any], bool],
+    edit: Callable[[int, Any], Any | None],
+) -> Path:
+    """A copy of a bag whose k-th message on the connections ``chosen(connection)`` picks is
+    ``edit(k, message)`` (None drops it); every other message is copied as it is, in the same
+    order and receive time."""
     from rosbags.rosbag2 import Reader, StoragePlugin, Writer
 
     store = project_typestore()
@@ -55,12 +67,12 @@ def rewrite_joint_states(
         }
         k = 0
         for connection, receive_ns, raw in reader.messages():
-            if connection.msgtype == JOINT_STATE:
-                message = edit(k, store.deserialize_cdr(raw, JOINT_STATE))
+            if chosen(connection):
+                message = edit(k, store.deserialize_cdr(raw, connection.msgtype))
                 k += 1
                 if message is None:
                     continue
-                raw = bytes(store.serialize_cdr(message, JOINT_STATE))
+                raw = bytes(store.serialize_cdr(message, connection.msgtype))
             writer.write(out[connection.topic], receive_ns, raw)
     return target
 

@@ -51,6 +51,19 @@ class Limits:
         return self.per_axis(self.safe)
 
 
+def steady_step(now: float, last: float | None) -> tuple[float, float | None, bool]:
+    """(dt, new last time, clock went back) on a steady clock: dt 0 on the first call, on a
+    non-finite `now`, and when the clock went back (a steady clock does not; if it did, hold
+    still rather than ramp)."""
+    if not math.isfinite(now):
+        return 0.0, last, False
+    if last is None:
+        return 0.0, now, False
+    if now < last:
+        return 0.0, last, True
+    return now - last, now, False
+
+
 @dataclass
 class GuardOutput:
     stiffness: FloatArray  # (6,) what may be sent
@@ -89,14 +102,9 @@ class SetpointGuard:
             self.counts["guard_faults"] += 1
         elif clamped:
             self.counts["guard_clamped"] += 1
-        dt = 0.0
-        if math.isfinite(now):
-            if self.last_time is None:
-                self.last_time = now
-            elif now < self.last_time:  # a steady clock does not go back; if it did, hold still
-                self.counts["guard_clock_back"] += 1
-            else:
-                dt, self.last_time = now - self.last_time, now
+        dt, self.last_time, went_back = steady_step(now, self.last_time)
+        if went_back:
+            self.counts["guard_clock_back"] += 1
         wanted = np.clip(target, self._low, self._high)
         step = np.clip(wanted - self.current, -self._rate * dt, self._rate * dt)
         out = np.clip(self.current + step, self._low, self._high)

@@ -37,6 +37,7 @@ from numpy.typing import NDArray
 
 from interaction_segmenter.control.force_model import ForceModel, surface_speed
 from interaction_segmenter.control.frames import quaternion_matrix
+from interaction_segmenter.control.guard import steady_step
 
 FloatArray = NDArray[np.float64]
 AXES = ("x", "y", "z")
@@ -57,17 +58,6 @@ class TargetLimits:
             value = float(getattr(self, name))
             if not (math.isfinite(value) and value > 0):
                 raise ValueError(f"{name} must be finite and > 0, got {value!r}")
-
-
-def _step(now: float, last: float | None) -> tuple[float, float | None, bool]:
-    """(dt, new last time, clock went back) on a steady clock; dt 0 on the first call."""
-    if not math.isfinite(now):
-        return 0.0, last, False
-    if last is None:
-        return 0.0, now, False
-    if now < last:
-        return 0.0, last, True
-    return now - last, now, False
 
 
 def clip_norm(vector: FloatArray, limit: float) -> FloatArray:
@@ -94,7 +84,7 @@ class WrenchGuard:
 
     def apply(self, proposed: FloatArray | None, now: float) -> tuple[FloatArray, str | None]:
         """(6,) force and zero torque to send for a proposed (3,) force; None: the safe zero."""
-        dt, self.last_time, _ = _step(now, self.last_time)
+        dt, self.last_time, _ = steady_step(now, self.last_time)
         fault = None
         if proposed is None:
             self.current = np.zeros(3)
@@ -129,7 +119,7 @@ class PoseGuard:
         """The (3,) target position to send: the proposal moved at most max_speed * dt and kept
         within max_offset of `measured`; None proposed: hold `measured` (the safe target); no
         measured position: nothing to send (None)."""
-        dt, self.last_time, _ = _step(now, self.last_time)
+        dt, self.last_time, _ = steady_step(now, self.last_time)
         if measured is None or not np.isfinite(measured).all():
             self.current = None
             return None, None
